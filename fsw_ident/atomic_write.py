@@ -1,0 +1,40 @@
+"""Write files so that a reader sees the old content or the new, never half of it."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from fsw_ident.errors import InputError
+
+
+def write_text_atomic(path: str | Path, text: str, overwrite: bool = False) -> Path:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename.
+
+    With ``overwrite=False`` an existing file is never replaced (InputError instead), and the
+    check and the rename are one step (a hard link), so two writers cannot both succeed.
+    """
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise InputError(f"cannot write {path}: folder {path.parent} does not exist")
+    if not overwrite and path.exists():
+        raise InputError(f"{path} exists already; it is never overwritten, choose another name")
+    fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as stream:
+            stream.write(text)
+            stream.flush()
+            os.fsync(stream.fileno())
+        if overwrite:
+            os.replace(temporary, path)
+        else:
+            try:
+                os.link(temporary, path)
+            except FileExistsError:
+                raise InputError(f"{path} exists already; it is never overwritten, "
+                                 "choose another name") from None
+    finally:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+    return path

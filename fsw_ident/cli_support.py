@@ -1,0 +1,54 @@
+"""What both command-line tools share: running a command with user errors as one line on
+stderr, and parsing comma-separated numbers."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from fsw_ident.errors import InputError, UserError
+
+#: Options whose value is a comma-separated list of numbers that may start with a minus sign.
+NUMBER_LIST_OPTIONS = ("--q", "--normal", "--wrench")
+
+
+def join_number_lists(argv: Sequence[str]) -> list[str]:
+    """Turn ``--q -1,2`` into ``--q=-1,2`` so that argparse does not take ``-1,2`` for an option."""
+    joined, tokens = [], list(argv)
+    i = 0
+    while i < len(tokens):
+        if tokens[i] in NUMBER_LIST_OPTIONS and i + 1 < len(tokens):
+            joined.append(f"{tokens[i]}={tokens[i + 1]}")
+            i += 2
+        else:
+            joined.append(tokens[i])
+            i += 1
+    return joined
+
+
+def parse_numbers(text: str, count: int, option: str) -> np.ndarray:
+    """``count`` finite numbers from ``"a,b,c"``; ``option`` names the flag in the error."""
+    parts = [part.strip() for part in text.split(",")]
+    try:
+        values = np.array([float(part) for part in parts])
+    except ValueError:
+        raise InputError(f"{option}: '{text}' is not a comma-separated list of numbers") from None
+    if values.size != count:
+        raise InputError(f"{option}: expected {count} values, got {values.size}")
+    if not np.all(np.isfinite(values)):
+        raise InputError(f"{option}: values must be finite")
+    return values
+
+
+def run_command(program: str, command: Callable[[], int]) -> int:
+    """Run ``command``; a :class:`UserError` becomes one line on stderr and its exit code."""
+    try:
+        return command()
+    except UserError as error:
+        print(f"{program}: error: {error}", file=sys.stderr)
+        return error.exit_code
+    except KeyboardInterrupt:
+        print(f"{program}: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,16 @@
+"""Errors a user can cause and fix, with the exit code the command-line tools return for each.
+
+Anything raised as a :class:`UserError` is printed as one line on stderr, without a traceback.
+"""
+
+
+class UserError(Exception):
+    """A problem with the user's input or data; ``exit_code`` is what the CLI returns."""
+
+    exit_code = 2
+
+
+class InputError(UserError):
+    """A file, option or value that cannot be used as given (exit code 2)."""
+
+    exit_code = 2

@@ -1,0 +1,126 @@
+"""The stiffness file (contract in ARCHITECTURE.md): JSON with ``joint_names`` and ``k_theta``.
+
+``k_theta`` is in N*m/rad: a list of n values for a diagonal model, an n x n list of lists for a
+full (symmetric positive-definite) one. Any other key is kept as metadata. Readers accept any file
+with the two required keys; writers go through :func:`fsw_ident.atomic_write.write_text_atomic`.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fsw_ident.atomic_write import write_text_atomic
+from fsw_ident.errors import InputError
+
+#: Relative asymmetry tolerated in a full K_theta, against its largest entry.
+SYMMETRY_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class JointStiffness:
+    """Joint stiffness of an arm: ``k_theta`` (n,) diagonal or (n, n) full, N*m/rad."""
+
+    joint_names: tuple[str, ...]
+    k_theta: np.ndarray
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def is_diagonal(self) -> bool:
+        return self.k_theta.ndim == 1
+
+    def matrix(self) -> np.ndarray:
+        """K_theta as an (n, n) matrix, N*m/rad."""
+        return np.diag(self.k_theta) if self.is_diagonal else self.k_theta.copy()
+
+    def compliance(self) -> np.ndarray:
+        """C = K_theta^-1 as an (n, n) matrix, rad/(N*m)."""
+        if self.is_diagonal:
+            return np.diag(1.0 / self.k_theta)
+        return np.linalg.inv(self.k_theta)
+
+    def reordered(self, order: np.ndarray) -> "JointStiffness":
+        """The same stiffness with joints taken in ``order`` (indices into ``joint_names``)."""
+        names = tuple(self.joint_names[i] for i in order)
+        k = self.k_theta[order] if self.is_diagonal else self.k_theta[np.ix_(order, order)]
+        return JointStiffness(names, k, self.metadata)
+
+
+def parse_stiffness(document: object, where: str) -> JointStiffness:
+    """Check a decoded stiffness document; ``where`` names it in error messages."""
+    if not isinstance(document, dict):
+        raise InputError(f"{where}: expected a JSON object with 'joint_names' and 'k_theta'")
+    for key in ("joint_names", "k_theta"):
+        if key not in document:
+            raise InputError(f"{where}: missing key '{key}'")
+    names = document["joint_names"]
+    if (not isinstance(names, list) or not names
+            or not all(isinstance(name, str) and name for name in names)):
+        raise InputError(f"{where}: 'joint_names' must be a list of joint names")
+    duplicated = sorted({name for name in names if names.count(name) > 1})
+    if duplicated:
+        raise InputError(f"{where}: joint(s) {', '.join(duplicated)} listed twice")
+    n = len(names)
+    try:
+        k = np.array(document["k_theta"], dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: 'k_theta' must be {n} numbers or a {n}x{n} matrix") from None
+    if k.shape not in ((n,), (n, n)):
+        raise InputError(f"{where}: 'k_theta' must be {n} numbers or a {n}x{n} matrix "
+                         f"for {n} joints, got shape {'x'.join(map(str, k.shape)) or 'scalar'}")
+    if not np.all(np.isfinite(k)):
+        raise InputError(f"{where}: 'k_theta' has values that are not finite")
+    if k.ndim == 1:
+        bad = [f"{names[i]} ({k[i]:g})" for i in np.flatnonzero(k <= 0)]
+        if bad:
+            raise InputError(f"{where}: stiffness must be positive: {', '.join(bad)}")
+    else:
+        if np.abs(k - k.T).max() > SYMMETRY_TOLERANCE * np.abs(k).max():
+            raise InputError(f"{where}: full 'k_theta' is not symmetric")
+        k = 0.5 * (k + k.T)
+        if np.linalg.eigvalsh(k)[0] <= 0:
+            raise InputError(f"{where}: full 'k_theta' is not positive definite")
+    metadata = {key: value for key, value in document.items()
+                if key not in ("joint_names", "k_theta")}
+    return JointStiffness(tuple(names), k, metadata)
+
+
+def read_stiffness(path: str | Path) -> JointStiffness:
+    """Read and check a stiffness file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"stiffness file {path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"stiffness file {path}: cannot be read ({error})") from None
+    try:
+        document = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise InputError(f"stiffness file {path}: not valid JSON (line {error.lineno}: "
+                         f"{error.msg})") from None
+    return parse_stiffness(document, f"stiffness file {path}")
+
+
+def stiffness_document(stiffness: JointStiffness) -> dict:
+    """The JSON-ready document of a stiffness: required keys first, then the metadata."""
+    return {"joint_names": list(stiffness.joint_names),
+            "k_theta": stiffness.k_theta.tolist(), **stiffness.metadata}
+
+
+def write_stiffness(path: str | Path, stiffness: JointStiffness,
+                    overwrite: bool = False) -> Path:
+    """Write a stiffness file atomically; an existing file is kept unless ``overwrite``."""
+    text = json.dumps(stiffness_document(stiffness), indent=2) + "\n"
+    return write_text_atomic(path, text, overwrite=overwrite)
+
+
+def nominal_stiffness_path(robot_path: str | Path) -> Path:
+    """The nominal stiffness file a robot ships with: ``NAME.stiffness.json`` beside
+    ``NAME.urdf`` or ``NAME.mdh.toml`` (it may not exist)."""
+    robot_path = Path(robot_path)
+    stem = robot_path.name.split(".")[0]
+    return robot_path.with_name(f"{stem}.stiffness.json")

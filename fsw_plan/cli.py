@@ -1,0 +1,162 @@
+"""``fsw-plan``: stiffness evaluation (``fsw-plan evaluate``) from a robot and a stiffness file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fsw_ident.cli_support import join_number_lists, parse_numbers, run_command
+from fsw_ident.errors import InputError
+from fsw_ident.robot import RobotModel, load_robot
+from fsw_ident.shipped import DEFAULT_ROBOT
+from fsw_ident.stiffness_file import JointStiffness, nominal_stiffness_path, read_stiffness
+from fsw_plan.cartesian import KFD_READINGS
+from fsw_plan.ellipsoid import ellipsoid_axes
+from fsw_plan.evaluate import pose_stiffness
+from fsw_plan.stiffness_index import FORWARD_TO_NORMAL_RATIO, VF_VARIANTS
+
+PROGRAM = "fsw-plan"
+
+#: Jacobian condition number above which a pose counts as singular (K is not defined there).
+SINGULAR_CONDITION = 1e6
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROGRAM, description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    evaluate = commands.add_parser(
+        "evaluate", help="Cartesian stiffness, ellipsoid, tangent section and V_f at one pose",
+        description="Cartesian stiffness K_fd, its ellipsoid, the section by the weld surface's "
+                    "tangent plane and the stiffness index V_f at one robot pose.")
+    evaluate.add_argument("--robot", type=Path, default=DEFAULT_ROBOT,
+                          help="robot URDF or modified-DH TOML (default: the shipped ZK3000-500)")
+    evaluate.add_argument("--stiffness", type=Path,
+                          help="stiffness file (JSON with joint_names and k_theta, N*m/rad; "
+                               "default: the robot's nominal NAME.stiffness.json)")
+    evaluate.add_argument("--q", required=True, metavar="Q1,...,Q6",
+                          help="joint angles, rad (deg with --deg)")
+    evaluate.add_argument("--deg", action="store_true", help="joint angles are in degrees")
+    evaluate.add_argument("--normal", required=True, metavar="NX,NY,NZ",
+                          help="weld surface normal in the robot's base frame")
+    evaluate.add_argument("--frame", help="frame of the tool point (default: the robot's TCP)")
+    evaluate.add_argument("--kfd", choices=KFD_READINGS, default="block",
+                          help="reading of the force-displacement block (default: block)")
+    evaluate.add_argument("--vf", choices=VF_VARIANTS, default="paper",
+                          help="form of the stiffness index (default: paper)")
+    evaluate.add_argument("--ratio", type=float, default=FORWARD_TO_NORMAL_RATIO,
+                          help="forward over normal force in V_f (default: 0.75)")
+    evaluate.add_argument("--wrench", metavar="FX,FY,FZ,MX,MY,MZ",
+                          help="external wrench on the tool at the frame, N and N*m in base axes: "
+                               "adds the complementary (CCT) stiffness of this load")
+    evaluate.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    evaluate.set_defaults(handler=evaluate_command)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser().parse_args(join_number_lists(argv))
+    return run_command(PROGRAM, lambda: args.handler(args))
+
+
+def load_stiffness_for(robot: RobotModel, path: Path | None) -> tuple[JointStiffness, Path]:
+    """The stiffness file ``path`` (default: the robot's nominal one), in the robot's joint order."""
+    if path is None:
+        path = nominal_stiffness_path(robot.source)
+        if not path.is_file():
+            raise InputError(f"robot {robot.source} ships no nominal stiffness ({path}); "
+                             "give --stiffness FILE")
+    stiffness = read_stiffness(path)
+    order = robot.joint_order(stiffness.joint_names, f"stiffness file {path}")
+    return stiffness.reordered(order), path
+
+
+def evaluate_command(args: argparse.Namespace) -> int:
+    robot = load_robot(args.robot)
+    if robot.n_joints != 6:
+        raise InputError(f"robot {robot.source}: has {robot.n_joints} joints; "
+                         "the Cartesian stiffness needs a 6-joint arm")
+    stiffness, stiffness_path = load_stiffness_for(robot, args.stiffness)
+    unit = "deg" if args.deg else "rad"
+    q = parse_numbers(args.q, robot.n_joints, "--q")
+    q = np.radians(q) if args.deg else q
+    for index, angle in robot.limit_violations(q):
+        scale = np.degrees if args.deg else float
+        raise InputError(f"--q: {robot.joint_names[index]} = {scale(angle):g} {unit} is outside "
+                         f"its limits {scale(robot.lower_limits[index]):g} .. "
+                         f"{scale(robot.upper_limits[index]):g} {unit}")
+    normal = parse_numbers(args.normal, 3, "--normal")
+    if np.linalg.norm(normal) == 0.0:
+        raise InputError("--normal: the surface normal must not be zero")
+    normal = normal / np.linalg.norm(normal)
+    frame = robot.frame(args.frame).name
+    jacobian = robot.jacobian(q, frame)
+    condition = float(np.linalg.cond(jacobian))
+    if not np.isfinite(condition) or condition > SINGULAR_CONDITION:
+        raise InputError(f"--q: the pose is singular at frame {frame} (Jacobian condition number "
+                         f"{condition:.3g}); the Cartesian stiffness is not defined there")
+    hessian = wrench = None
+    if args.wrench is not None:
+        wrench = parse_numbers(args.wrench, 6, "--wrench")
+        hessian = robot.kinematic_hessian(q, frame)
+    result = pose_stiffness(jacobian, stiffness.matrix(), normal, args.kfd, args.vf, args.ratio,
+                            hessian, wrench)
+    if not np.isfinite(result.vf):
+        raise InputError("--wrench: the load makes the joint stiffness indefinite at this pose")
+    semi_axes, directions = ellipsoid_axes(result.k_fd)
+    _, position = robot.frame_pose(q, frame)
+    report = {
+        "robot": robot.name, "robot_file": str(robot.source),
+        "stiffness_file": str(stiffness_path), "frame": frame,
+        "q_rad": q.tolist(), "normal": normal.tolist(), "position_m": position.tolist(),
+        "kfd": args.kfd, "vf_variant": args.vf, "ratio": args.ratio,
+        "wrench": None if wrench is None else wrench.tolist(),
+        "jacobian_condition": condition,
+        "K_fd": result.k_fd.tolist(),
+        "semi_axes": (semi_axes / 1e3).tolist(),
+        "semi_axis_directions": directions.T.tolist(),
+        "lambda_t1": float(result.section.lambda_t1) / 1e3,
+        "lambda_t2": float(result.section.lambda_t2) / 1e3,
+        "lambda_t3": float(result.section.lambda_t3) / 1e3,
+        "direction_t1": result.section.direction_t1.tolist(),
+        "direction_t2": result.section.direction_t2.tolist(),
+        "vf": float(result.vf),
+    }
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(format_report(report, np.degrees(q) if args.deg else q, unit))
+    return 0
+
+
+def format_report(report: dict, q_shown: np.ndarray, unit: str) -> str:
+    """The human-readable table of ``fsw-plan evaluate``."""
+    def vector(values, digits=4):
+        return "[" + ", ".join(f"{v:.{digits}g}" for v in values) + "]"
+
+    k_fd = np.array(report["K_fd"]) / 1e3
+    lines = [
+        f"robot       {report['robot']} ({report['robot_file']}), frame {report['frame']}",
+        f"stiffness   {report['stiffness_file']}",
+        f"pose        q = {vector(q_shown, 6)} {unit}",
+        f"tool point  {vector(report['position_m'], 5)} m, Jacobian condition "
+        f"{report['jacobian_condition']:.3g}",
+        f"normal      {vector(report['normal'])} (base frame)",
+    ]
+    if report["wrench"] is not None:
+        lines.append(f"load        W = {vector(report['wrench'])} N, N*m (CCT stiffness included)")
+    lines.append(f"K_fd ({report['kfd']} reading), N/mm:")
+    lines += ["    " + "  ".join(f"{v:11.1f}" for v in row) for row in k_fd]
+    lines += [
+        "ellipsoid semi-axes, N/mm:  " + "  ".join(f"{v:.1f}" for v in report["semi_axes"]),
+        "tangent-plane section, N/mm:",
+        f"    lambda_t1 = {report['lambda_t1']:.1f}   along {vector(report['direction_t1'], 3)}",
+        f"    lambda_t2 = {report['lambda_t2']:.1f}   along {vector(report['direction_t2'], 3)}",
+        f"    lambda_t3 = {report['lambda_t3']:.1f}   along the normal",
+        f"V_f ({report['vf_variant']}, ratio {report['ratio']:g}) = {report['vf']:.1f} N/mm",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,49 @@
+"""The whole stiffness chain at many poses: Jacobian -> K_fd -> tangent section -> V_f."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fsw_plan.cartesian import complementary_stiffness, force_displacement_stiffness
+from fsw_plan.ellipsoid import TangentSection, tangent_section
+from fsw_plan.stiffness_index import FORWARD_TO_NORMAL_RATIO, stiffness_index
+
+
+@dataclass(frozen=True)
+class PoseStiffness:
+    """Stiffness of the tool point at a batch of poses.
+
+    ``k_fd`` is ``(..., 3, 3)`` in N/m, the section's lambdas are in N/m, ``vf`` is in N/mm.
+    """
+
+    k_fd: np.ndarray
+    section: TangentSection
+    vf: np.ndarray
+
+
+def pose_stiffness(jacobian: np.ndarray, joint_stiffness: np.ndarray, normal: np.ndarray,
+                   reading: str = "block", variant: str = "paper",
+                   ratio: float = FORWARD_TO_NORMAL_RATIO, hessian: np.ndarray | None = None,
+                   wrench: np.ndarray | None = None) -> PoseStiffness:
+    """Evaluate the chain for ``(..., 6, 6)`` Jacobians and ``(..., 3)`` unit surface normals.
+
+    Args:
+        joint_stiffness: ``(n, n)`` K_theta (N*m/rad).
+        reading: K_fd reading, see :data:`fsw_plan.cartesian.KFD_READINGS`.
+        variant: V_f form, see :data:`fsw_plan.stiffness_index.VF_VARIANTS`.
+        hessian, wrench: both or neither; with them the complementary stiffness of the wrench
+            (:func:`fsw_plan.cartesian.complementary_stiffness`) is subtracted from K_theta.
+    """
+    if (hessian is None) != (wrench is None):
+        raise ValueError("give both hessian and wrench for the complementary stiffness, or neither")
+    if wrench is None:
+        joint_compliance = np.linalg.inv(joint_stiffness)
+    else:
+        joint_compliance = np.linalg.inv(joint_stiffness
+                                         - complementary_stiffness(hessian, wrench))
+    k_fd = force_displacement_stiffness(jacobian, joint_compliance, reading)
+    section = tangent_section(k_fd, normal)
+    vf = stiffness_index(section.lambda_t1, section.lambda_t3, variant, ratio)
+    return PoseStiffness(k_fd, section, vf)

@@ -1,0 +1,26 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fsw_ident.robot import load_robot
+
+ROOT = Path(__file__).resolve().parent.parent
+ROBOT_URDF = ROOT / "data" / "robots" / "zk3000_500.urdf"
+ROBOT_MDH = ROOT / "data" / "robots" / "zk3000_500.mdh.toml"
+NOMINAL_STIFFNESS = ROOT / "data" / "robots" / "zk3000_500.stiffness.json"
+NOMINAL_K = np.array([1.14e7, 8.89e6, 8.21e6, 7.44e6, 3.67e6, 2.35e6])
+
+
+@pytest.fixture(scope="session")
+def robot():
+    return load_robot(ROBOT_URDF)
+
+
+def random_poses(robot, count, seed=0, margin=0.05):
+    """Joint angles drawn inside the limits, away from the wrist singularity (q5 = 0)."""
+    rng = np.random.default_rng(seed)
+    low, high = robot.lower_limits + margin, robot.upper_limits - margin
+    q = rng.uniform(low, high, size=(count, robot.n_joints))
+    q[:, 4] = np.where(np.abs(q[:, 4]) < 0.2, 0.2 * np.sign(q[:, 4] + 1e-12), q[:, 4])
+    return q

@@ -1,0 +1,88 @@
+"""The stiffness file: reading, checking, writing atomically, never overwriting."""
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from conftest import NOMINAL_K, NOMINAL_STIFFNESS, ROBOT_MDH, ROBOT_URDF
+from fsw_ident.errors import InputError
+from fsw_ident.stiffness_file import (JointStiffness, nominal_stiffness_path, parse_stiffness,
+                                      read_stiffness, write_stiffness)
+
+NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
+
+
+def test_shipped_nominal_stiffness_is_table_1():
+    stiffness = read_stiffness(NOMINAL_STIFFNESS)
+    assert stiffness.joint_names == tuple(NAMES)
+    np.testing.assert_array_equal(stiffness.k_theta, NOMINAL_K)
+    assert nominal_stiffness_path(ROBOT_URDF) == NOMINAL_STIFFNESS
+    assert nominal_stiffness_path(ROBOT_MDH) == NOMINAL_STIFFNESS
+
+
+@given(st.lists(st.floats(min_value=1e3, max_value=1e9), min_size=6, max_size=6))
+def test_diagonal_round_trip(tmp_path_factory, values):
+    path = tmp_path_factory.mktemp("k") / "k.json"
+    stiffness = JointStiffness(tuple(NAMES), np.array(values), {"note": "x"})
+    write_stiffness(path, stiffness)
+    back = read_stiffness(path)
+    np.testing.assert_array_equal(back.k_theta, values)
+    assert back.metadata == {"note": "x"}
+    np.testing.assert_allclose(back.compliance() @ back.matrix(), np.eye(6), atol=1e-12)
+
+
+def test_full_matrix_and_reordering():
+    k = np.diag(NOMINAL_K)
+    k[0, 1] = k[1, 0] = 1e5
+    stiffness = parse_stiffness({"joint_names": NAMES, "k_theta": k.tolist()}, "f")
+    assert not stiffness.is_diagonal
+    reordered = stiffness.reordered(np.array([1, 0, 2, 3, 4, 5]))
+    assert reordered.joint_names[:2] == ("joint_2", "joint_1")
+    assert reordered.k_theta[0, 0] == NOMINAL_K[1]
+    assert reordered.k_theta[0, 1] == 1e5
+
+
+@pytest.mark.parametrize("document, message", [
+    ({"k_theta": [1.0]}, "missing key 'joint_names'"),
+    ({"joint_names": NAMES}, "missing key 'k_theta'"),
+    ({"joint_names": NAMES, "k_theta": [1.0] * 5}, "6 numbers or a 6x6 matrix for 6 joints, "
+                                                  "got shape 5"),
+    ({"joint_names": NAMES, "k_theta": [1.0, 2, 3, 4, 5, -6]}, "must be positive: joint_6"),
+    ({"joint_names": NAMES, "k_theta": [1.0, 2, 3, 4, 5, "x"]}, "must be 6 numbers"),
+    ({"joint_names": NAMES, "k_theta": [1.0, 2, 3, 4, 5, float("nan")]}, "not finite"),
+    ({"joint_names": NAMES, "k_theta": (np.eye(6) + np.triu(np.ones((6, 6)), 1)).tolist()},
+     "not symmetric"),
+    ({"joint_names": NAMES, "k_theta": np.diag([-1.0, 1, 1, 1, 1, 1]).tolist()},
+     "not positive definite"),
+    ({"joint_names": ["a", "a"], "k_theta": [1.0, 1.0]}, "a listed twice"),
+    ([1, 2], "expected a JSON object"),
+])
+def test_bad_documents(document, message):
+    with pytest.raises(InputError, match=message):
+        parse_stiffness(document, "stiffness file f.json")
+
+
+def test_bad_files_name_the_file(tmp_path):
+    with pytest.raises(InputError, match="missing.json: no such file"):
+        read_stiffness(tmp_path / "missing.json")
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"joint_names": [\n')
+    with pytest.raises(InputError, match="broken.json: not valid JSON \\(line 2"):
+        read_stiffness(broken)
+
+
+def test_write_never_overwrites_and_leaves_no_temporary_file(tmp_path):
+    path = tmp_path / "k.json"
+    first = JointStiffness(tuple(NAMES), NOMINAL_K)
+    write_stiffness(path, first)
+    with pytest.raises(InputError, match="exists already"):
+        write_stiffness(path, JointStiffness(tuple(NAMES), 2 * NOMINAL_K))
+    assert json.loads(path.read_text())["k_theta"] == NOMINAL_K.tolist()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["k.json"]
+    write_stiffness(path, JointStiffness(tuple(NAMES), 2 * NOMINAL_K), overwrite=True)
+    assert read_stiffness(path).k_theta[0] == 2 * NOMINAL_K[0]
+    with pytest.raises(InputError, match="does not exist"):
+        write_stiffness(tmp_path / "no" / "k.json", first)
