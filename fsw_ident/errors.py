@@ -14,3 +14,9 @@ class InputError(UserError):
     """A file, option or value that cannot be used as given (exit code 2)."""
 
     exit_code = 2
+
+
+class UnidentifiableError(UserError):
+    """The data cannot support a value for some joint (exit code 3)."""
+
+    exit_code = 3

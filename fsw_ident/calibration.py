@@ -1,0 +1,134 @@
+"""A calibration run: logs and a robot in, an identified stiffness and its file document out."""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fsw_ident import __version__
+from fsw_ident.effort_check import effort_consistency
+from fsw_ident.errors import InputError
+from fsw_ident.observations import Observations, build_observations, gravity_sag
+from fsw_ident.plateaus import PlateauSettings
+from fsw_ident.recording import Recording, TopicNames, read_recording
+from fsw_ident.robot import RobotModel
+from fsw_ident.stiffness_file import JointStiffness
+from fsw_ident.stiffness_fit import FitResult, FitSettings, fit_stiffness
+
+SETUPS = ("auto", "joint", "tracker")
+
+#: Fits after the first, each with the Jacobians re-taken at the deflected arm.
+RELINEARIZATIONS = 2
+
+
+@dataclass
+class Calibration:
+    """Everything one fit knows: its inputs, observations, result and the effort check."""
+
+    robot: RobotModel
+    recording: Recording
+    observations: Observations
+    result: FitResult
+    effort_check: dict | None
+    prior_path: Path | None
+
+    def stiffness(self) -> JointStiffness:
+        """The stiffness file contents (contract keys plus everything the fit knows)."""
+        r, o = self.result, self.observations
+        metadata = {
+            "model": r.model,
+            "k_theta_std": _json_numbers(r.k_std),
+            "relative_std": _json_numbers(r.relative_std),
+            "interval95": _json_numbers(r.interval95),
+            "identified": r.identified.tolist(),
+            "from_prior": r.from_prior.tolist(),
+            "not_identified": r.reasons,
+            "at_bound": r.at_bound,
+            "units": "N*m/rad",
+            "robot": {"name": self.robot.name, "file": str(self.robot.source),
+                      "sha256": _sha256(self.robot.source)},
+            "setups": list(r.equations),
+            "wrench_frame": o.wrench_frame,
+            "target_frame": o.target_frame,
+            "residual_rms": r.residual_rms,
+            "scatter_ratio": r.scatter_ratio,
+            "equations": r.equations,
+            "degrees_of_freedom": r.degrees_of_freedom,
+            "condition_number": r.condition_number,
+            "plateaus": {"poses": len(o.poses), "plateaus": int(len(o.segmentation.plateau_pose)),
+                         "loaded": o.count, "samples_used": o.samples_used,
+                         "samples_rejected": o.samples_rejected},
+            "effort_check": self.effort_check,
+            "prior": None if self.prior_path is None else str(self.prior_path),
+            "sources": [{"path": str(s.path), "sha256": s.sha256, "bytes": s.size}
+                        for s in self.recording.sources],
+            "dropped_samples": self.recording.dropped,
+            "tool": f"fsw-toolkit {__version__}",
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+        return JointStiffness(r.joint_names, r.k_theta, metadata)
+
+
+def _json_numbers(values: np.ndarray) -> list:
+    """Nested lists of floats with NaN and infinity as null (JSON has neither)."""
+    return [_json_numbers(v) if np.ndim(v) else (float(v) if np.isfinite(v) else None)
+            for v in values]
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNames(),
+              target_frame: str | None = None, setup: str = "auto",
+              fit_settings: FitSettings = FitSettings(),
+              plateau_settings: PlateauSettings = PlateauSettings(),
+              prior: JointStiffness | None = None, prior_path: Path | None = None) -> Calibration:
+    """Read the logs, find the plateaus and fit; with ``prior``, joints the data cannot
+    identify are taken from it (and marked so)."""
+    recording = read_recording(paths, topics)
+    if setup == "joint":
+        if recording.joint_deflection is None:
+            raise InputError(f"--setup joint: no messages on topic {topics.joint_deflection}")
+        recording.tracker = None
+    elif setup == "tracker":
+        if recording.tracker is None:
+            raise InputError(f"--setup tracker: no messages on topic {topics.tracker}")
+        recording.joint_deflection = None
+    observations = build_observations(recording, robot, target_frame, plateau_settings)
+    if observations.count == 0:
+        raise InputError(f"found {len(observations.segmentation.poses)} pose(s) but no loaded "
+                         "plateau: each pose needs an unloaded hold and at least one loaded one")
+    result = fit_stiffness(observations, fit_settings)
+    prior_k, prior_joints = None, frozenset()
+    if result.reasons and prior is not None:
+        missing = [name for name in result.reasons if name not in prior.joint_names]
+        if missing:
+            raise InputError(f"prior {prior_path}: has no value for {', '.join(missing)}")
+        prior_k = prior.reordered(robot.joint_order(prior.joint_names, f"prior {prior_path}"))
+        prior_k, prior_joints = prior_k.k_theta, frozenset(result.reasons)
+        result = fit_stiffness(observations, fit_settings, prior_k, prior_joints)
+    linear = observations
+    for _ in range(RELINEARIZATIONS):
+        observations = linear.linearized_at(robot, *deflected_configuration(linear, result,
+                                                                             robot))
+        result = fit_stiffness(observations, fit_settings, prior_k, prior_joints)
+    return Calibration(robot, recording, observations, result,
+                       effort_consistency(observations.effort, observations.torque), prior_path)
+
+
+def deflected_configuration(observations: Observations, result: FitResult,
+                            robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """Link-side offsets of each loaded plateau: at its reference, and the load's deflection
+    (rad), measured where joint-side deflection is logged, else predicted by the fit."""
+    if observations.reference_deflection is not None:
+        return observations.reference_deflection, observations.joint_deflection.value
+    # a joint the data do not determine gets no predicted deflection: its fitted value is arbitrary
+    supported = result.identified | result.from_prior
+    compliance = result.compliance * np.outer(supported, supported)
+    return (gravity_sag(robot, observations.q, compliance),
+            observations.torque @ compliance.T)

@@ -1,0 +1,203 @@
+"""Synthetic static load tests: what the log contract's topics read when a known joint
+stiffness is loaded by a known protocol (the physics behind the virtual rig and the tests).
+
+Model (rigid links, compliant joints, small deflections):
+
+* the motors hold the commanded angles ``q``; the load's wrench ``W`` (acting on the robot at the
+  wrench frame, fixed in that frame) and gravity ``g(q)`` (Pinocchio's generalized gravity, the
+  torque that holds the arm) turn the links to the equilibrium
+  ``theta = q + C (J(theta)^T W(theta) - g(q))`` with ``C = K_theta^-1`` (solved by fixed-point
+  iteration; gravity is taken at the motor angles, its change with the deflection is left out);
+* ``/joint_deflection`` logs ``dtheta``; ``/tracker/point`` logs the target frame's origin at the
+  link-side angles ``q + dtheta`` by exact forward kinematics; ``/joint_states`` logs ``q`` and the
+  drives' torques ``g(q) - J^T W``; ``/ft_sensor/wrench`` logs ``W`` in the sensor frame, plus a
+  bias, noise and occasional spikes.
+
+A protocol visits poses; at each it holds unloaded, then for each load direction ramps through the
+load increments, holding each, and back to unloaded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from fsw_ident import cdr
+from fsw_ident.mcap_log import TopicData
+from fsw_ident.recording import TopicNames
+from fsw_ident.robot import RobotModel
+
+
+@dataclass(frozen=True)
+class LoadProtocol:
+    """A static identification protocol.
+
+    Attributes:
+        poses: ``(P, n)`` motor-side joint angles, rad.
+        loads: ``(D, 6)`` largest wrench of each load direction, N and N*m in the wrench frame.
+        increments: fractions of each load held in turn, e.g. ``(0.25, 0.5, 0.75, 1.0)``.
+        hold_s, ramp_s, move_s: how long a level is held, a ramp between levels takes, and a move
+            between poses takes, s.
+        rates_hz: sample rate of each stream: joint_states, wrench, joint_deflection, tracker
+            (0 leaves a stream out).
+    """
+
+    poses: np.ndarray
+    loads: np.ndarray
+    increments: tuple[float, ...] = (0.25, 0.5, 0.75, 1.0)
+    hold_s: float = 2.0
+    ramp_s: float = 1.0
+    move_s: float = 4.0
+    rates_hz: dict[str, float] = field(default_factory=lambda: {
+        "joint_states": 500.0, "wrench": 1000.0, "joint_deflection": 500.0, "tracker": 100.0})
+
+    def breakpoints(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Piecewise-linear schedule: times (K,) s, joint angles (K, n), load wrench (K, 6)."""
+        times, poses, loads = [0.0], [self.poses[0]], [np.zeros(6)]
+
+        def go(duration, pose, load):
+            times.append(times[-1] + duration)
+            poses.append(pose)
+            loads.append(load)
+
+        for index, pose in enumerate(self.poses):
+            if index:
+                go(self.move_s, pose, np.zeros(6))
+            go(self.hold_s, pose, np.zeros(6))
+            for load in self.loads:
+                for fraction in self.increments:
+                    go(self.ramp_s, pose, fraction * load)
+                    go(self.hold_s, pose, fraction * load)
+                go(self.ramp_s, pose, np.zeros(6))
+                go(self.hold_s, pose, np.zeros(6))
+        return np.array(times), np.array(poses), np.array(loads)
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.breakpoints()[0][-1])
+
+
+@dataclass(frozen=True)
+class MeasurementNoise:
+    """Noise of the simulated measurements (standard deviations) and sensor faults."""
+
+    force_n: float = 0.5
+    torque_nm: float = 0.02
+    wrench_bias: tuple[float, ...] = (12.0, -7.0, 20.0, 0.4, -0.3, 0.1)
+    spike_probability: float = 1e-3     # per wrench sample: a loose cable
+    spike_n: float = 800.0
+    joint_angle_rad: float = 2e-6       # motor encoders
+    deflection_rad: float = 2e-6        # secondary (link-side) encoders
+    tracker_m: float = 15e-6
+    effort_nm: float = 20.0
+
+
+def _interpolate(times, values, at):
+    return np.stack([np.interp(at, times, values[:, k]) for k in range(values.shape[1])], axis=1)
+
+
+def _sample_times(duration, rate, rng):
+    period = 1.0 / rate
+    times = np.arange(0.0, duration, period)
+    return times + rng.uniform(0, 0.05 * period, size=times.size)   # a little jitter
+
+
+def _gravity(robot: RobotModel, q: np.ndarray) -> np.ndarray:
+    model, data = robot.pin_model, robot.pin_model.createData()
+    unique, inverse = np.unique(q, axis=0, return_inverse=True)
+    torques = np.array([pin.computeGeneralizedGravity(model, data, row) for row in unique])
+    return torques[inverse.reshape(-1)]
+
+
+def link_deflection(robot: RobotModel, q: np.ndarray, load: np.ndarray, compliance: np.ndarray,
+                    wrench_frame: str, gravity: np.ndarray | None = None,
+                    iterations: int = 4) -> np.ndarray:
+    """``(N, n)`` link minus motor angles at the equilibrium under the load wrench (N, 6, in the
+    wrench frame) and gravity ``g(q)`` (N, n; left out when None)."""
+    deflection = np.zeros_like(q)
+    for _ in range(iterations):
+        torque = load_torque(robot, q + deflection, load, wrench_frame)
+        if gravity is not None:
+            torque = torque - gravity
+        deflection = torque @ compliance.T
+    return deflection
+
+
+def load_torque(robot: RobotModel, theta: np.ndarray, load: np.ndarray,
+                wrench_frame: str) -> np.ndarray:
+    """``(N, n)`` joint torques ``J^T W`` of wrenches (N, 6) fixed in the wrench frame."""
+    rotation, _ = robot.frame_pose(theta, wrench_frame)
+    world = np.concatenate([np.einsum("nij,nj->ni", rotation, load[:, :3]),
+                            np.einsum("nij,nj->ni", rotation, load[:, 3:])], axis=1)
+    return np.einsum("nji,nj->ni", robot.jacobian(theta, wrench_frame), world)
+
+
+def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.ndarray,
+                         rng: np.random.Generator, wrench_frame: str = "ft_sensor",
+                         target_frame: str = "tcp", tracker_frame: str = "base_link",
+                         noise: MeasurementNoise = MeasurementNoise(),
+                         topics: TopicNames = TopicNames(), start_s: float = 1.7e9,
+                         batch: int = 200_000) -> list[TopicData]:
+    """The log contract's topics of ``protocol`` run on a robot of joint stiffness ``k_theta``
+    (``(n,)`` or ``(n, n)``, N*m/rad), ready for :func:`fsw_ident.mcap_log.write_log`."""
+    k_matrix = np.diag(k_theta) if np.ndim(k_theta) == 1 else np.asarray(k_theta)
+    compliance = np.linalg.inv(k_matrix)
+    times, poses, loads = protocol.breakpoints()
+    n = robot.n_joints
+    out = []
+
+    def stamps(t):
+        return np.round((start_s + t) * 1e9).astype(np.int64)
+
+    def streamed(rate_key):
+        rate = protocol.rates_hz.get(rate_key, 0.0)
+        return _sample_times(times[-1], rate, rng) if rate > 0 else None
+
+    def deflections(t):
+        parts = []
+        for begin in range(0, len(t), batch):
+            tt = t[begin:begin + batch]
+            q = _interpolate(times, poses, tt)
+            parts.append(link_deflection(robot, q, _interpolate(times, loads, tt), compliance,
+                                         wrench_frame, _gravity(robot, q)))
+        return np.concatenate(parts) if parts else np.zeros((0, n))
+
+    t = streamed("joint_states")
+    q = _interpolate(times, poses, t)
+    load = _interpolate(times, loads, t)
+    effort = _gravity(robot, q) - load_torque(robot, q, load, wrench_frame)
+    out.append(TopicData(topics.joint_states, cdr.JOINT_STATE, stamps(t), "", {
+        "position": q + rng.normal(scale=noise.joint_angle_rad, size=q.shape),
+        "velocity": np.zeros((len(t), 0)),
+        "effort": effort + rng.normal(scale=noise.effort_nm, size=q.shape)}, robot.joint_names))
+
+    t = streamed("wrench")
+    wrench = _interpolate(times, loads, t) + np.asarray(noise.wrench_bias)
+    wrench[:, :3] += rng.normal(scale=noise.force_n, size=(len(t), 3))
+    wrench[:, 3:] += rng.normal(scale=noise.torque_nm, size=(len(t), 3))
+    spikes = rng.random(len(t)) < noise.spike_probability
+    wrench[spikes, :3] += rng.normal(scale=noise.spike_n, size=(int(spikes.sum()), 3))
+    out.append(TopicData(topics.wrench, cdr.WRENCH_STAMPED, stamps(t), wrench_frame,
+                         {"wrench": wrench}))
+
+    t = streamed("joint_deflection")
+    if t is not None:
+        measured = deflections(t) + rng.normal(scale=noise.deflection_rad, size=(len(t), n))
+        out.append(TopicData(topics.joint_deflection, cdr.JOINT_STATE, stamps(t), "", {
+            "position": measured, "velocity": np.zeros((len(t), 0)),
+            "effort": np.zeros((len(t), 0))}, robot.joint_names))
+
+    t = streamed("tracker")
+    if t is not None:
+        link = _interpolate(times, poses, t) + deflections(t)
+        _, point = robot.frame_pose(link, target_frame)
+        tracker = robot.frame(tracker_frame)
+        if tracker.parent != -1:
+            raise ValueError(f"the tracker frame {tracker_frame} must be fixed to the robot base")
+        point = (point - tracker.translation) @ tracker.rotation
+        point = point + rng.normal(scale=noise.tracker_m, size=point.shape)
+        out.append(TopicData(topics.tracker, cdr.POINT_STAMPED, stamps(t), tracker_frame,
+                             {"point": point}))
+    return out

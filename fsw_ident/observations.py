@@ -1,0 +1,185 @@
+"""What a static load test observed: the loaded plateaus, each relative to its pose's reference.
+
+For a loaded plateau ``k`` at pose ``q_k``:
+
+* ``torque``: ``tau_k = J_s(q_k)^T dW_k`` (N*m), ``dW_k`` the wrench change in world axes at the
+  wrench frame's origin ``s`` (the sensor logs it in its own axes; we rotate it);
+* ``joint_deflection``: the change of link minus motor angle (rad), if logged;
+* ``point``: the change of the tracker target's position in world axes (m), if logged;
+* ``effort``: the change of the logged drive torques (N*m), if logged.
+
+The model the fit identifies: ``joint_deflection = C tau``, ``point = J_t[:3] C tau``.
+
+Where the Jacobians are taken matters at the level of the deflections themselves (about 1e-3 of
+the result for a heavy arm): the load acts on the deflected arm, and the target moves along the
+chord between the unloaded and the loaded configuration. :meth:`Observations.linearized_at`
+takes the wrench Jacobian at the loaded link-side angles and the target Jacobian half-way (the
+error is then of second order in the deflection); :mod:`fsw_ident.calibration` iterates it with
+the fitted compliance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+
+from fsw_ident.errors import InputError
+from fsw_ident.plateaus import PlateauSettings, RobustMean, Segmentation, robust_means, segment
+from fsw_ident.recording import Recording
+from fsw_ident.robot import RobotModel
+
+
+@dataclass
+class Delta:
+    """Changes of a measured quantity from the reference plateau: ``value``, ``se`` (K, d)."""
+
+    value: np.ndarray
+    se: np.ndarray
+
+
+@dataclass
+class Observations:
+    """The loaded plateaus of a recording (K of them), in the robot's joint order."""
+
+    joint_names: tuple[str, ...]
+    wrench_frame: str
+    target_frame: str | None
+    pose: np.ndarray              # (K,) index into poses
+    poses: np.ndarray             # (P, n) motor-side angles of each pose, rad
+    wrench: np.ndarray            # (K, 6) wrench change in the wrench frame
+    torque: np.ndarray            # (K, n)
+    torque_noise: np.ndarray      # (K, n) std of the torque from the wrench's standard errors
+    target_jacobian: np.ndarray | None   # (K, 3, n) world-aligned, m/rad
+    joint_deflection: Delta | None
+    reference_deflection: np.ndarray | None   # (K, n) absolute deflection at the reference, rad
+    point: Delta | None
+    effort: np.ndarray | None     # (K, n)
+    segmentation: Segmentation
+    samples_used: int
+    samples_rejected: int
+
+    @property
+    def count(self) -> int:
+        return len(self.pose)
+
+    @property
+    def q(self) -> np.ndarray:
+        """``(K, n)`` motor-side joint angles of each loaded plateau, rad."""
+        return self.poses[self.pose]
+
+    def linearized_at(self, robot: RobotModel, reference_offset: np.ndarray,
+                      load_deflection: np.ndarray) -> "Observations":
+        """The observations with Jacobians at the link-side angles: the wrench's at
+        ``q + reference_offset + load_deflection``, the target's half-way (all (K, n), rad)."""
+        reference = self.q + reference_offset
+        torque, target = _linearize(robot, reference + load_deflection,
+                                    reference + 0.5 * load_deflection, self.wrench,
+                                    self.wrench_frame, self.target_frame)
+        return replace(self, torque=torque, target_jacobian=target)
+
+
+def _linearize(robot, loaded, midway, wrench, wrench_frame, target_frame):
+    rotation, _ = robot.frame_pose(loaded, wrench_frame)
+    torque = np.einsum("kji,kj->ki", robot.jacobian(loaded, wrench_frame),
+                       world_wrench(rotation, wrench))
+    target = None if target_frame is None else robot.jacobian(midway, target_frame)[:, :3, :]
+    return torque, target
+
+
+def gravity_sag(robot: RobotModel, q: np.ndarray, compliance: np.ndarray) -> np.ndarray:
+    """``(K, n)`` link minus motor angles that gravity alone causes, ``-C g(q)`` (rad)."""
+    model = robot.pin_model
+    data = model.createData()
+    unique, inverse = np.unique(q, axis=0, return_inverse=True)
+    torque = np.array([pin.computeGeneralizedGravity(model, data, row) for row in unique])
+    return -(torque @ compliance.T)[inverse.reshape(-1)]
+
+
+def _delta(means: RobustMean, loaded: np.ndarray, reference: np.ndarray) -> Delta:
+    value = means.mean[loaded] - means.mean[reference]
+    se = np.sqrt(means.se[loaded] ** 2 + means.se[reference] ** 2)
+    return Delta(value, se)
+
+
+def world_wrench(rotation: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+    """``(K, 6)`` wrenches given in frames of world rotation ``(K, 3, 3)``, in world axes."""
+    return np.concatenate([np.einsum("kij,kj->ki", rotation, wrench[:, :3]),
+                           np.einsum("kij,kj->ki", rotation, wrench[:, 3:])], axis=1)
+
+
+def build_observations(recording: Recording, robot: RobotModel, target_frame: str | None = None,
+                       settings: PlateauSettings = PlateauSettings()) -> Observations:
+    """Segment a recording and turn its loaded plateaus into observations for the fit."""
+    states = recording.joint_states
+    order = robot.joint_order(states.names, f"topic {states.topic}")
+    wrench_frame = recording.wrench.frame_id
+    if wrench_frame not in robot.frames:
+        raise InputError(f"topic {recording.wrench.topic}: header.frame_id '{wrench_frame}' is "
+                         f"not a frame of robot {robot.name}")
+    q = states.position[:, order]
+    segmentation = segment(states.stamp, q, recording.wrench.stamp, recording.wrench.values,
+                           settings)
+    spans = segmentation.plateau_span
+    reference_of = np.full(len(spans), -1)
+    for index in range(len(spans)):
+        pose = segmentation.plateau_pose[index]
+        reference_of[index] = np.flatnonzero(
+            (segmentation.plateau_pose == pose) & segmentation.is_reference)[0]
+    loaded = np.flatnonzero(~segmentation.is_reference)
+    reference = reference_of[loaded]
+    poses = np.array([pose.q for pose in segmentation.poses]).reshape(-1, robot.n_joints)
+    pose_of = segmentation.plateau_pose[loaded]
+    q_loaded = poses[pose_of]
+    wrench = segmentation.wrench.mean[loaded] - segmentation.wrench.mean[reference]
+    used = int(segmentation.wrench.used.sum())
+    rejected = int(segmentation.wrench.rejected.sum())
+
+    joint_deflection = reference_deflection = None
+    if recording.joint_deflection is not None:
+        series = recording.joint_deflection
+        columns = robot.joint_order(series.names, f"topic {series.topic}")
+        means = robust_means(series.stamp, series.position[:, columns], spans,
+                             settings.spike_sigma)
+        joint_deflection = _delta(means, loaded, reference)
+        reference_deflection = means.mean[reference]
+        used += int(means.used.sum())
+        rejected += int(means.rejected.sum())
+
+    point = None
+    if recording.tracker is not None:
+        tracker = recording.tracker
+        if tracker.frame_id not in robot.frames:
+            raise InputError(f"topic {tracker.topic}: header.frame_id '{tracker.frame_id}' is "
+                             f"not a frame of robot {robot.name}")
+        fixed = robot.frames[tracker.frame_id]
+        if fixed.parent != -1:
+            raise InputError(f"topic {tracker.topic}: the tracker frame '{tracker.frame_id}' "
+                             "moves with the robot; a tracker is fixed in the cell")
+        target_frame = target_frame or wrench_frame
+        robot.frame(target_frame)
+        means = robust_means(tracker.stamp, tracker.values @ fixed.rotation.T, spans,
+                             settings.spike_sigma)
+        point = _delta(means, loaded, reference)
+        used += int(means.used.sum())
+        rejected += int(means.rejected.sum())
+
+    effort = None
+    if states.effort is not None:
+        means = robust_means(states.stamp, states.effort[:, order], spans, settings.spike_sigma)
+        effort = means.mean[loaded] - means.mean[reference]
+    target_frame = target_frame if point is not None else None
+    torque, target_jacobian = _linearize(robot, q_loaded, q_loaded, wrench, wrench_frame,
+                                         target_frame)
+    wrench_se = np.sqrt(segmentation.wrench.se[loaded] ** 2 + segmentation.wrench.se[reference] ** 2)
+    rotation, _ = robot.frame_pose(q_loaded, wrench_frame)
+    mapping = np.zeros((len(loaded), 6, 6))
+    mapping[:, :3, :3] = mapping[:, 3:, 3:] = rotation
+    to_torque = np.einsum("kji,kjr->kir", robot.jacobian(q_loaded, wrench_frame), mapping)
+    torque_noise = np.sqrt(np.einsum("kir,kr->ki", to_torque ** 2, wrench_se ** 2))
+    return Observations(robot.joint_names, wrench_frame, target_frame, pose_of, poses, wrench,
+                        torque, torque_noise, target_jacobian, joint_deflection, reference_deflection, point,
+                        effort, segmentation, used, rejected)

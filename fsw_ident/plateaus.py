@@ -1,0 +1,181 @@
+"""Poses and load plateaus of a static load test, found in the data, and robust plateau means.
+
+* A **pose** is a stretch where every motor-side joint angle stays within ``pose_tolerance_rad``
+  over a sliding window of ``still_window_s``, for at least ``min_pose_s``.
+* A **plateau** is a stretch of a pose where the wrench is steady: after a short median filter
+  (which spikes from a loose cable do not pass), its range over a sliding window of
+  ``steady_window_s`` stays within ``steady_sigma`` noise standard deviations (or 0.2 % of its
+  level) on every axis, for at least ``min_hold_s``; ``trim_s`` is cut from both ends.
+* The first plateau of each pose is its **reference**: protocols start each pose unloaded, so the
+  sensor bias and the gravity sag cancel in the differences to it.
+* Plateau means reject samples farther than ``spike_sigma`` robust standard deviations from the
+  median on any axis, and report how many they kept and rejected.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.ndimage import maximum_filter1d, median_filter, minimum_filter1d
+
+
+@dataclass(frozen=True)
+class PlateauSettings:
+    """Thresholds of the pose and plateau detection (s, rad, noise standard deviations)."""
+
+    pose_tolerance_rad: float = 2e-4
+    still_window_s: float = 0.5
+    min_pose_s: float = 3.0
+    steady_window_s: float = 0.3
+    steady_sigma: float = 8.0
+    steady_relative: float = 2e-3
+    min_hold_s: float = 1.0
+    trim_s: float = 0.1
+    spike_sigma: float = 6.0
+
+
+@dataclass
+class RobustMean:
+    """Robust means of samples in time windows: ``mean``, ``se`` (standard error) (K, d)."""
+
+    mean: np.ndarray
+    se: np.ndarray
+    used: np.ndarray       # (K,) samples kept
+    rejected: np.ndarray   # (K,) samples rejected as outliers
+
+
+@dataclass
+class Pose:
+    """A pose of the test: time span (s), median motor-side angles (rad), its plateaus."""
+
+    start: float
+    end: float
+    q: np.ndarray
+    plateaus: list[tuple[float, float]] = field(default_factory=list)
+
+
+@dataclass
+class Segmentation:
+    """Poses with plateaus, the wrench noise estimate, and the wrench plateau means.
+
+    ``plateau_pose`` (K,) tells the pose of each plateau, in time order; ``is_reference`` (K,)
+    marks the first plateau of each pose; ``wrench`` holds the robust means of the wrench.
+    """
+
+    poses: list[Pose]
+    wrench_noise: np.ndarray
+    plateau_pose: np.ndarray
+    plateau_span: np.ndarray        # (K, 2) start and end, s
+    is_reference: np.ndarray
+    wrench: RobustMean
+
+
+def _window(stamp: np.ndarray, seconds: float) -> int:
+    period = np.median(np.diff(stamp)) if len(stamp) > 1 else 1.0
+    return max(3, int(round(seconds / period)) | 1)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``(first, last + 1)`` index pairs of the runs of True in ``mask``."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+
+
+def _rolling_range(values: np.ndarray, window: int) -> np.ndarray:
+    return (maximum_filter1d(values, window, axis=0, mode="nearest")
+            - minimum_filter1d(values, window, axis=0, mode="nearest"))
+
+
+def find_poses(stamp: np.ndarray, q: np.ndarray, settings: PlateauSettings) -> list[Pose]:
+    """Stretches where the joints stand still (see the module docstring)."""
+    if len(stamp) < 3:
+        return []
+    window = _window(stamp, settings.still_window_s)
+    still = np.all(_rolling_range(q, window) < settings.pose_tolerance_rad, axis=1)
+    poses: list[Pose] = []
+    for first, last in _runs(still):
+        if stamp[last - 1] - stamp[first] < settings.min_pose_s:
+            continue
+        angles = np.median(q[first:last], axis=0)
+        if poses and np.all(np.abs(angles - poses[-1].q) < settings.pose_tolerance_rad):
+            poses[-1].end = float(stamp[last - 1])
+            continue
+        poses.append(Pose(float(stamp[first]), float(stamp[last - 1]), angles))
+    return poses
+
+
+def noise_level(values: np.ndarray) -> np.ndarray:
+    """Robust per-column noise standard deviation from the sample-to-sample differences."""
+    if len(values) < 3:
+        return np.full(values.shape[1], np.inf)
+    differences = np.diff(values, axis=0)
+    deviation = np.median(np.abs(differences - np.median(differences, axis=0)), axis=0)
+    return 1.4826 * deviation / np.sqrt(2.0)
+
+
+def find_plateaus(stamp: np.ndarray, wrench: np.ndarray, start: float, end: float,
+                  noise: np.ndarray, settings: PlateauSettings) -> list[tuple[float, float]]:
+    """Steady stretches ``(start, end)`` (s) of the wrench between two times."""
+    first, last = np.searchsorted(stamp, [start, end], side="left")
+    if last - first < 5:
+        return []
+    t, w = stamp[first:last], wrench[first:last]
+    smooth = median_filter(w, size=(7, 1), mode="nearest")
+    tolerance = np.maximum(settings.steady_sigma * noise,
+                           settings.steady_relative * np.abs(smooth))
+    steady = np.all(_rolling_range(smooth, _window(t, settings.steady_window_s)) <= tolerance,
+                    axis=1)
+    spans = []
+    for a, b in _runs(steady):
+        begin, finish = t[a] + settings.trim_s, t[b - 1] - settings.trim_s
+        if finish - begin >= settings.min_hold_s - 2 * settings.trim_s:
+            spans.append((float(begin), float(finish)))
+    return spans
+
+
+def robust_means(stamp: np.ndarray, values: np.ndarray, spans: np.ndarray,
+                 spike_sigma: float, floor: np.ndarray | None = None) -> RobustMean:
+    """Robust mean and standard error of ``values`` in each time span ``(start, end)``.
+
+    Samples farther than ``spike_sigma`` robust standard deviations (at least ``floor``) from the
+    span's median on any column are rejected.
+    """
+    k, d = len(spans), values.shape[1]
+    mean, se = np.full((k, d), np.nan), np.full((k, d), np.nan)
+    used, rejected = np.zeros(k, dtype=int), np.zeros(k, dtype=int)
+    bounds = np.searchsorted(stamp, spans.reshape(-1)).reshape(-1, 2)
+    for index, (a, b) in enumerate(bounds):
+        block = values[a:b + (b < len(stamp) and stamp[b] <= spans[index, 1])]
+        if len(block) == 0:
+            continue
+        median = np.median(block, axis=0)
+        spread = 1.4826 * np.median(np.abs(block - median), axis=0)
+        if floor is not None:
+            spread = np.maximum(spread, floor)
+        keep = np.all(np.abs(block - median) <= spike_sigma * np.maximum(spread, 1e-300), axis=1)
+        kept = block[keep]
+        used[index], rejected[index] = len(kept), len(block) - len(kept)
+        mean[index] = kept.mean(axis=0)
+        se[index] = (kept.std(axis=0, ddof=1) / np.sqrt(len(kept)) if len(kept) > 1
+                     else spread)
+    return RobustMean(mean, se, used, rejected)
+
+
+def segment(joint_stamp: np.ndarray, q: np.ndarray, wrench_stamp: np.ndarray,
+            wrench: np.ndarray, settings: PlateauSettings = PlateauSettings()) -> Segmentation:
+    """Find the poses and plateaus of a recording and average the wrench on each plateau."""
+    noise = noise_level(wrench)
+    poses = find_poses(joint_stamp, q, settings)
+    pose_index, spans, reference = [], [], []
+    for index, pose in enumerate(poses):
+        pose.plateaus = find_plateaus(wrench_stamp, wrench, pose.start, pose.end, noise,
+                                      settings)
+        for number, span in enumerate(pose.plateaus):
+            pose_index.append(index)
+            spans.append(span)
+            reference.append(number == 0)
+    spans_array = np.array(spans, dtype=float).reshape(-1, 2)
+    means = robust_means(wrench_stamp, wrench, spans_array, settings.spike_sigma, floor=noise)
+    return Segmentation(poses, noise, np.array(pose_index, dtype=int), spans_array,
+                        np.array(reference, dtype=bool), means)
