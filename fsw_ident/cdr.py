@@ -169,6 +169,8 @@ def encode_messages(message_type: str, stamp_ns: np.ndarray, frame_id: str,
     layout = parse_layout(message_type, template)
     rows = np.tile(np.frombuffer(template, dtype=np.uint8), (len(stamp_ns), 1))
     seconds, nanoseconds = np.divmod(stamp_ns, 1_000_000_000)
+    if seconds.size and (seconds.min() < -2 ** 31 or seconds.max() >= 2 ** 31):
+        raise ValueError("stamps must fit header.stamp.sec, an int32 (years 1901 to 2038)")
     rows[:, 4:8] = seconds.astype("<i4").view(np.uint8).reshape(-1, 4)
     rows[:, 8:12] = nanoseconds.astype("<u4").view(np.uint8).reshape(-1, 4)
     for name, (start, count) in layout.slots.items():

@@ -14,7 +14,6 @@ that standard tools (Foxglove, ``ros2 bag``, ``mcap-ros2-support``) read our fil
 
 from __future__ import annotations
 
-import mmap
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -102,22 +101,20 @@ def read_log(path: str | Path, wanted: dict[str, str]) -> LogFile:
     """
     path = Path(path)
     try:
-        with open(path, "rb") as stream:
-            size = stream.seek(0, 2)
-            if size < len(MAGIC):
-                raise InputError(f"{path}: not an MCAP file (only {size} bytes)")
-            with mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
-                return _Reader(path, mapped, wanted).read()
+        data = path.read_bytes()
     except FileNotFoundError:
         raise InputError(f"{path}: no such file") from None
     except IsADirectoryError:
         raise InputError(f"{path}: is a folder, not an MCAP file") from None
     except PermissionError:
         raise InputError(f"{path}: cannot be read (permission denied)") from None
+    if len(data) < len(MAGIC):
+        raise InputError(f"{path}: not an MCAP file (only {len(data)} bytes)")
+    return _Reader(path, data, wanted).read()
 
 
 class _Reader:
-    def __init__(self, path: Path, buffer: mmap.mmap, wanted: dict[str, str]):
+    def __init__(self, path: Path, buffer: bytes, wanted: dict[str, str]):
         self.path, self.buffer, self.wanted = path, buffer, wanted
         self.bytes = np.frombuffer(buffer, dtype=np.uint8)
         self.schemas: dict[int, str] = {}
@@ -368,10 +365,14 @@ class LogWriter:
             self._writer.add_metadata("fsw_toolkit", metadata)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
+        self._types: dict[str, str] = {}
         self._sequence: dict[int, int] = {}
 
     def channel(self, topic: str, message_type: str) -> int:
         """The channel id of ``topic``, registering it (and its schema) on first use."""
+        if topic in self._types and self._types[topic] != message_type:
+            raise ValueError(f"topic {topic} is {self._types[topic]}, not {message_type}")
+        self._types[topic] = message_type
         if topic not in self._channels:
             if message_type not in self._schemas:
                 self._schemas[message_type] = self._writer.register_schema(

@@ -43,7 +43,8 @@ class Delta:
 
 @dataclass
 class Observations:
-    """The loaded plateaus of a recording (K of them), in the robot's joint order."""
+    """The plateaus of a recording other than the references (K of them), each compared with
+    its pose's reference, in the robot's joint order."""
 
     joint_names: tuple[str, ...]
     wrench_frame: str
@@ -65,6 +66,14 @@ class Observations:
     @property
     def count(self) -> int:
         return len(self.pose)
+
+    @property
+    def loaded(self) -> int:
+        """How many of the plateaus carry a load (a torque well above the wrench noise); the
+        others are unloaded holds between load directions."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            significant = np.abs(self.torque) > 10.0 * self.torque_noise
+        return int(np.count_nonzero(np.any(significant, axis=1)))
 
     @property
     def q(self) -> np.ndarray:

@@ -106,12 +106,12 @@ def find_poses(stamp: np.ndarray, q: np.ndarray, settings: PlateauSettings) -> l
 
 
 def noise_level(values: np.ndarray) -> np.ndarray:
-    """Robust per-column noise standard deviation from the sample-to-sample differences."""
-    if len(values) < 3:
+    """Robust per-column noise standard deviation of white noise on a piecewise-linear signal,
+    from the second differences (steps and spikes are rare, ramps cancel)."""
+    if len(values) < 4:
         return np.full(values.shape[1], np.inf)
-    differences = np.diff(values, axis=0)
-    deviation = np.median(np.abs(differences - np.median(differences, axis=0)), axis=0)
-    return 1.4826 * deviation / np.sqrt(2.0)
+    second = values[2:] - 2 * values[1:-1] + values[:-2]
+    return 1.4826 * np.median(np.abs(second), axis=0) / np.sqrt(6.0)
 
 
 def find_plateaus(stamp: np.ndarray, wrench: np.ndarray, start: float, end: float,
@@ -124,13 +124,16 @@ def find_plateaus(stamp: np.ndarray, wrench: np.ndarray, start: float, end: floa
     smooth = median_filter(w, size=(7, 1), mode="nearest")
     tolerance = np.maximum(settings.steady_sigma * noise,
                            settings.steady_relative * np.abs(smooth))
-    steady = np.all(_rolling_range(smooth, _window(t, settings.steady_window_s)) <= tolerance,
-                    axis=1)
+    window = _window(t, settings.steady_window_s)
+    steady = np.all(_rolling_range(smooth, window) <= tolerance, axis=1)
+    # a sample is steady when the whole window centred on it is: the hold reaches half a
+    # window beyond the first and last steady sample
+    half = 0.5 * (window - 1) * (np.median(np.diff(t)) if len(t) > 1 else 0.0)
     spans = []
     for a, b in _runs(steady):
-        begin, finish = t[a] + settings.trim_s, t[b - 1] - settings.trim_s
-        if finish - begin >= settings.min_hold_s - 2 * settings.trim_s:
-            spans.append((float(begin), float(finish)))
+        begin, finish = max(t[a] - half, start), min(t[b - 1] + half, end)
+        if finish - begin >= settings.min_hold_s:
+            spans.append((float(begin + settings.trim_s), float(finish - settings.trim_s)))
     return spans
 
 

@@ -18,7 +18,7 @@ def fit_table(calibration: Calibration, nominal: dict[str, float] | None = None)
     setups = ", ".join(name if name != "tracker" else f"tracker at {o.target_frame}"
                        for name in r.equations)
     lines = [f"{len(calibration.recording.sources)} log file(s): {len(o.poses)} poses, "
-             f"{len(o.segmentation.plateau_pose)} plateaus ({o.count} loaded), "
+             f"{len(o.segmentation.plateau_pose)} plateaus ({o.loaded} loaded), "
              f"{o.samples_used} samples used, {o.samples_rejected} rejected as outliers",
              f"model {r.model}, set-ups: {setups}, wrench in {o.wrench_frame}",
              "",

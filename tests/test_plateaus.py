@@ -1,0 +1,82 @@
+"""Pose and plateau detection and robust plateau means on hand-made signals."""
+
+import numpy as np
+import pytest
+
+from fsw_ident.plateaus import PlateauSettings, find_poses, noise_level, robust_means, segment
+
+
+def _staircase(rng, levels, hold=2.0, ramp=0.5, rate=1000.0, noise=0.5):
+    """A wrench whose Fz steps through ``levels`` with ramps; returns stamp, wrench, truth."""
+    times, values = [0.0], [levels[0]]
+    for level in levels[1:]:
+        times += [times[-1] + hold, times[-1] + hold + ramp]
+        values += [values[-1], level]
+    times.append(times[-1] + hold)
+    values.append(values[-1])
+    stamp = np.arange(0, times[-1], 1 / rate)
+    wrench = np.zeros((len(stamp), 6))
+    wrench[:, 2] = np.interp(stamp, times, values)
+    wrench += rng.normal(scale=noise, size=wrench.shape)
+    return stamp, wrench
+
+
+def test_plateaus_of_a_staircase_with_spikes_are_found_and_averaged_robustly():
+    rng = np.random.default_rng(0)
+    levels = [0.0, 500.0, 1000.0, 1500.0, 0.0]
+    stamp, wrench = _staircase(rng, levels)
+    spikes = rng.choice(len(stamp), 40, replace=False)
+    wrench[spikes, 2] += 900.0           # a loose cable
+    q = np.zeros((len(stamp), 6))
+    segmentation = segment(stamp, q, stamp, wrench)
+    assert len(segmentation.poses) == 1
+    assert segmentation.is_reference.tolist() == [True] + [False] * 4
+    means = segmentation.wrench
+    np.testing.assert_allclose(means.mean[:, 2], levels, atol=5 * means.se[:, 2].max())
+    spans = segmentation.plateau_span
+    in_spans = [np.any((stamp[k] >= spans[:, 0]) & (stamp[k] <= spans[:, 1])) for k in spikes]
+    assert means.rejected.sum() >= sum(in_spans) > 20
+    # a plain mean over the same spans would be pulled by the spikes
+    span = segmentation.plateau_span[1]
+    inside = (stamp >= span[0]) & (stamp <= span[1])
+    if np.any(np.isin(np.flatnonzero(inside), spikes)):
+        assert abs(wrench[inside, 2].mean() - 500.0) > abs(means.mean[1, 2] - 500.0)
+    np.testing.assert_allclose(segmentation.wrench_noise, 0.5, rtol=0.1)
+
+
+def test_poses_are_split_by_motion_and_short_stops_are_ignored():
+    stamp = np.arange(0, 30, 0.002)
+    q = np.zeros((len(stamp), 6))
+    q[:, 1] = np.interp(stamp, [0, 8, 10, 11, 11.5, 20, 22, 30], [0, 0, 0.5, 0.5, 0.6, 0.6, 1.0, 1.0])
+    q += np.random.default_rng(1).normal(scale=2e-6, size=q.shape)
+    poses = find_poses(stamp, q, PlateauSettings())
+    assert [round(p.q[1], 3) for p in poses] == [0.0, 0.6, 1.0]
+    assert poses[0].start == pytest.approx(0, abs=0.3) and poses[0].end == pytest.approx(8, abs=0.3)
+
+
+def test_a_short_hold_is_not_a_plateau():
+    rng = np.random.default_rng(2)
+    stamp, wrench = _staircase(rng, [0.0, 800.0], hold=0.7)
+    segmentation = segment(stamp, np.zeros((len(stamp), 6)), stamp, wrench)
+    assert len(segmentation.plateau_pose) == 0
+    longer = segment(stamp, np.zeros((len(stamp), 6)), stamp, wrench,
+                     PlateauSettings(min_hold_s=0.4, still_window_s=0.2, min_pose_s=1.0))
+    assert len(longer.plateau_pose) == 2
+
+
+def test_robust_means_report_standard_errors_and_rejections():
+    rng = np.random.default_rng(3)
+    stamp = np.arange(0, 10, 0.01)
+    values = rng.normal(scale=2.0, size=(len(stamp), 2)) + [10.0, -5.0]
+    values[100] = [1e6, 0.0]
+    means = robust_means(stamp, values, np.array([[0.0, 4.995], [5.0, 9.995]]), 6.0)
+    assert means.used.tolist() == [499, 500] and means.rejected.tolist() == [1, 0]
+    np.testing.assert_allclose(means.mean, [[10, -5], [10, -5]], atol=5 * 2 / np.sqrt(500))
+    np.testing.assert_allclose(means.se, 2 / np.sqrt(500), rtol=0.15)
+
+
+def test_noise_level_ignores_steps():
+    rng = np.random.default_rng(4)
+    values = rng.normal(scale=0.3, size=(5000, 1))
+    values[2500:] += 1000.0
+    assert noise_level(values)[0] == pytest.approx(0.3, rel=0.1)
