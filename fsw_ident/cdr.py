@@ -129,17 +129,30 @@ def decode_messages(message_type: str, rows: np.ndarray) -> list[DecodedGroup]:
     """
     groups = []
     remaining = np.arange(len(rows))
+    candidates = rows
     while remaining.size:
         if len(groups) == MAX_LAYOUTS:
             raise CdrError(f"more than {MAX_LAYOUTS} different layouts (frame ids or names)")
-        first = rows[remaining[0]]
+        first = candidates[0]
         layout = parse_layout(message_type, first.tobytes())
-        candidates = rows[remaining]
-        matches = np.all(candidates[:, layout.structural] == first[layout.structural], axis=1)
-        members = remaining[matches]
-        groups.append(_decode_group(layout, members, rows[members]))
-        remaining = remaining[~matches]
+        matches = _same_structure(candidates, first, layout.structural)
+        if matches.all():
+            groups.append(_decode_group(layout, remaining, candidates))
+            break
+        groups.append(_decode_group(layout, remaining[matches], candidates[matches]))
+        remaining, candidates = remaining[~matches], candidates[~matches]
     return groups
+
+
+def _same_structure(rows: np.ndarray, first: np.ndarray, structural: np.ndarray) -> np.ndarray:
+    """Which rows have the structural bytes of ``first``, compared run by run as byte strings."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[False], structural, [False]])))
+    same = np.ones(len(rows), dtype=bool)
+    for start, end in zip(edges[0::2], edges[1::2]):
+        kind = f"V{end - start}"
+        block = np.ascontiguousarray(rows[:, start:end]).view(kind)[:, 0]
+        same &= block == np.ascontiguousarray(first[start:end]).view(kind)[0]
+    return same
 
 
 def _decode_group(layout: Layout, index: np.ndarray, rows: np.ndarray) -> DecodedGroup:

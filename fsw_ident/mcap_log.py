@@ -28,6 +28,7 @@ MAGIC = b"\x89MCAP0\r\n"
 _HEADER, _FOOTER, _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX, _CHUNK_INDEX = range(1, 9)
 _DATA_END = 0x0F
 _FOOTER_RECORD = 1 + 8 + 20
+_BATCH_CHUNKS = 32                        # chunks decompressed together
 _MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8   # opcode, length, channel, sequence, log and publish time
 
 _HEADER_DEFINITION = """================================================================================
@@ -76,7 +77,6 @@ class DecodedTopic:
     topic: str
     message_type: str
     groups: list[cdr.DecodedGroup] = field(default_factory=list)
-    log_time: list[np.ndarray] = field(default_factory=list)   # per group, ns
 
     @property
     def count(self) -> int:
@@ -127,8 +127,7 @@ class _Reader:
             raise InputError(f"{self.path}: not an MCAP file (no MCAP magic at the start)")
         chunk_indexes = self._summary()
         if chunk_indexes:
-            for chunk_index in chunk_indexes:
-                self._read_indexed_chunk(*chunk_index)
+            self._read_indexed(chunk_indexes)
         else:
             self._scan()
         topics = {info.topic: info for info in self.channels.values()}
@@ -164,20 +163,27 @@ class _Reader:
         self._check_wanted_channels()
         return chunk_indexes or None
 
-    def _read_indexed_chunk(self, chunk_start: int, message_indexes: dict[int, int]) -> None:
-        """Count every channel's messages of one chunk from its index; decode the wanted ones."""
-        records = None
-        for channel, index_offset in message_indexes.items():
-            index_start = index_offset + 9
-            length = struct.unpack_from("<I", self.buffer, index_start + 2)[0]
-            self._count(channel, length // 16)
-            if not self._is_wanted(channel) or length == 0:
-                continue
-            if records is None:
-                records = self._chunk_records(chunk_start + 9)
-            entries = np.frombuffer(self.buffer, dtype="<u8", count=length // 8,
-                                    offset=index_start + 6).reshape(-1, 2)
-            self._gather(records, channel, entries[:, 1].astype(np.int64))
+    def _read_indexed(self, chunk_indexes: list[tuple[int, dict[int, int]]]) -> None:
+        """Count every channel's messages from the chunks' indexes; decompress the chunks that
+        hold wanted messages, a batch at a time on all cores, and decode those messages."""
+        pending = []   # (chunk content start, [(channel, message offsets)])
+        for chunk_start, message_indexes in chunk_indexes:
+            wanted = []
+            for channel, index_offset in message_indexes.items():
+                index_start = index_offset + 9
+                length = struct.unpack_from("<I", self.buffer, index_start + 2)[0]
+                self._count(channel, length // 16)
+                if self._is_wanted(channel) and length:
+                    entries = np.frombuffer(self.buffer, dtype="<u8", count=length // 8,
+                                            offset=index_start + 6).reshape(-1, 2)
+                    wanted.append((channel, entries[:, 1].astype(np.int64)))
+            if wanted:
+                pending.append((chunk_start + 9, wanted))
+        for batch in range(0, len(pending), _BATCH_CHUNKS):
+            group = pending[batch:batch + _BATCH_CHUNKS]
+            for (_, wanted), records in zip(group, self._decompress([s for s, _ in group])):
+                for channel, offsets in wanted:
+                    self._gather(records, channel, offsets)
 
     # -- linear scan (files without a summary or without chunk indexes) ----------------------
 
@@ -254,28 +260,54 @@ class _Reader:
 
     def _chunk_records(self, start: int) -> np.ndarray:
         """The decompressed records of the chunk whose content starts at ``start``."""
+        return self._decompress([start])[0]
+
+    def _chunk_payload(self, start: int) -> tuple[str, int, memoryview]:
+        """Compression, uncompressed size and compressed records of a chunk."""
         try:
             uncompressed_size = struct.unpack_from("<Q", self.buffer, start + 16)[0]
             name_length = struct.unpack_from("<I", self.buffer, start + 28)[0]
             compression = bytes(self.buffer[start + 32:start + 32 + name_length]).decode()
             data_start = start + 32 + name_length + 8
             data_length = struct.unpack_from("<Q", self.buffer, data_start - 8)[0]
-            data = self.buffer[data_start:data_start + data_length]
-            if len(data) != data_length:
-                raise ValueError("chunk runs past the end of the file")
-            if compression == "zstd":
-                import zstandard
-                data = zstandard.ZstdDecompressor().decompress(
-                    data, max_output_size=uncompressed_size)
-            elif compression == "lz4":
-                import lz4.frame
-                data = lz4.frame.decompress(data)
-            elif compression:
-                raise ValueError(f"unknown compression '{compression}'")
-        except Exception as error:  # noqa: BLE001 - any decoder failure means a corrupt chunk
+        except (struct.error, UnicodeDecodeError) as error:
             raise InputError(f"{self.path}: chunk at byte {start - 9} cannot be read "
                              f"({error})") from None
-        return np.frombuffer(data, dtype=np.uint8)
+        data = memoryview(self.buffer)[data_start:data_start + data_length]
+        if len(data) != data_length:
+            raise InputError(f"{self.path}: chunk at byte {start - 9} runs past the end of "
+                             "the file")
+        if compression not in ("", "zstd", "lz4"):
+            raise InputError(f"{self.path}: chunk at byte {start - 9} has unknown compression "
+                             f"'{compression}'")
+        return compression, uncompressed_size, data
+
+    def _decompress(self, starts: list[int]) -> list[np.ndarray]:
+        """The records of several chunks; zstd ones are decompressed in parallel threads."""
+        payloads = [self._chunk_payload(start) for start in starts]
+        out: list[np.ndarray | None] = [None] * len(payloads)
+        zstd = [k for k, (kind, _, _) in enumerate(payloads) if kind == "zstd"]
+        try:
+            if zstd:
+                import zstandard
+                sizes = np.array([payloads[k][1] for k in zstd], dtype="<u8").tobytes()
+                frames = zstandard.ZstdDecompressor().multi_decompress_to_buffer(
+                    [payloads[k][2] for k in zstd], decompressed_sizes=sizes, threads=-1)
+                for k, frame in zip(zstd, frames):
+                    out[k] = np.frombuffer(frame, dtype=np.uint8)
+            for k, (kind, size, data) in enumerate(payloads):
+                if kind == "lz4":
+                    import lz4.frame
+                    out[k] = np.frombuffer(lz4.frame.decompress(data), dtype=np.uint8)
+                elif kind == "":
+                    out[k] = np.frombuffer(data, dtype=np.uint8)
+        except Exception as error:  # noqa: BLE001 - any decoder failure means a corrupt chunk
+            raise InputError(f"{self.path}: a chunk cannot be decompressed ({error})") from None
+        for k, records in enumerate(out):
+            if len(records) != payloads[k][1]:
+                raise InputError(f"{self.path}: chunk at byte {starts[k] - 9} decompresses to "
+                                 f"{len(records)} bytes instead of {payloads[k][1]}")
+        return out
 
     def _schema(self, buffer, start: int) -> None:
         schema_id, name_length = struct.unpack_from("<HI", buffer, start)
@@ -314,25 +346,29 @@ class _Reader:
         """Decode the messages of ``channel`` whose records start at ``offsets`` in ``records``."""
         info = self.channels[channel]
         lengths = _read_u64(records, offsets + 1) - (_MESSAGE_HEADER - 9)
-        log_time = _read_u64(records, offsets + 15)
         topic = self.decoded.setdefault(info.topic, DecodedTopic(info.topic, info.message_type))
-        for length in np.unique(lengths):
-            selected = lengths == length
+        distinct = [lengths[0]] if lengths.min() == lengths.max() else np.unique(lengths)
+        for length in distinct:
+            selected = lengths == length if len(distinct) > 1 else slice(None)
             starts = offsets[selected] + _MESSAGE_HEADER
-            rows = records[starts[:, None] + np.arange(int(length))]
+            rows = _rows(records, starts, int(length))
             try:
                 groups = cdr.decode_messages(info.message_type, rows)
             except cdr.CdrError as error:
                 raise InputError(f"{self.path}: topic {info.topic}: a message is not a valid "
                                  f"{info.message_type} ({error})") from None
-            for group in groups:
-                topic.groups.append(group)
-                topic.log_time.append(log_time[selected][group.index])
+            topic.groups.extend(groups)
+
+
+def _rows(buffer: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
+    """``(N, length)`` copy of the byte runs starting at ``starts`` (one memcpy per row)."""
+    if length == 0:
+        return np.zeros((len(starts), 0), dtype=np.uint8)
+    return np.lib.stride_tricks.sliding_window_view(buffer, length)[starts]
 
 
 def _read_u64(buffer: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(buffer[offsets[:, None] + np.arange(8)]).view("<u8")[:, 0].astype(
-        np.int64)
+    return _rows(buffer, offsets, 8).view("<u8")[:, 0].astype(np.int64)
 
 
 @dataclass

@@ -135,14 +135,17 @@ def _groups(logs: list[LogFile], topic: str):
 
 
 def _sorted_finite(topic, stamp, arrays, dropped):
-    order = np.argsort(stamp, kind="stable")
-    stamp = stamp[order]
-    arrays = [None if a is None else a[order] for a in arrays]
+    if np.any(np.diff(stamp) < 0):
+        order = np.argsort(stamp, kind="stable")
+        stamp = stamp[order]
+        arrays = [None if a is None else a[order] for a in arrays]
     finite = np.isfinite(stamp)
     for a in arrays:
         if a is not None:
             finite &= np.all(np.isfinite(a), axis=1)
     dropped[topic] = int(np.count_nonzero(~finite))
+    if dropped[topic] == 0:
+        return stamp, arrays
     return stamp[finite], [None if a is None else a[finite] for a in arrays]
 
 

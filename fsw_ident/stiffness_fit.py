@@ -333,29 +333,35 @@ def _uncertainty(model, x, covariance, pairs, k_matrix, dof):
     return k_std, relative, np.column_stack([diagonal - half, diagonal + half])
 
 
+def _normalized_spectrum(columns: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Singular values (ascending) and right singular vectors (columns) of the design with unit
+    columns, from its p x p Gram matrix (the rows may be many); and the usable columns."""
+    norms = np.linalg.norm(columns, axis=0)
+    usable = np.flatnonzero(norms > 0)
+    normalized = columns[:, usable] / norms[usable]
+    values, vectors = np.linalg.eigh(normalized.T @ normalized)
+    return np.sqrt(np.maximum(values, 0.0)), vectors, usable
+
+
 def _condition(matrix: np.ndarray) -> float:
-    norms = np.linalg.norm(matrix, axis=0)
-    if np.any(norms == 0):
+    singular, _, usable = _normalized_spectrum(matrix)
+    if len(usable) < matrix.shape[1] or singular[0] <= 0:
         return float("inf")
-    singular = np.linalg.svd(matrix / norms, compute_uv=False)
-    return float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
+    return float(singular[-1] / singular[0])
 
 
 def _weak_directions(columns: np.ndarray, pairs, n: int) -> list[np.ndarray]:
     """Per-joint weights (n,) of the directions of the normalized design that the data barely
     reach (singular values below 5 % of the largest), weakest first."""
-    norms = np.linalg.norm(columns, axis=0)
-    usable = np.flatnonzero(norms > 0)
+    singular, vectors, usable = _normalized_spectrum(columns)
     if usable.size == 0:
         return []
-    _, singular, right = np.linalg.svd(columns[:, usable] / norms[usable])
-    singular = np.concatenate([singular, np.zeros(len(usable) - len(singular))])
     directions = []
-    for k in np.argsort(singular):
-        if singular[k] >= 0.05 * singular.max():
+    for k in range(len(singular)):              # ascending: weakest first
+        if singular[k] >= 0.05 * singular[-1]:
             break
         weights = np.zeros(n)
-        for value, m in zip(np.abs(right[k]), usable):
+        for value, m in zip(np.abs(vectors[:, k]), usable):
             i, j = pairs[m]
             weights[i] = max(weights[i], value)
             weights[j] = max(weights[j], value)
