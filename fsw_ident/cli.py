@@ -2,6 +2,8 @@
 
 * ``fsw-ident fit LOG...``: joint stiffness with its uncertainty from MCAP logs;
 * ``fsw-ident inspect LOG...``: topics, rates, frames, poses and plateaus of a recording;
+* ``fsw-ident simulate``: a protocol run on the virtual rig (simulated sensor on a virtual CAN bus);
+* ``fsw-ident acquire``: record the F/T sensor over CAN into MCAP;
 * ``fsw-ident robot [FILE]``: joints, limits, frames and TCP of a robot description.
 """
 
@@ -10,19 +12,20 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
 from fsw_ident import __version__
 from fsw_ident.calibration import SETUPS, calibrate
-from fsw_ident.cli_support import run_command
+from fsw_ident.cli_support import Progress, run_command
 from fsw_ident.errors import InputError, UnidentifiableError
 from fsw_ident.plateaus import PlateauSettings, segment
 from fsw_ident.recording import TopicNames, read_recording
 from fsw_ident.reports import fit_table, recording_table
 from fsw_ident.robot import RobotModel, load_robot
-from fsw_ident.shipped import DEFAULT_ROBOT
+from fsw_ident.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT, DEFAULT_SENSOR
 from fsw_ident.stiffness_file import (nominal_stiffness_path, read_stiffness,
                                       stiffness_document, write_stiffness)
 from fsw_ident.stiffness_fit import MODELS, FitSettings
@@ -68,6 +71,44 @@ def build_parser() -> argparse.ArgumentParser:
     _add_log_options(inspect)
     inspect.add_argument("--json", action="store_true", help="one JSON object on stdout")
     inspect.set_defaults(handler=inspect_command)
+
+    simulate = commands.add_parser(
+        "simulate", help="run a protocol on the virtual rig",
+        description="Run an identification protocol on the virtual rig: the robot deflects by the "
+                    "true stiffness; the wrench is measured by a simulated sensor over a virtual "
+                    "CAN bus and the acquisition, as on hardware. Writes NAME.mcap and "
+                    "NAME.simulation.json into the output folder.")
+    simulate.add_argument("--protocol", type=Path, default=DEFAULT_PROTOCOL,
+                          help="protocol TOML (default: the shipped static-full.toml)")
+    simulate.add_argument("--robot", type=Path, default=DEFAULT_ROBOT,
+                          help="robot URDF or modified-DH TOML (default: the shipped ZK3000-500)")
+    simulate.add_argument("--truth", type=Path,
+                          help="the true stiffness (default: the robot's nominal stiffness)")
+    simulate.add_argument("--out", type=Path, required=True, help="output folder")
+    simulate.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    simulate.set_defaults(handler=simulate_command)
+
+    acquire = commands.add_parser(
+        "acquire", help="record the F/T sensor over CAN into MCAP",
+        description="Read the sensor's configuration over CAN, tare it, poll it and write "
+                    "/ft_sensor/wrench into MCAP as it goes. With --interface virtual (the "
+                    "default) a simulated sensor answers on the virtual bus.")
+    acquire.add_argument("--interface", default="virtual",
+                         help="python-can interface: virtual, socketcan, pcan, kvaser, ...; "
+                              "'config' uses python-can's configuration file (default: virtual)")
+    acquire.add_argument("--channel", default="fsw-can0", help="bus channel (default: fsw-can0)")
+    acquire.add_argument("--bitrate", type=int, default=1_000_000,
+                         help="bit/s (default: 1000000)")
+    acquire.add_argument("--base-id", type=lambda text: int(text, 0), default=0x7F,
+                         help="the sensor's base id (default: 0x7f)")
+    acquire.add_argument("--rate", type=float, default=1000.0, help="samples/s (default: 1000)")
+    acquire.add_argument("--duration", type=float, default=10.0, help="seconds (default: 10)")
+    acquire.add_argument("--frame-id", default="ft_sensor",
+                         help="header.frame_id of the wrench (default: ft_sensor)")
+    acquire.add_argument("--sensor", type=Path, default=DEFAULT_SENSOR,
+                         help="calibration of the simulated sensor (virtual interface only)")
+    acquire.add_argument("--out", type=Path, required=True, help="MCAP file to write")
+    acquire.set_defaults(handler=acquire_command)
     return parser
 
 
@@ -188,3 +229,111 @@ def robot_command(args: argparse.Namespace) -> int:
     if nominal is not None:
         print(f"nominal stiffness: {nominal_path}")
     return 0
+
+
+def simulate_command(args: argparse.Namespace) -> int:
+    from fsw_ident.virtual_rig import load_rig_protocol, run_virtual_rig
+
+    robot = load_robot(args.robot)
+    truth_path = args.truth or nominal_stiffness_path(robot.source)
+    truth = read_stiffness(truth_path)
+    truth = truth.reordered(robot.joint_order(truth.joint_names, f"stiffness file {truth_path}"))
+    rig = load_rig_protocol(args.protocol, robot)
+    args.out.mkdir(parents=True, exist_ok=True)
+    log_path = args.out / f"{rig.name}.mcap"
+    summary_path = args.out / f"{rig.name}.simulation.json"
+    for path in (log_path, summary_path):
+        if path.exists():
+            raise InputError(f"{path} exists already; it is never overwritten, choose another "
+                             "--out folder")
+    print(f"fsw-ident simulate: {rig.name}, {len(rig.load.poses)} poses, "
+          f"{rig.load.duration_s:.0f} s of recording, sensor {rig.sensor.part_number}, "
+          f"{rig.bitrate} bit/s", file=sys.stderr)
+    run = run_virtual_rig(robot, rig, truth.k_theta, args.seed,
+                          progress=Progress("fsw-ident simulate"))
+    from fsw_ident.atomic_write import write_text_atomic
+    from fsw_ident.mcap_log import write_log
+
+    partial = log_path.with_name(f".{log_path.name}.partial")
+    write_log(partial, run.topics, metadata={"robot": robot.name, "protocol": rig.name,
+                                             "seed": str(args.seed)})
+    partial.replace(log_path)
+    summary = {"protocol": str(rig.source), "robot": str(robot.source),
+               "truth": stiffness_document(truth), "truth_file": str(truth_path),
+               "seed": args.seed, "duration_s": run.duration_s, "sensor": run.sensor_serial,
+               "wrench_frame": rig.wrench_frame, "target_frame": rig.target_frame,
+               "bus": run.link, "log": str(log_path)}
+    write_text_atomic(summary_path, json.dumps(summary, indent=2) + "\n")
+    counts = ", ".join(f"{t.topic} {len(t.stamp_ns)}" for t in run.topics)
+    print(f"wrote {log_path} ({counts} messages) and {summary_path}")
+    print(f"next: fsw-ident fit {log_path} --robot {robot.source} --target-frame "
+          f"{rig.target_frame}")
+    return 0
+
+
+def acquire_command(args: argparse.Namespace) -> int:
+    import can
+    import numpy as np
+
+    from fsw_ident import cdr
+    from fsw_ident.can_bus import BusClock, PacedBus
+    from fsw_ident.ft_acquisition import SensorClient, stream_wrench
+    from fsw_ident.mcap_log import LogWriter, TopicData
+
+    if args.out.exists():
+        raise InputError(f"{args.out} exists already; it is never overwritten")
+    if args.rate <= 0 or args.duration <= 0:
+        raise InputError("--rate and --duration must be positive")
+    clock = BusClock(args.bitrate, realtime=True)
+    sensor = None
+    try:
+        if args.interface == "config":
+            bus = can.Bus()
+        else:
+            bus = can.Bus(interface=args.interface, channel=args.channel, bitrate=args.bitrate)
+    except (can.CanError, ValueError, OSError, ImportError) as error:
+        raise InputError(f"CAN: cannot open {args.interface} channel {args.channel}: "
+                         f"{' '.join(str(error).split())}") from None
+    try:
+        if args.interface == "virtual":
+            from fsw_ident.ft_calibration import read_calibration
+            from fsw_ident.ft_sensor import SimulatedSensor
+
+            sensor_bus = can.Bus(interface="virtual", channel=args.channel)
+            sensor = SimulatedSensor(PacedBus(sensor_bus, clock), read_calibration(args.sensor),
+                                     lambda t: np.zeros(6), clock, np.random.default_rng(),
+                                     base_id=args.base_id).start()
+            bus = PacedBus(bus, clock)
+        client = SensorClient(bus, base_id=args.base_id)
+        info = client.info()
+        print(f"fsw-ident acquire: sensor {info.serial}, firmware "
+              f"{'.'.join(map(str, info.firmware))}, units {netcan_units(info)}, counts per unit "
+              f"{info.counts_per_force}/{info.counts_per_torque}; taring", file=sys.stderr)
+        bias = client.tare()
+        with LogWriter(args.out, metadata={"sensor": info.serial}) as writer:
+            def sink(stamps, wrench):
+                writer.write(TopicData("/ft_sensor/wrench", cdr.WRENCH_STAMPED,
+                                       np.round(stamps * 1e9).astype(np.int64), args.frame_id,
+                                       {"wrench": wrench}))
+                writer.flush()
+            epoch = time.time() - clock.now()
+            try:
+                count = stream_wrench(client, info, bias, clock, args.rate, args.duration, sink,
+                                      epoch_s=epoch, progress=Progress("fsw-ident acquire"))
+            finally:
+                print(f"fsw-ident acquire: link {json.dumps(client.stats.summary())}",
+                      file=sys.stderr)
+        print(f"wrote {args.out}: {count} samples in {args.duration:g} s "
+              f"({count / args.duration:.0f} per s)")
+    finally:
+        if sensor is not None:
+            sensor.stop()
+            sensor.bus.shutdown()
+        bus.shutdown()
+    return 0
+
+
+def netcan_units(info) -> str:
+    from fsw_ident import netcan
+    return (f"{netcan.FORCE_UNITS[info.force_unit][0]}, "
+            f"{netcan.TORQUE_UNITS[info.torque_unit][0]}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -57,3 +58,18 @@ def run_command(program: str, command: Callable[[], int]) -> int:
         # the reader (e.g. `| head`) stopped: say nothing more, and do not fail at exit either
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+
+
+class Progress:
+    """Periodic progress lines on stderr: ``label: 42 %``, at most one every ``every_s``."""
+
+    def __init__(self, label: str, every_s: float = 2.0):
+        self.label, self.every_s = label, every_s
+        self._last = time.monotonic()
+
+    def __call__(self, fraction: float) -> None:
+        now = time.monotonic()
+        if now - self._last >= self.every_s:
+            self._last = now
+            print(f"{self.label}: {100 * min(max(fraction, 0.0), 1.0):.0f} %", file=sys.stderr,
+                  flush=True)

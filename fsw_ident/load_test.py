@@ -104,6 +104,16 @@ def _sample_times(duration, rate, rng):
     return times + rng.uniform(0, 0.05 * period, size=times.size)   # a little jitter
 
 
+def _wrench_topic(t, times, loads, noise, rng, topic, frame, stamp_ns) -> TopicData:
+    """The wrench as a sensor with bias, noise and a loose cable's spikes logs it."""
+    wrench = _interpolate(times, loads, t) + np.asarray(noise.wrench_bias)
+    wrench[:, :3] += rng.normal(scale=noise.force_n, size=(len(t), 3))
+    wrench[:, 3:] += rng.normal(scale=noise.torque_nm, size=(len(t), 3))
+    spikes = rng.random(len(t)) < noise.spike_probability
+    wrench[spikes, :3] += rng.normal(scale=noise.spike_n, size=(int(spikes.sum()), 3))
+    return TopicData(topic, cdr.WRENCH_STAMPED, stamp_ns, frame, {"wrench": wrench})
+
+
 def _gravity(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     model, data = robot.pin_model, robot.pin_model.createData()
     unique, inverse = np.unique(q, axis=0, return_inverse=True)
@@ -139,9 +149,12 @@ def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.
                          target_frame: str = "tcp", tracker_frame: str = "base_link",
                          noise: MeasurementNoise = MeasurementNoise(),
                          topics: TopicNames = TopicNames(), start_s: float = 1.7e9,
-                         batch: int = 200_000) -> list[TopicData]:
+                         batch: int = 200_000, with_wrench: bool = True) -> list[TopicData]:
     """The log contract's topics of ``protocol`` run on a robot of joint stiffness ``k_theta``
-    (``(n,)`` or ``(n, n)``, N*m/rad), ready for :func:`fsw_ident.mcap_log.write_log`."""
+    (``(n,)`` or ``(n, n)``, N*m/rad), ready for :func:`fsw_ident.mcap_log.write_log`.
+
+    ``with_wrench=False`` leaves out the wrench topic (the virtual rig measures it through its
+    simulated sensor instead)."""
     k_matrix = np.diag(k_theta) if np.ndim(k_theta) == 1 else np.asarray(k_theta)
     compliance = np.linalg.inv(k_matrix)
     times, poses, loads = protocol.breakpoints()
@@ -173,15 +186,10 @@ def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.
         "velocity": np.zeros((len(t), 0)),
         "effort": effort + rng.normal(scale=noise.effort_nm, size=q.shape)}, robot.joint_names))
 
-    t = streamed("wrench")
-    wrench = _interpolate(times, loads, t) + np.asarray(noise.wrench_bias)
-    wrench[:, :3] += rng.normal(scale=noise.force_n, size=(len(t), 3))
-    wrench[:, 3:] += rng.normal(scale=noise.torque_nm, size=(len(t), 3))
-    spikes = rng.random(len(t)) < noise.spike_probability
-    wrench[spikes, :3] += rng.normal(scale=noise.spike_n, size=(int(spikes.sum()), 3))
-    out.append(TopicData(topics.wrench, cdr.WRENCH_STAMPED, stamps(t), wrench_frame,
-                         {"wrench": wrench}))
-
+    t = streamed("wrench") if with_wrench else None
+    if t is not None:
+        out.append(_wrench_topic(t, times, loads, noise, rng, topics.wrench, wrench_frame,
+                                 stamps(t)))
     t = streamed("joint_deflection")
     if t is not None:
         measured = deflections(t) + rng.normal(scale=noise.deflection_rad, size=(len(t), n))

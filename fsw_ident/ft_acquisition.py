@@ -1,0 +1,218 @@
+"""The host side of the F/T sensor: read its configuration over CAN, tare, poll, convert.
+
+Works with any python-can bus (``can.Bus(interface=..., channel=..., bitrate=...)`` or
+python-can's configuration file) and with :class:`fsw_ident.can_bus.PacedBus` in simulation.
+Frames of other devices, of wrong length or with unknown opcodes are ignored and counted; a
+request without a reply is retried, and after ``retries`` a :class:`SensorNotAnswering` is raised.
+A sample whose status word reports an error, or whose gauges saturate, is never data: it is
+counted by reason and left out.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import can
+import numpy as np
+
+from fsw_ident import netcan
+from fsw_ident.can_bus import to_frame, to_message
+from fsw_ident.errors import UserError
+
+
+class SensorNotAnswering(UserError):
+    """The sensor did not answer a request, even after retries (exit code 2)."""
+
+
+@dataclass(frozen=True)
+class SensorInfo:
+    """What the board tells about itself."""
+
+    serial: str
+    firmware: tuple[int, int, int]
+    force_unit: int
+    torque_unit: int
+    counts_per_force: int
+    counts_per_torque: int
+    matrix: np.ndarray               # (6, 6) as sent: output counts per gauge count
+
+    def gauges_to_si(self) -> np.ndarray:
+        """(6, 6) matrix from gauge counts (relative to the bias) to N and N*m."""
+        per_unit = np.array([self.counts_per_force] * 3 + [self.counts_per_torque] * 3, float)
+        to_si = np.array([netcan.FORCE_UNITS[self.force_unit][1]] * 3
+                         + [netcan.TORQUE_UNITS[self.torque_unit][1]] * 3)
+        return (to_si / per_unit)[:, None] * self.matrix
+
+
+@dataclass
+class LinkStatistics:
+    """What happened on the link: requests, retries, missing replies, ignored frames, errors."""
+
+    requests: int = 0
+    retries: int = 0
+    missing_replies: int = 0
+    ignored_frames: Counter = field(default_factory=Counter)
+    bus_errors: int = 0
+    flagged_samples: Counter = field(default_factory=Counter)
+
+    def summary(self) -> dict:
+        return {"requests": self.requests, "retries": self.retries,
+                "missing_replies": self.missing_replies,
+                "ignored_frames": dict(self.ignored_frames), "bus_errors": self.bus_errors,
+                "flagged_samples": dict(self.flagged_samples)}
+
+
+class SensorClient:
+    """Talks to one sensor at ``base_id``. ``on_wait`` (optional) runs before each wait for a
+    reply: a simulation pumps its sensor there instead of running it in a thread."""
+
+    def __init__(self, bus, base_id: int = 0x7F, timeout_s: float = 0.05, retries: int = 3,
+                 on_wait: Callable[[], object] | None = None):
+        self.bus, self.base_id, self.timeout_s, self.retries = bus, base_id, timeout_s, retries
+        self.on_wait = on_wait
+        self.stats = LinkStatistics()
+
+    def _send(self, frame: netcan.Frame) -> None:
+        try:
+            self.bus.send(to_message(frame))
+        except can.CanError:
+            self.stats.bus_errors += 1
+
+    def _replies(self, opcodes: list[int], deadline: float) -> dict[int, bytes] | None:
+        """The payloads of the reply frames with ``opcodes``, or None at the deadline."""
+        got: dict[int, bytes] = {}
+        while len(got) < len(opcodes):
+            if self.on_wait is not None:
+                self.on_wait()
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return None
+            message = self.bus.recv(0.0 if self.on_wait is not None else remaining)
+            if message is None:
+                if self.on_wait is not None and not self.on_wait():
+                    return None       # a simulated sensor with nothing to say will not answer
+                continue
+            frame = to_frame(message)
+            if frame is None or frame.base_id != self.base_id:
+                self.stats.ignored_frames["other device"] += 1
+            elif frame.opcode not in opcodes:
+                self.stats.ignored_frames[f"unexpected opcode {frame.opcode:#x}"] += 1
+            else:
+                got[frame.opcode] = frame.data
+        return got
+
+    def ask(self, opcode: int, replies: list[int], argument: int | None = None,
+            check: Callable[[dict[int, bytes]], object] | None = None):
+        """Send a request and return ``check(payloads)``; malformed replies count as missing."""
+        frame = netcan.request(self.base_id, opcode, argument)
+        for attempt in range(self.retries + 1):
+            self.stats.requests += 1
+            if attempt:
+                self.stats.retries += 1
+            self._send(frame)
+            payloads = self._replies(replies, time.monotonic() + self.timeout_s)
+            if payloads is None:
+                self.stats.missing_replies += 1
+                continue
+            try:
+                return check(payloads) if check else payloads
+            except netcan.ProtocolError as error:
+                self.stats.ignored_frames[f"malformed reply ({error})"] += 1
+        raise SensorNotAnswering(
+            f"CAN: the sensor at base id {self.base_id:#x} did not answer request "
+            f"{opcode:#x} after {self.retries + 1} tries")
+
+    def info(self) -> SensorInfo:
+        serial = self.ask(netcan.SERIAL_NUMBER, [netcan.SERIAL_NUMBER],
+                          check=lambda p: netcan.parse_serial(p[netcan.SERIAL_NUMBER]))
+        firmware = self.ask(netcan.FIRMWARE_VERSION, [netcan.FIRMWARE_VERSION],
+                            check=lambda p: netcan.parse_firmware(p[netcan.FIRMWARE_VERSION]))
+        units = self.ask(netcan.UNITS, [netcan.UNITS],
+                         check=lambda p: netcan.parse_units(p[netcan.UNITS]))
+        counts = self.ask(netcan.COUNTS_PER_UNIT, [netcan.COUNTS_PER_UNIT],
+                          check=lambda p: netcan.parse_counts(p[netcan.COUNTS_PER_UNIT]))
+        rows = [self.ask(netcan.READ_MATRIX, [netcan.READ_MATRIX, netcan.MATRIX_SECOND,
+                                              netcan.MATRIX_THIRD], argument=row,
+                         check=lambda p: netcan.parse_matrix_row(
+                             [p[netcan.READ_MATRIX], p[netcan.MATRIX_SECOND],
+                              p[netcan.MATRIX_THIRD]]))
+                for row in range(6)]
+        matrix = np.array(rows)
+        if not np.all(np.isfinite(matrix)) or np.linalg.matrix_rank(matrix) < 6:
+            raise UserError(f"CAN: the sensor {serial} reports a singular calibration matrix "
+                            "(bad active calibration?)")
+        return SensorInfo(serial, firmware, units[0], units[1], counts[0], counts[1], matrix)
+
+    def read_gauges(self) -> tuple[int, np.ndarray]:
+        """One reading: status word and the six gauges (ADC counts)."""
+        status, gauges = self.ask(netcan.READ_GAUGES, [netcan.READ_GAUGES, netcan.GAUGES_SECOND],
+                                  check=lambda p: netcan.parse_gauges(
+                                      p[netcan.READ_GAUGES], p[netcan.GAUGES_SECOND]))
+        return status, np.array(gauges, dtype=float)
+
+    def flag(self, status: int, gauges: np.ndarray) -> bool:
+        """Whether a reading must not count as data; counts the reason."""
+        reasons = netcan.describe_status(status & ~netcan.ANY_ERROR)
+        if status & netcan.ANY_ERROR and not reasons:
+            reasons = ["error"]
+        if np.any(np.abs(gauges) >= 32767) and not status & netcan.SATURATION:
+            reasons.append("gauge at the end of its range")
+        for reason in reasons:
+            self.stats.flagged_samples[reason] += 1
+        return bool(reasons)
+
+    def tare(self, readings: int = 64) -> np.ndarray:
+        """Bias gauge vector: the mean of ``readings`` good readings with no load applied."""
+        good = []
+        for _ in range(readings * 4):
+            status, gauges = self.read_gauges()
+            if not self.flag(status, gauges):
+                good.append(gauges)
+            if len(good) == readings:
+                return np.mean(good, axis=0)
+        raise UserError(f"CAN: could not tare: only {len(good)} of {readings} readings were "
+                        f"good ({dict(self.stats.flagged_samples)})")
+
+
+def stream_wrench(client: SensorClient, info: SensorInfo, bias: np.ndarray, clock,
+                  rate_hz: float, duration_s: float,
+                  sink: Callable[[np.ndarray, np.ndarray], None], epoch_s: float = 0.0,
+                  batch: int = 1000, progress: Callable[[float], None] | None = None) -> int:
+    """Poll the sensor at ``rate_hz`` for ``duration_s`` of bus time; hand every ``batch`` good
+    samples to ``sink(stamps_s, wrench)`` (stamps: ``epoch_s`` + bus time when the gauges were
+    read; wrench (N, 6) in N and N*m). Returns the number of good samples."""
+    to_si = info.gauges_to_si()
+    period = 1.0 / rate_hz
+    request_time = netcan.frame_bits(0) / clock.bitrate
+    start = clock.now()
+    next_time, end = start, start + duration_s
+    stamps, readings, total = [], [], 0
+    last_report = start
+
+    def flush():
+        if stamps:
+            sink(epoch_s + np.array(stamps), (np.array(readings) - bias) @ to_si.T)
+            stamps.clear()
+            readings.clear()
+
+    try:
+        while next_time < end:
+            clock.wait_until(next_time)
+            asked = clock.now()
+            status, gauges = client.read_gauges()
+            if not client.flag(status, gauges):
+                stamps.append(asked + request_time)
+                readings.append(gauges)
+                total += 1
+            next_time = max(next_time + period, clock.now()) if rate_hz < np.inf else clock.now()
+            if len(stamps) >= batch:
+                flush()
+            if progress is not None and clock.now() - last_report >= 1.0:
+                last_report = clock.now()
+                progress((last_report - start) / duration_s)
+    finally:
+        flush()
+    return total
