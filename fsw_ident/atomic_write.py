@@ -21,6 +21,9 @@ def write_text_atomic(path: str | Path, text: str, overwrite: bool = False) -> P
     if not overwrite and path.exists():
         raise InputError(f"{path} exists already; it is never overwritten, choose another name")
     fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(temporary, 0o666 & ~umask)          # as an ordinary new file, not mkstemp's 0600
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as stream:
             stream.write(text)

@@ -1,0 +1,230 @@
+"""The simulated sensor, the acquisition against it, injected faults, and the virtual rig."""
+
+import json
+
+import can
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from fsw_ident.can_bus import BusClock, PacedBus
+from fsw_ident.cli import main
+from fsw_ident.errors import InputError, UserError
+from fsw_ident.ft_acquisition import SensorClient, SensorNotAnswering, stream_wrench
+from fsw_ident.ft_calibration import read_calibration
+from fsw_ident.ft_sensor import GaugeModel, SensorFaults, SimulatedSensor
+from fsw_ident.mcap_log import LogWriter, TopicData, read_log
+from fsw_ident import cdr
+from fsw_ident.virtual_rig import load_rig_protocol, run_virtual_rig
+
+OMEGA = ROOT / "data" / "sensors" / "omega160_si-2500-400.cal"
+NANO = ROOT / "data" / "sensors" / "nano17_si-25-0.25.cal"
+_CHANNELS = iter(range(10 ** 6))
+
+
+class FlakyBus:
+    """A bus whose every n-th send fails as a real controller's does (can.CanError)."""
+
+    def __init__(self, bus, every):
+        self.bus, self.every, self.count = bus, every, 0
+
+    def send(self, message, timeout=None):
+        self.count += 1
+        if self.count % self.every == 0:
+            raise can.CanOperationError("transmit buffer full")
+        self.bus.send(message, timeout)
+
+    def recv(self, timeout=None):
+        return self.bus.recv(timeout)
+
+
+@pytest.fixture
+def rig():
+    """A sensor on a virtual bus in simulated time; returns a factory of (client, sensor)."""
+    buses = []
+
+    def make(load=lambda t: np.zeros(6), faults=SensorFaults(), calibration=OMEGA,
+             flaky_every=0, gauges=GaugeModel()):
+        clock = BusClock(1_000_000)
+        channel = f"test-{next(_CHANNELS)}"
+        host = can.Bus(interface="virtual", channel=channel)
+        board = can.Bus(interface="virtual", channel=channel)
+        buses.extend([host, board])
+        sensor = SimulatedSensor(PacedBus(board, clock), read_calibration(calibration), load,
+                                 clock, np.random.default_rng(0), gauges=gauges, faults=faults)
+        host_bus = PacedBus(host, clock)
+        if flaky_every:
+            host_bus = FlakyBus(host_bus, flaky_every)
+        return SensorClient(host_bus, on_wait=sensor.service), sensor, clock
+
+    yield make
+    for bus in buses:
+        bus.shutdown()
+
+
+def test_acquisition_reads_the_board_and_converts_to_si(rig):
+    applied = np.array([1200.0, -800.0, 3000.0, 150.0, -90.0, 40.0])
+    client, sensor, clock = rig(load=lambda t: applied if t > 0.05 else np.zeros(6))
+    info = client.info()
+    calibration = read_calibration(OMEGA)
+    assert info.serial == "FT31020" and info.firmware == (2, 3, 117)
+    np.testing.assert_allclose(info.matrix, calibration.bus_matrix(), rtol=1e-6)
+    bias = client.tare(32)
+    assert clock.now() < 0.05
+    clock.wait_until(0.06)
+    samples = []
+    stream_wrench(client, info, bias, clock, 1000.0, 0.2,
+                  lambda s, w: samples.append(w), batch=50)
+    wrench = np.concatenate(samples)
+    assert len(wrench) == 200
+    resolution = np.abs(calibration.matrix).sum(axis=1) * calibration.to_si  # one count each
+    np.testing.assert_allclose(wrench.mean(axis=0), applied, atol=float(resolution.max()))
+    assert client.stats.summary()["missing_replies"] == 0
+
+
+def test_bus_time_bounds_the_sample_rate(rig):
+    client, _, clock = rig()
+    info = client.info()
+    start = clock.now()
+    count = stream_wrench(client, info, np.zeros(6), clock, np.inf, 1.0, lambda s, w: None)
+    assert count == pytest.approx(1_000_000 / 305, abs=2)
+    assert clock.now() - start == pytest.approx(1.0, abs=1e-3)
+
+
+def test_a_silent_sensor_ends_with_a_clear_error_and_a_readable_log(rig, tmp_path):
+    client, _, clock = rig(faults=SensorFaults(silent_after=300))
+    info = client.info()
+    bias = client.tare(32)
+    path = tmp_path / "ft.mcap"
+    with pytest.raises(SensorNotAnswering, match="did not answer request 0x0 after 4 tries"):
+        with LogWriter(path) as writer:
+            stream_wrench(client, info, bias, clock, 1000.0, 5.0, lambda s, w: writer.write(
+                TopicData("/ft_sensor/wrench", cdr.WRENCH_STAMPED,
+                          np.round(s * 1e9).astype(np.int64), "ft_sensor", {"wrench": w})),
+                batch=100)
+    log = read_log(path, {"/ft_sensor/wrench": cdr.WRENCH_STAMPED})
+    assert log.decoded["/ft_sensor/wrench"].count == 300 - 32 and log.warnings == []
+    assert client.stats.missing_replies == 4
+
+
+def test_error_status_bits_flag_every_sample(rig):
+    client, _, _ = rig(faults=SensorFaults(supply_volts=34.0))
+    client.info()
+    with pytest.raises(UserError, match="could not tare: only 0 of 16 readings were good"):
+        client.tare(16)
+    assert client.stats.flagged_samples["supply too high"] == 64
+
+
+def test_saturated_gauges_never_count_as_data(rig):
+    overload = np.array([9000.0, 0, 0, 0, 0, 0])           # 3.6 x the rated Fx
+    client, _, clock = rig(load=lambda t: overload if t > 0.05 else np.zeros(6))
+    info = client.info()
+    bias = client.tare(16)
+    clock.wait_until(0.06)
+    count = stream_wrench(client, info, bias, clock, 1000.0, 0.1, lambda s, w: None)
+    assert count == 0
+    flagged = client.stats.flagged_samples
+    assert flagged["ADC/DAC reading too high"] + flagged["ADC/DAC reading too low"] >= 100
+
+
+def test_frames_of_wrong_length_or_unknown_opcode_are_ignored_and_counted(rig):
+    client, _, clock = rig(faults=SensorFaults(garbage_every=5))
+    info = client.info()
+    count = stream_wrench(client, info, np.zeros(6), clock, 1000.0, 0.1, lambda s, w: None)
+    assert count == 100
+    ignored = client.stats.ignored_frames
+    assert ignored["unexpected opcode 0x9"] >= 20
+    assert sum(v for k, v in ignored.items() if k.startswith("malformed")) + ignored[
+        "unexpected opcode 0x9"] >= 20
+
+
+def test_lost_frames_and_bus_errors_are_retried_and_counted(rig):
+    client, _, clock = rig(faults=SensorFaults(bus_error_every=97), flaky_every=53)
+    info = client.info()
+    count = stream_wrench(client, info, np.zeros(6), clock, 1000.0, 0.2, lambda s, w: None)
+    assert count == 200                                      # nothing lost after retries
+    stats = client.stats
+    assert stats.bus_errors >= 3 and stats.missing_replies >= 3 and stats.retries >= 6
+
+
+def test_a_calibration_file_that_does_not_parse(tmp_path):
+    bad = tmp_path / "bad.cal"
+    bad.write_text("<FTSensor><Calibration ForceUnits='N' TorqueUnits='N-m'>")
+    with pytest.raises(InputError, match="bad.cal: not valid XML"):
+        read_calibration(bad)
+    text = NANO.read_text().replace('<UserAxis Name="Tz"', '<UserAxis Name="Tq"')
+    bad.write_text(text)
+    with pytest.raises(InputError, match="no UserAxis row for Tz"):
+        read_calibration(bad)
+    bad.write_text(NANO.read_text().replace('ForceUnits="N"', 'ForceUnits="furlong"'))
+    with pytest.raises(InputError, match="unknown ForceUnits 'furlong'"):
+        read_calibration(bad)
+
+
+PROTOCOL = ROOT / "protocols" / "recalibration-short.toml"
+
+
+@pytest.mark.parametrize("change, message", [
+    (("wrench = [2000, 0, 0, 0, 0, 0]", "wrench = [3000, 0, 0, 0, 0, 0]"),
+     "load 1 asks 3000 N on Fx, beyond the SI-2500-400 sensor's range of 2500 N"),
+    (("q_deg = [0, -60, 90, 0, 45, 0]", "q_deg = [0, -60, 150, 0, 45, 0]"),
+     "pose 1: joint_3 = 150 deg is outside its limits -100 .. 144 deg"),
+    (("wrench = 500", "wrench = 4000"), "a wrench rate of 4000 Hz is not possible"),
+    (('sensor = "omega160_si-2500-400.cal"', 'sensor = "nano17_si-25-0.25.cal"'),
+     "beyond the SI-25-0.25 sensor's range of 25 N"),
+])
+def test_protocols_the_rig_cannot_run_are_refused_before_it_runs(robot, tmp_path, change,
+                                                                 message):
+    path = tmp_path / "p.toml"
+    path.write_text(PROTOCOL.read_text().replace(*change, 1))
+    with pytest.raises(InputError, match=message.replace("(", r"\(")):
+        load_rig_protocol(path, robot)
+
+
+def test_the_rig_is_deterministic_by_seed(robot, tmp_path):
+    path = tmp_path / "tiny.toml"
+    text = PROTOCOL.read_text().split("[[poses]]")[0]
+    path.write_text(text + "[[poses]]\nq_deg = [0, -60, 90, 0, 45, 0]\n[[loads]]\n"
+                           "wrench = [0, 0, 3000, 0, 0, 0]\n")
+    rig_protocol = load_rig_protocol(path, robot)
+    runs = [run_virtual_rig(robot, rig_protocol, np.full(6, 5e6), seed=4) for _ in range(2)]
+    wrench = [next(t for t in run.topics if t.topic == "/ft_sensor/wrench") for run in runs]
+    np.testing.assert_array_equal(wrench[0].arrays["wrench"], wrench[1].arrays["wrench"])
+    np.testing.assert_array_equal(wrench[0].stamp_ns, wrench[1].stamp_ns)
+
+
+def test_simulate_then_fit_recovers_the_truth(capsys, tmp_path):
+    truth = {"joint_names": [f"joint_{i}" for i in range(1, 7)],
+             "k_theta": [1.3e7, 9.5e6, 7.6e6, 8.0e6, 3.3e6, 2.6e6]}
+    truth_path = tmp_path / "truth.json"
+    truth_path.write_text(json.dumps(truth))
+    out = tmp_path / "sim"
+    assert main(["simulate", "--protocol", str(PROTOCOL), "--truth", str(truth_path),
+                 "--out", str(out), "--seed", "2"]) == 0
+    log = out / "recalibration-short.mcap"
+    summary = json.loads((out / "recalibration-short.simulation.json").read_text())
+    assert summary["bus"]["missing_replies"] == 0 and summary["truth"]["k_theta"] == truth[
+        "k_theta"]
+    capsys.readouterr()
+    assert main(["fit", str(log), "--target-frame", "tracker_target", "-o",
+                 str(tmp_path / "k.json")]) == 0
+    fitted = json.loads((tmp_path / "k.json").read_text())
+    error = np.array(fitted["k_theta"]) - truth["k_theta"]
+    assert np.all(np.abs(error) < 4.5 * np.array(fitted["k_theta_std"])), error
+    # the simulated output is never overwritten
+    capsys.readouterr()
+    assert main(["simulate", "--protocol", str(PROTOCOL), "--out", str(out)]) == 2
+    assert "exists already" in capsys.readouterr().err
+
+
+def test_acquire_on_the_virtual_bus_writes_a_readable_log(capsys, tmp_path):
+    path = tmp_path / "ft.mcap"
+    assert main(["acquire", "--duration", "0.5", "--rate", "500", "--out", str(path),
+                 "--channel", "test-acquire"]) == 0
+    out, err = capsys.readouterr()
+    assert "sensor FT31020" in err and f"wrote {path}" in out
+    log = read_log(path, {"/ft_sensor/wrench": cdr.WRENCH_STAMPED})
+    count = log.decoded["/ft_sensor/wrench"].count
+    assert 150 <= count <= 251
+    wrench = np.concatenate([g.arrays["wrench"] for g in log.decoded["/ft_sensor/wrench"].groups])
+    assert np.abs(wrench[:, :3]).max() < 20.0          # tared, unloaded: noise only
