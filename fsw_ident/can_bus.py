@@ -1,16 +1,19 @@
 """Bus time for simulated CAN participants: frames take the time their bits take at the bitrate.
 
 :class:`BusClock` is the shared medium: one frame at a time, each occupying the bus for
-``netcan.frame_bits(dlc) / bitrate`` seconds. In ``realtime`` mode a sender waits until its frame
-has been transmitted (a virtual bus then behaves like a real one at that bitrate); otherwise time
+``netcan.frame_bits(dlc) / bitrate`` seconds, in the order they were sent (a controller's
+transmit queue). In ``realtime`` mode bus time is wall time and a frame reaches its receivers when
+its transmission ends (a virtual bus then behaves like a real one at that bitrate); otherwise time
 is simulated and only advances by transmissions and explicit waits, so a simulation runs as fast
 as the computer allows with the timing of the real bus.
 
-:class:`PacedBus` wraps any python-can bus so that its ``send`` takes bus time.
+:class:`PacedBus` wraps any python-can bus so that its frames take bus time.
 """
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import threading
 import time
 
@@ -32,6 +35,10 @@ class BusClock:
         self._free_at = 0.0
         self._lock = threading.Lock()
         self.bits_sent = 0
+        self._deliveries: list = []               # heap of (end time, order, bus, message)
+        self._order = itertools.count()
+        self._wake = threading.Condition()
+        self._courier: threading.Thread | None = None
 
     def now(self) -> float:
         if self.realtime:
@@ -39,7 +46,8 @@ class BusClock:
         return self._virtual_now
 
     def transmit(self, data_length: int) -> float:
-        """Occupy the bus with one frame; returns the time its transmission ends."""
+        """Queue one frame on the bus; returns the time its transmission ends (in simulated
+        time, the clock moves there)."""
         bits = netcan.frame_bits(data_length)
         with self._lock:
             start = max(self.now(), self._free_at)
@@ -48,8 +56,6 @@ class BusClock:
             self.bits_sent += bits
             if not self.realtime:
                 self._virtual_now = end
-        if self.realtime:
-            self._sleep_until(end)
         return end
 
     def wait_until(self, moment: float) -> None:
@@ -59,6 +65,34 @@ class BusClock:
         else:
             with self._lock:
                 self._virtual_now = max(self._virtual_now, moment)
+
+    def deliver(self, bus: can.BusABC, message: can.Message, moment: float) -> None:
+        """Hand ``message`` to ``bus`` when bus time reaches ``moment`` (now, in simulated
+        time; from a courier thread in realtime mode, so that the sender goes on)."""
+        if not self.realtime:
+            bus.send(message)
+            return
+        with self._wake:
+            heapq.heappush(self._deliveries, (moment, next(self._order), bus, message))
+            if self._courier is None:
+                self._courier = threading.Thread(target=self._courier_loop, daemon=True,
+                                                 name="CAN bus timing")
+                self._courier.start()
+            self._wake.notify()
+
+    def _courier_loop(self) -> None:
+        while True:
+            with self._wake:
+                while not self._deliveries:
+                    self._wake.wait()
+                moment, _, bus, message = self._deliveries[0]
+                if moment - self.now() > 3e-4:
+                    self._wake.wait(moment - self.now() - 2e-4)
+                    continue
+            self._sleep_until(moment)
+            with self._wake:
+                heapq.heappop(self._deliveries)
+            bus.send(message)
 
     def _sleep_until(self, moment: float) -> None:
         while True:
@@ -70,14 +104,15 @@ class BusClock:
 
 
 class PacedBus:
-    """A python-can bus whose frames take bus time on a shared :class:`BusClock`."""
+    """A python-can bus whose frames take bus time on a shared :class:`BusClock`: ``send``
+    queues the frame and returns at once, as a controller's transmit buffer does; the frame
+    reaches the other participants when its transmission has ended."""
 
     def __init__(self, bus: can.BusABC, clock: BusClock):
         self.bus, self.clock = bus, clock
 
     def send(self, message: can.Message, timeout: float | None = None) -> None:
-        message.timestamp = self.clock.transmit(len(message.data))
-        self.bus.send(message, timeout)
+        self.clock.deliver(self.bus, message, self.clock.transmit(len(message.data)))
 
     def recv(self, timeout: float | None = None) -> can.Message | None:
         return self.bus.recv(timeout)

@@ -153,6 +153,59 @@ class SensorClient:
                                       p[netcan.READ_GAUGES], p[netcan.GAUGES_SECOND]))
         return status, np.array(gauges, dtype=float)
 
+    def pipelined_gauges(self, keep_going: Callable[[], bool], depth: int = 8):
+        """Yield ``(status, gauges)`` as fast as the bus allows, keeping ``depth`` requests
+        outstanding (the board queues them), until ``keep_going()`` is false and all answered.
+        A reading that loses a frame counts as missing; ``retries`` silent timeouts in a row
+        raise :class:`SensorNotAnswering`."""
+        frame = netcan.request(self.base_id, netcan.READ_GAUGES)
+        outstanding, first, silent = 0, None, 0
+
+        def ask():
+            nonlocal outstanding
+            self.stats.requests += 1
+            self._send(frame)
+            outstanding += 1
+
+        while outstanding < depth and keep_going():
+            ask()
+        while outstanding:
+            if self.on_wait is not None:
+                self.on_wait()
+            message = self.bus.recv(0.0 if self.on_wait is not None else self.timeout_s)
+            if message is None:
+                if self.on_wait is None or not self.on_wait():
+                    silent += 1
+                    self.stats.missing_replies += outstanding
+                    if silent > self.retries:
+                        raise SensorNotAnswering(
+                            f"CAN: the sensor at base id {self.base_id:#x} did not answer "
+                            f"request 0x0 after {self.retries + 1} tries")
+                    outstanding, first = 0, None
+                    self.stats.retries += 1
+                    ask()
+                continue
+            silent = 0
+            reply = to_frame(message)
+            if reply is None or reply.base_id != self.base_id:
+                self.stats.ignored_frames["other device"] += 1
+            elif reply.opcode == netcan.READ_GAUGES and len(reply.data) == 8:
+                if first is not None:                 # the previous reading lost its 2nd frame
+                    self.stats.missing_replies += 1
+                    outstanding -= 1
+                first = reply.data
+            elif reply.opcode == netcan.GAUGES_SECOND and len(reply.data) == 6 and first:
+                status, gauges = netcan.parse_gauges(first, reply.data)
+                first = None
+                outstanding -= 1
+                if keep_going():
+                    ask()
+                yield status, np.array(gauges, dtype=float)
+            else:
+                self.stats.ignored_frames[f"unexpected opcode {reply.opcode:#x}"
+                                          if reply.opcode not in (0x0, 0x1)
+                                          else "malformed reply"] += 1
+
     def flag(self, status: int, gauges: np.ndarray) -> bool:
         """Whether a reading must not count as data; counts the reason."""
         reasons = netcan.describe_status(status & ~netcan.ANY_ERROR)
@@ -187,6 +240,7 @@ def stream_wrench(client: SensorClient, info: SensorInfo, bias: np.ndarray, cloc
     to_si = info.gauges_to_si()
     period = 1.0 / rate_hz
     request_time = netcan.frame_bits(0) / clock.bitrate
+    reading_bits = netcan.frame_bits(0) + netcan.frame_bits(8) + netcan.frame_bits(6)
     start = clock.now()
     next_time, end = start, start + duration_s
     stamps, readings, total = [], [], 0
@@ -198,7 +252,23 @@ def stream_wrench(client: SensorClient, info: SensorInfo, bias: np.ndarray, cloc
             stamps.clear()
             readings.clear()
 
+    def report():
+        nonlocal last_report
+        if progress is not None and clock.now() - last_report >= 1.0:
+            last_report = clock.now()
+            progress((last_report - start) / duration_s)
+
     try:
+        if rate_hz * reading_bits >= clock.bitrate:      # as fast as the bus allows: pipeline
+            for status, gauges in client.pipelined_gauges(lambda: clock.now() < end):
+                if not client.flag(status, gauges):
+                    stamps.append(clock.now())
+                    readings.append(gauges)
+                    total += 1
+                if len(stamps) >= batch:
+                    flush()
+                report()
+            return total
         while next_time < end:
             clock.wait_until(next_time)
             asked = clock.now()
@@ -210,9 +280,7 @@ def stream_wrench(client: SensorClient, info: SensorInfo, bias: np.ndarray, cloc
             next_time = max(next_time + period, clock.now()) if rate_hz < np.inf else clock.now()
             if len(stamps) >= batch:
                 flush()
-            if progress is not None and clock.now() - last_report >= 1.0:
-                last_report = clock.now()
-                progress((last_report - start) / duration_s)
+            report()
     finally:
         flush()
     return total
