@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from fsw_plan.small_linalg import inverse_3x3
 
 #: Readings of the force-displacement block, see the module docstring.
 KFD_READINGS = ("block", "compliance")
@@ -39,6 +38,9 @@ def force_displacement_compliance(compliance: np.ndarray, reading: str = "block"
 
     ``block``: ``(S^-1)[:3, :3]`` is the inverse of the Schur complement
     ``S_vv - S_vw S_ww^-1 S_wv``, so only 3 x 3 inverses are needed. ``compliance``: ``S_vv``.
+    The result is symmetrised: even with the complementary stiffness of a wrench with moments
+    (an asymmetric K_C), the asymmetric part of K sits in its rotation block only, so the
+    translational block is symmetric in exact arithmetic.
     """
     translational = compliance[..., :3, :3]
     if reading == "compliance":
@@ -46,8 +48,8 @@ def force_displacement_compliance(compliance: np.ndarray, reading: str = "block"
     if reading != "block":
         raise ValueError(f"unknown K_fd reading '{reading}' (choose from {', '.join(KFD_READINGS)})")
     coupling = compliance[..., :3, 3:]
-    schur = translational - coupling @ inverse_3x3(compliance[..., 3:, 3:]) @ np.swapaxes(
-        coupling, -1, -2)
+    schur = translational - coupling @ np.linalg.solve(compliance[..., 3:, 3:],
+                                                        np.swapaxes(coupling, -1, -2))
     return 0.5 * (schur + np.swapaxes(schur, -1, -2))
 
 
@@ -55,7 +57,7 @@ def force_displacement_stiffness(jacobian: np.ndarray, joint_compliance: np.ndar
                                  reading: str = "block") -> np.ndarray:
     """``(..., 3, 3)`` force-displacement stiffness K_fd (N/m) in the chosen reading."""
     compliance = cartesian_compliance(jacobian, joint_compliance)
-    return inverse_3x3(force_displacement_compliance(compliance, reading))
+    return np.linalg.inv(force_displacement_compliance(compliance, reading))
 
 
 def complementary_stiffness(hessian: np.ndarray, wrench: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fsw_plan.small_linalg import inverse_3x3, symmetric_2x2_eigen
+from fsw_plan.small_linalg import symmetric_2x2_eigen
 
 
 @dataclass(frozen=True)
@@ -60,9 +60,16 @@ def tangent_plane_basis(normal: np.ndarray) -> np.ndarray:
 
 def tangent_section(k_fd: np.ndarray, normal: np.ndarray) -> TangentSection:
     """Section of the stiffness ellipsoid of ``k_fd`` (N/m) by the plane normal to ``normal``."""
+    return tangent_section_of_compliance(np.linalg.inv(k_fd), normal)
+
+
+def tangent_section_of_compliance(c_fd: np.ndarray, normal: np.ndarray) -> TangentSection:
+    """The same section from the compliance ``c_fd = K_fd^-1`` (m/N), without inverting it:
+    near singular poses K_fd is ill-conditioned and the lambdas would not survive a round trip.
+    """
     normal = unit_normal(normal)
     # M = A A^T with A = K_fd^-1, so n^T M n = |A^T n|^2 and P^T M P = (A^T P)^T (A^T P).
-    compliance_t = np.swapaxes(inverse_3x3(k_fd), -1, -2)
+    compliance_t = np.swapaxes(c_fd, -1, -2)
     basis = tangent_plane_basis(normal)
     mapped = compliance_t @ basis
     smaller, larger, angle = symmetric_2x2_eigen(np.swapaxes(mapped, -1, -2) @ mapped)

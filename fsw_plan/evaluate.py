@@ -6,8 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fsw_plan.cartesian import complementary_stiffness, force_displacement_stiffness
-from fsw_plan.ellipsoid import TangentSection, tangent_section
+from fsw_plan.cartesian import (cartesian_compliance, complementary_stiffness,
+                                force_displacement_compliance)
+from fsw_plan.ellipsoid import TangentSection, tangent_section_of_compliance
 from fsw_plan.stiffness_index import FORWARD_TO_NORMAL_RATIO, stiffness_index
 
 
@@ -43,7 +44,9 @@ def pose_stiffness(jacobian: np.ndarray, joint_stiffness: np.ndarray, normal: np
     else:
         joint_compliance = np.linalg.inv(joint_stiffness
                                          - complementary_stiffness(hessian, wrench))
-    k_fd = force_displacement_stiffness(jacobian, joint_compliance, reading)
-    section = tangent_section(k_fd, normal)
+    c_fd = force_displacement_compliance(cartesian_compliance(jacobian, joint_compliance),
+                                         reading)
+    k_fd = np.linalg.inv(c_fd)
+    section = tangent_section_of_compliance(c_fd, normal)
     vf = stiffness_index(section.lambda_t1, section.lambda_t3, variant, ratio)
     return PoseStiffness(k_fd, section, vf)

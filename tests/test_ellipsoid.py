@@ -8,7 +8,7 @@ from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
 from fsw_plan.ellipsoid import ellipsoid_axes, tangent_plane_basis, tangent_section, unit_normal
-from fsw_plan.small_linalg import inverse_3x3, symmetric_2x2_eigen
+from fsw_plan.small_linalg import symmetric_2x2_eigen
 from fsw_plan.stiffness_index import VF_VARIANTS, stiffness_index
 
 stiffness_values = st.floats(min_value=2e5, max_value=5e7)
@@ -105,13 +105,6 @@ def test_tangent_plane_basis_is_orthonormal_and_normal_to_n(normal):
     basis = tangent_plane_basis(normal)
     np.testing.assert_allclose(basis.T @ basis, np.eye(2), atol=1e-12)
     np.testing.assert_allclose(normal @ basis, 0, atol=1e-12)
-
-
-@given(matrix=arrays(float, (3, 3), elements=st.floats(-1e3, 1e3)))
-def test_inverse_3x3_matches_lapack(matrix):
-    if np.linalg.cond(matrix) > 1e6:
-        return
-    np.testing.assert_allclose(inverse_3x3(matrix) @ matrix, np.eye(3), atol=1e-8)
 
 
 @given(a=st.floats(-1e3, 1e3), b=st.floats(-1e3, 1e3), c=st.floats(-1e3, 1e3))

@@ -53,3 +53,19 @@ def test_complementary_stiffness_of_no_load_changes_nothing(robot):
     assert np.all(np.abs(loaded.vf / plain.vf - 1) > 1e-6)
     with pytest.raises(ValueError, match="both hessian and wrench"):
         pose_stiffness(robot.jacobian(q), np.diag(NOMINAL_K), normal, wrench=np.zeros(6))
+
+
+def test_an_ill_conditioned_pose_keeps_its_lambdas(robot):
+    """Near the elbow singularity K_fd spans many decades; the section must not lose them
+    (found by review: inverting K_fd by its adjugate there gave lambda_t1 = 3.5e9 N/m)."""
+    q = np.array([-0.318, -1.143, -0.054, -3.656, 1.089, -4.958])
+    jacobian = robot.jacobian(q)
+    assert 1e4 < np.linalg.cond(jacobian) < 1e6
+    normal = np.array([0.3, -0.2, 0.93])
+    normal /= np.linalg.norm(normal)
+    result = pose_stiffness(jacobian, np.diag(NOMINAL_K), normal)
+    k_fd = (np.linalg.inv(jacobian).T @ np.diag(NOMINAL_K) @ np.linalg.inv(jacobian))[:3, :3]
+    a = np.linalg.solve(k_fd.T, np.eye(3))
+    lambda_t3 = 1 / np.linalg.norm(a @ normal)
+    assert float(result.section.lambda_t3) == pytest.approx(lambda_t3, rel=1e-5)
+    assert float(result.section.lambda_t1) < 1e8
