@@ -6,8 +6,8 @@ Model (rigid links, compliant joints, small deflections):
 * the motors hold the commanded angles ``q``; the load's wrench ``W`` (acting on the robot at the
   wrench frame, fixed in that frame) and gravity ``g(q)`` (Pinocchio's generalized gravity, the
   torque that holds the arm) turn the links to the equilibrium
-  ``theta = q + C (J(theta)^T W(theta) - g(q))`` with ``C = K_theta^-1`` (solved by fixed-point
-  iteration; gravity is taken at the motor angles, its change with the deflection is left out);
+  ``theta = q + C (J(theta)^T W(theta) - g(theta))`` with ``C = K_theta^-1`` (solved by
+  fixed-point iteration, with ``g(theta) = g(q) + dg/dq (theta - q)``: the deflections are small);
 * ``/joint_deflection`` logs ``dtheta``; ``/tracker/point`` logs the target frame's origin at the
   link-side angles ``q + dtheta`` by exact forward kinematics; ``/joint_states`` logs ``q`` and the
   drives' torques ``g(q) - J^T W``; ``/ft_sensor/wrench`` logs ``W`` in the sensor frame, plus a
@@ -22,9 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
-
 from fsw_ident import cdr
+from fsw_ident.gravity import gravity_and_slope, gravity_torque
 from fsw_ident.mcap_log import TopicData
 from fsw_ident.recording import TopicNames
 from fsw_ident.robot import RobotModel
@@ -114,23 +113,17 @@ def _wrench_topic(t, times, loads, noise, rng, topic, frame, stamp_ns) -> TopicD
     return TopicData(topic, cdr.WRENCH_STAMPED, stamp_ns, frame, {"wrench": wrench})
 
 
-def _gravity(robot: RobotModel, q: np.ndarray) -> np.ndarray:
-    model, data = robot.pin_model, robot.pin_model.createData()
-    unique, inverse = np.unique(q, axis=0, return_inverse=True)
-    torques = np.array([pin.computeGeneralizedGravity(model, data, row) for row in unique])
-    return torques[inverse.reshape(-1)]
-
-
 def link_deflection(robot: RobotModel, q: np.ndarray, load: np.ndarray, compliance: np.ndarray,
-                    wrench_frame: str, gravity: np.ndarray | None = None,
+                    wrench_frame: str, gravity: tuple[np.ndarray, np.ndarray] | None = None,
                     iterations: int = 4) -> np.ndarray:
     """``(N, n)`` link minus motor angles at the equilibrium under the load wrench (N, 6, in the
-    wrench frame) and gravity ``g(q)`` (N, n; left out when None)."""
+    wrench frame) and gravity, given as ``(g(q), dg/dq(q))`` ((N, n), (N, n, n); left out when
+    None)."""
     deflection = np.zeros_like(q)
     for _ in range(iterations):
         torque = load_torque(robot, q + deflection, load, wrench_frame)
         if gravity is not None:
-            torque = torque - gravity
+            torque = torque - gravity[0] - np.einsum("nij,nj->ni", gravity[1], deflection)
         deflection = torque @ compliance.T
     return deflection
 
@@ -174,13 +167,13 @@ def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.
             tt = t[begin:begin + batch]
             q = _interpolate(times, poses, tt)
             parts.append(link_deflection(robot, q, _interpolate(times, loads, tt), compliance,
-                                         wrench_frame, _gravity(robot, q)))
+                                         wrench_frame, gravity_and_slope(robot, q)))
         return np.concatenate(parts) if parts else np.zeros((0, n))
 
     t = streamed("joint_states")
     q = _interpolate(times, poses, t)
     load = _interpolate(times, loads, t)
-    effort = _gravity(robot, q) - load_torque(robot, q, load, wrench_frame)
+    effort = gravity_torque(robot, q) - load_torque(robot, q, load, wrench_frame)
     out.append(TopicData(topics.joint_states, cdr.JOINT_STATE, stamps(t), "", {
         "position": q + rng.normal(scale=noise.joint_angle_rad, size=q.shape),
         "velocity": np.zeros((len(t), 0)),

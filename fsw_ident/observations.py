@@ -25,9 +25,8 @@ from dataclasses import dataclass
 from dataclasses import replace
 
 import numpy as np
-import pinocchio as pin
-
 from fsw_ident.errors import InputError
+from fsw_ident.gravity import gravity_torque
 from fsw_ident.plateaus import PlateauSettings, RobustMean, Segmentation, robust_means, segment
 from fsw_ident.recording import Recording
 from fsw_ident.robot import RobotModel
@@ -35,10 +34,17 @@ from fsw_ident.robot import RobotModel
 
 @dataclass
 class Delta:
-    """Changes of a measured quantity from the reference plateau: ``value``, ``se`` (K, d)."""
+    """Changes of a measured quantity from the reference plateau: ``value`` (K, d), with the
+    standard errors of the plateau's mean and of its reference's (K, d). All plateaus of a pose
+    share one reference, so their errors are correlated through ``se_reference``."""
 
     value: np.ndarray
-    se: np.ndarray
+    se_loaded: np.ndarray
+    se_reference: np.ndarray
+
+    @property
+    def se(self) -> np.ndarray:
+        return np.sqrt(self.se_loaded ** 2 + self.se_reference ** 2)
 
 
 @dataclass
@@ -82,12 +88,15 @@ class Observations:
 
     def linearized_at(self, robot: RobotModel, reference_offset: np.ndarray,
                       load_deflection: np.ndarray) -> "Observations":
-        """The observations with Jacobians at the link-side angles: the wrench's at
-        ``q + reference_offset + load_deflection``, the target's half-way (all (K, n), rad)."""
+        """The observations at the link-side angles (all (K, n), rad): the wrench's Jacobian at
+        ``q + reference_offset + load_deflection``, the target's half-way, and the change of the
+        gravity torque between the reference and the loaded configuration taken off the load's
+        torque (the equilibrium is ``K (theta - q) = J^T W - g(theta)``)."""
         reference = self.q + reference_offset
-        torque, target = _linearize(robot, reference + load_deflection,
-                                    reference + 0.5 * load_deflection, self.wrench,
-                                    self.wrench_frame, self.target_frame)
+        loaded = reference + load_deflection
+        torque, target = _linearize(robot, loaded, reference + 0.5 * load_deflection,
+                                    self.wrench, self.wrench_frame, self.target_frame)
+        torque = torque - (gravity_torque(robot, loaded) - gravity_torque(robot, reference))
         return replace(self, torque=torque, target_jacobian=target)
 
 
@@ -101,17 +110,12 @@ def _linearize(robot, loaded, midway, wrench, wrench_frame, target_frame):
 
 def gravity_sag(robot: RobotModel, q: np.ndarray, compliance: np.ndarray) -> np.ndarray:
     """``(K, n)`` link minus motor angles that gravity alone causes, ``-C g(q)`` (rad)."""
-    model = robot.pin_model
-    data = model.createData()
-    unique, inverse = np.unique(q, axis=0, return_inverse=True)
-    torque = np.array([pin.computeGeneralizedGravity(model, data, row) for row in unique])
-    return -(torque @ compliance.T)[inverse.reshape(-1)]
+    return -(gravity_torque(robot, q) @ compliance.T)
 
 
 def _delta(means: RobustMean, loaded: np.ndarray, reference: np.ndarray) -> Delta:
-    value = means.mean[loaded] - means.mean[reference]
-    se = np.sqrt(means.se[loaded] ** 2 + means.se[reference] ** 2)
-    return Delta(value, se)
+    return Delta(means.mean[loaded] - means.mean[reference], means.se[loaded],
+                 means.se[reference])
 
 
 def world_wrench(rotation: np.ndarray, wrench: np.ndarray) -> np.ndarray:
