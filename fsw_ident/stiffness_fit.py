@@ -7,9 +7,10 @@ as a sum of basis matrices (the diagonal for ``model="diagonal"``, the upper tri
 
 The fit:
 
-1. weights each row by the inverse variance of its plateau means, then rescales each set-up's
-   weights so that its residuals match them (one reweighting pass), so joint and tool-side data
-   combine by their actual scatter;
+1. weights the rows by the covariance of the plateau means (generalized least squares: the
+   plateaus of a pose share its reference plateau, so their errors are correlated), then rescales
+   each set-up's covariance so that its residuals match it (one reweighting pass), so joint and
+   tool-side data combine by their actual scatter;
 2. reduces ``[A b]`` by a QR factorisation to a square problem, so the solve does not grow with
    the number of plateaus, and solves it with cvxpy and Clarabel under physical bounds on each
    ``k_i`` (``model="full"``: ``C`` symmetric positive definite, a semidefinite constraint);
@@ -27,6 +28,7 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 from scipy import stats
+from scipy.linalg import solve_triangular
 
 from fsw_ident.errors import InputError
 from fsw_ident.observations import Observations
@@ -115,13 +117,32 @@ def compliance_basis(n: int, model: str) -> tuple[np.ndarray, list[tuple[int, in
 
 @dataclass
 class _Rows:
-    """Design rows of one set-up: ``matrix`` (m, p), ``target`` (m,), ``sigma`` (m,)."""
+    """Design rows of one set-up: ``matrix`` (m, p), ``target`` (m,), and how they correlate:
+    ``blocks`` lists the rows of one pose and one measured component, whose errors share the
+    pose's reference plateau: covariance ``diag(se_loaded^2) + se_reference^2 11^T``."""
 
     name: str
     unit: str
     matrix: np.ndarray
     target: np.ndarray
-    sigma: np.ndarray
+    se_loaded: np.ndarray
+    se_reference: np.ndarray
+    blocks: list[np.ndarray]
+
+    @property
+    def used(self) -> np.ndarray:
+        return np.concatenate(self.blocks) if self.blocks else np.zeros(0, dtype=int)
+
+    def whitened(self, scale: float) -> tuple[np.ndarray, np.ndarray]:
+        """Rows and targets with unit, uncorrelated errors (generalized least squares): each
+        block multiplied by the inverse Cholesky factor of its covariance (times ``scale^2``)."""
+        matrices, targets = [], []
+        for rows in self.blocks:
+            covariance = np.diag(self.se_loaded[rows] ** 2) + self.se_reference[rows[0]] ** 2
+            factor = np.linalg.cholesky(covariance) * scale
+            matrices.append(solve_triangular(factor, self.matrix[rows], lower=True))
+            targets.append(solve_triangular(factor, self.target[rows], lower=True))
+        return np.concatenate(matrices), np.concatenate(targets)
 
 
 def design_rows(observations: Observations, basis: np.ndarray) -> list[_Rows]:
@@ -129,23 +150,38 @@ def design_rows(observations: Observations, basis: np.ndarray) -> list[_Rows]:
     mapped = np.einsum("mij,kj->kmi", basis, observations.torque)        # (K, p, n): E_m tau_k
     rows = []
     if observations.joint_deflection is not None:
-        delta = observations.joint_deflection
-        rows.append(_Rows("joint_deflection", "rad",
-                          np.swapaxes(mapped, 1, 2).reshape(-1, len(basis)),
-                          delta.value.reshape(-1), _floored(delta.se.reshape(-1))))
+        rows.append(_set_up_rows("joint_deflection", "rad", observations,
+                                 np.swapaxes(mapped, 1, 2), observations.joint_deflection))
     if observations.point is not None:
-        delta = observations.point
         matrix = np.einsum("kri,kmi->krm", observations.target_jacobian, mapped)
-        rows.append(_Rows("tracker", "m", matrix.reshape(-1, len(basis)),
-                          delta.value.reshape(-1), _floored(delta.se.reshape(-1))))
+        rows.append(_set_up_rows("tracker", "m", observations, matrix, observations.point))
     return rows
 
 
-def _floored(sigma: np.ndarray) -> np.ndarray:
-    """Standard errors, none below a tenth of their median (no row may dominate by luck)."""
-    finite = sigma[np.isfinite(sigma) & (sigma > 0)]
-    floor = 0.1 * np.median(finite) if finite.size else 1.0
-    return np.where(np.isfinite(sigma), np.maximum(sigma, floor), np.inf)
+def _set_up_rows(name, unit, observations, matrix, delta) -> _Rows:
+    """Rows from a (K, d, p) design and the (K, d) deltas, ordered plateau by plateau."""
+    count, components, parameters = matrix.shape
+    floor = _floor(delta.se)
+    se_loaded = np.maximum(delta.se_loaded, floor).reshape(-1)
+    se_reference = np.maximum(delta.se_reference, floor).reshape(-1)
+    usable = (np.isfinite(se_loaded) & np.isfinite(se_reference)
+              & np.isfinite(delta.value.reshape(-1)))
+    row = np.arange(count * components).reshape(count, components)
+    blocks = []
+    for pose in np.unique(observations.pose):
+        for component in range(components):
+            members = row[observations.pose == pose, component]
+            members = members[usable[members]]
+            if members.size:
+                blocks.append(members)
+    return _Rows(name, unit, matrix.reshape(-1, parameters), delta.value.reshape(-1),
+                 se_loaded, se_reference, blocks)
+
+
+def _floor(se: np.ndarray) -> float:
+    """A tenth of the median standard error: no row may dominate by luck."""
+    finite = se[np.isfinite(se) & (se > 0)]
+    return 0.1 * float(np.median(finite)) if finite.size else 1.0
 
 
 def _solve(matrix: np.ndarray, target: np.ndarray, basis: np.ndarray, model: str,
@@ -213,25 +249,26 @@ def fit_stiffness(observations: Observations, settings: FitSettings = FitSetting
         raise InputError("no deflection measurement (joint_deflection or tracker) to fit")
     fixed = _fixed_parameters(pairs, names, prior, prior_joints)
     p_free = len(pairs) - len(fixed)
-    equations = {r.name: int(np.isfinite(r.sigma).sum()) for r in rows}
+    equations = {r.name: int(r.used.size) for r in rows}
     dof = sum(equations.values()) - p_free
     if dof <= 0:
         raise InputError(f"too few plateaus: {observations.count} loaded plateaus give "
                          f"{sum(equations.values())} equations for {p_free} unknowns")
     scales = {r.name: 1.0 for r in rows}
     scatter_ratio = {}
-    for _ in range(2):                                     # fit, rescale each set-up, refit
+    for _ in range(2):                 # fit, rescale each set-up to its residuals, twice
         matrix, target = _weighted(rows, scales)
-        x, bound_params = _solve(matrix, target, basis, settings.model, settings.k_bounds, fixed)
+        x, _ = _solve(matrix, target, basis, settings.model, settings.k_bounds, fixed)
         for r in rows:
-            finite = np.isfinite(r.sigma)
-            residual = (r.matrix[finite] @ x - r.target[finite]) / (r.sigma[finite] * scales[r.name])
-            share = finite.sum() / sum(equations.values())
+            whitened_matrix, whitened_target = r.whitened(scales[r.name])
+            residual = whitened_matrix @ x - whitened_target
+            share = r.used.size / sum(equations.values())
             chi2 = float(residual @ residual)
-            ratio = np.sqrt(max(chi2 / max(finite.sum() - share * p_free, 1.0), 1e-12))
+            ratio = np.sqrt(max(chi2 / max(r.used.size - share * p_free, 1.0), 1e-12))
             scatter_ratio.setdefault(r.name, float(ratio))
             scales[r.name] *= ratio
     matrix, target = _weighted(rows, scales)
+    x, bound_params = _solve(matrix, target, basis, settings.model, settings.k_bounds, fixed)
     residual = matrix @ x - target
     variance_factor = float(residual @ residual) / dof
     free = [m for m in range(len(pairs)) if m not in fixed]
@@ -254,8 +291,7 @@ def fit_stiffness(observations: Observations, settings: FitSettings = FitSetting
                            for i, name in enumerate(names)])
     residual_rms = {}
     for r in rows:
-        finite = np.isfinite(r.sigma)
-        error = r.matrix[finite] @ x - r.target[finite]
+        error = r.matrix[r.used] @ x - r.target[r.used]
         residual_rms[f"{r.name}_{r.unit}"] = float(np.sqrt(np.mean(error ** 2)))
     diagonal_model = settings.model == "diagonal"
     return FitResult(
@@ -271,13 +307,8 @@ def fit_stiffness(observations: Observations, settings: FitSettings = FitSetting
 
 
 def _weighted(rows: list[_Rows], scales: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
-    matrices, targets = [], []
-    for r in rows:
-        finite = np.isfinite(r.sigma)
-        weight = 1.0 / (r.sigma[finite] * scales[r.name])
-        matrices.append(r.matrix[finite] * weight[:, None])
-        targets.append(r.target[finite] * weight)
-    return np.concatenate(matrices), np.concatenate(targets)
+    parts = [r.whitened(scales[r.name]) for r in rows]
+    return np.concatenate([m for m, _ in parts]), np.concatenate([t for _, t in parts])
 
 
 def _fixed_parameters(pairs, names, prior, prior_joints) -> dict[int, float]:
