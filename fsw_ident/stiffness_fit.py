@@ -226,9 +226,8 @@ def _solve(matrix: np.ndarray, target: np.ndarray, basis: np.ndarray, model: str
     x[free] = z.value * scale
     at_bound = []
     if model == "diagonal":
-        for k, m in enumerate(free):
-            if min(abs(z.value[k] - c_low), abs(z.value[k] - c_high)) < 1e-6 * max(
-                    abs(z.value[k]), 1e-12):
+        for k, m in enumerate(free):           # the solver's accuracy, not exact equality
+            if min(abs(z.value[k] - c_low) / c_low, abs(z.value[k] - c_high) / c_high) < 1e-3:
                 at_bound.append(m)
     return x, at_bound
 
@@ -361,7 +360,7 @@ def _uncertainty(model, x, covariance, pairs, k_matrix, dof):
     diagonal = np.diag(k_matrix)
     relative = np.diag(k_std) / diagonal
     half = quantile * np.diag(k_std)
-    return k_std, relative, np.column_stack([diagonal - half, diagonal + half])
+    return k_std, relative, np.column_stack([np.maximum(diagonal - half, 0.0), diagonal + half])
 
 
 def _normalized_spectrum(columns: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

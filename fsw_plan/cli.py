@@ -14,7 +14,7 @@ from fsw_ident.errors import InputError
 from fsw_ident.robot import RobotModel, load_robot
 from fsw_ident.shipped import DEFAULT_ROBOT
 from fsw_ident.stiffness_file import JointStiffness, nominal_stiffness_path, read_stiffness
-from fsw_plan.cartesian import KFD_READINGS
+from fsw_plan.cartesian import KFD_READINGS, complementary_stiffness
 from fsw_plan.ellipsoid import ellipsoid_axes
 from fsw_plan.evaluate import pose_stiffness
 from fsw_plan.stiffness_index import FORWARD_TO_NORMAL_RATIO, VF_VARIANTS
@@ -103,10 +103,13 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if args.wrench is not None:
         wrench = parse_numbers(args.wrench, 6, "--wrench")
         hessian = robot.kinematic_hessian(q, frame)
+        loaded = stiffness.matrix() - complementary_stiffness(hessian, wrench)
+        if np.linalg.eigvalsh(0.5 * (loaded + loaded.T)).min() <= 0:
+            raise InputError("--wrench: under this load the arm is unstable at this pose (the "
+                             "joint stiffness minus the load's complementary stiffness is not "
+                             "positive definite)")
     result = pose_stiffness(jacobian, stiffness.matrix(), normal, args.kfd, args.vf, args.ratio,
                             hessian, wrench)
-    if not np.isfinite(result.vf):
-        raise InputError("--wrench: the load makes the joint stiffness indefinite at this pose")
     semi_axes, directions = ellipsoid_axes(result.k_fd)
     _, position = robot.frame_pose(q, frame)
     report = {

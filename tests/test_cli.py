@@ -93,11 +93,13 @@ def bad_inputs(tmp_path):
             "joint_names": names, "k_theta": (np.ones((6, 6)) * 1e6).tolist()})],
             "d.json: full 'k_theta' is not positive definite"),
         "no robot": (["--robot", str(tmp_path / "none.urdf")], "none.urdf: no such file"),
+        "unstable load": (["--wrench", "0,0,-1e8,0,0,0"], "under this load the arm is unstable"),
     }
 
 
 BAD_INPUTS = ["unknown frame", "wrong count", "outside limits", "singular", "zero normal",
-              "not numbers", "missing key", "other joints", "non-positive", "not spd", "no robot"]
+              "not numbers", "missing key", "other joints", "non-positive", "not spd", "no robot",
+              "unstable load"]
 
 
 @pytest.mark.parametrize("case", BAD_INPUTS)
