@@ -135,7 +135,8 @@ def decode_messages(message_type: str, rows: np.ndarray) -> list[DecodedGroup]:
             raise CdrError(f"more than {MAX_LAYOUTS} different layouts (frame ids or names)")
         first = candidates[0]
         layout = parse_layout(message_type, first.tobytes())
-        matches = _same_structure(candidates, first, layout.structural)
+        records = candidates.view(_record_dtype(layout))[:, 0]
+        matches = _same_structure(records, records[0], layout)
         if matches.all():
             groups.append(_decode_group(layout, remaining, candidates))
             break
@@ -144,27 +145,41 @@ def decode_messages(message_type: str, rows: np.ndarray) -> list[DecodedGroup]:
     return groups
 
 
-def _same_structure(rows: np.ndarray, first: np.ndarray, structural: np.ndarray) -> np.ndarray:
-    """Which rows have the structural bytes of ``first``, compared run by run as byte strings."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[False], structural, [False]])))
-    same = np.ones(len(rows), dtype=bool)
-    for start, end in zip(edges[0::2], edges[1::2]):
-        kind = f"V{end - start}"
-        block = np.ascontiguousarray(rows[:, start:end]).view(kind)[:, 0]
-        same &= block == np.ascontiguousarray(first[start:end]).view(kind)[0]
+def _record_dtype(layout: Layout) -> np.dtype:
+    """A structured dtype over one message's bytes: stamp fields, payloads and the runs of
+    structural bytes, so that fields are read and compared without copying the messages."""
+    order = "<" if layout.little_endian else ">"
+    names, formats, offsets = ["sec", "nanosec"], [order + "i4", order + "u4"], [4, 8]
+    for name, (start, count) in layout.slots.items():
+        if count:
+            names.append(name)
+            formats.append((order + "f8", (count,)))
+            offsets.append(start)
+    edges = np.flatnonzero(np.diff(np.concatenate([[False], layout.structural, [False]])))
+    for k, (start, end) in enumerate(zip(edges[0::2], edges[1::2])):
+        names.append(f"structure_{k}")
+        formats.append(f"V{end - start}")
+        offsets.append(int(start))
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets,
+                     "itemsize": layout.length})
+
+
+def _same_structure(records: np.ndarray, first, layout: Layout) -> np.ndarray:
+    """Which messages have the structural bytes of ``first``, run by run."""
+    same = np.ones(len(records), dtype=bool)
+    for name in records.dtype.names:
+        if name.startswith("structure_"):
+            same &= records[name] == first[name]
     return same
 
 
 def _decode_group(layout: Layout, index: np.ndarray, rows: np.ndarray) -> DecodedGroup:
-    order = "<" if layout.little_endian else ">"
-    seconds = np.ascontiguousarray(rows[:, 4:8]).view(order + "i4")[:, 0]
-    nanoseconds = np.ascontiguousarray(rows[:, 8:12]).view(order + "u4")[:, 0]
-    stamp = seconds.astype(np.float64) + nanoseconds.astype(np.float64) * 1e-9
+    records = rows.view(_record_dtype(layout))[:, 0]
+    stamp = records["sec"].astype(np.float64) + records["nanosec"].astype(np.float64) * 1e-9
     arrays = {}
-    for name, (start, count) in layout.slots.items():
-        block = np.ascontiguousarray(rows[:, start:start + 8 * count])
-        arrays[name] = block.view(order + "f8").astype(np.float64, copy=False).reshape(
-            len(rows), count)
+    for name, (_, count) in layout.slots.items():
+        arrays[name] = (records[name].astype(np.float64) if count
+                        else np.zeros((len(rows), 0)))
     return DecodedGroup(layout, index, stamp, arrays)
 
 

@@ -43,22 +43,24 @@ def test_diagonal_stiffness_is_recovered_within_its_uncertainty(robot, standard_
     assert calibration.effort_check["consistent"]
 
 
-def test_full_stiffness_is_recovered_within_its_uncertainty(robot, tmp_path):
+@pytest.mark.parametrize("setup", ["joint", "tracker"])
+def test_full_stiffness_is_recovered_within_its_uncertainty(robot, tmp_path, setup):
     coupling = np.zeros((6, 6))
     coupling[1, 2] = coupling[2, 1] = -0.3 * np.sqrt(TRUE_K[1] * TRUE_K[2])
     coupling[3, 5] = coupling[5, 3] = 0.2 * np.sqrt(TRUE_K[3] * TRUE_K[5])
     true_k = np.diag(TRUE_K) + coupling
     log = write_synthetic_log(tmp_path / "full.mcap", robot, k_theta=true_k, seed=2)
-    result = calibrate([log], robot, setup="joint", fit_settings=FitSettings(model="full")).result
+    result = calibrate([log], robot, target_frame="tracker_target", setup=setup,
+                       fit_settings=FitSettings(model="full")).result
     assert result.reasons == {}
     np.testing.assert_allclose(result.k_theta, result.k_theta.T)
     assert np.linalg.eigvalsh(result.k_theta).min() > 0
     z = (result.k_theta - true_k) / result.k_std
     assert np.all(np.abs(z) < Z_LIMIT), z
     # the diagonal model cannot represent the coupling: its residuals are far larger
-    diagonal = calibrate([log], robot, setup="joint").result
-    assert (diagonal.residual_rms["joint_deflection_rad"]
-            > 5 * result.residual_rms["joint_deflection_rad"])
+    diagonal = calibrate([log], robot, target_frame="tracker_target", setup=setup).result
+    key = "joint_deflection_rad" if setup == "joint" else "tracker_m"
+    assert diagonal.residual_rms[key] > 5 * result.residual_rms[key]
 
 
 def test_reported_uncertainty_matches_the_scatter_over_seeds(robot, tmp_path):

@@ -183,3 +183,19 @@ def test_a_topic_of_another_type_is_refused(tmp_path):
                                          "geometry_msgs/msg/PointStamped, expected "
                                          "sensor_msgs/msg/JointState"):
         read_log(path, WANTED)
+
+
+def test_a_writer_that_dies_loses_at_most_the_chunk_it_was_filling(tmp_path):
+    from fsw_ident.mcap_log import LogWriter
+    path = tmp_path / "crash.mcap"
+    writer = LogWriter(path, chunk_size=64 * 1024)
+    wrench = np.random.default_rng(2).normal(size=(20_000, 6))
+    writer.write(TopicData("/ft_sensor/wrench", cdr.WRENCH_STAMPED,
+                           np.arange(20_000) * 1_000_000, "ft_sensor", {"wrench": wrench}))
+    writer.flush()                  # the process dies here: no summary, no footer
+    log = read_log(path, WANTED)
+    assert "cut off" in log.warnings[0]
+    recovered = _values(log, "/ft_sensor/wrench", "wrench")
+    per_chunk = 64 * 1024 // (31 + 84)
+    assert 20_000 - 2 * per_chunk < len(recovered) < 20_000
+    np.testing.assert_array_equal(recovered, wrench[:len(recovered)])
