@@ -437,7 +437,7 @@ class LogWriter:
         row = np.concatenate([np.arange(len(e[2])) for e in encoded])
         add = self._writer.add_message
         for k in np.argsort(times, kind="stable"):
-            channel, rows, stamps = encoded[which[k]]
+            channel, rows, _ = encoded[which[k]]
             sequence = self._sequence[channel]
             self._sequence[channel] = sequence + 1
             add(channel, int(times[k]), rows[row[k]].tobytes(), int(times[k]), sequence)

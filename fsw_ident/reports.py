@@ -79,7 +79,8 @@ def recording_table(recording: Recording, segmentation: Segmentation) -> str:
     for index, pose in enumerate(segmentation.poses):
         mine = np.flatnonzero(segmentation.plateau_pose == index)
         angles = ", ".join(f"{v:.2f}" for v in np.degrees(pose.q))
-        lines.append(f"pose {index + 1}: t = {pose.start - start:.1f} .. {pose.end - start:.1f} s, "
+        lines.append(f"pose {index + 1}: t = {max(pose.start - start, 0.0):.1f} .. "
+                     f"{pose.end - start:.1f} s, "
                      f"q = [{angles}] deg, {len(mine)} plateaus")
         if len(mine):
             reference = segmentation.wrench.mean[mine[0]]

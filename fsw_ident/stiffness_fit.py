@@ -349,9 +349,7 @@ def _uncertainty(model, x, covariance, pairs, k_matrix, dof):
                         np.inf)
         return k_std, relative, np.column_stack([low, high])
     # full: dK = -K dC K, with dC = sum_m dx_m E_m
-    basis = np.zeros((len(pairs), n, n))
-    for m, (i, j) in enumerate(pairs):
-        basis[m, i, j] = basis[m, j, i] = 1.0
+    basis, _ = compliance_basis(n, "full")
     sensitivity = -np.einsum("ab,mbc,cd->mad", k_matrix, basis, k_matrix)   # dK/dx_m
     flat = sensitivity.reshape(len(pairs), -1)
     with np.errstate(invalid="ignore"):
