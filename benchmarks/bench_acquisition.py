@@ -46,7 +46,7 @@ def main():
         sensor.stop()
         host.shutdown()
         board.shutdown()
-    bits = netcan.frame_bits(0) + netcan.frame_bits(8) + netcan.frame_bits(6)
+    bits = netcan.GAUGE_READING_BITS
     maximum = args.bitrate / bits
     rate = count / elapsed
     stats = client.stats.summary()

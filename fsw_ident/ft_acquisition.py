@@ -240,7 +240,6 @@ def stream_wrench(client: SensorClient, info: SensorInfo, bias: np.ndarray, cloc
     to_si = info.gauges_to_si()
     period = 1.0 / rate_hz
     request_time = netcan.frame_bits(0) / clock.bitrate
-    reading_bits = netcan.frame_bits(0) + netcan.frame_bits(8) + netcan.frame_bits(6)
     start = clock.now()
     next_time, end = start, start + duration_s
     stamps, readings, total = [], [], 0
@@ -259,7 +258,7 @@ def stream_wrench(client: SensorClient, info: SensorInfo, bias: np.ndarray, cloc
             progress((last_report - start) / duration_s)
 
     try:
-        if rate_hz * reading_bits >= clock.bitrate:      # as fast as the bus allows: pipeline
+        if rate_hz * netcan.GAUGE_READING_BITS >= clock.bitrate:      # as fast as the bus allows: pipeline
             for status, gauges in client.pipelined_gauges(lambda: clock.now() < end):
                 if not client.flag(status, gauges):
                     stamps.append(clock.now())

@@ -198,6 +198,10 @@ def frame_bits(data_length: int) -> int:
     return 44 + 8 * data_length + (stuffed - 1) // 4 + 3
 
 
+#: Bits on the wire of one gauge reading: the request and its two reply frames.
+GAUGE_READING_BITS = frame_bits(0) + frame_bits(8) + frame_bits(6)
+
+
 def _expect(payload: bytes, length: int, opcode: int) -> None:
     if len(payload) != length:
         raise ProtocolError(f"reply {opcode:#x} with {len(payload)} data bytes, expected {length}")

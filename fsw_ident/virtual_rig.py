@@ -43,13 +43,9 @@ from fsw_ident.ft_calibration import SensorCalibration, read_calibration
 from fsw_ident.ft_sensor import SimulatedSensor
 from fsw_ident.load_test import LoadProtocol, MeasurementNoise, simulate_static_test
 from fsw_ident.mcap_log import TopicData
-from fsw_ident.netcan import frame_bits
+from fsw_ident.netcan import GAUGE_READING_BITS
 from fsw_ident.robot import RobotModel
 from fsw_ident.shipped import data_path
-
-#: Bus time of one gauge reading: the request and the two reply frames.
-READING_BITS = frame_bits(0) + frame_bits(8) + frame_bits(6)
-
 
 @dataclass(frozen=True)
 class RigProtocol:
@@ -66,7 +62,7 @@ class RigProtocol:
 
     def max_wrench_rate(self) -> float:
         """The bitrate-limited rate of gauge readings, Hz."""
-        return self.bitrate / READING_BITS
+        return self.bitrate / GAUGE_READING_BITS
 
 
 def load_rig_protocol(path: str | Path, robot: RobotModel) -> RigProtocol:
