@@ -123,13 +123,27 @@ def jacobian(chain: Chain, q: np.ndarray, parent: int, translation: np.ndarray) 
     Column ``j`` is ``[z_j x (p - o_j); z_j]`` for the joints that carry the point, zero for the
     others, with ``z_j`` the world axis and ``o_j`` the origin of joint ``j``.
     """
-    frames = joint_frames(chain, q)
+    return _jacobian(chain, joint_frames(chain, q), q, parent, translation)
+
+
+def _jacobian(chain, frames, q, parent, translation):
     _, point = _frame_pose(frames, q, parent, np.eye(3), translation)
     axes = _world_axes(chain, frames)
     linear = np.cross(axes, point[..., None, :] - frames[1])
     result = np.concatenate([linear, axes], axis=-1)  # (..., n, 6)
     result[..., parent + 1:, :] = 0.0
     return np.swapaxes(result, -1, -2)
+
+
+def wrench_torque_map(chain: Chain, q: np.ndarray, parent: int, rotation: np.ndarray,
+                      translation: np.ndarray) -> np.ndarray:
+    """``(..., n, 6)`` joint torques per unit wrench ``[F; M]`` given in the axes of a frame and
+    acting at its origin: ``J^T diag(R, R)``, with ``R`` the frame's world rotation."""
+    frames = joint_frames(chain, q)
+    frame_rotation, _ = _frame_pose(frames, q, parent, rotation, translation)
+    transposed = np.swapaxes(_jacobian(chain, frames, q, parent, translation), -1, -2)
+    return np.concatenate([transposed[..., :3] @ frame_rotation,
+                           transposed[..., 3:] @ frame_rotation], axis=-1)
 
 
 def kinematic_hessian(chain: Chain, q: np.ndarray, parent: int,

@@ -131,10 +131,7 @@ def link_deflection(robot: RobotModel, q: np.ndarray, load: np.ndarray, complian
 def load_torque(robot: RobotModel, theta: np.ndarray, load: np.ndarray,
                 wrench_frame: str) -> np.ndarray:
     """``(N, n)`` joint torques ``J^T W`` of wrenches (N, 6) fixed in the wrench frame."""
-    rotation, _ = robot.frame_pose(theta, wrench_frame)
-    world = np.concatenate([np.einsum("nij,nj->ni", rotation, load[:, :3]),
-                            np.einsum("nij,nj->ni", rotation, load[:, 3:])], axis=1)
-    return np.einsum("nji,nj->ni", robot.jacobian(theta, wrench_frame), world)
+    return np.einsum("nir,nr->ni", robot.wrench_torque_map(theta, wrench_frame), load)
 
 
 def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.ndarray,

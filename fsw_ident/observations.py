@@ -101,9 +101,7 @@ class Observations:
 
 
 def _linearize(robot, loaded, midway, wrench, wrench_frame, target_frame):
-    rotation, _ = robot.frame_pose(loaded, wrench_frame)
-    torque = np.einsum("kji,kj->ki", robot.jacobian(loaded, wrench_frame),
-                       world_wrench(rotation, wrench))
+    torque = np.einsum("kir,kr->ki", robot.wrench_torque_map(loaded, wrench_frame), wrench)
     target = None if target_frame is None else robot.jacobian(midway, target_frame)[:, :3, :]
     return torque, target
 
@@ -116,12 +114,6 @@ def gravity_sag(robot: RobotModel, q: np.ndarray, compliance: np.ndarray) -> np.
 def _delta(means: RobustMean, loaded: np.ndarray, reference: np.ndarray) -> Delta:
     return Delta(means.mean[loaded] - means.mean[reference], means.se[loaded],
                  means.se[reference])
-
-
-def world_wrench(rotation: np.ndarray, wrench: np.ndarray) -> np.ndarray:
-    """``(K, 6)`` wrenches given in frames of world rotation ``(K, 3, 3)``, in world axes."""
-    return np.concatenate([np.einsum("kij,kj->ki", rotation, wrench[:, :3]),
-                           np.einsum("kij,kj->ki", rotation, wrench[:, 3:])], axis=1)
 
 
 def build_observations(recording: Recording, robot: RobotModel, target_frame: str | None = None,
@@ -185,13 +177,11 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
         means = robust_means(states.stamp, states.effort[:, order], spans, settings.spike_sigma)
         effort = means.mean[loaded] - means.mean[reference]
     target_frame = target_frame if point is not None else None
-    torque, target_jacobian = _linearize(robot, q_loaded, q_loaded, wrench, wrench_frame,
-                                         target_frame)
+    to_torque = robot.wrench_torque_map(q_loaded, wrench_frame)
+    torque = np.einsum("kir,kr->ki", to_torque, wrench)
+    target_jacobian = (None if target_frame is None
+                       else robot.jacobian(q_loaded, target_frame)[:, :3, :])
     wrench_se = np.sqrt(segmentation.wrench.se[loaded] ** 2 + segmentation.wrench.se[reference] ** 2)
-    rotation, _ = robot.frame_pose(q_loaded, wrench_frame)
-    mapping = np.zeros((len(loaded), 6, 6))
-    mapping[:, :3, :3] = mapping[:, 3:, 3:] = rotation
-    to_torque = np.einsum("kji,kjr->kir", robot.jacobian(q_loaded, wrench_frame), mapping)
     torque_noise = np.sqrt(np.einsum("kir,kr->ki", to_torque ** 2, wrench_se ** 2))
     return Observations(robot.joint_names, wrench_frame, target_frame, pose_of, poses, wrench,
                         torque, torque_noise, target_jacobian, joint_deflection, reference_deflection, point,

@@ -92,6 +92,11 @@ class RobotModel:
         f = self.frame(frame)
         return kinematics.jacobian(self.chain, q, f.parent, f.translation)
 
+    def wrench_torque_map(self, q, frame: str | None = None) -> np.ndarray:
+        """``(..., n, 6)`` joint torques per unit wrench in the frame's axes at its origin."""
+        f = self.frame(frame)
+        return kinematics.wrench_torque_map(self.chain, q, f.parent, f.rotation, f.translation)
+
     def kinematic_hessian(self, q, frame: str | None = None) -> np.ndarray:
         """``(..., n, 6, n)`` derivatives of :meth:`jacobian` with respect to each joint angle."""
         f = self.frame(frame)

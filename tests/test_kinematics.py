@@ -92,3 +92,14 @@ def test_base_placement_moves_the_whole_arm(robot):
 def test_wrong_number_of_joint_angles_is_refused(robot):
     with pytest.raises(ValueError, match="expected 6 joint angles"):
         robot.jacobian(np.zeros(5))
+
+
+def test_wrench_torque_map_is_j_transpose_of_the_world_wrench(robot):
+    q = random_poses(robot, 6, seed=6)
+    wrench = np.random.default_rng(6).normal(size=(6, 6))
+    rotation, _ = robot.frame_pose(q, "ft_sensor")
+    world = np.concatenate([np.einsum("kij,kj->ki", rotation, wrench[:, :3]),
+                            np.einsum("kij,kj->ki", rotation, wrench[:, 3:])], axis=1)
+    expected = np.einsum("kji,kj->ki", robot.jacobian(q, "ft_sensor"), world)
+    got = np.einsum("kir,kr->ki", robot.wrench_torque_map(q, "ft_sensor"), wrench)
+    np.testing.assert_allclose(got, expected, atol=1e-12)
