@@ -20,6 +20,7 @@ load increments, holding each, and back to unloaded.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from fsw_ident import cdr
@@ -52,7 +53,8 @@ class LoadProtocol:
     rates_hz: dict[str, float] = field(default_factory=lambda: {
         "joint_states": 500.0, "wrench": 1000.0, "joint_deflection": 500.0, "tracker": 100.0})
 
-    def breakpoints(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    @cached_property
+    def schedule(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Piecewise-linear schedule: times (K,) s, joint angles (K, n), load wrench (K, 6)."""
         times, poses, loads = [0.0], [self.poses[0]], [np.zeros(6)]
 
@@ -75,7 +77,15 @@ class LoadProtocol:
 
     @property
     def duration_s(self) -> float:
-        return float(self.breakpoints()[0][-1])
+        return float(self.schedule[0][-1])
+
+    def pose_at(self, t) -> np.ndarray:
+        """Commanded joint angles (rad) at protocol time(s) ``t`` (s): (n,) or (N, n)."""
+        return _interpolate(self.schedule[0], self.schedule[1], t)
+
+    def load_at(self, t) -> np.ndarray:
+        """Applied wrench (N, N*m, wrench frame) at protocol time(s) ``t`` (s): (6,) or (N, 6)."""
+        return _interpolate(self.schedule[0], self.schedule[2], t)
 
 
 @dataclass(frozen=True)
@@ -94,7 +104,7 @@ class MeasurementNoise:
 
 
 def _interpolate(times, values, at):
-    return np.stack([np.interp(at, times, values[:, k]) for k in range(values.shape[1])], axis=1)
+    return np.stack([np.interp(at, times, values[:, k]) for k in range(values.shape[1])], axis=-1)
 
 
 def _sample_times(duration, rate, rng):
@@ -103,9 +113,9 @@ def _sample_times(duration, rate, rng):
     return times + rng.uniform(0, 0.05 * period, size=times.size)   # a little jitter
 
 
-def _wrench_topic(t, times, loads, noise, rng, topic, frame, stamp_ns) -> TopicData:
+def _wrench_topic(t, protocol, noise, rng, topic, frame, stamp_ns) -> TopicData:
     """The wrench as a sensor with bias, noise and a loose cable's spikes logs it."""
-    wrench = _interpolate(times, loads, t) + np.asarray(noise.wrench_bias)
+    wrench = protocol.load_at(t) + np.asarray(noise.wrench_bias)
     wrench[:, :3] += rng.normal(scale=noise.force_n, size=(len(t), 3))
     wrench[:, 3:] += rng.normal(scale=noise.torque_nm, size=(len(t), 3))
     spikes = rng.random(len(t)) < noise.spike_probability
@@ -147,7 +157,6 @@ def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.
     simulated sensor instead)."""
     k_matrix = np.diag(k_theta) if np.ndim(k_theta) == 1 else np.asarray(k_theta)
     compliance = np.linalg.inv(k_matrix)
-    times, poses, loads = protocol.breakpoints()
     n = robot.n_joints
     out = []
 
@@ -156,20 +165,20 @@ def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.
 
     def streamed(rate_key):
         rate = protocol.rates_hz.get(rate_key, 0.0)
-        return _sample_times(times[-1], rate, rng) if rate > 0 else None
+        return _sample_times(protocol.duration_s, rate, rng) if rate > 0 else None
 
     def deflections(t):
         parts = []
         for begin in range(0, len(t), batch):
             tt = t[begin:begin + batch]
-            q = _interpolate(times, poses, tt)
-            parts.append(link_deflection(robot, q, _interpolate(times, loads, tt), compliance,
+            q = protocol.pose_at(tt)
+            parts.append(link_deflection(robot, q, protocol.load_at(tt), compliance,
                                          wrench_frame, gravity_and_slope(robot, q)))
         return np.concatenate(parts) if parts else np.zeros((0, n))
 
     t = streamed("joint_states")
-    q = _interpolate(times, poses, t)
-    load = _interpolate(times, loads, t)
+    q = protocol.pose_at(t)
+    load = protocol.load_at(t)
     effort = gravity_torque(robot, q) - load_torque(robot, q, load, wrench_frame)
     out.append(TopicData(topics.joint_states, cdr.JOINT_STATE, stamps(t), "", {
         "position": q + rng.normal(scale=noise.joint_angle_rad, size=q.shape),
@@ -178,7 +187,7 @@ def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.
 
     t = streamed("wrench") if with_wrench else None
     if t is not None:
-        out.append(_wrench_topic(t, times, loads, noise, rng, topics.wrench, wrench_frame,
+        out.append(_wrench_topic(t, protocol, noise, rng, topics.wrench, wrench_frame,
                                  stamps(t)))
     t = streamed("joint_deflection")
     if t is not None:
@@ -189,7 +198,7 @@ def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.
 
     t = streamed("tracker")
     if t is not None:
-        link = _interpolate(times, poses, t) + deflections(t)
+        link = protocol.pose_at(t) + deflections(t)
         _, point = robot.frame_pose(link, target_frame)
         tracker = robot.frame(tracker_frame)
         if tracker.parent != -1:

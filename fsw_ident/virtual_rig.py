@@ -144,17 +144,12 @@ def run_virtual_rig(robot: RobotModel, rig: RigProtocol, k_theta: np.ndarray, se
     topics = simulate_static_test(robot, protocol, k_theta, rng, rig.wrench_frame,
                                   rig.target_frame, noise=noise, start_s=start_s,
                                   with_wrench=False)
-    times, _, loads = protocol.breakpoints()
-
-    def applied(t):
-        return np.array([np.interp(t, times, loads[:, k]) for k in range(6)])
-
     clock = BusClock(rig.bitrate, realtime=False)
     channel = f"fsw-rig-{seed}-{id(clock)}"
     host_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     sensor_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     try:
-        sensor = SimulatedSensor(PacedBus(sensor_bus, clock), rig.sensor, applied, clock,
+        sensor = SimulatedSensor(PacedBus(sensor_bus, clock), rig.sensor, protocol.load_at, clock,
                                  np.random.default_rng(seed + 1))
         client = SensorClient(PacedBus(host_bus, clock), on_wait=sensor.service)
         info = client.info()
