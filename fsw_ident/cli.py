@@ -15,12 +15,19 @@ import sys
 import time
 from pathlib import Path
 
+import can
 import numpy as np
 
-from fsw_ident import __version__
+from fsw_ident import __version__, cdr
+from fsw_ident.atomic_write import write_text_atomic
 from fsw_ident.calibration import SETUPS, calibrate
+from fsw_ident.can_bus import BusClock, PacedBus
 from fsw_ident.cli_support import Progress, run_command
 from fsw_ident.errors import InputError, UnidentifiableError
+from fsw_ident.ft_acquisition import SensorClient, stream_wrench
+from fsw_ident.ft_calibration import read_calibration
+from fsw_ident.ft_sensor import SimulatedSensor
+from fsw_ident.mcap_log import LogWriter, TopicData, write_log
 from fsw_ident.plateaus import PlateauSettings, segment
 from fsw_ident.recording import TopicNames, read_recording
 from fsw_ident.reports import fit_table, recording_table
@@ -29,6 +36,7 @@ from fsw_ident.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT, DEFAULT_SENSOR
 from fsw_ident.stiffness_file import (nominal_stiffness_path, read_stiffness,
                                       stiffness_document, write_stiffness)
 from fsw_ident.stiffness_fit import MODELS, FitSettings
+from fsw_ident.virtual_rig import load_rig_protocol, run_virtual_rig
 
 PROGRAM = "fsw-ident"
 
@@ -232,8 +240,6 @@ def robot_command(args: argparse.Namespace) -> int:
 
 
 def simulate_command(args: argparse.Namespace) -> int:
-    from fsw_ident.virtual_rig import load_rig_protocol, run_virtual_rig
-
     robot = load_robot(args.robot)
     truth_path = args.truth or nominal_stiffness_path(robot.source)
     truth = read_stiffness(truth_path)
@@ -251,9 +257,6 @@ def simulate_command(args: argparse.Namespace) -> int:
           f"{rig.bitrate} bit/s", file=sys.stderr)
     run = run_virtual_rig(robot, rig, truth.k_theta, args.seed,
                           progress=Progress("fsw-ident simulate"))
-    from fsw_ident.atomic_write import write_text_atomic
-    from fsw_ident.mcap_log import write_log
-
     partial = log_path.with_name(f".{log_path.name}.partial")
     write_log(partial, run.topics, metadata={"robot": robot.name, "protocol": rig.name,
                                              "seed": str(args.seed)})
@@ -272,14 +275,6 @@ def simulate_command(args: argparse.Namespace) -> int:
 
 
 def acquire_command(args: argparse.Namespace) -> int:
-    import can
-    import numpy as np
-
-    from fsw_ident import cdr
-    from fsw_ident.can_bus import BusClock, PacedBus
-    from fsw_ident.ft_acquisition import SensorClient, stream_wrench
-    from fsw_ident.mcap_log import LogWriter, TopicData
-
     if args.out.exists():
         raise InputError(f"{args.out} exists already; it is never overwritten")
     if args.rate <= 0 or args.duration <= 0:
@@ -296,9 +291,6 @@ def acquire_command(args: argparse.Namespace) -> int:
                          f"{' '.join(str(error).split())}") from None
     try:
         if args.interface == "virtual":
-            from fsw_ident.ft_calibration import read_calibration
-            from fsw_ident.ft_sensor import SimulatedSensor
-
             sensor_bus = can.Bus(interface="virtual", channel=args.channel)
             sensor = SimulatedSensor(PacedBus(sensor_bus, clock), read_calibration(args.sensor),
                                      lambda t: np.zeros(6), clock, np.random.default_rng(),
@@ -307,7 +299,7 @@ def acquire_command(args: argparse.Namespace) -> int:
         client = SensorClient(bus, base_id=args.base_id)
         info = client.info()
         print(f"fsw-ident acquire: sensor {info.serial}, firmware "
-              f"{'.'.join(map(str, info.firmware))}, units {netcan_units(info)}, counts per unit "
+              f"{'.'.join(map(str, info.firmware))}, units {info.unit_names}, counts per unit "
               f"{info.counts_per_force}/{info.counts_per_torque}; taring", file=sys.stderr)
         bias = client.tare()
         with LogWriter(args.out, metadata={"sensor": info.serial}) as writer:
@@ -332,8 +324,3 @@ def acquire_command(args: argparse.Namespace) -> int:
         bus.shutdown()
     return 0
 
-
-def netcan_units(info) -> str:
-    from fsw_ident import netcan
-    return (f"{netcan.FORCE_UNITS[info.force_unit][0]}, "
-            f"{netcan.TORQUE_UNITS[info.torque_unit][0]}")

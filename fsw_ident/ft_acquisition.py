@@ -39,6 +39,12 @@ class SensorInfo:
     counts_per_torque: int
     matrix: np.ndarray               # (6, 6) as sent: output counts per gauge count
 
+    @property
+    def unit_names(self) -> str:
+        """The board's force and torque units, e.g. ``"N, N*m"``."""
+        return (f"{netcan.FORCE_UNITS[self.force_unit][0]}, "
+                f"{netcan.TORQUE_UNITS[self.torque_unit][0]}")
+
     def gauges_to_si(self) -> np.ndarray:
         """(6, 6) matrix from gauge counts (relative to the bias) to N and N*m."""
         per_unit = np.array([self.counts_per_force] * 3 + [self.counts_per_torque] * 3, float)
