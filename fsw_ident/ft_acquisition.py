@@ -127,9 +127,11 @@ class SensorClient:
                 return check(payloads) if check else payloads
             except netcan.ProtocolError as error:
                 self.stats.ignored_frames[f"malformed reply ({error})"] += 1
-        raise SensorNotAnswering(
-            f"CAN: the sensor at base id {self.base_id:#x} did not answer request "
-            f"{opcode:#x} after {self.retries + 1} tries")
+        raise self._not_answering(opcode)
+
+    def _not_answering(self, opcode: int) -> SensorNotAnswering:
+        return SensorNotAnswering(f"CAN: the sensor at base id {self.base_id:#x} did not answer "
+                                  f"request {opcode:#x} after {self.retries + 1} tries")
 
     def info(self) -> SensorInfo:
         serial = self.ask(netcan.SERIAL_NUMBER, [netcan.SERIAL_NUMBER],
@@ -184,9 +186,7 @@ class SensorClient:
                     silent += 1
                     self.stats.missing_replies += outstanding
                     if silent > self.retries:
-                        raise SensorNotAnswering(
-                            f"CAN: the sensor at base id {self.base_id:#x} did not answer "
-                            f"request 0x0 after {self.retries + 1} tries")
+                        raise self._not_answering(netcan.READ_GAUGES)
                     outstanding, first = 0, None
                     self.stats.retries += 1
                     ask()

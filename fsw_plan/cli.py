@@ -99,17 +99,16 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if not np.isfinite(condition) or condition > SINGULAR_CONDITION:
         raise InputError(f"--q: the pose is singular at frame {frame} (Jacobian condition number "
                          f"{condition:.3g}); the Cartesian stiffness is not defined there")
-    hessian = wrench = None
+    joint_stiffness, wrench = stiffness.matrix(), None
     if args.wrench is not None:
         wrench = parse_numbers(args.wrench, 6, "--wrench")
-        hessian = robot.kinematic_hessian(q, frame)
-        loaded = stiffness.matrix() - complementary_stiffness(hessian, wrench)
-        if np.linalg.eigvalsh(0.5 * (loaded + loaded.T)).min() <= 0:
+        joint_stiffness = joint_stiffness - complementary_stiffness(
+            robot.kinematic_hessian(q, frame), wrench)
+        if np.linalg.eigvalsh(0.5 * (joint_stiffness + joint_stiffness.T)).min() <= 0:
             raise InputError("--wrench: under this load the arm is unstable at this pose (the "
                              "joint stiffness minus the load's complementary stiffness is not "
                              "positive definite)")
-    result = pose_stiffness(jacobian, stiffness.matrix(), normal, args.kfd, args.vf, args.ratio,
-                            hessian, wrench)
+    result = pose_stiffness(jacobian, joint_stiffness, normal, args.kfd, args.vf, args.ratio)
     semi_axes, directions = ellipsoid_axes(result.k_fd)
     _, position = robot.frame_pose(q, frame)
     report = {
