@@ -88,10 +88,6 @@ class FitResult:
                   "physical values" for name in self.at_bound]
         return notes
 
-    @property
-    def k_matrix(self) -> np.ndarray:
-        return np.diag(self.k_theta) if self.model == "diagonal" else self.k_theta
-
     def predict_joint_deflection(self, torque: np.ndarray) -> np.ndarray:
         """``(K, n)`` joint deflections (rad) for joint torques ``(K, n)`` (N*m)."""
         return torque @ self.compliance.T

@@ -38,6 +38,15 @@ def test_diagonal_stiffness_is_recovered_within_its_uncertainty(robot, standard_
     expected = {"joint": ["joint_deflection"], "tracker": ["tracker"],
                 "auto": ["joint_deflection", "tracker"]}[setup]
     assert list(result.equations) == expected
+    # the result predicts what was measured (validation calls predict, never re-derives)
+    o = calibration.observations
+    if o.point is not None:
+        error = result.predict_point(o.target_jacobian, o.torque) - o.point.value
+        assert np.sqrt(np.mean(error ** 2)) == pytest.approx(result.residual_rms["tracker_m"])
+    if o.joint_deflection is not None:
+        error = result.predict_joint_deflection(o.torque) - o.joint_deflection.value
+        assert np.sqrt(np.mean(error ** 2)) == pytest.approx(
+            result.residual_rms["joint_deflection_rad"])
     # spikes from the simulated loose cable were seen and rejected
     assert calibration.observations.samples_rejected > 0
     assert calibration.effort_check["consistent"]

@@ -39,6 +39,7 @@ def test_configuration_replies_round_trip(base, cpf, cpt, major, minor, build, s
         major, minor, build)
     assert netcan.parse_serial(netcan.serial_reply(base, serial).data) == serial
     assert netcan.parse_units(netcan.units_reply(base, *units).data) == units
+    assert netcan.parse_calibration(netcan.calibration_reply(base, minor % 16).data) == minor % 16
 
 
 @given(base=base_ids, opcode=st.sampled_from(sorted(netcan.REQUESTS)), argument=st.integers(0, 5))
