@@ -88,19 +88,26 @@ class SensorClient:
             self.stats.bus_errors += 1
 
     def _replies(self, opcodes: list[int], deadline: float) -> dict[int, bytes] | None:
-        """The payloads of the reply frames with ``opcodes``, or None at the deadline."""
+        """The payloads of the reply frames with ``opcodes``, or None at the deadline.
+
+        With a simulated sensor (``on_wait``) time is the bus's, not the wall's: the sensor has
+        not answered when pumping it yields nothing more, however long the computer took."""
         got: dict[int, bytes] = {}
         while len(got) < len(opcodes):
             if self.on_wait is not None:
                 self.on_wait()
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                return None
-            message = self.bus.recv(0.0 if self.on_wait is not None else remaining)
-            if message is None:
-                if self.on_wait is not None and not self.on_wait():
-                    return None       # a simulated sensor with nothing to say will not answer
-                continue
+                message = self.bus.recv(0.0)
+                if message is None:
+                    if not self.on_wait():
+                        return None
+                    continue
+            else:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return None
+                message = self.bus.recv(remaining)
+                if message is None:
+                    continue
             frame = to_frame(message)
             if frame is None or frame.base_id != self.base_id:
                 self.stats.ignored_frames["other device"] += 1
