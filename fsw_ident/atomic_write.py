@@ -10,7 +10,12 @@ from fsw_ident.errors import InputError
 
 
 def write_text_atomic(path: str | Path, text: str, overwrite: bool = False) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename.
+    """Write ``text`` (UTF-8) to ``path`` atomically: see :func:`write_bytes_atomic`."""
+    return write_bytes_atomic(path, text.encode("utf-8"), overwrite)
+
+
+def write_bytes_atomic(path: str | Path, data: bytes, overwrite: bool = False) -> Path:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename.
 
     With ``overwrite=False`` an existing file is never replaced (InputError instead), and the
     check and the rename are one step (a hard link), so two writers cannot both succeed.
@@ -25,8 +30,8 @@ def write_text_atomic(path: str | Path, text: str, overwrite: bool = False) -> P
     os.umask(umask)
     os.chmod(temporary, 0o666 & ~umask)          # as an ordinary new file, not mkstemp's 0600
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as stream:
-            stream.write(text)
+        with os.fdopen(fd, "wb") as stream:
+            stream.write(data)
             stream.flush()
             os.fsync(stream.fileno())
         if overwrite:

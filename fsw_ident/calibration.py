@@ -12,7 +12,8 @@ import numpy as np
 from fsw_ident import __version__
 from fsw_ident.effort_check import effort_consistency
 from fsw_ident.errors import InputError
-from fsw_ident.observations import Observations, build_observations, gravity_sag
+from fsw_ident.observations import (Observations, build_observations, gravity_sag,
+                                    predicted_joint_deflection)
 from fsw_ident.plateaus import PlateauSettings
 from fsw_ident.recording import Recording, TopicNames, read_recording
 from fsw_ident.robot import RobotModel
@@ -84,14 +85,9 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNames(),
-              target_frame: str | None = None, setup: str = "auto",
-              fit_settings: FitSettings = FitSettings(),
-              plateau_settings: PlateauSettings = PlateauSettings(),
-              prior: JointStiffness | None = None, prior_path: Path | None = None) -> Calibration:
-    """Read the logs, find the plateaus and fit; with ``prior``, joints the data cannot
-    identify are taken from it (and marked so)."""
-    recording = read_recording(paths, topics)
+def select_setup(recording: Recording, setup: str, topics: TopicNames) -> Recording:
+    """Keep the deflection data of ``setup`` (auto: all present, joint or tracker) in
+    ``recording`` (changed in place, and returned)."""
     if setup == "joint":
         if recording.joint_deflection is None:
             raise InputError(f"--setup joint: no messages on topic {topics.joint_deflection}")
@@ -100,6 +96,17 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
         if recording.tracker is None:
             raise InputError(f"--setup tracker: no messages on topic {topics.tracker}")
         recording.joint_deflection = None
+    return recording
+
+
+def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNames(),
+              target_frame: str | None = None, setup: str = "auto",
+              fit_settings: FitSettings = FitSettings(),
+              plateau_settings: PlateauSettings = PlateauSettings(),
+              prior: JointStiffness | None = None, prior_path: Path | None = None) -> Calibration:
+    """Read the logs, find the plateaus and fit; with ``prior``, joints the data cannot
+    identify are taken from it (and marked so)."""
+    recording = select_setup(read_recording(paths, topics), setup, topics)
     observations = build_observations(recording, robot, target_frame, plateau_settings)
     if observations.count == 0:
         raise InputError(f"found {len(observations.segmentation.poses)} pose(s) but no loaded "
@@ -110,26 +117,45 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
         missing = [name for name in result.reasons if name not in prior.joint_names]
         if missing:
             raise InputError(f"prior {prior_path}: has no value for {', '.join(missing)}")
-        prior_k = prior.reordered(robot.joint_order(prior.joint_names, f"prior {prior_path}"))
-        prior_k, prior_joints = prior_k.k_theta, frozenset(result.reasons)
+        prior_k = prior.for_robot(robot, f"prior {prior_path}").k_theta
+        prior_joints = frozenset(result.reasons)
         result = fit_stiffness(observations, fit_settings, prior_k, prior_joints)
-    linear = observations
-    for _ in range(RELINEARIZATIONS):
-        observations = linear.linearized_at(robot, *deflected_configuration(linear, result,
-                                                                             robot))
-        result = fit_stiffness(observations, fit_settings, prior_k, prior_joints)
+    observations, result = relinearized_fit(observations, robot, fit_settings, result, prior_k,
+                                            prior_joints)
     return Calibration(robot, recording, observations, result,
                        effort_consistency(observations.effort, observations.torque), prior_path)
 
 
-def deflected_configuration(observations: Observations, result: FitResult,
+def relinearized_fit(observations: Observations, robot: RobotModel, settings: FitSettings,
+                     result: FitResult | None = None, prior_k: np.ndarray | None = None,
+                     prior_joints: frozenset[str] = frozenset()
+                     ) -> tuple[Observations, FitResult]:
+    """Fit the observations (taken at the commanded angles), then re-fit twice with the
+    Jacobians at the deflected arm; ``result`` is a first fit already made. Returns the
+    relinearized observations and the final result."""
+    if result is None:
+        result = fit_stiffness(observations, settings, prior_k, prior_joints)
+    linear = observations
+    for _ in range(RELINEARIZATIONS):
+        observations = relinearized(linear, robot, result.supported_compliance)
+        result = fit_stiffness(observations, settings, prior_k, prior_joints)
+    return observations, result
+
+
+def relinearized(observations: Observations, robot: RobotModel,
+                 compliance: np.ndarray) -> Observations:
+    """The observations (taken at the commanded angles) with the Jacobians at the arm deflected
+    by ``compliance`` (n, n), rad/(N*m): see :meth:`Observations.linearized_at`."""
+    return observations.linearized_at(robot, *deflected_configuration(observations, compliance,
+                                                                      robot))
+
+
+def deflected_configuration(observations: Observations, compliance: np.ndarray,
                             robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
     """Link-side offsets of each loaded plateau: at its reference, and the load's deflection
-    (rad), measured where joint-side deflection is logged, else predicted by the fit."""
+    (rad), measured where joint-side deflection is logged, else predicted with ``compliance``
+    (n, n; a joint the data do not determine should have zeros there)."""
     if observations.reference_deflection is not None:
         return observations.reference_deflection, observations.joint_deflection.value
-    # a joint the data do not determine gets no predicted deflection: its fitted value is arbitrary
-    supported = result.identified | result.from_prior
-    compliance = result.compliance * np.outer(supported, supported)
     return (gravity_sag(robot, observations.q, compliance),
-            observations.torque @ compliance.T)
+            predicted_joint_deflection(compliance, observations.torque))

@@ -243,7 +243,7 @@ def simulate_command(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     truth_path = args.truth or nominal_stiffness_path(robot.source)
     truth = read_stiffness(truth_path)
-    truth = truth.reordered(robot.joint_order(truth.joint_names, f"stiffness file {truth_path}"))
+    truth = truth.for_robot(robot, f"stiffness file {truth_path}")
     rig = load_rig_protocol(args.protocol, robot)
     args.out.mkdir(parents=True, exist_ok=True)
     log_path = args.out / f"{rig.name}.mcap"

@@ -20,11 +20,10 @@ the fitted compliance.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
+
 from fsw_ident.errors import InputError
 from fsw_ident.gravity import gravity_torque
 from fsw_ident.plateaus import PlateauSettings, RobustMean, Segmentation, robust_means, segment
@@ -45,6 +44,9 @@ class Delta:
     @property
     def se(self) -> np.ndarray:
         return np.sqrt(self.se_loaded ** 2 + self.se_reference ** 2)
+
+    def subset(self, rows: np.ndarray) -> "Delta":
+        return Delta(self.value[rows], self.se_loaded[rows], self.se_reference[rows])
 
 
 @dataclass
@@ -74,12 +76,31 @@ class Observations:
         return len(self.pose)
 
     @property
-    def loaded(self) -> int:
-        """How many of the plateaus carry a load (a torque well above the wrench noise); the
+    def loaded_mask(self) -> np.ndarray:
+        """``(K,)`` the plateaus that carry a load (a torque well above the wrench noise); the
         others are unloaded holds between load directions."""
         with np.errstate(divide="ignore", invalid="ignore"):
             significant = np.abs(self.torque) > 10.0 * self.torque_noise
-        return int(np.count_nonzero(np.any(significant, axis=1)))
+        return np.any(significant, axis=1)
+
+    @property
+    def loaded(self) -> int:
+        """How many of the plateaus carry a load (see :attr:`loaded_mask`)."""
+        return int(np.count_nonzero(self.loaded_mask))
+
+    def subset(self, rows: np.ndarray) -> "Observations":
+        """The observations of some plateaus only (a boolean mask or indices over the K);
+        ``poses`` and the segmentation stay those of the whole recording."""
+        def pick(array):
+            return None if array is None else array[rows]
+        return replace(self, pose=self.pose[rows], wrench=self.wrench[rows],
+                       torque=self.torque[rows], torque_noise=self.torque_noise[rows],
+                       target_jacobian=pick(self.target_jacobian),
+                       joint_deflection=(None if self.joint_deflection is None
+                                         else self.joint_deflection.subset(rows)),
+                       reference_deflection=pick(self.reference_deflection),
+                       point=None if self.point is None else self.point.subset(rows),
+                       effort=pick(self.effort))
 
     @property
     def q(self) -> np.ndarray:
@@ -104,6 +125,31 @@ def _linearize(robot, loaded, midway, wrench, wrench_frame, target_frame):
     torque = np.einsum("kir,kr->ki", robot.wrench_torque_map(loaded, wrench_frame), wrench)
     target = None if target_frame is None else robot.jacobian(midway, target_frame)[:, :3, :]
     return torque, target
+
+
+def predicted_joint_deflection(compliance: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    """``(K, n)`` joint deflections (rad) of the model ``dtheta = C tau`` for torques ``(K, n)``
+    (N*m) and a compliance ``(n, n)`` (rad/(N*m))."""
+    return torque @ compliance.T
+
+
+def predicted_point(compliance: np.ndarray, target_jacobian: np.ndarray,
+                    torque: np.ndarray) -> np.ndarray:
+    """``(K, 3)`` target displacements (m) of the model ``dp = J_t[:3] C tau`` for ``(K, 3, n)``
+    target Jacobians (m/rad) and torques ``(K, n)`` (N*m)."""
+    return np.einsum("kri,ki->kr", target_jacobian,
+                     predicted_joint_deflection(compliance, torque))
+
+
+def load_torque_and_noise(robot: RobotModel, q: np.ndarray, wrench_frame: str,
+                          wrench: np.ndarray, wrench_se: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Joint torques ``J_s^T dW`` (K, n) of wrench changes (K, 6) in the wrench frame at the
+    poses ``q`` (K, n), and their standard deviations from the wrench's standard errors (K, 6)
+    (N*m)."""
+    to_torque = robot.wrench_torque_map(q, wrench_frame)
+    torque = np.einsum("kir,kr->ki", to_torque, wrench)
+    return torque, np.sqrt(np.einsum("kir,kr->ki", to_torque ** 2, wrench_se ** 2))
 
 
 def gravity_sag(robot: RobotModel, q: np.ndarray, compliance: np.ndarray) -> np.ndarray:
@@ -177,12 +223,11 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
         means = robust_means(states.stamp, states.effort[:, order], spans, settings.spike_sigma)
         effort = means.mean[loaded] - means.mean[reference]
     target_frame = target_frame if point is not None else None
-    to_torque = robot.wrench_torque_map(q_loaded, wrench_frame)
-    torque = np.einsum("kir,kr->ki", to_torque, wrench)
     target_jacobian = (None if target_frame is None
                        else robot.jacobian(q_loaded, target_frame)[:, :3, :])
-    wrench_se = np.sqrt(segmentation.wrench.se[loaded] ** 2 + segmentation.wrench.se[reference] ** 2)
-    torque_noise = np.sqrt(np.einsum("kir,kr->ki", to_torque ** 2, wrench_se ** 2))
+    wrench_se = np.sqrt(segmentation.wrench.se[loaded] ** 2
+                        + segmentation.wrench.se[reference] ** 2)
+    torque, torque_noise = load_torque_and_noise(robot, q_loaded, wrench_frame, wrench, wrench_se)
     return Observations(robot.joint_names, wrench_frame, target_frame, pose_of, poses, wrench,
-                        torque, torque_noise, target_jacobian, joint_deflection, reference_deflection, point,
-                        effort, segmentation, used, rejected)
+                        torque, torque_noise, target_jacobian, joint_deflection,
+                        reference_deflection, point, effort, segmentation, used, rejected)

@@ -42,6 +42,21 @@ class JointStiffness:
             return np.diag(1.0 / self.k_theta)
         return np.linalg.inv(self.k_theta)
 
+    @property
+    def robot_name(self) -> str | None:
+        """The robot the file says it is for (``robot`` as a name or as ``{"name": ...}``)."""
+        robot = self.metadata.get("robot")
+        if isinstance(robot, dict):
+            robot = robot.get("name")
+        return robot if isinstance(robot, str) else None
+
+    def for_robot(self, robot, where: str) -> "JointStiffness":
+        """This stiffness in the joint order of ``robot`` (a :class:`fsw_ident.robot.RobotModel`);
+        InputError, starting with ``where``, when the file names another robot or other joints."""
+        if self.robot_name is not None and self.robot_name != robot.name:
+            raise InputError(f"{where}: is for robot {self.robot_name}, not {robot.name}")
+        return self.reordered(robot.joint_order(self.joint_names, where))
+
     def reordered(self, order: np.ndarray) -> "JointStiffness":
         """The same stiffness with joints taken in ``order`` (indices into ``joint_names``)."""
         names = tuple(self.joint_names[i] for i in order)

@@ -31,7 +31,7 @@ from scipy import stats
 from scipy.linalg import solve_triangular
 
 from fsw_ident.errors import InputError
-from fsw_ident.observations import Observations
+from fsw_ident.observations import Observations, predicted_joint_deflection, predicted_point
 
 MODELS = ("diagonal", "full")
 
@@ -90,11 +90,18 @@ class FitResult:
 
     def predict_joint_deflection(self, torque: np.ndarray) -> np.ndarray:
         """``(K, n)`` joint deflections (rad) for joint torques ``(K, n)`` (N*m)."""
-        return torque @ self.compliance.T
+        return predicted_joint_deflection(self.compliance, torque)
 
     def predict_point(self, target_jacobian: np.ndarray, torque: np.ndarray) -> np.ndarray:
         """``(K, 3)`` target displacements (m) for ``(K, 3, n)`` Jacobians and torques."""
-        return np.einsum("kri,ki->kr", target_jacobian, self.predict_joint_deflection(torque))
+        return predicted_point(self.compliance, target_jacobian, torque)
+
+    @property
+    def supported_compliance(self) -> np.ndarray:
+        """The compliance with the joints the data do not determine (neither identified nor
+        from a prior) set to zero: their fitted values are arbitrary."""
+        supported = self.identified | self.from_prior
+        return self.compliance * np.outer(supported, supported)
 
 
 def compliance_basis(n: int, model: str) -> tuple[np.ndarray, list[tuple[int, int]]]:
@@ -252,7 +259,7 @@ def fit_stiffness(observations: Observations, settings: FitSettings = FitSetting
     scales = {r.name: 1.0 for r in rows}
     scatter_ratio = {}
     for _ in range(2):                 # fit, rescale each set-up to its residuals, twice
-        matrix, target = _weighted(rows, scales)
+        matrix, target = whitened_design(rows, scales)
         x, _ = _solve(matrix, target, basis, settings.model, settings.k_bounds, fixed)
         for r in rows:
             whitened_matrix, whitened_target = r.whitened(scales[r.name])
@@ -262,18 +269,18 @@ def fit_stiffness(observations: Observations, settings: FitSettings = FitSetting
             ratio = np.sqrt(max(chi2 / max(r.used.size - share * p_free, 1.0), 1e-12))
             scatter_ratio.setdefault(r.name, float(ratio))
             scales[r.name] *= ratio
-    matrix, target = _weighted(rows, scales)
+    matrix, target = whitened_design(rows, scales)
     x, bound_params = _solve(matrix, target, basis, settings.model, settings.k_bounds, fixed)
     residual = matrix @ x - target
     variance_factor = float(residual @ residual) / dof
     free = [m for m in range(len(pairs)) if m not in fixed]
     information = matrix[:, free].T @ matrix[:, free]
     covariance = np.zeros((len(pairs), len(pairs)))
-    covariance[np.ix_(free, free)] = _covariance(information, variance_factor)
+    covariance[np.ix_(free, free)] = parameter_covariance(information, variance_factor)
     compliance = np.einsum("m,mij->ij", x, basis)
     k_matrix = np.linalg.inv(compliance)
-    k_std_matrix, relative, interval = _uncertainty(settings.model, x, covariance, pairs,
-                                                    k_matrix, dof)
+    k_std_matrix, relative, interval = stiffness_uncertainty(settings.model, x, covariance,
+                                                             pairs, k_matrix, dof)
     condition = _condition(matrix[:, free])
     prior_flags = np.array([name in prior_joints for name in names]) if prior is not None \
         else np.zeros(n, dtype=bool)
@@ -301,7 +308,9 @@ def fit_stiffness(observations: Observations, settings: FitSettings = FitSetting
         condition_number=condition, compliance=compliance)
 
 
-def _weighted(rows: list[_Rows], scales: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+def whitened_design(rows: list[_Rows],
+                    scales: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """All set-ups' rows whitened (each set-up's covariance times ``scales[name]^2``)."""
     parts = [r.whitened(scales[r.name]) for r in rows]
     return np.concatenate([m for m, _ in parts]), np.concatenate([t for _, t in parts])
 
@@ -316,7 +325,7 @@ def _fixed_parameters(pairs, names, prior, prior_joints) -> dict[int, float]:
             if i in chosen or j in chosen}
 
 
-def _covariance(information: np.ndarray, variance_factor: float) -> np.ndarray:
+def parameter_covariance(information: np.ndarray, variance_factor: float) -> np.ndarray:
     """``variance_factor * information^-1``, with infinite variance for the parameters in the
     directions the information does not reach (a rank-deficient design)."""
     scale = np.sqrt(np.maximum(np.diag(information), 1e-300))
@@ -332,7 +341,7 @@ def _covariance(information: np.ndarray, variance_factor: float) -> np.ndarray:
     return covariance
 
 
-def _uncertainty(model, x, covariance, pairs, k_matrix, dof):
+def stiffness_uncertainty(model, x, covariance, pairs, k_matrix, dof):
     """Standard deviation of K's entries, relative std and 95 % interval of each k_ii."""
     n = k_matrix.shape[0]
     quantile = stats.t.ppf(0.975, dof)
