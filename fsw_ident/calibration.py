@@ -28,10 +28,13 @@ RELINEARIZATIONS = 2
 
 @dataclass
 class Calibration:
-    """Everything one fit knows: its inputs, observations, result and the effort check."""
+    """Everything one fit knows: its inputs, observations (``linear_observations`` with the
+    Jacobians at the commanded angles, ``observations`` at the deflected arm), result and the
+    effort check."""
 
     robot: RobotModel
     recording: Recording
+    linear_observations: Observations
     observations: Observations
     result: FitResult
     effort_check: dict | None
@@ -42,9 +45,9 @@ class Calibration:
         r, o = self.result, self.observations
         metadata = {
             "model": r.model,
-            "k_theta_std": _json_numbers(r.k_std),
-            "relative_std": _json_numbers(r.relative_std),
-            "interval95": _json_numbers(r.interval95),
+            "k_theta_std": json_numbers(r.k_std),
+            "relative_std": json_numbers(r.relative_std),
+            "interval95": json_numbers(r.interval95),
             "identified": r.identified.tolist(),
             "from_prior": r.from_prior.tolist(),
             "not_identified": r.reasons,
@@ -75,9 +78,9 @@ class Calibration:
         return JointStiffness(r.joint_names, r.k_theta, metadata)
 
 
-def _json_numbers(values: np.ndarray) -> list:
+def json_numbers(values: np.ndarray) -> list:
     """Nested lists of floats with NaN and infinity as null (JSON has neither)."""
-    return [_json_numbers(v) if np.ndim(v) else (float(v) if np.isfinite(v) else None)
+    return [json_numbers(v) if np.ndim(v) else (float(v) if np.isfinite(v) else None)
             for v in values]
 
 
@@ -120,10 +123,10 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
         prior_k = prior.for_robot(robot, f"prior {prior_path}").k_theta
         prior_joints = frozenset(result.reasons)
         result = fit_stiffness(observations, fit_settings, prior_k, prior_joints)
-    observations, result = relinearized_fit(observations, robot, fit_settings, result, prior_k,
-                                            prior_joints)
-    return Calibration(robot, recording, observations, result,
-                       effort_consistency(observations.effort, observations.torque), prior_path)
+    deflected, result = relinearized_fit(observations, robot, fit_settings, result, prior_k,
+                                         prior_joints)
+    return Calibration(robot, recording, observations, deflected, result,
+                       effort_consistency(deflected.effort, deflected.torque), prior_path)
 
 
 def relinearized_fit(observations: Observations, robot: RobotModel, settings: FitSettings,

@@ -2,6 +2,11 @@
 
 * ``fsw-ident fit LOG...``: joint stiffness with its uncertainty from MCAP logs;
 * ``fsw-ident inspect LOG...``: topics, rates, frames, poses and plateaus of a recording;
+* ``fsw-ident validate STIFFNESS LOG...``: how well a stiffness predicts measured deflections;
+* ``fsw-ident design``: how well a protocol will identify the stiffness, before it runs;
+* ``fsw-ident recalibrate LOG... --history DIR``: fit, compare with the previous calibration,
+  alarm on drift (exit code 4);
+* ``fsw-ident history DIR``: the calibrations of a history, and each k_i over time;
 * ``fsw-ident simulate``: a protocol run on the virtual rig (simulated sensor on a virtual CAN bus);
 * ``fsw-ident acquire``: record the F/T sensor over CAN into MCAP;
 * ``fsw-ident robot [FILE]``: joints, limits, frames and TCP of a robot description.
@@ -13,6 +18,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import can
@@ -20,29 +26,44 @@ import numpy as np
 
 from fsw_ident import __version__, cdr
 from fsw_ident.atomic_write import write_text_atomic
-from fsw_ident.calibration import SETUPS, calibrate
+from fsw_ident.calibration import SETUPS, calibrate, json_numbers, select_setup
 from fsw_ident.can_bus import BusClock, PacedBus
 from fsw_ident.cli_support import Progress, run_command
-from fsw_ident.errors import InputError, UnidentifiableError
+from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
+from fsw_ident.experiment_design import (CRITERIA, Design, NoiseModel, candidate_poses,
+                                         choose_poses, evaluate_design, expected_observations,
+                                         loads_within_range, pose_informations, sensor_noise)
 from fsw_ident.ft_acquisition import SensorClient, stream_wrench
-from fsw_ident.ft_calibration import read_calibration
-from fsw_ident.ft_sensor import SimulatedSensor
+from fsw_ident.ft_calibration import SensorCalibration, read_calibration
+from fsw_ident.ft_sensor import GaugeModel, SimulatedSensor
+from fsw_ident.history import append_calibration, read_history
+from fsw_ident.load_test import LoadProtocol, MeasurementNoise
 from fsw_ident.mcap_log import LogWriter, TopicData, write_log
+from fsw_ident.observations import build_observations
 from fsw_ident.plateaus import PlateauSettings, segment
-from fsw_ident.recording import TopicNames, read_recording
-from fsw_ident.reports import fit_table, recording_table
+from fsw_ident.plots import history_plot, validation_plot
+from fsw_ident.recalibration import (DRIFTED, NOT_IDENTIFIED, change_table, compare_calibrations,
+                                     diagonal_values, identified_joints)
+from fsw_ident.recording import Recording, TopicNames, read_recording
+from fsw_ident.reports import (cross_validation_table, design_table, fit_table, history_table,
+                               recording_table, validation_table)
 from fsw_ident.robot import RobotModel, load_robot
-from fsw_ident.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT, DEFAULT_SENSOR
+from fsw_ident.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT, DEFAULT_SENSOR, data_path
 from fsw_ident.stiffness_file import (nominal_stiffness_path, read_stiffness,
                                       stiffness_document, write_stiffness)
 from fsw_ident.stiffness_fit import MODELS, FitSettings
-from fsw_ident.virtual_rig import load_rig_protocol, run_virtual_rig
+from fsw_ident.validation import compare_predictions, cross_validate, per_pose, summarize
+from fsw_ident.virtual_rig import load_rig_protocol, protocol_toml, run_virtual_rig
 
 PROGRAM = "fsw-ident"
 
+EXIT_CODES = ("exit codes: 0 done; 2 bad input (one line on stderr); 3 the data or the protocol "
+              "cannot identify a joint; 4 recalibrate: a joint drifted")
+
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROGRAM, description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog=PROGRAM, description=__doc__.split("\n\n")[0],
+                                     epilog=EXIT_CODES)
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     robot = commands.add_parser("robot", help="show the joints, limits and frames of a robot",
@@ -55,23 +76,116 @@ def build_parser() -> argparse.ArgumentParser:
 
     fit = commands.add_parser("fit", help="identify joint stiffness from static load test logs",
                               description="Identify the joint stiffness K_theta, with its "
-                                          "uncertainty, from MCAP logs of a static load test.")
+                                          "uncertainty, from MCAP logs of a static load test.",
+                              epilog=EXIT_CODES)
     _add_log_options(fit)
     fit.add_argument("-o", "--out", type=Path,
                      help="stiffness file to write (default: FIRST_LOG.stiffness.json here); "
                           "an existing file is never overwritten")
-    fit.add_argument("--target-frame",
-                     help="frame whose origin the tracker target is (default: the wrench frame)")
-    fit.add_argument("--setup", choices=SETUPS, default="auto",
-                     help="deflection data to use: auto (all present), joint or tracker")
-    fit.add_argument("--model", choices=MODELS, default="diagonal",
-                     help="diagonal K_theta, or full (symmetric positive definite)")
+    _add_fit_options(fit, "the wrench frame")
     fit.add_argument("--prior", type=Path,
                      help="stiffness file that supplies the joints the data cannot identify")
-    fit.add_argument("--max-relative-std", type=float, default=FitSettings.max_relative_std,
-                     help="largest relative std of an identified k (default: 0.3)")
+    fit.add_argument("--cv", type=int, metavar="K",
+                     help="also K-fold cross-validation by pose: each fold's poses predicted by "
+                          "a fit of the others, and the spread of each k_i over the folds")
     fit.add_argument("--json", action="store_true", help="the stiffness document on stdout")
     fit.set_defaults(handler=fit_command)
+
+    validate = commands.add_parser(
+        "validate", help="how well a stiffness file predicts measured deflections",
+        description="Predict every loaded plateau's deflection with the file's K_theta and "
+                    "compare with the measurement: RMS and max error per pose and overall, "
+                    "against the noise of the measurement and the robot's nominal stiffness. "
+                    "Use logs the fit did not use (held out).", epilog=EXIT_CODES)
+    validate.add_argument("stiffness", type=Path, metavar="STIFFNESS", help="stiffness file")
+    _add_log_options(validate)
+    _add_setup_options(validate, "the file's target_frame, else the wrench frame")
+    validate.add_argument("--plot", type=Path,
+                          help="PNG of predicted against measured (default: "
+                               "STIFFNESS.validation.png beside the file; replaced if present)")
+    validate.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    validate.set_defaults(handler=validate_command)
+
+    design = commands.add_parser(
+        "design", help="predict how well a protocol identifies the stiffness, or choose poses",
+        description="Before anything runs: the predicted standard deviation of each k_i of a "
+                    "protocol (information matrix of the fit's own rows and weights, with the "
+                    "sensor's and the deflection measurement's noise), the expected deflection "
+                    "against that noise, and the joints it cannot identify. With --poses N, "
+                    "choose N poses inside the joint limits and write a protocol.",
+        epilog=EXIT_CODES)
+    design.add_argument("--robot", type=Path, default=DEFAULT_ROBOT,
+                        help="robot URDF or modified-DH TOML (default: the shipped ZK3000-500)")
+    design.add_argument("--protocol", type=Path, default=DEFAULT_PROTOCOL,
+                        help="protocol TOML: poses, loads, timing, rates (default: the shipped "
+                             "static-full.toml)")
+    design.add_argument("--sensor", type=Path,
+                        help="F/T sensor calibration (.cal; default: the protocol's); loads "
+                             "beyond its range are scaled down to it")
+    design.add_argument("--stiffness", type=Path,
+                        help="the stiffness assumed (default: the robot's nominal stiffness)")
+    _add_setup_options(design, "the protocol's target_frame")
+    _add_max_relative_std(design)
+    noise = MeasurementNoise()
+    design.add_argument("--gauge-noise-counts", type=float, default=GaugeModel.noise_counts,
+                        help="white noise of each strain gauge, ADC counts, mapped to N and N*m "
+                             f"by the sensor's matrix (default: {GaugeModel.noise_counts:g})")
+    design.add_argument("--force-noise-n", type=float,
+                        help="per-sample force noise, N (instead of the gauge model)")
+    design.add_argument("--torque-noise-nm", type=float,
+                        help="per-sample moment noise, N*m (instead of the gauge model)")
+    design.add_argument("--deflection-noise-urad", type=float,
+                        default=1e6 * noise.deflection_rad,
+                        help="per-sample noise of the joint-side deflection, urad "
+                             f"(default: {1e6 * noise.deflection_rad:g})")
+    design.add_argument("--tracker-noise-um", type=float, default=1e6 * noise.tracker_m,
+                        help="per-sample noise of the tracker per axis, um "
+                             f"(default: {1e6 * noise.tracker_m:g})")
+    design.add_argument("--poses", type=int, metavar="N",
+                        help="choose N poses from random candidates inside the joint limits and "
+                             "write them as a protocol (--out)")
+    design.add_argument("--candidates", type=int, default=300,
+                        help="candidate poses to choose from (default: 300)")
+    design.add_argument("--criterion", choices=CRITERIA, default="d-optimal",
+                        help="d-optimal (largest determinant of the information) or worst "
+                             "(smallest worst relative std) (default: d-optimal)")
+    design.add_argument("--seed", type=int, default=0, help="seed of the candidates (default: 0)")
+    design.add_argument("-o", "--out", type=Path,
+                        help="protocol TOML to write with --poses (never overwritten)")
+    design.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    design.set_defaults(handler=design_command)
+
+    recalibrate = commands.add_parser(
+        "recalibrate", help="fit new logs, compare with the previous calibration, alarm on drift",
+        description="Fit the new logs (typically the short recalibration protocol), compare "
+                    "each joint with the previous calibration (z = change over the combined "
+                    "standard deviation), add the new file to the history (never overwriting) "
+                    "and exit 4 when a joint drifted: |z| above --z-threshold and the change "
+                    "above --max-change.", epilog=EXIT_CODES)
+    _add_log_options(recalibrate)
+    recalibrate.add_argument("--history", type=Path, required=True, metavar="DIR",
+                             help="history folder (created for the first calibration)")
+    recalibrate.add_argument("--previous", type=Path, metavar="STIFFNESS",
+                             help="the calibration to compare with (default: the history's "
+                                  "latest; needed for the first)")
+    _add_fit_options(recalibrate, "the previous calibration's target_frame")
+    recalibrate.add_argument("--max-change", type=float, default=0.10,
+                             help="relative change of a k that matters (default: 0.10)")
+    recalibrate.add_argument("--z-threshold", type=float, default=3.0,
+                             help="|z| beyond which a change is significant (default: 3)")
+    recalibrate.add_argument("--lock-timeout", type=float, default=60.0, metavar="S",
+                             help="how long to wait for another recalibration of the same "
+                                  "history (default: 60 s)")
+    recalibrate.set_defaults(handler=recalibrate_command)
+
+    history = commands.add_parser(
+        "history", help="list the calibrations of a history and plot each k_i over time",
+        description="List the calibrations of a history folder and plot each k_i over them "
+                    "with its 95 % interval.", epilog=EXIT_CODES)
+    history.add_argument("folder", type=Path, metavar="DIR", help="history folder")
+    history.add_argument("--plot", type=Path,
+                         help="PNG to write (default: DIR/history.png, replaced if present)")
+    history.set_defaults(handler=history_command)
 
     inspect = commands.add_parser("inspect", help="topics, rates, frames, poses and plateaus",
                                   description="Show what a recording holds: topics, rates, "
@@ -133,6 +247,26 @@ def _add_log_options(parser: argparse.ArgumentParser) -> None:
                         metavar="S", help="shortest load plateau, s (default: 1)")
 
 
+def _add_setup_options(parser: argparse.ArgumentParser, target_default: str) -> None:
+    parser.add_argument("--target-frame",
+                        help="frame whose origin the tracker target is (default: "
+                             f"{target_default})")
+    parser.add_argument("--setup", choices=SETUPS, default="auto",
+                        help="deflection data to use: auto (all present), joint or tracker")
+
+
+def _add_max_relative_std(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--max-relative-std", type=float, default=FitSettings.max_relative_std,
+                        help="largest relative std of an identified k (default: 0.3)")
+
+
+def _add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> None:
+    _add_setup_options(parser, target_default)
+    parser.add_argument("--model", choices=MODELS, default="diagonal",
+                        help="diagonal K_theta, or full (symmetric positive definite)")
+    _add_max_relative_std(parser)
+
+
 def _topics(args: argparse.Namespace) -> TopicNames:
     return TopicNames(args.joint_states_topic, args.wrench_topic, args.joint_deflection_topic,
                       args.tracker_topic)
@@ -146,6 +280,15 @@ def _nominal(robot: RobotModel) -> dict[str, float]:
     return dict(zip(nominal.joint_names, nominal.k_theta.tolist())) if nominal.is_diagonal else {}
 
 
+def _fit_settings(args: argparse.Namespace) -> FitSettings:
+    return FitSettings(model=args.model, max_relative_std=args.max_relative_std)
+
+
+def _warn(warnings: list[str]) -> None:
+    for warning in warnings:
+        print(f"fsw-ident: warning: {warning}", file=sys.stderr)
+
+
 def fit_command(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     prior = read_stiffness(args.prior) if args.prior is not None else None
@@ -153,17 +296,29 @@ def fit_command(args: argparse.Namespace) -> int:
     if out.exists():
         raise InputError(f"{out} exists already; it is never overwritten, choose another name "
                          "with -o")
-    calibration = calibrate(
-        args.logs, robot, _topics(args), args.target_frame, args.setup,
-        FitSettings(model=args.model, max_relative_std=args.max_relative_std),
-        PlateauSettings(min_hold_s=args.min_hold), prior, args.prior)
+    calibration = calibrate(args.logs, robot, _topics(args), args.target_frame, args.setup,
+                            _fit_settings(args), PlateauSettings(min_hold_s=args.min_hold),
+                            prior, args.prior)
     stiffness = calibration.stiffness()
-    for warning in calibration.recording.warnings:
-        print(f"fsw-ident: warning: {warning}", file=sys.stderr)
+    _warn(calibration.recording.warnings)
+    cv = None
+    if args.cv is not None:
+        print(f"fsw-ident fit: {args.cv}-fold cross-validation by pose", file=sys.stderr)
+        cv = cross_validate(calibration.linear_observations, robot, _fit_settings(args), args.cv)
+        stiffness.metadata["cross_validation"] = {
+            "folds": [[p + 1 for p in fold] for fold in cv.folds],
+            "k_theta": json_numbers(cv.k_theta), "identified": cv.identified.tolist(),
+            "jackknife_std": json_numbers(cv.jackknife_std),
+            "held_out_rms": [{setup: s.rms for setup, s in held.items()}
+                             for held in cv.held_out]}
     if args.json:
         print(json.dumps(stiffness_document(stiffness)))
     else:
         print(fit_table(calibration, _nominal(robot)))
+        if cv is not None:
+            k_std = calibration.result.k_std
+            print("\n" + cross_validation_table(
+                cv, robot.joint_names, k_std if k_std.ndim == 1 else np.diag(k_std)))
     reasons = calibration.result.reasons
     if reasons:
         joints = ", ".join(reasons)
@@ -173,6 +328,272 @@ def fit_command(args: argparse.Namespace) -> int:
     write_stiffness(out, stiffness)
     if not args.json:
         print(f"wrote {out}")
+    return 0
+
+
+def validate_command(args: argparse.Namespace) -> int:
+    robot = load_robot(args.robot)
+    stiffness = read_stiffness(args.stiffness).for_robot(robot, f"stiffness file {args.stiffness}")
+    topics = _topics(args)
+    recording = select_setup(read_recording(args.logs, topics), args.setup, topics)
+    _warn(recording.warnings)
+    fitted = {source.get("sha256") for source in stiffness.metadata.get("sources", [])
+              if isinstance(source, dict)}
+    reused = [str(s.path) for s in recording.sources if s.sha256 in fitted]
+    if reused:
+        _warn([f"{', '.join(reused)} was used by the fit that made {args.stiffness}: this is "
+               "not a held-out validation"])
+    target_frame = args.target_frame or stiffness.metadata.get("target_frame")
+    observations = build_observations(recording, robot, target_frame,
+                                      PlateauSettings(min_hold_s=args.min_hold))
+    if observations.loaded == 0:
+        raise InputError(f"{args.logs[0]}: no loaded plateau to validate against")
+    models = {f"{args.stiffness.name}": stiffness.compliance()}
+    nominal_path = nominal_stiffness_path(robot.source)
+    if nominal_path.is_file():
+        nominal = read_stiffness(nominal_path).for_robot(robot, f"stiffness file {nominal_path}")
+        models["nominal"] = nominal.compliance()
+    comparisons = {label: compare_predictions(observations, robot, compliance)
+                   for label, compliance in models.items()}
+    summaries = {label: {c.setup: (per_pose(c), summarize(c)) for c in items}
+                 for label, items in comparisons.items()}
+    plot = args.plot or args.stiffness.with_name(
+        f"{args.stiffness.name.removesuffix('.json')}.validation.png")
+    validation_plot(plot, comparisons)
+    if args.json:
+        print(json.dumps({
+            "stiffness": str(args.stiffness), "logs": [str(s.path) for s in recording.sources],
+            "held_out": not reused, "plot": str(plot),
+            "errors": {label: {setup: {"overall": vars(overall),
+                                       "poses": {str(pose + 1): vars(summary)
+                                                 for pose, summary in by_pose.items()}}
+                               for setup, (by_pose, overall) in by_setup.items()}
+                       for label, by_setup in summaries.items()}}))
+        return 0
+    print(f"{args.stiffness} against {len(recording.sources)} log file(s): "
+          f"{len(observations.poses)} poses, {observations.loaded} loaded plateaus"
+          + ("" if not reused else " (NOT held out: the fit used these logs)"))
+    print(validation_table(summaries))
+    print(f"wrote {plot}")
+    return 0
+
+
+def _sensor_noise(args: argparse.Namespace, sensor: SensorCalibration) -> NoiseModel:
+    wrench = sensor_noise(sensor, args.gauge_noise_counts)
+    if args.force_noise_n is not None:
+        wrench[:3] = args.force_noise_n
+    if args.torque_noise_nm is not None:
+        wrench[3:] = args.torque_noise_nm
+    return NoiseModel(wrench, 1e-6 * args.deflection_noise_urad, 1e-6 * args.tracker_noise_um)
+
+
+def _design(args, robot, rig, protocol, sensor, k_theta, setup, target_frame) -> Design:
+    observations = expected_observations(robot, protocol, k_theta, _sensor_noise(args, sensor),
+                                         rig.wrench_frame, target_frame, setup)
+    return evaluate_design(observations, k_theta, _sensor_noise(args, sensor),
+                           FitSettings(max_relative_std=args.max_relative_std))
+
+
+def _scaled_loads(protocol: LoadProtocol, sensor: SensorCalibration) -> LoadProtocol:
+    factors = loads_within_range(protocol.loads, protocol.increments, sensor.rated_si)
+    return replace(protocol, loads=protocol.loads * factors[:, None])
+
+
+def _design_summary(design: Design, protocol: LoadProtocol, sensor: SensorCalibration) -> str:
+    worst, relative = design.worst
+    peak = max(protocol.increments) * np.abs(protocol.loads).max(axis=0)
+    return (f"{sensor.body_style} {sensor.part_number} (loads up to {peak[:3].max():.4g} N, "
+            f"{peak[3:].max():.4g} N*m), {', '.join(design.equations)}: worst relative std "
+            f"{_percent(relative)} ({worst}); "
+            + (f"cannot identify {', '.join(design.reasons)}" if design.reasons
+               else "identifies every joint"))
+
+
+def _percent(value: float) -> str:
+    return f"{100 * value:.3g} %" if np.isfinite(value) and value < 1e3 else "unbounded"
+
+
+def design_command(args: argparse.Namespace) -> int:
+    robot = load_robot(args.robot)
+    rig = load_rig_protocol(args.protocol, robot)
+    sensor = read_calibration(args.sensor) if args.sensor is not None else rig.sensor
+    assumed_path = args.stiffness or nominal_stiffness_path(robot.source)
+    assumed = read_stiffness(assumed_path).for_robot(robot, f"stiffness file {assumed_path}")
+    if not assumed.is_diagonal:
+        raise InputError(f"stiffness file {assumed_path}: design assumes a diagonal K_theta")
+    k_theta = assumed.k_theta
+    target_frame = args.target_frame or rig.target_frame
+    robot.frame(target_frame)
+    protocol = _scaled_loads(rig.load, sensor)
+    if args.poses is not None:
+        if args.out is None:
+            raise InputError("--poses needs --out FILE.toml for the protocol it chooses")
+        if args.out.exists():
+            raise InputError(f"{args.out} exists already; it is never overwritten")
+        if args.candidates < args.poses:
+            raise InputError(f"--candidates {args.candidates} must be at least --poses "
+                             f"{args.poses}")
+        candidates = candidate_poses(robot, args.candidates, np.random.default_rng(args.seed),
+                                     rig.wrench_frame)
+        print(f"fsw-ident design: choosing {args.poses} of {len(candidates)} candidate poses "
+              f"({args.criterion})", file=sys.stderr)
+        pool = expected_observations(robot, replace(protocol, poses=candidates), k_theta,
+                                     _sensor_noise(args, sensor), rig.wrench_frame,
+                                     target_frame, args.setup)
+        chosen = choose_poses(pose_informations(pool), k_theta, args.poses, args.criterion)
+        poses = np.radians(np.round(np.degrees(candidates[chosen]), 2))
+        protocol = replace(protocol, poses=poses)
+    design = _design(args, robot, rig, protocol, sensor, k_theta, args.setup, target_frame)
+    factors = loads_within_range(rig.load.loads, rig.load.increments, sensor.rated_si)
+    alternatives = []
+    if design.reasons:
+        shipped = sorted(data_path("sensors").glob("*.cal"))
+        for path in shipped:
+            other = read_calibration(path)
+            other_protocol = replace(_scaled_loads(rig.load, other), poses=protocol.poses)
+            for setup in SETUPS[::-1]:
+                try:
+                    alternative = _design(args, robot, rig, other_protocol, other, k_theta, setup,
+                                          target_frame)
+                except InputError:
+                    continue          # the protocol does not record that deflection
+                alternatives.append((path.name, setup, alternative,
+                                     _design_summary(alternative, other_protocol, other)))
+    if args.json:
+        print(json.dumps({
+            "protocol": str(rig.source), "sensor": str(sensor.source),
+            "load_scale": factors.tolist(), "setups": list(design.equations),
+            "target_frame": target_frame, "joint_names": list(robot.joint_names),
+            "k_theta_assumed": k_theta.tolist(), "k_theta_std": json_numbers(design.k_std),
+            "relative_std": json_numbers(design.relative_std),
+            "interval95": json_numbers(design.interval95),
+            "max_joint_deflection_rad": design.joint_motion.tolist(),
+            "max_target_motion_m": (None if design.target_motion is None
+                                    else design.target_motion.tolist()),
+            "noise": {k: {"per_sample": v[0], "per_plateau_change": v[1]}
+                      for k, v in design.noise.items()},
+            "not_identifiable": design.reasons,
+            "alternatives": [{"sensor": name, "setup": setup, "summary": text,
+                              "relative_std": json_numbers(alt.relative_std),
+                              "not_identifiable": list(alt.reasons)}
+                             for name, setup, alt, text in alternatives]}))
+    else:
+        scale = (f"loads scaled by {factors.min():.4g} to the sensor's range"
+                 if factors.min() < 1 else "loads within the sensor's range")
+        print(f"protocol {rig.name}: {len(protocol.poses)} poses x {len(protocol.loads)} load "
+              f"directions x {len(protocol.increments)} increments, hold {protocol.hold_s:g} s, "
+              f"{protocol.duration_s:.0f} s of recording")
+        print(f"sensor {sensor.body_style} {sensor.part_number} ({sensor.source}): {scale}; "
+              "per-sample wrench noise "
+              + ", ".join(f"{v:.3g}" for v in _sensor_noise(args, sensor).wrench) + " (N, N*m)")
+        print(f"set-ups: {', '.join(design.equations)}"
+              + (f", tracker target {target_frame}" if "tracker" in design.equations else "")
+              + f"; assumed stiffness {assumed_path}")
+        print(design_table(design, "assumed k"))
+        print("summary: " + _design_summary(design, protocol, sensor))
+        if alternatives:
+            print("\nwhat can identify it (same poses and load directions, loads at each "
+                  "sensor's range):")
+            for _, _, _, text in alternatives:
+                print("  " + text)
+    if design.reasons:
+        name, reason = next(iter(design.reasons.items()))
+        raise UnidentifiableError(
+            f"this protocol cannot identify {', '.join(design.reasons)} ({name}: {reason})"
+            + ("; no protocol written" if args.poses is not None else ""))
+    if args.poses is not None:
+        text = protocol_toml(rig, f"{rig.name}-designed-{args.poses}",
+                             f"{args.poses} poses chosen by fsw-ident design ({args.criterion}, "
+                             f"seed {args.seed}) from {rig.name}", protocol.poses,
+                             protocol.loads)
+        write_text_atomic(args.out, text)
+        load_rig_protocol(args.out, robot)            # what was written loads back
+        if not args.json:
+            print(f"wrote {args.out}")
+    return 0
+
+
+def _recorded(recording: Recording) -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(float(recording.wrench.stamp[0])))
+
+
+def recalibrate_command(args: argparse.Namespace) -> int:
+    robot = load_robot(args.robot)
+    if args.max_change <= 0 or args.z_threshold <= 0:
+        raise InputError("--max-change and --z-threshold must be positive")
+    history = read_history(args.history, must_exist=False)
+    if history.robot is not None and history.robot != robot.name:
+        raise InputError(f"history {args.history}: is the history of robot {history.robot}, "
+                         f"not {robot.name}")
+    if args.previous is not None:
+        previous_path = args.previous
+        previous = read_stiffness(previous_path)
+    elif (latest := history.latest()) is not None:
+        previous_path, previous = latest
+    else:
+        raise InputError(f"history {args.history}: no calibrations yet; give --previous "
+                         "STIFFNESS (e.g. the robot's nominal stiffness) for the first")
+    previous = previous.for_robot(robot, f"previous calibration {previous_path}")
+    target_frame = args.target_frame or previous.metadata.get("target_frame")
+    calibration = calibrate(args.logs, robot, _topics(args), target_frame, args.setup,
+                            _fit_settings(args), PlateauSettings(min_hold_s=args.min_hold),
+                            previous, previous_path)
+    _warn(calibration.recording.warnings)
+    stiffness = calibration.stiffness()
+    changes = compare_calibrations(previous, stiffness, args.z_threshold, args.max_change)
+    print(fit_table(calibration, _nominal(robot)))
+    print(f"\nagainst the previous calibration {previous_path} (drift: |z| > "
+          f"{args.z_threshold:g} and |change| > {100 * args.max_change:g} %):")
+    print(change_table(changes))
+    drifted = [c.name for c in changes if c.status == DRIFTED]
+    unidentified = [c.name for c in changes if c.status == NOT_IDENTIFIED]
+    entry = {"created": stiffness.metadata["created"], "recorded": _recorded(calibration.recording),
+             "k_theta": json_numbers(diagonal_values(stiffness, "k_theta")),
+             "k_theta_std": json_numbers(diagonal_values(stiffness, "k_theta_std")),
+             "interval95": json_numbers(calibration.result.interval95),
+             "identified": identified_joints(stiffness).tolist(),
+             "previous": str(previous_path),
+             "changes": [{"joint": c.name, "change": json_numbers([c.change])[0],
+                          "z": json_numbers([c.z])[0], "status": c.status} for c in changes],
+             "drifted": drifted,
+             "sources": stiffness.metadata["sources"]}
+    path = append_calibration(
+        args.history, stiffness, robot.name, entry, args.lock_timeout,
+        on_wait=lambda: print(f"fsw-ident recalibrate: waiting for another recalibration of "
+                              f"{args.history}", file=sys.stderr))
+    print(f"wrote {path}")
+    if drifted:
+        details = ", ".join(f"{c.name} {100 * c.change:+.1f} % (z = {c.z:.1f})"
+                            for c in changes if c.status == DRIFTED)
+        raise DriftAlarm(f"stiffness drifted: {details}"
+                         + (f"; not identified: {', '.join(unidentified)}" if unidentified
+                            else ""))
+    if unidentified:
+        raise UnidentifiableError(
+            f"the new logs cannot identify {', '.join(unidentified)}: carried over from "
+            f"{previous_path} (marked from_prior), no verdict on them")
+    return 0
+
+
+def history_command(args: argparse.Namespace) -> int:
+    history = read_history(args.folder)
+    if not history.entries:
+        raise InputError(f"history {args.folder}: the index lists no calibrations")
+    _warn([f"history {args.folder}: {name} is not in the index (an interrupted "
+           "recalibration?)" for name in history.orphans()])
+    print(history_table(history))
+    n = len(history.joint_names)
+    plot = args.plot or args.folder / "history.png"
+    intervals = np.array([[[np.nan, np.nan] if v is None else
+                           [np.nan if x is None else x for x in v] for v in e["interval95"]]
+                          for e in history.entries], dtype=float).reshape(-1, n, 2)
+    flagged = np.array([[name in (e.get("drifted") or []) for name in history.joint_names]
+                        for e in history.entries])
+    history_plot(plot, history.joint_names,
+                 [f"{e['number']}: {str(e.get('recorded', ''))[:10]}" for e in history.entries],
+                 np.array([e["k_theta"] for e in history.entries], dtype=float), intervals,
+                 flagged)
+    print(f"wrote {plot}")
     return 0
 
 

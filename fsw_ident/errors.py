@@ -20,3 +20,9 @@ class UnidentifiableError(UserError):
     """The data cannot support a value for some joint (exit code 3)."""
 
     exit_code = 3
+
+
+class DriftAlarm(UserError):
+    """A recalibration found a joint whose stiffness changed significantly (exit code 4)."""
+
+    exit_code = 4

@@ -171,3 +171,30 @@ def run_virtual_rig(robot: RobotModel, rig: RigProtocol, k_theta: np.ndarray, se
                             np.round(stamp * 1e9).astype(np.int64), rig.wrench_frame,
                             {"wrench": np.concatenate(wrenches)}))
     return RigRun(topics, client.stats.summary(), info.serial, protocol.duration_s)
+
+
+def protocol_toml(rig: RigProtocol, name: str, description: str, poses: np.ndarray,
+                  loads: np.ndarray) -> str:
+    """A protocol file (the format above) with ``rig``'s sensor, timing and rates and the given
+    poses (P, n) rad and loads (D, 6) N, N*m; angles rounded to 0.01 deg."""
+    sensor = rig.sensor.source
+    shipped = sensor is not None and sensor.resolve().parent == data_path("sensors").resolve()
+    protocol = rig.load
+    lines = [f"name = {_toml_string(name)}", f"description = {_toml_string(description)}",
+             f"sensor = {_toml_string(sensor.name if shipped else str(sensor.resolve()))}",
+             f"bitrate = {rig.bitrate}", f"wrench_frame = {_toml_string(rig.wrench_frame)}",
+             f"target_frame = {_toml_string(rig.target_frame)}",
+             f"increments = [{', '.join(f'{v:g}' for v in protocol.increments)}]",
+             f"hold_s = {protocol.hold_s:g}", f"ramp_s = {protocol.ramp_s:g}",
+             f"move_s = {protocol.move_s:g}", "", "[rates_hz]"]
+    lines += [f"{key} = {value:g}" for key, value in protocol.rates_hz.items()]
+    for pose in poses:
+        lines += ["", "[[poses]]",
+                  f"q_deg = [{', '.join(f'{v:.2f}' for v in np.degrees(pose))}]"]
+    for load in loads:
+        lines += ["", "[[loads]]", f"wrench = [{', '.join(f'{v:.6g}' for v in load)}]"]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
