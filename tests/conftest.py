@@ -24,3 +24,24 @@ def random_poses(robot, count, seed=0, margin=0.05):
     q = rng.uniform(low, high, size=(count, robot.n_joints))
     q[:, 4] = np.where(np.abs(q[:, 4]) < 0.2, 0.2 * np.sign(q[:, 4] + 1e-12), q[:, 4])
     return q
+
+
+#: Seeds of the repeated recordings of one unchanged robot.
+REPEATED_SEEDS = range(100, 120)
+
+
+@pytest.fixture(scope="session")
+def repeated_fits(tmp_path_factory, robot):
+    """20 recordings of the tiny protocol on a robot of stiffness TRUE_K, each fitted from the
+    tracker alone and from the joint-side deflection alone: set-up -> list of Calibration."""
+    from fsw_ident.calibration import calibrate
+    from synthetic import TINY, write_synthetic_log
+    folder = tmp_path_factory.mktemp("repeated")
+    fits = {"tracker": [], "joint": []}
+    for seed in REPEATED_SEEDS:
+        log = write_synthetic_log(folder / f"seed{seed}.mcap", robot, seed=seed,
+                                  test_protocol=TINY)
+        for setup, calibrations in fits.items():
+            calibrations.append(calibrate([log], robot, target_frame="tracker_target",
+                                          setup=setup))
+    return fits

@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from fsw_ident.experiment_design import NoiseModel
 from fsw_ident.load_test import LoadProtocol, MeasurementNoise, simulate_static_test
 from fsw_ident.mcap_log import write_log
 
@@ -32,3 +33,14 @@ def write_synthetic_log(path, robot, k_theta=TRUE_K, seed=0, test_protocol=SHORT
                                   target_frame=target_frame, noise=noise, **kwargs)
     write_log(path, topics)
     return path
+
+
+#: Three poses, one increment per load direction: a fast protocol that identifies every joint.
+TINY = protocol(poses_deg=POSES_DEG[:3], increments=(1.0,), hold_s=1.3, ramp_s=0.3, move_s=1.0)
+
+
+
+def design_noise(noise=MeasurementNoise()):
+    """The simulator's noise as the experiment design's noise model."""
+    return NoiseModel(np.array([noise.force_n] * 3 + [noise.torque_nm] * 3),
+                      noise.deflection_rad, noise.tracker_m)

@@ -11,11 +11,7 @@ from fsw_ident import cdr
 from fsw_ident.cli import main
 from fsw_ident.load_test import simulate_static_test
 from fsw_ident.mcap_log import write_log
-from synthetic import TRUE_K, protocol
-
-TINY = protocol(poses_deg=[[0, -60, 90, 0, 45, 0], [30, -40, 70, 20, -50, 40],
-                           [-40, -80, 100, -60, 60, -90]], increments=(1.0,), hold_s=1.3,
-                ramp_s=0.3, move_s=1.0)
+from synthetic import TINY, TRUE_K
 
 
 @pytest.fixture(scope="module")
