@@ -96,11 +96,11 @@ def compare_calibrations(previous: JointStiffness, new: JointStiffness, z_thresh
 def change_table(changes: list[JointChange]) -> str:
     """The comparison as a table for people."""
     lines = [f"{'joint':<10} {'previous':>11} {'+- std':>9} {'new':>11} {'+- std':>9} "
-             f"{'change %':>9} {'z':>7}  status"]
+             f"{'change %':>9} {'z':>8}  status"]
     for c in changes:
         std_prev = "-" if not np.isfinite(c.std_previous) else f"{c.std_previous:.2e}"
         std_new = "-" if not np.isfinite(c.std_new) else f"{c.std_new:.2e}"
-        z = "-" if not np.isfinite(c.z) else f"{c.z:7.2f}"
+        z = "-" if not np.isfinite(c.z) else f"{c.z:8.2f}"
         lines.append(f"{c.name:<10} {c.k_previous:11.4e} {std_prev:>9} {c.k_new:11.4e} "
-                     f"{std_new:>9} {100 * c.change:9.2f} {z:>7}  {c.status}")
+                     f"{std_new:>9} {100 * c.change:9.2f} {z:>8}  {c.status}")
     return "\n".join(lines)

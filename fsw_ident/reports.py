@@ -113,10 +113,12 @@ def validation_table(summaries: dict[str, dict[str, tuple[dict[int, ErrorSummary
     lines = []
     for setup in setups:
         scale, unit = DISPLAY[setup]
+        group = f"{'':<8} {'':>8} {'':>10}"
         head = f"{'pose':<8} {'plateaus':>8} {'noise RMS':>10}"
         for label in labels:
-            head += f" | {label[:14]:>14} {'RMS':>9} {'max':>9} {'RMS/noise':>9}"
-        lines += ["", f"{setup.replace('_', ' ')}, {unit}:", head]
+            group += f" | {label[:29]:<29}"
+            head += f" | {'RMS':>9} {'max':>9} {'RMS/noise':>9}"
+        lines += ["", f"{setup.replace('_', ' ')}, {unit}:", group.rstrip(), head]
         first = summaries[labels[0]][setup]
         rows = [(f"{pose + 1}", pose) for pose in first[0]] + [("all", None)]
         for name, pose in rows:
@@ -125,8 +127,7 @@ def validation_table(summaries: dict[str, dict[str, tuple[dict[int, ErrorSummary
             for label in labels:
                 by_pose, overall = summaries[label][setup]
                 s = overall if pose is None else by_pose[pose]
-                line += (f" | {'':>14} {scale * s.rms:9.4g} {scale * s.max:9.4g} "
-                         f"{s.ratio:9.2f}")
+                line += f" | {scale * s.rms:9.4g} {scale * s.max:9.4g} {s.ratio:9.2f}"
             lines.append(line)
         measured = first[1].measured_rms
         lines.append(f"RMS measured change {scale * measured:.4g} {unit}; the file's RMS error "
