@@ -1,23 +1,35 @@
-"""``fsw-plan``: stiffness evaluation (``fsw-plan evaluate``) from a robot and a stiffness file."""
+"""``fsw-plan``: plan robot and positioner poses along a weld seam for the stiffness index.
+
+``fsw-plan --cell CELL.toml --stiffness FILE --seam SEAM.csv --out DIR`` plans a seam;
+``fsw-plan evaluate`` evaluates the stiffness chain at one robot pose.
+"""
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
-from fsw_ident.cli_support import join_number_lists, parse_numbers, run_command
+from fsw_ident.cli_support import Progress, join_number_lists, parse_numbers, run_command
 from fsw_ident.errors import InputError
 from fsw_ident.robot import RobotModel, load_robot
-from fsw_ident.shipped import DEFAULT_ROBOT
+from fsw_ident.shipped import DEFAULT_ROBOT, data_path
 from fsw_ident.stiffness_file import JointStiffness, nominal_stiffness_path, read_stiffness
 from fsw_plan.cartesian import KFD_READINGS, complementary_stiffness
+from fsw_plan.cell import load_cell
 from fsw_plan.ellipsoid import ellipsoid_axes
 from fsw_plan.evaluate import pose_stiffness
+from fsw_plan.plan_output import check_output_folder, write_plan
+from fsw_plan.planning import PlanSettings, plan_seam
+from fsw_plan.seam import read_seam
+from fsw_plan.solvers import SOLVERS, GaSettings
 from fsw_plan.stiffness_index import FORWARD_TO_NORMAL_RATIO, VF_VARIANTS
+from fsw_plan.weld_problem import OBJECTIVES, ProblemSettings, WeldProblem
 
 PROGRAM = "fsw-plan"
 
@@ -26,8 +38,11 @@ SINGULAR_CONDITION = 1e6
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROGRAM, description=__doc__)
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser = argparse.ArgumentParser(
+        prog=PROGRAM, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="exit codes: 0 planned, 2 bad input (one line on stderr, nothing written)")
+    _add_plan_options(parser)
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND")
     evaluate = commands.add_parser(
         "evaluate", help="Cartesian stiffness, ellipsoid, tangent section and V_f at one pose",
         description="Cartesian stiffness K_fd, its ellipsoid, the section by the weld surface's "
@@ -57,10 +72,124 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _add_plan_options(parser: argparse.ArgumentParser) -> None:
+    plan = parser.add_argument_group("planning a seam (without a COMMAND)")
+    plan.add_argument("--cell", type=Path, default=DEFAULT_CELL,
+                      help="cell file (TOML; default: the shipped ZK3000-500 + 2-axis positioner)")
+    plan.add_argument("--stiffness", type=Path,
+                      help="fitted stiffness file (default: the cell robot's nominal stiffness)")
+    plan.add_argument("--seam", type=Path, default=DEFAULT_SEAM,
+                      help="seam CSV x_mm,y_mm,z_mm,nx,ny,nz,tx,ty,tz in the table frame "
+                           "(default: the shipped saddle S-curve)")
+    plan.add_argument("--out", type=Path, help="new folder for the plan")
+    plan.add_argument("--solver", choices=SOLVERS, default="ga-improved",
+                      help="per-point optimiser (default: ga-improved, the paper's)")
+    plan.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    plan.add_argument("--objective", choices=OBJECTIVES, default="vf",
+                      help="maximise V_f (the paper) or minimise the predicted tool deviation")
+    plan.add_argument("--spindle-range", type=float, default=0.0, metavar="DEG",
+                      help="also optimise the tool's rotation about its axis within +-DEG "
+                           "(default 0: tool x along the travel direction, as the paper)")
+    plan.add_argument("--kfd", dest="plan_kfd", choices=KFD_READINGS, default="compliance",
+                      help="K_fd reading for V_f (default: compliance, what the tool sees; "
+                           "block rewards wrist singularities, docs/planner.md)")
+    plan.add_argument("--vf", dest="plan_vf", choices=VF_VARIANTS, default="paper",
+                      help="form of the stiffness index (default: paper)")
+    plan.add_argument("--min-wrist", type=float, default=10.0, metavar="DEG",
+                      help="smallest |joint 5| allowed, away from the wrist singularity "
+                           "(default 10)")
+    plan.add_argument("--limit-margin", type=float, default=5.0, metavar="DEG",
+                      help="margin kept from every robot joint limit (default 5)")
+    plan.add_argument("--generations", type=int, default=GaSettings.generations,
+                      help="GA generations; also sets the budget of de and grid (default 100)")
+    plan.add_argument("--population", type=int, default=GaSettings.population,
+                      help="GA population (default 50)")
+    plan.add_argument("--skip-unreachable", action="store_true",
+                      help="plan the points the cell reaches and list the others")
+
+
+DEFAULT_CELL = data_path("cells/zk3000_500_positioner.toml")
+DEFAULT_SEAM = data_path("seams/saddle_s_curve.csv")
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    args = build_parser().parse_args(join_number_lists(argv))
+    parser = build_parser()
+    args = parser.parse_args(join_number_lists(argv))
+    if args.command is None:
+        if args.out is None:
+            parser.error("give --out DIR to plan a seam, or a COMMAND")
+        return run_command(PROGRAM, lambda: plan_command(args))
     return run_command(PROGRAM, lambda: args.handler(args))
+
+
+def plan_command(args: argparse.Namespace) -> int:
+    """Plan the seam and write the plan folder; a summary on stdout, progress on stderr."""
+    check_output_folder(args.out)
+    for option, value, low in (("--generations", args.generations, 2),
+                               ("--population", args.population, 4)):
+        if value < low:
+            raise InputError(f"{option} must be at least {low}, got {value}")
+    if not 0.0 <= args.spindle_range <= 180.0:
+        raise InputError(f"--spindle-range must be in 0 .. 180 deg, got {args.spindle_range:g}")
+    if not 0.0 <= args.min_wrist < 90.0 or args.limit_margin < 0.0:
+        raise InputError("--min-wrist must be in 0 .. 90 deg and --limit-margin not negative")
+    cell = load_cell(args.cell)
+    stiffness, stiffness_path = load_stiffness_for(cell.robot, args.stiffness)
+    seam = read_seam(args.seam)
+    problem = WeldProblem(cell, stiffness, seam, ProblemSettings(
+        objective=args.objective, kfd=args.plan_kfd, vf_variant=args.plan_vf,
+        spindle_range=np.radians(args.spindle_range), min_wrist_angle=np.radians(args.min_wrist),
+        limit_margin=np.radians(args.limit_margin)))
+    settings = PlanSettings(solver=args.solver, seed=args.seed,
+                            ga=GaSettings(population=args.population,
+                                          generations=args.generations),
+                            skip_unreachable=args.skip_unreachable)
+    if not cell.ik.closed_form:
+        print(f"{PROGRAM}: warning: no closed-form IK in {cell.source}; numerical IK from "
+              "fixed starts (slower, may miss branches)", file=sys.stderr)
+    print(f"{PROGRAM}: planning {seam.count} points with {args.solver} "
+          f"({settings.ga.budget} evaluations per point)", file=sys.stderr)
+    plan = plan_seam(problem, settings, Progress(f"{PROGRAM}: planning", every_s=2.0))
+    summary = write_plan(args.out, plan, {
+        "cell_file": str(cell.source), "seam_file": str(seam.source),
+        "stiffness_file": str(stiffness_path), "stiffness_sha256": _sha256(stiffness_path),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+    print(format_summary(summary, args.out))
+    return 0
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def format_summary(summary: dict, out: Path) -> str:
+    """The short report ``fsw-plan`` prints when a plan is written."""
+    vf, dev = summary["vf_n_per_mm"], summary["deviation_mm"]
+    step = summary["largest_joint_step_deg"]
+
+    def row(label, stats, unit):
+        if stats is None:
+            return f"  {label:<16} (no default pose reaches the seam)"
+        return (f"  {label:<16} mean {stats['mean']:8.1f}  min {stats['min']:8.1f}  "
+                f"max {stats['max']:8.1f} {unit}")
+
+    lines = [f"planned {summary['planned']} of {summary['points']} seam points "
+             f"({summary['solver']}, objective {summary['objective']}, K_fd {summary['kfd']}) "
+             f"in {summary['seconds']:.1f} s"]
+    if summary["unreachable"]:
+        lines.append(f"  skipped {len(summary['unreachable'])} unreachable points")
+    if summary["default_unreachable"]:
+        lines.append(f"  the default poses cannot reach {summary['default_unreachable']} of them")
+    lines += ["V_f (N/mm):", row("planned", vf["planned"], ""), row("default", vf["default"], "")]
+    if vf["mean_gain_where_both"] is not None:
+        lines.append(f"  mean gain where both reach: {100 * vf['mean_gain_where_both']:+.1f} %")
+    lines += ["tool deviation under the process forces (mm):",
+              row("planned", dev["planned"], "mm"), row("default", dev["default"], "mm"),
+              f"largest joint step between neighbouring points: {step['value']:.2f} deg "
+              f"({step['joint']})",
+              f"wrote {out}/: plan.csv plan.mcap vf.png deviation.png joints.png summary.json"]
+    return "\n".join(lines)
 
 
 def load_stiffness_for(robot: RobotModel, path: Path | None) -> tuple[JointStiffness, Path]:

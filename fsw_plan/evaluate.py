@@ -44,8 +44,15 @@ def pose_stiffness(jacobian: np.ndarray, joint_stiffness: np.ndarray, normal: np
     else:
         joint_compliance = np.linalg.inv(joint_stiffness
                                          - complementary_stiffness(hessian, wrench))
-    c_fd = force_displacement_compliance(cartesian_compliance(jacobian, joint_compliance),
-                                         reading)
+    return stiffness_of_compliance(cartesian_compliance(jacobian, joint_compliance), normal,
+                                   reading, variant, ratio)
+
+
+def stiffness_of_compliance(compliance: np.ndarray, normal: np.ndarray, reading: str = "block",
+                            variant: str = "paper",
+                            ratio: float = FORWARD_TO_NORMAL_RATIO) -> PoseStiffness:
+    """The chain from a ``(..., 6, 6)`` Cartesian compliance ``J C J^T`` (see :func:`pose_stiffness`)."""
+    c_fd = force_displacement_compliance(compliance, reading)
     k_fd = np.linalg.inv(c_fd)
     section = tangent_section_of_compliance(c_fd, normal)
     vf = stiffness_index(section.lambda_t1, section.lambda_t3, variant, ratio)

@@ -1,0 +1,230 @@
+"""The welding cell: robot, positioner, their placement and the FSW process (a TOML file).
+
+See ``data/cells/zk3000_500_positioner.toml`` for the format. Everything inside is SI (m, rad,
+N); the file says its units in the key names (``_m``, ``_deg``, ``_n``, ``_mm_min``). Poses are
+``(rotation 3x3, translation 3)`` pairs; the cell (world) frame is the floor frame both bases
+are placed in.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fsw_ident.errors import InputError, UserError
+from fsw_ident.robot import RobotModel, load_robot
+from fsw_plan.opw import OpwParameters
+from fsw_plan.robot_ik import RobotIk, build_ik
+
+
+@dataclass(frozen=True)
+class Process:
+    """FSW process loads and tool set-up (N, rad, m/s)."""
+
+    forging_force: float
+    forward_to_normal: float
+    lateral_force: float
+    tool_tilt: float
+    travel_speed: float
+
+
+@dataclass(frozen=True, eq=False)
+class Positioner:
+    """A two-axis positioner (tilt then rotate) and where its table frame is."""
+
+    model: RobotModel
+    table_frame: str
+    base_rotation: np.ndarray
+    base_translation: np.ndarray
+    default: np.ndarray          # (2,) rad
+    search_lower: np.ndarray     # (2,) rad
+    search_upper: np.ndarray     # (2,) rad
+
+    def table_pose(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Table frame in the cell frame at positioner angles ``(..., 2)`` rad."""
+        rotation, translation = self.model.frame_pose(angles, self.table_frame)
+        return (self.base_rotation @ rotation,
+                self.base_translation + translation @ self.base_rotation.T)
+
+    def joint_axes(self, angles: np.ndarray) -> np.ndarray:
+        """Unit axes ``(..., 3, 2)`` of the tilt and rotate joints in the cell frame."""
+        jacobian = self.model.jacobian(angles, self.table_frame)
+        return np.einsum("ij,...jk->...ik", self.base_rotation, jacobian[..., 3:, :])
+
+
+@dataclass(frozen=True, eq=False)
+class Cell:
+    """Robot with its IK and placement, positioner, process, and the file it came from."""
+
+    name: str
+    source: Path
+    robot: RobotModel
+    ik: RobotIk
+    robot_base_rotation: np.ndarray
+    robot_base_translation: np.ndarray
+    home: np.ndarray             # (6,) rad
+    positioner: Positioner
+    process: Process
+
+    def table_in_robot_base(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Table frame in the robot's base frame at positioner angles ``(..., 2)`` rad."""
+        rotation, translation = self.positioner.table_pose(angles)
+        back = self.robot_base_rotation.T
+        return back @ rotation, (translation - self.robot_base_translation) @ back.T
+
+
+def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """URDF's fixed-axis roll-pitch-yaw: ``Rz(yaw) Ry(pitch) Rx(roll)`` (rad)."""
+    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
+                              np.cos(yaw), np.sin(yaw))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+class _Table:
+    """Typed access to one TOML table with errors that name the file and the key."""
+
+    def __init__(self, data: dict, where: str):
+        self.data, self.where = data, where
+
+    def table(self, key: str, required: bool = True) -> "_Table | None":
+        value = self.data.get(key)
+        if value is None and not required:
+            return None
+        if not isinstance(value, dict):
+            raise InputError(f"{self.where}: missing table [{key}]")
+        return _Table(value, f"{self.where} [{key}]")
+
+    def number(self, key: str, default: float | None = None) -> float:
+        value = self.data.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+            raise InputError(f"{self.where}: {key} must be a number"
+                             + ("" if key in self.data else " (missing)"))
+        return float(value)
+
+    def positive(self, key: str, default: float | None = None) -> float:
+        value = self.number(key, default)
+        if value <= 0:
+            raise InputError(f"{self.where}: {key} must be positive, got {value:g}")
+        return value
+
+    def numbers(self, key: str, count: int, default: list | None = None) -> np.ndarray:
+        value = self.data.get(key, default)
+        if (not isinstance(value, list) or len(value) != count
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            raise InputError(f"{self.where}: {key} must be a list of {count} numbers")
+        return np.array(value, dtype=float)
+
+    def text(self, key: str, default: str | None = None) -> str:
+        value = self.data.get(key, default)
+        if not isinstance(value, str):
+            raise InputError(f"{self.where}: {key} must be a string"
+                             + ("" if key in self.data else " (missing)"))
+        return value
+
+    def path(self, key: str, folder: Path) -> Path:
+        path = folder / self.text(key)
+        if not path.is_file():
+            raise InputError(f"{self.where}: {key} = {path} does not exist")
+        return path
+
+    def placement(self) -> tuple[np.ndarray, np.ndarray]:
+        translation = self.numbers("base_xyz_m", 3, [0.0, 0.0, 0.0])
+        rpy = np.radians(self.numbers("base_rpy_deg", 3, [0.0, 0.0, 0.0]))
+        return rotation_rpy(*rpy), translation
+
+
+def load_cell(path: str | Path) -> Cell:
+    """Read and check a cell file; every problem is one InputError naming the file and key."""
+    path = Path(path)
+    try:
+        document = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"cell file {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"cell file {path}: cannot be read ({error})") from None
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"cell file {path}: not valid TOML ({error})") from None
+    top = _Table(document, f"cell file {path}")
+    folder = path.parent
+    robot_table = top.table("robot")
+    robot = _load_model(robot_table, folder)
+    tcp_frame = robot_table.text("tcp_frame", robot.tcp_frame)
+    if tcp_frame not in robot.frames:
+        raise InputError(f"{robot_table.where}: tcp_frame {tcp_frame!r} is not a frame of "
+                         f"{robot.source}")
+    ik = build_ik(robot, tcp_frame, _opw(robot_table.table("opw", required=False)),
+                  robot_table.where)
+    home = np.radians(robot_table.numbers("home_deg", robot.n_joints,
+                                          [0.0] * robot.n_joints))
+    robot_rotation, robot_translation = robot_table.placement()
+    positioner = _positioner(top.table("positioner"), folder)
+    return Cell(top.text("name", path.stem), path, robot, ik, robot_rotation, robot_translation,
+                home, positioner, _process(top.table("process")))
+
+
+def _load_model(table: _Table, folder: Path) -> RobotModel:
+    path = table.path("urdf", folder)
+    try:
+        return load_robot(path)
+    except UserError as error:
+        raise InputError(f"{table.where}: {error}") from None
+
+
+def _opw(table: _Table | None) -> OpwParameters | None:
+    if table is None:
+        return None
+    lengths = {key: table.number(key) for key in ("a1", "a2", "b", "c1", "c2", "c3", "c4")}
+    signs = table.numbers("signs", 6, [1] * 6)
+    if not np.all(np.abs(signs) == 1):
+        raise InputError(f"{table.where}: signs must each be 1 or -1")
+    offsets = np.radians(table.numbers("offsets_deg", 6, [0.0] * 6))
+    return OpwParameters(**lengths, signs=tuple(signs), offsets=tuple(offsets))
+
+
+def _positioner(table: _Table, folder: Path) -> Positioner:
+    model = _load_model(table, folder)
+    if model.n_joints != 2:
+        raise InputError(f"{table.where}: positioner {model.source} has {model.n_joints} joints; "
+                         "a two-axis (tilt, rotate) positioner is expected")
+    table_frame = table.text("table_frame", model.tcp_frame)
+    if table_frame not in model.frames:
+        raise InputError(f"{table.where}: table_frame {table_frame!r} is not a frame of "
+                         f"{model.source}")
+    rotation, translation = table.placement()
+    default = np.radians(table.numbers("default_deg", 2, [0.0, 0.0]))
+    limits = np.degrees(np.stack([model.lower_limits, model.upper_limits], 1)).tolist()
+    search = table.data.get("search_deg", limits)
+    if (not isinstance(search, list) or len(search) != 2
+            or not all(isinstance(pair, list) and len(pair) == 2 for pair in search)):
+        raise InputError(f"{table.where}: search_deg must be [[lo, hi], [lo, hi]] (deg)")
+    search = np.radians(np.array(search, dtype=float))
+    lower, upper = search[:, 0], search[:, 1]
+    tolerance = 1e-9
+    for index, name in enumerate(model.joint_names):
+        if not (model.lower_limits[index] - tolerance <= lower[index] < upper[index]
+                <= model.upper_limits[index] + tolerance):
+            raise InputError(f"{table.where}: search_deg of {name} must be an increasing range "
+                             "inside its joint limits "
+                             f"{np.degrees(model.lower_limits[index]):g} .. "
+                             f"{np.degrees(model.upper_limits[index]):g} deg")
+        if not model.lower_limits[index] <= default[index] <= model.upper_limits[index]:
+            raise InputError(f"{table.where}: default_deg of {name} is outside its joint limits")
+    lower = np.maximum(lower, model.lower_limits)
+    upper = np.minimum(upper, model.upper_limits)
+    return Positioner(model, table_frame, rotation, translation, default, lower, upper)
+
+
+def _process(table: _Table) -> Process:
+    tilt = table.number("tool_tilt_deg", 0.0)
+    if not 0.0 <= tilt < 30.0:
+        raise InputError(f"{table.where}: tool_tilt_deg must be in 0 .. 30 deg, got {tilt:g}")
+    return Process(forging_force=table.positive("forging_force_n"),
+                   forward_to_normal=table.positive("forward_to_normal", 0.75),
+                   lateral_force=table.number("lateral_force_n", 0.0),
+                   tool_tilt=np.radians(tilt),
+                   travel_speed=table.positive("travel_speed_mm_min") / 60e3)

@@ -1,0 +1,160 @@
+"""Plan a whole seam: reachability, the solver at every point, the smooth path, the defaults.
+
+The steps, each its own module: the problem (:mod:`fsw_plan.weld_problem`), a solver
+(:mod:`fsw_plan.solvers`) over batches of points, near-optimal candidates and the smoothest path
+through them (:mod:`fsw_plan.seam_path`), and the same path machinery at the cell's default
+positioner angles for the comparison.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fsw_ident.errors import InputError
+from fsw_plan.seam_path import SeamPath, candidate_positions, plan_path, track_positions
+from fsw_plan.solvers import (SOLVERS, GaSettings, SolverResult, differential_evolution, genetic,
+                              grid_search)
+from fsw_plan.weld_problem import WeldProblem
+
+#: Points per solver batch (memory: a batch evaluates batch x population x 8 IK branches at once).
+BATCH_POINTS = 64
+#: Grid of the reachability check (per axis of the positioner angles).
+REACH_GRID = (19, 37)
+
+
+@dataclass(frozen=True)
+class PlanSettings:
+    """The solver and how the path chooses among near-optimal candidates."""
+
+    solver: str = "ga-improved"
+    seed: int = 0
+    ga: GaSettings = field(default_factory=GaSettings)
+    tolerance: float = 0.01          # archive entries this close to a point's best are candidates
+    candidates: int = 12             # candidates per point taken from the solver's archive
+    separation: float = np.radians(0.5)   # rad, between candidates of a point
+    window: int = 3                  # neighbours whose best candidate is also tried
+    tracks: int = 12                 # continuations of solver optima along the seam
+    track_step: float = np.radians(0.5)   # rad, local grid of a continuation
+    floor: float = 0.7               # path states below this share of a point's best are dropped
+    loss_weight: float = 1.0         # deg^2 of joint steps worth 1 % of fitness
+    skip_unreachable: bool = False
+
+    def __post_init__(self):
+        if self.solver not in SOLVERS:
+            raise ValueError(f"unknown solver {self.solver!r} (choose from {', '.join(SOLVERS)})")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned seam: ``rows`` are the seam indices planned (the reachable ones).
+
+    ``planned`` is the path over ``rows``; ``default`` the path at the default positioner angles
+    over ``rows[default_rows]`` (points the default cannot reach are left out).
+    """
+
+    problem: WeldProblem
+    settings: PlanSettings
+    rows: np.ndarray
+    unreachable: np.ndarray
+    planned: SeamPath
+    solver: SolverResult
+    default: SeamPath
+    default_rows: np.ndarray
+    seconds: float
+
+
+def reachable_points(problem: WeldProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Which points some candidate of a coarse grid reaches (IK inside the limits, no wrist
+    singularity), and one such candidate per point ``(N, d)`` (the default where none)."""
+    axes = [np.linspace(lo, hi, count)
+            for lo, hi, count in zip(problem.lower[:2], problem.upper[:2], REACH_GRID)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 2)
+    if problem.dimension == 3:
+        grid = np.concatenate([grid, np.zeros((len(grid), 1))], 1)
+    grid = np.concatenate([problem.default_candidate()[None], grid])
+    feasible = np.zeros((problem.seam.count, len(grid)), dtype=bool)
+    for start in range(0, problem.seam.count, BATCH_POINTS):
+        rows = np.arange(start, min(problem.seam.count, start + BATCH_POINTS))
+        batch = np.broadcast_to(grid, (len(rows),) + grid.shape)
+        feasible[rows] = problem.at_points(rows).feasible(batch)
+    witness = grid[np.argmax(feasible, axis=1)]
+    return feasible.any(axis=1), witness
+
+
+def plan_seam(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
+              progress=lambda fraction: None) -> Plan:
+    """Plan every reachable point of ``problem``'s seam (InputError if some are unreachable and
+    ``skip_unreachable`` is off)."""
+    started = time.perf_counter()
+    reachable, witness = reachable_points(problem)
+    unreachable = np.flatnonzero(~reachable)
+    if unreachable.size and not settings.skip_unreachable:
+        raise InputError(f"seam file {problem.seam.source}: no pose of the cell reaches "
+                         f"{unreachable.size} of {problem.seam.count} points: "
+                         f"{describe_points(problem, unreachable)} (--skip-unreachable plans "
+                         "the rest)")
+    rows = np.flatnonzero(reachable)
+    if rows.size == 0:
+        raise InputError(f"seam file {problem.seam.source}: no pose of the cell reaches any "
+                         "of its points")
+    planned_problem = problem.at_points(rows)
+    rng = np.random.default_rng(settings.seed)
+    result = solve(planned_problem, settings, rng, lambda f: progress(0.9 * f))
+    positions = candidate_positions(result.archive_x, result.archive_fitness, result.x,
+                                    settings.tolerance, settings.candidates, settings.separation,
+                                    settings.window)
+    seed_rows = np.unique(np.linspace(0, rows.size - 1, settings.tracks).round().astype(int))
+    tracks = track_positions(planned_problem, result.x[seed_rows], seed_rows,
+                             settings.track_step)
+    progress(0.93)
+    positions = np.concatenate([positions, tracks, witness[rows][:, None, :]], 1)
+    start = np.concatenate([problem.cell.positioner.default, problem.cell.home])
+    planned, _ = plan_path(planned_problem, positions, start, settings.floor,
+                           settings.loss_weight)
+    progress(0.95)
+    default_positions = np.broadcast_to(problem.default_candidate(), (rows.size, 1,
+                                                                      problem.dimension))
+    default, default_rows = plan_path(planned_problem, default_positions, start, None)
+    progress(1.0)
+    return Plan(problem, settings, rows, unreachable, planned, result, default,
+                np.flatnonzero(default_rows), time.perf_counter() - started)
+
+
+def solve(problem: WeldProblem, settings: PlanSettings, rng: np.random.Generator,
+          progress=lambda fraction: None) -> SolverResult:
+    """Run the chosen solver over batches of points; one result for all of them."""
+    results = []
+    count = problem.seam.count
+    for start in range(0, count, BATCH_POINTS):
+        rows = np.arange(start, min(count, start + BATCH_POINTS))
+        batch = problem.at_points(rows)
+
+        def batch_progress(fraction, done=start, size=rows.size):
+            progress((done + fraction * size) / count)
+
+        if settings.solver in ("ga", "ga-improved"):
+            results.append(genetic(batch, rng, settings.ga, settings.solver == "ga-improved",
+                                   progress=batch_progress))
+        elif settings.solver == "de":
+            results.append(differential_evolution(batch, settings.ga.budget, rng,
+                                                  settings.ga.population,
+                                                  progress=batch_progress))
+        else:
+            results.append(grid_search(batch, settings.ga.budget, progress=batch_progress))
+    size = min(r.archive_fitness.shape[1] for r in results)
+    return SolverResult(
+        results[0].name, np.concatenate([r.x for r in results]),
+        np.concatenate([r.fitness for r in results]),
+        np.concatenate([r.history for r in results]), results[0].evaluations,
+        np.concatenate([r.archive_x[:, :size] for r in results]),
+        np.concatenate([r.archive_fitness[:, :size] for r in results]))
+
+
+def describe_points(problem: WeldProblem, indices: np.ndarray, shown: int = 12) -> str:
+    """``index 3 (line 5), ...`` for the first ``shown`` seam points of ``indices``."""
+    lines = problem.seam.lines[indices]
+    text = ", ".join(f"{i} (line {line})" for i, line in zip(indices[:shown], lines[:shown]))
+    return text + (f" and {indices.size - shown} more" if indices.size > shown else "")

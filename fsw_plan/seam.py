@@ -1,0 +1,111 @@
+"""Weld seams from CAM: points with the surface normal and the travel direction (CSV).
+
+Header ``x_mm,y_mm,z_mm,nx,ny,nz,tx,ty,tz``; one row per point in the positioner's table frame.
+The normal points out of the material towards the tool; the travel direction is perpendicular
+to it. Both must be unit vectors (to :data:`UNIT_TOLERANCE`), as a CAM export writes them.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fsw_ident.errors import InputError
+
+COLUMNS = ("x_mm", "y_mm", "z_mm", "nx", "ny", "nz", "tx", "ty", "tz")
+#: Tolerated deviation of |n|, |t| from 1 and of n.t from 0 (what 4-5 printed decimals give).
+UNIT_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class Seam:
+    """Seam points ``(N, 3)`` (m), unit normals and travel directions ``(N, 3)``, table frame,
+    and the line of the file each came from."""
+
+    source: Path
+    points: np.ndarray
+    normals: np.ndarray
+    tangents: np.ndarray
+    lines: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.points)
+
+    @property
+    def arc_length(self) -> np.ndarray:
+        """Distance along the seam from its first point (m), ``(N,)``."""
+        steps = np.linalg.norm(np.diff(self.points, axis=0), axis=1)
+        return np.concatenate([[0.0], np.cumsum(steps)])
+
+    def subset(self, keep: np.ndarray) -> "Seam":
+        return Seam(self.source, self.points[keep], self.normals[keep], self.tangents[keep],
+                    self.lines[keep])
+
+
+def read_seam(path: str | Path) -> Seam:
+    """Read and check a seam file; a bad row is an InputError that gives its line number."""
+    path = Path(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as stream:
+            rows = list(csv.reader(stream))
+    except FileNotFoundError:
+        raise InputError(f"seam file {path} does not exist") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise InputError(f"seam file {path}: cannot be read ({error})") from None
+    if not rows or tuple(cell.strip() for cell in rows[0]) != COLUMNS:
+        raise InputError(f"seam file {path}: line 1 must be the header {','.join(COLUMNS)}")
+    values = []
+    for number, row in enumerate(rows[1:], start=2):
+        if not row or all(not cell.strip() for cell in row):
+            continue
+        if len(row) != len(COLUMNS):
+            raise InputError(f"seam file {path} line {number}: expected {len(COLUMNS)} values, "
+                             f"got {len(row)}")
+        try:
+            numbers = [float(cell) for cell in row]
+        except ValueError:
+            raise InputError(f"seam file {path} line {number}: not a number in "
+                             f"{','.join(row)!r}") from None
+        if not all(np.isfinite(numbers)):
+            raise InputError(f"seam file {path} line {number}: values must be finite")
+        values.append((number, numbers))
+    if len(values) < 2:
+        raise InputError(f"seam file {path}: needs at least 2 points, has {len(values)}")
+    lines = np.array([number for number, _ in values])
+    table = np.array([numbers for _, numbers in values])
+    normals, tangents = table[:, 3:6], table[:, 6:9]
+    _check_unit(path, lines, normals, "normal (nx,ny,nz)")
+    _check_unit(path, lines, tangents, "travel direction (tx,ty,tz)")
+    dot = np.abs(np.sum(normals * tangents, axis=1))
+    bad = np.flatnonzero(dot > UNIT_TOLERANCE)
+    if bad.size:
+        i = bad[0]
+        angle = np.degrees(np.arccos(np.clip(dot[i], -1, 1)))
+        raise InputError(f"seam file {path} line {lines[i]}: the travel direction is not "
+                         f"perpendicular to the normal ({angle:.2f} deg between them"
+                         f"{_more(bad)})")
+    points = table[:, :3] / 1e3
+    if np.any(np.linalg.norm(np.diff(points, axis=0), axis=1) == 0.0):
+        i = int(np.flatnonzero(np.linalg.norm(np.diff(points, axis=0), axis=1) == 0.0)[0]) + 1
+        raise InputError(f"seam file {path} line {lines[i]}: repeats the previous point")
+    normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    tangents = tangents - np.sum(tangents * normals, axis=1, keepdims=True) * normals
+    tangents = tangents / np.linalg.norm(tangents, axis=1, keepdims=True)
+    return Seam(path, points, normals, tangents, lines)
+
+
+def _check_unit(path: Path, lines: np.ndarray, vectors: np.ndarray, what: str) -> None:
+    length = np.linalg.norm(vectors, axis=1)
+    bad = np.flatnonzero(np.abs(length - 1.0) > UNIT_TOLERANCE)
+    if bad.size:
+        i = bad[0]
+        kind = "zero" if length[i] == 0.0 else f"not a unit vector (length {length[i]:.6g})"
+        raise InputError(f"seam file {path} line {lines[i]}: the {what} is {kind}{_more(bad)}")
+
+
+def _more(bad: np.ndarray) -> str:
+    return f"; {bad.size - 1} more such lines" if bad.size > 1 else ""

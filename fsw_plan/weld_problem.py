@@ -1,0 +1,184 @@
+"""The planning problem at a batch of seam points, apart from any solver.
+
+Decision variables per point, rad: the positioner's tilt and rotation, and (option
+``spindle_range``) the tool's rotation about its own axis, which an axisymmetric FSW tool leaves
+free. For a candidate the positioner carries the seam point, the tool is set on it (axis along
+the normal leaning back by the process's tilt, x along the travel direction turned by the
+spindle angle), every IK branch of the robot is solved and the fitness is the best branch's:
+V_f (N/mm) or, with ``objective="deflection"``, 1 / (tool deviation in mm) under the process
+forces. Infeasible candidates (no branch inside the joint limits less a margin, or too close
+to a wrist singularity) have fitness 0. :meth:`WeldProblem.evaluate` takes ``(M, P, d)`` candidates for the problem's
+``M`` points at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from fsw_ident.stiffness_file import JointStiffness
+from fsw_plan.cartesian import KFD_READINGS, cartesian_compliance
+from fsw_plan.cell import Cell
+from fsw_plan.deflection import in_seam_axes, process_force, tool_deflection
+from fsw_plan.evaluate import stiffness_of_compliance
+from fsw_plan.seam import Seam
+from fsw_plan.stiffness_index import VF_VARIANTS
+
+OBJECTIVES = ("vf", "deflection")
+
+
+@dataclass(frozen=True)
+class ProblemSettings:
+    """What is optimised and how V_f is read (docs/paper-readings.md)."""
+
+    objective: str = "vf"
+    kfd: str = "compliance"
+    vf_variant: str = "paper"
+    spindle_range: float = 0.0     # rad, half-width of the free spindle rotation; 0: tied to travel
+    min_wrist_angle: float = np.radians(10.0)   # rad: a smaller |q5| counts as a wrist singularity
+    limit_margin: float = np.radians(5.0)       # rad kept clear of every robot joint limit
+
+    def __post_init__(self):
+        for value, choices, what in ((self.objective, OBJECTIVES, "objective"),
+                                     (self.kfd, KFD_READINGS, "K_fd reading"),
+                                     (self.vf_variant, VF_VARIANTS, "V_f variant")):
+            if value not in choices:
+                raise ValueError(f"unknown {what} {value!r} (choose from {', '.join(choices)})")
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Every IK branch of ``(M, P)`` candidates: ``S`` solutions each.
+
+    ``q (M, P, S, 6)`` rad, ``valid (M, P, S)``, ``vf (M, P, S)`` N/mm, ``deviation (M, P, S, 3)``
+    m in seam axes (travel, lateral, normal), ``fitness (M, P, S)``; invalid branches have
+    fitness 0 and NaN values.
+    """
+
+    x: np.ndarray
+    q: np.ndarray
+    valid: np.ndarray
+    vf: np.ndarray
+    deviation: np.ndarray
+    fitness_by_branch: np.ndarray
+    best_branch: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "best_branch", np.argmax(self.fitness_by_branch, axis=-1))
+
+    @property
+    def fitness(self) -> np.ndarray:
+        """``(M, P)`` fitness of each candidate's best branch (0: infeasible)."""
+        return np.take_along_axis(self.fitness_by_branch, self.best_branch[..., None], -1)[..., 0]
+
+
+@dataclass(frozen=True, eq=False)
+class WeldProblem:
+    """The planning problem at the points of ``seam`` (see the module docstring)."""
+
+    cell: Cell
+    stiffness: JointStiffness
+    seam: Seam
+    settings: ProblemSettings = ProblemSettings()
+
+    @property
+    def dimension(self) -> int:
+        return 3 if self.settings.spindle_range > 0 else 2
+
+    @property
+    def lower(self) -> np.ndarray:
+        lower = self.cell.positioner.search_lower
+        return np.append(lower, -self.settings.spindle_range) if self.dimension == 3 else lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        upper = self.cell.positioner.search_upper
+        return np.append(upper, self.settings.spindle_range) if self.dimension == 3 else upper
+
+    def default_candidate(self) -> np.ndarray:
+        """``(d,)`` the cell's default positioner angles (spindle tied to the travel direction)."""
+        default = self.cell.positioner.default
+        return np.append(default, 0.0) if self.dimension == 3 else default
+
+    def at_points(self, keep: np.ndarray) -> "WeldProblem":
+        """The same problem at the seam points ``keep`` (indices or mask)."""
+        return replace(self, seam=self.seam.subset(keep))
+
+    def points(self, x: np.ndarray):
+        """Seam point, normal and travel direction in the robot base frame, ``(M, P, 3)`` each."""
+        rotation, translation = self.cell.table_in_robot_base(x[..., :2])
+        point = translation + np.einsum("...ij,...j->...i", rotation,
+                                        self.seam.points[:, None, :])
+        normal = np.einsum("...ij,...j->...i", rotation, self.seam.normals[:, None, :])
+        tangent = np.einsum("...ij,...j->...i", rotation, self.seam.tangents[:, None, :])
+        return point, normal, tangent, rotation
+
+    def tool_rotation(self, x: np.ndarray, normal: np.ndarray, tangent: np.ndarray) -> np.ndarray:
+        """``(M, P, 3, 3)`` tool frame in the robot base frame (columns x, y, z = tool axis)."""
+        tilt = self.cell.process.tool_tilt
+        axis = -(np.cos(tilt) * normal + np.sin(tilt) * tangent)
+        x_axis = np.cos(tilt) * tangent - np.sin(tilt) * normal
+        y_axis = np.cross(axis, x_axis)
+        if self.dimension == 3:
+            spin = x[..., 2:3]
+            x_axis, y_axis = (np.cos(spin) * x_axis + np.sin(spin) * y_axis,
+                              np.cos(spin) * y_axis - np.sin(spin) * x_axis)
+        return np.stack([x_axis, y_axis, axis], -1)
+
+    def _solutions(self, x: np.ndarray):
+        """Normals, travel directions (base frame), IK solutions and their feasibility."""
+        point, normal, tangent, _ = self.points(x)
+        tool = self.tool_rotation(x, normal, tangent)
+        q, valid = self.cell.ik.solve(tool, point)
+        robot, margin = self.cell.robot, self.settings.limit_margin
+        clear = np.all((q >= robot.lower_limits + margin) & (q <= robot.upper_limits - margin),
+                       axis=-1)
+        valid = (valid & clear
+                 & (np.abs(np.sin(q[..., 4])) >= np.sin(self.settings.min_wrist_angle)))
+        return normal, tangent, q, valid
+
+    def feasible(self, x: np.ndarray) -> np.ndarray:
+        """``(M, P)``: whether some IK branch of each candidate is feasible (no stiffness)."""
+        return self._solutions(np.asarray(x, dtype=float))[3].any(axis=-1)
+
+    def evaluate(self, x: np.ndarray) -> Evaluation:
+        """All branches of candidates ``x (M, P, d)`` (rad) at the problem's ``M`` points."""
+        x = np.asarray(x, dtype=float)
+        normal, tangent, q, valid = self._solutions(x)
+        shape = valid.shape
+        vf = np.full(shape, np.nan)
+        deviation = np.full(shape + (3,), np.nan)
+        if valid.any():
+            chosen = np.nonzero(valid)
+            jacobian = self.cell.robot.jacobian(q[chosen], self.cell.ik.frame)
+            compliance = cartesian_compliance(jacobian, self.stiffness.compliance())
+            at = chosen[:-1]
+            stiffness = stiffness_of_compliance(compliance, normal[at], self.settings.kfd,
+                                                self.settings.vf_variant,
+                                                self.cell.process.forward_to_normal)
+            vf[chosen] = stiffness.vf
+            force = process_force(normal[at], tangent[at], self.cell.process)
+            deviation[chosen] = in_seam_axes(tool_deflection(compliance, force), normal[at],
+                                             tangent[at])
+        if self.settings.objective == "vf":
+            fitness = np.where(valid, vf, 0.0)
+        else:
+            fitness = np.where(valid, 1.0 / (1e3 * np.linalg.norm(deviation, axis=-1)), 0.0)
+        return Evaluation(x, q, valid, vf, deviation, np.nan_to_num(fitness))
+
+    def attitude_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """``(M, P, 3, d)``: rotation of the tool (rad, about its own x, y, z) per unit of ``x``.
+
+        Turning the positioner turns the workpiece and with it the tool set on the seam; turning
+        the spindle angle turns the tool about its own axis.
+        """
+        _, normal, tangent, _ = self.points(x)
+        tool = self.tool_rotation(x, normal, tangent)
+        axes_cell = self.cell.positioner.joint_axes(x[..., :2])
+        axes_base = np.einsum("ji,...jk->...ik", self.cell.robot_base_rotation, axes_cell)
+        columns = np.swapaxes(tool, -1, -2) @ axes_base
+        if self.dimension == 3:
+            spindle = np.broadcast_to([0.0, 0.0, 1.0], columns.shape[:-1])[..., None]
+            columns = np.concatenate([columns, spindle], -1)
+        return columns
