@@ -73,7 +73,9 @@ def opw_inverse(params: OpwParameters, rotation: np.ndarray,
 
     Returns ``q (..., 8, 6)`` (rad, each wrapped to ``(-pi, pi]``) and ``reachable (..., 8)``: a
     branch whose arm cannot reach the wrist centre is marked False (its angles are NaN). Joint
-    limits are not applied here.
+    limits are not applied here. At the wrist singularity (theta5 = 0) joints 4 and 6 are not
+    determined and the angles returned for them are not a solution: callers keep away from it
+    (the planner's minimum wrist angle).
     """
     rotation = np.asarray(rotation, dtype=float)
     position = np.asarray(position, dtype=float)

@@ -133,7 +133,7 @@ def write_plan(out: Path, plan: Plan, sources: dict) -> dict:
     summary = plan_summary(plan, table, sources)
     temporary = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
-        (temporary / "plan.csv").write_text(table.to_csv(index=False, float_format="%.6g"))
+        (temporary / "plan.csv").write_text(table.to_csv(index=False, float_format="%.9g"))
         _write_trajectory(temporary / "plan.mcap", plan, table)
         _plot_vf(temporary / "vf.png", table)
         _plot_deviation(temporary / "deviation.png", table)

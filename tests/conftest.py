@@ -9,6 +9,8 @@ ROOT = Path(__file__).resolve().parent.parent
 ROBOT_URDF = ROOT / "data" / "robots" / "zk3000_500.urdf"
 ROBOT_MDH = ROOT / "data" / "robots" / "zk3000_500.mdh.toml"
 NOMINAL_STIFFNESS = ROOT / "data" / "robots" / "zk3000_500.stiffness.json"
+CELL = ROOT / "data" / "cells" / "zk3000_500_positioner.toml"
+SEAM = ROOT / "data" / "seams" / "saddle_s_curve.csv"
 NOMINAL_K = np.array([1.14e7, 8.89e6, 8.21e6, 7.44e6, 3.67e6, 2.35e6])
 
 

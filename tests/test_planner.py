@@ -1,0 +1,338 @@
+"""The planner: cell and seam files, the problem's geometry and physics, solvers, the seam path,
+and ``fsw-plan`` end to end."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from conftest import CELL, NOMINAL_STIFFNESS, SEAM
+from fsw_ident.errors import InputError
+from fsw_ident.mcap_log import read_log
+from fsw_ident.stiffness_file import read_stiffness
+from fsw_plan import cli
+from fsw_plan.cartesian import cartesian_stiffness
+from fsw_plan.cell import Cell, Positioner, load_cell, rotation_rpy
+from fsw_plan.planning import PlanSettings, plan_seam
+from fsw_plan.seam import COLUMNS, read_seam
+from fsw_plan.seam_path import _dynamic_programme
+from fsw_plan.solvers import GaSettings, genetic, grid_search
+from fsw_plan.weld_problem import ProblemSettings, WeldProblem
+
+SMALL_GA = GaSettings(population=20, generations=25)
+
+
+@pytest.fixture(scope="module")
+def cell():
+    return load_cell(CELL)
+
+
+@pytest.fixture(scope="module")
+def seam():
+    return read_seam(SEAM)
+
+
+@pytest.fixture(scope="module")
+def problem(cell, seam):
+    return WeldProblem(cell, read_stiffness(NOMINAL_STIFFNESS), seam)
+
+
+def write_seam(path: Path, rows) -> Path:
+    lines = [",".join(COLUMNS)] + [",".join(f"{v:.7g}" for v in row) for row in rows]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def seam_rows(seam, keep):
+    return np.column_stack([1e3 * seam.points, seam.normals, seam.tangents])[keep]
+
+
+# --- seam and cell files -------------------------------------------------------------------
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(2, 30), st.integers(0, 2 ** 31))
+def test_seam_round_trip_property(tmp_path_factory, count, seed):
+    rng = np.random.default_rng(seed)
+    normals = rng.normal(size=(count, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    tangents = np.cross(normals, rng.normal(size=(count, 3)))
+    tangents /= np.linalg.norm(tangents, axis=1, keepdims=True)
+    points = np.cumsum(rng.uniform(1, 10, (count, 3)), axis=0)
+    path = write_seam(tmp_path_factory.mktemp("seam") / "s.csv",
+                      np.column_stack([points, normals, tangents]))
+    seam = read_seam(path)
+    assert np.allclose(seam.points * 1e3, points, rtol=1e-6)
+    assert np.allclose(seam.normals, normals, atol=1e-6)
+    assert np.allclose(seam.tangents, tangents, atol=1e-6)
+    assert np.allclose(np.sum(seam.normals * seam.tangents, axis=1), 0.0, atol=1e-12)
+    assert list(seam.lines) == list(range(2, count + 2))
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda rows: rows.__setitem__(3, "1,2,x,0,0,1,1,0,0"), "line 4: not a number"),
+    (lambda rows: rows.__setitem__(2, "1,2,3,0,0,1,1,0"), "line 3: expected 9 values, got 8"),
+    (lambda rows: rows.__setitem__(1, "0,0,0,0,0,0,1,0,0"), "line 2: the normal .* is zero"),
+    (lambda rows: rows.__setitem__(1, "0,0,0,0,0,2,1,0,0"), "line 2: the normal .* not a unit"),
+    (lambda rows: rows.__setitem__(1, "0,0,0,0,0.1,0.995,0,1,0"), "line 2: the travel direction "
+                                                                 "is not perpendicular"),
+    (lambda rows: rows.__setitem__(0, "x,y,z,nx,ny,nz,tx,ty,tz"), "line 1 must be the header"),
+])
+def test_bad_seam_lines_are_named(tmp_path, edit, message):
+    rows = [",".join(COLUMNS)] + [f"{i},0,0,0,0,1,1,0,0" for i in range(5)]
+    edit(rows)
+    path = tmp_path / "seam.csv"
+    path.write_text("\n".join(rows) + "\n")
+    with pytest.raises(InputError, match=message):
+        read_seam(path)
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ('urdf = "../robots/zk3000_500.urdf"', 'urdf = "missing.urdf"', r"\[robot\]: urdf = .* not exist"),
+    ("a2 = 0.055", "a2 = -0.055", "OPW parameters do not describe robot"),
+    ('table_frame = "table"', 'table_frame = "plate"', "table_frame 'plate' is not a frame"),
+    ("search_deg = [[0.0, 90.0], [-180.0, 180.0]]", "search_deg = [[0.0, 190.0], [-180.0, 180.0]]",
+     "search_deg of positioner_tilt must be an increasing range inside its joint limits"),
+    ("forging_force_n = 10000.0", "forging_force_n = -1.0", "forging_force_n must be positive"),
+    ("[process]", "[processes]", r"missing table \[process\]"),
+    ('name = "zk3000_500 + 2-axis positioner"', 'name = "x', "not valid TOML"),
+])
+def test_a_cell_file_that_does_not_load_says_why(tmp_path, old, new, message):
+    for folder, name in (("cells", "positioner_2axis.urdf"), ("robots", "zk3000_500.urdf")):
+        (tmp_path / folder).mkdir(exist_ok=True)
+        (tmp_path / folder / name).write_text((CELL.parent.parent / folder / name).read_text())
+    text = CELL.read_text()
+    assert old in text
+    path = tmp_path / "cells" / "cell.toml"
+    path.write_text(text.replace(old, new))
+    with pytest.raises(InputError, match=message):
+        load_cell(path)
+
+
+# --- the problem: geometry and physics -----------------------------------------------------
+
+def test_every_feasible_branch_puts_the_tool_on_the_seam_point(problem):
+    rng = np.random.default_rng(0)
+    rows = np.arange(0, problem.seam.count, 25)
+    sub = problem.at_points(rows)
+    x = rng.uniform(sub.lower, sub.upper, (len(rows), 40, 2))
+    evaluation = sub.evaluate(x)
+    assert evaluation.valid.any()
+    point, normal, tangent, _ = sub.points(x)
+    rotation, position = problem.cell.robot.frame_pose(evaluation.q, "tcp")
+    valid = evaluation.valid
+    assert np.abs(position - point[:, :, None])[valid].max() < 1e-9
+    axis = rotation[..., :, 2]
+    tilt = np.degrees(np.arccos(np.clip(np.sum(axis * -normal[:, :, None], -1), -1, 1)))
+    assert np.allclose(tilt[valid], np.degrees(problem.cell.process.tool_tilt), atol=1e-6)
+    # x of the tool along the travel direction (the tilt leans it by the same angle)
+    assert np.all(np.sum(rotation[..., :, 0] * tangent[:, :, None], -1)[valid] > 0.99)
+
+
+def test_deflection_equals_the_deflected_arm_and_the_stiffness_matrix(problem):
+    """dp from J C J^T F against (a) forward kinematics of the deflected joints and (b) K^-1."""
+    sub = problem.at_points([40])
+    x = grid_search(sub, 400, archive=False).x[:, None, :]
+    evaluation = sub.evaluate(x)
+    branch = int(evaluation.best_branch[0, 0])
+    assert evaluation.valid[0, 0, branch]
+    q = evaluation.q[0, 0, branch]
+    robot = problem.cell.robot
+    _, normal, tangent, _ = sub.points(x)
+    from fsw_plan.deflection import process_force, seam_axes
+    force = process_force(normal[0, 0], tangent[0, 0], problem.cell.process)
+    jacobian = robot.jacobian(q, "tcp")
+    c_theta = problem.stiffness.compliance()
+    scale = 1e-3                                  # small load: the linear regime
+    dtheta = c_theta @ jacobian.T @ np.concatenate([scale * force, np.zeros(3)])
+    moved = (robot.frame_pose(q + dtheta, "tcp")[1] - robot.frame_pose(q, "tcp")[1]) / scale
+    stiffness = cartesian_stiffness(jacobian, problem.stiffness.matrix())
+    by_stiffness = np.linalg.solve(stiffness, np.concatenate([force, np.zeros(3)]))[:3]
+    predicted = evaluation.deviation[0, 0, branch] @ seam_axes(normal[0, 0], tangent[0, 0])
+    assert np.allclose(predicted, by_stiffness, rtol=1e-9, atol=1e-12)
+    assert np.allclose(predicted, moved, rtol=1e-3)
+    assert 1e-3 < np.linalg.norm(predicted) < 1e-2     # millimetres under 10 kN, not microns
+
+
+def test_moving_the_whole_cell_changes_nothing(cell, problem):
+    """V_f and the deviation in seam axes do not depend on where the cell stands in the world."""
+    turn, shift = rotation_rpy(0.3, -0.2, 1.1), np.array([4.0, -2.0, 0.5])
+    positioner = cell.positioner
+    moved = Cell(cell.name, cell.source, cell.robot, cell.ik, turn @ cell.robot_base_rotation,
+                 turn @ cell.robot_base_translation + shift, cell.home,
+                 Positioner(positioner.model, positioner.table_frame,
+                            turn @ positioner.base_rotation,
+                            turn @ positioner.base_translation + shift, positioner.default,
+                            positioner.search_lower, positioner.search_upper), cell.process)
+    rows = np.arange(0, problem.seam.count, 50)
+    x = np.random.default_rng(1).uniform(problem.lower, problem.upper, (len(rows), 30, 2))
+    before = problem.at_points(rows).evaluate(x)
+    after = WeldProblem(moved, problem.stiffness, problem.seam).at_points(rows).evaluate(x)
+    assert np.array_equal(before.valid, after.valid)
+    assert np.allclose(before.vf[before.valid], after.vf[after.valid], rtol=1e-9)
+    assert np.allclose(before.deviation[before.valid], after.deviation[after.valid], atol=1e-12)
+
+
+def test_the_attitude_jacobian_is_the_rotation_of_the_tool(problem):
+    sub = problem.at_points([10])
+    x = np.radians([[[30.0, 60.0]]])
+    step = 1e-6
+    jacobian = sub.attitude_jacobian(x)[0, 0]
+    _, normal, tangent, _ = sub.points(x)
+    tool = sub.tool_rotation(x, normal, tangent)[0, 0]
+    for column in range(2):
+        moved_x = x.copy()
+        moved_x[..., column] += step
+        _, n2, t2, _ = sub.points(moved_x)
+        moved = sub.tool_rotation(moved_x, n2, t2)[0, 0]
+        relative = tool.T @ moved                       # rotation in the tool's own axes
+        rotation = np.array([relative[2, 1], relative[0, 2], relative[1, 0]]) / step
+        assert np.allclose(rotation, jacobian[:, column], atol=1e-5)
+
+
+# --- solvers and the seam path -------------------------------------------------------------
+
+def test_the_gas_come_close_to_a_dense_grid(problem):
+    rows = np.arange(5, problem.seam.count, 60)
+    sub = problem.at_points(rows)
+    reference = grid_search(sub, 91 * 181, archive=False).fitness
+    for improved in (False, True):
+        result = genetic(sub, np.random.default_rng(3), GaSettings(), improved=improved)
+        assert result.history.shape == (len(rows), 100)
+        assert np.all(np.diff(result.history, axis=1) >= 0)
+        assert np.allclose(result.history[:, -1], result.fitness)
+        assert np.median(result.fitness / reference) > 0.99
+        # the archive holds what was evaluated: its best is the result
+        assert np.allclose(result.archive_fitness.max(axis=1), result.fitness)
+
+
+def test_dynamic_programme_prefers_the_smooth_path_over_greedy_jumps():
+    # two candidates per point: "a" drifts smoothly, "b" jumps; greedy by cost would take b
+    a = np.linspace(0, 0.1, 6)[:, None] * np.ones((1, 8))
+    b = a + np.where(np.arange(6) % 2 == 0, 1.0, -1.0)[:, None]
+    joints = np.stack([a, b], axis=1)
+    cost = np.array([[0.5, 0.0]] * 6)
+    chosen = _dynamic_programme(joints, np.ones((6, 2), dtype=bool), cost, np.zeros(8))
+    assert list(chosen) == [0] * 6
+    mask = np.ones((6, 2), dtype=bool)
+    mask[3, 0] = False                                     # a is infeasible at point 3
+    chosen = _dynamic_programme(joints, mask, cost, np.zeros(8))
+    assert chosen[3] == 1
+
+
+@pytest.fixture(scope="module")
+def small_plan(problem):
+    rows = np.arange(0, problem.seam.count, 6)
+    return plan_seam(problem.at_points(rows), PlanSettings(ga=SMALL_GA, seed=2))
+
+
+def test_planned_poses_are_on_the_seam_inside_the_limits_and_continuous(small_plan, cell):
+    plan = small_plan
+    problem, path = plan.problem, plan.planned
+    assert len(plan.rows) == problem.seam.count
+    robot = cell.robot
+    margin = problem.settings.limit_margin
+    assert np.all(path.q >= robot.lower_limits + margin - 1e-12)
+    assert np.all(path.q <= robot.upper_limits - margin + 1e-12)
+    point, normal, _, _ = problem.points(path.x[:, None, :])
+    rotation, position = robot.frame_pose(path.q, "tcp")
+    assert np.abs(position - point[:, 0]).max() < 1e-9
+    tilt = np.degrees(np.arccos(np.sum(rotation[:, :, 2] * -normal[:, 0], -1)))
+    assert np.allclose(tilt, 2.0, atol=1e-6)
+    assert np.degrees(path.steps).max() < 10.0          # 17 mm apart: no branch or table jumps
+    assert np.all(path.fitness >= plan.settings.floor * path.best_fitness)
+    assert path.vf.mean() > np.nanmean(plan.default.vf)
+
+
+def test_plan_command_writes_a_complete_folder(tmp_path, capsys, seam):
+    seam_file = write_seam(tmp_path / "seam.csv", seam_rows(seam, slice(0, None, 10)))
+    out = tmp_path / "plan"
+    code = cli.main(["--seam", str(seam_file), "--out", str(out), "--generations", "20",
+                     "--population", "20", "--seed", "1"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "planned 31 of 31 seam points" in captured.out
+    assert sorted(p.name for p in out.iterdir()) == ["deviation.png", "joints.png", "plan.csv",
+                                                     "plan.mcap", "summary.json", "vf.png"]
+    table = pd.read_csv(out / "plan.csv")
+    required = ["index", "theta_p1_deg", "theta_p2_deg"] + [f"theta_{i}_deg" for i in
+                                                              range(1, 7)]
+    required += ["vf", "vf_default", "dev_mm", "dev_default_mm", "dev_travel_mm",
+                 "dev_lateral_mm", "dev_normal_mm"]
+    assert set(required) <= set(table.columns) and len(table) == 31
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["planned"] == 31 and summary["vf_n_per_mm"]["planned"]["mean"] > 0
+    assert np.isclose(summary["largest_joint_step_deg"]["value"],
+                      table[[c for c in table.columns if c.startswith("theta_")]].diff().abs()
+                      .max().max(), rtol=1e-4)
+    # the trajectory: robot and positioner joints, timed by the travel speed
+    log = read_log(out / "plan.mcap", {"/joint_states": "sensor_msgs/msg/JointState"})
+    group = log.decoded["/joint_states"].groups[0]
+    assert group.layout.names[:6] == ("joint_1", "joint_2", "joint_3", "joint_4", "joint_5",
+                               "joint_6")
+    assert np.allclose(np.degrees(group.arrays["position"][:, :6]),
+                       table[[f"theta_{i}_deg" for i in range(1, 7)]].to_numpy(), atol=1e-4)
+    duration = group.stamp[-1] - group.stamp[0]
+    assert np.isclose(duration, table["s_mm"].iloc[-1] / (300.0 / 60.0), rtol=1e-5)
+    # the compensated command is the seam point minus the deflection
+    deviation = np.linalg.norm(table[["cmd_x_mm", "cmd_y_mm", "cmd_z_mm"]].to_numpy()
+                               - table[["x_mm", "y_mm", "z_mm"]].to_numpy(), axis=1)
+    assert np.allclose(deviation, table["dev_mm"], rtol=1e-4)
+    # V_f equals fsw-plan evaluate at the planned joints (normal in the robot's base frame)
+    cell = load_cell(CELL)
+    problem = WeldProblem(cell, read_stiffness(NOMINAL_STIFFNESS), read_seam(seam_file))
+    for row in (0, 15, 30):
+        x = np.radians(table.loc[row, ["theta_p1_deg", "theta_p2_deg"]].to_numpy(float))
+        _, normal, _, _ = problem.at_points([row]).points(x[None, None])
+        q = table.loc[row, [f"theta_{i}_deg" for i in range(1, 7)]].to_numpy(float)
+        assert cli.main(["evaluate", "--q", ",".join(map(str, q)), "--deg", "--kfd",
+                         "compliance", "--normal", ",".join(map(str, normal[0, 0])),
+                         "--json"]) == 0
+        report = json.loads(capsys.readouterr().out)
+        assert np.isclose(report["vf"], table.loc[row, "vf"], rtol=1e-4)
+
+
+def _plan_error(capsys, tmp_path, argv):
+    out = tmp_path / "out"
+    code = cli.main(argv + ["--out", str(out), "--generations", "5", "--population", "6"])
+    err = capsys.readouterr().err.strip().splitlines()
+    return code, err[-1] if err else "", out
+
+
+def test_unreachable_points_are_listed_and_skip_plans_the_rest(tmp_path, capsys, seam):
+    rows = seam_rows(seam, slice(0, 40, 8)).copy()
+    rows[2, 2] += 20000.0                                # 20 m up: nothing reaches it
+    seam_file = write_seam(tmp_path / "seam.csv", rows)
+    code, line, out = _plan_error(capsys, tmp_path, ["--seam", str(seam_file)])
+    assert code == 2 and "no pose of the cell reaches 1 of 5 points: 2 (line 4)" in line
+    assert not out.exists()
+    code = cli.main(["--seam", str(seam_file), "--out", str(out), "--generations", "5",
+                     "--population", "6", "--skip-unreachable"])
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["unreachable"] == [{"index": 2, "line": 4}] and summary["planned"] == 4
+
+
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, seam):
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({"joint_names": [f"axis_{i}" for i in range(6)],
+                                 "k_theta": [1e7] * 6}))
+    code, line, out = _plan_error(capsys, tmp_path, ["--stiffness", str(other)])
+    assert code == 2 and "axis_0" in line and not out.exists()
+    bad_seam = tmp_path / "bad.csv"
+    bad_seam.write_text(",".join(COLUMNS) + "\n1,2,3,0,0,1,1,0,0\n1,2,3,0,0,1\n")
+    code, line, out = _plan_error(capsys, tmp_path, ["--seam", str(bad_seam)])
+    assert code == 2 and "line 3" in line and not out.exists()
+    broken = tmp_path / "cell.toml"
+    broken.write_text("[robot]\nurdf = 'nowhere.urdf'\n")
+    code, line, out = _plan_error(capsys, tmp_path, ["--cell", str(broken)])
+    assert code == 2 and "nowhere.urdf does not exist" in line and not out.exists()
+    taken = tmp_path / "out"
+    taken.mkdir()
+    (taken / "old.csv").write_text("keep me")
+    code, line, _ = _plan_error(capsys, tmp_path, [])
+    assert code == 2 and "never written over another" in line
+    assert (taken / "old.csv").read_text() == "keep me"
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
