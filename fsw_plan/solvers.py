@@ -1,9 +1,12 @@
 """Solvers of :class:`fsw_plan.weld_problem.WeldProblem`, interchangeable, batched over points.
 
-- :func:`genetic`: the paper's GA (docs/paper-readings.md, planner): binary encoding, roulette
-  wheel, uniform crossover, bit-flip mutation; with ``improved=True`` the paper's improved
-  mutation instead: the tool's attitude turned about its x, y, z axes by whole multiples of
-  0.01 deg up to 1 deg and the positioner re-solved for it (least squares through
+- :func:`genetic`: the paper's GA (docs/planner.md): population 50, binary (Gray-coded) genes
+  of 0.01 deg resolution, roulette wheel on the raw fitness, uniform crossover with rate 0.8,
+  bit-flip mutation, 100 generations; the paper leaves the mutation rate and elitism open: we
+  flip each bit with probability 1 / genome length and keep the 2 best. With ``improved=True``
+  the mutants are then turned by the paper's improved mutation: the tool's attitude rotated
+  about its x, y, z axes by whole multiples of 0.01 deg up to 1 deg, the positioner re-solved
+  for that attitude (least squares through
   :meth:`~fsw_plan.weld_problem.WeldProblem.attitude_jacobian`).
 - :func:`grid_search` and :func:`differential_evolution` (scipy): baselines at a given budget.
 

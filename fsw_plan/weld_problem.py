@@ -146,12 +146,23 @@ class WeldProblem:
         """All branches of candidates ``x (M, P, d)`` (rad) at the problem's ``M`` points."""
         x = np.asarray(x, dtype=float)
         normal, tangent, q, valid = self._solutions(x)
-        shape = valid.shape
-        vf = np.full(shape, np.nan)
-        deviation = np.full(shape + (3,), np.nan)
-        if valid.any():
-            chosen = np.nonzero(valid)
-            jacobian = self.cell.robot.jacobian(q[chosen], self.cell.ik.frame)
+        # A closed-form branch and its wrist-flipped twin (joint 5 negated, joints 4 and 6 turned
+        # by pi) differ only in the sign of joint 5's Jacobian column, so with a diagonal K_theta
+        # they have the same J C J^T: one of each pair is evaluated.
+        twins = self.cell.ik.closed_form and self.stiffness.is_diagonal
+        if twins:
+            pairs = valid.reshape(valid.shape[:-1] + (-1, 2))
+            member = np.where(pairs[..., 0], 0, 1)
+            q_pairs = q.reshape(q.shape[:-2] + (-1, 2, 6))
+            q_used = np.take_along_axis(q_pairs, member[..., None, None], -2)[..., 0, :]
+            used = pairs.any(axis=-1)
+        else:
+            q_used, used = q, valid
+        vf = np.full(used.shape, np.nan)
+        deviation = np.full(used.shape + (3,), np.nan)
+        if used.any():
+            chosen = np.nonzero(used)
+            jacobian = self.cell.robot.jacobian(q_used[chosen], self.cell.ik.frame)
             compliance = cartesian_compliance(jacobian, self.stiffness.compliance())
             at = chosen[:-1]
             stiffness = stiffness_of_compliance(compliance, normal[at], self.settings.kfd,
@@ -161,6 +172,9 @@ class WeldProblem:
             force = process_force(normal[at], tangent[at], self.cell.process)
             deviation[chosen] = in_seam_axes(tool_deflection(compliance, force), normal[at],
                                              tangent[at])
+        if twins:
+            vf = np.where(valid, np.repeat(vf, 2, axis=-1), np.nan)
+            deviation = np.where(valid[..., None], np.repeat(deviation, 2, axis=-2), np.nan)
         if self.settings.objective == "vf":
             fitness = np.where(valid, vf, 0.0)
         else:

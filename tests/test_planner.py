@@ -131,6 +131,22 @@ def test_every_feasible_branch_puts_the_tool_on_the_seam_point(problem):
     assert np.all(np.sum(rotation[..., :, 0] * tangent[:, :, None], -1)[valid] > 0.99)
 
 
+def test_wrist_flipped_twins_have_the_same_cartesian_compliance(problem):
+    """What lets evaluate compute one branch of each closed-form pair (diagonal K_theta)."""
+    sub = problem.at_points(np.arange(0, problem.seam.count, 30))
+    x = np.random.default_rng(4).uniform(sub.lower, sub.upper, (sub.seam.count, 30, 2))
+    evaluation = sub.evaluate(x)
+    pairs = evaluation.valid.reshape(evaluation.valid.shape[:-1] + (4, 2)).all(-1)
+    assert pairs.any()
+    q = evaluation.q.reshape(evaluation.q.shape[:-2] + (4, 2, 6))[pairs]
+    compliance = problem.stiffness.compliance()
+    first, second = (problem.cell.robot.jacobian(q[:, k], "tcp") for k in (0, 1))
+    assert np.allclose(first @ compliance @ first.transpose(0, 2, 1),
+                       second @ compliance @ second.transpose(0, 2, 1), rtol=1e-9, atol=1e-15)
+    vf = evaluation.vf.reshape(evaluation.vf.shape[:-1] + (4, 2))[pairs]
+    assert np.array_equal(vf[:, 0], vf[:, 1])
+
+
 def test_deflection_equals_the_deflected_arm_and_the_stiffness_matrix(problem):
     """dp from J C J^T F against (a) forward kinematics of the deflected joints and (b) K^-1."""
     sub = problem.at_points([40])

@@ -1,0 +1,150 @@
+"""Planner benchmark on the shipped seam: solvers side by side, convergence, deviation.
+
+Prints, in one run:
+- the reference optimum of every seam point: a 1 deg grid over the positioner's search ranges,
+  refined by a 0.05 deg grid of +-1 deg around its best;
+- for the paper's GA, the improved GA, differential evolution and a grid at the same budget
+  (5000 evaluations per point): the share of points at >= 99 % of the reference V_f (median over
+  seeds), the median ratio, and the solver time per point (IK and V_f included);
+- generations the GAs need to reach 99 % of the reference (the paper claims 40 % less
+  computation for the improved GA);
+- batched evaluation of a population against one candidate at a time (the baseline);
+- the whole plan (path, defaults): V_f and predicted tool deviation of planned against default
+  poses, for the V_f objective and for the deflection objective.
+
+Usage: python benchmarks/bench_planner.py [--seeds 3] [--every 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from fsw_ident.shipped import data_path
+from fsw_ident.stiffness_file import read_stiffness
+from fsw_plan.cell import load_cell
+from fsw_plan.planning import PlanSettings, plan_seam
+from fsw_plan.seam import read_seam
+from fsw_plan.solvers import GaSettings, differential_evolution, genetic, grid_search
+from fsw_plan.weld_problem import ProblemSettings, WeldProblem
+
+
+def reference_optimum(problem: WeldProblem) -> np.ndarray:
+    """Best fitness per point: 1 deg grid, then a 0.05 deg grid of +-1 deg around its best."""
+    span = np.degrees(problem.upper - problem.lower)
+    coarse = grid_search(problem, int(np.prod(np.floor(span) + 1)), archive=False)
+    local = np.radians(np.linspace(-1.0, 1.0, 41))
+    offsets = np.stack(np.meshgrid(local, local, indexing="ij"), -1).reshape(-1, 2)
+    best = coarse.fitness.copy()
+    for start in range(0, problem.seam.count, 64):
+        rows = np.arange(start, min(problem.seam.count, start + 64))
+        trial = np.clip(coarse.x[rows][:, None, :] + offsets, problem.lower, problem.upper)
+        fitness = problem.at_points(rows).evaluate(trial).fitness.max(axis=1)
+        best[rows] = np.maximum(best[rows], fitness)
+    return best
+
+
+def first_generation_reaching(history: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """1-based generation at which each point's best reaches its target (NaN: never)."""
+    reached = history >= target[:, None]
+    return np.where(reached.any(axis=1), np.argmax(reached, axis=1) + 1.0, np.nan)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--every", type=int, default=1, help="use every n-th seam point")
+    args = parser.parse_args()
+    cell = load_cell(data_path("cells/zk3000_500_positioner.toml"))
+    seam = read_seam(data_path("seams/saddle_s_curve.csv"))
+    stiffness = read_stiffness(data_path("robots/zk3000_500.stiffness.json"))
+    problem = WeldProblem(cell, stiffness, seam).at_points(np.arange(0, seam.count, args.every))
+    count = problem.seam.count
+    print(f"seam {seam.source.name}: {count} points; cell {cell.name}; K_fd compliance, "
+          f"V_f paper; budget {GaSettings().budget} evaluations per point")
+
+    started = time.perf_counter()
+    reference = reference_optimum(problem)
+    feasible = reference > 0
+    print(f"reference optimum (1 deg grid + 0.05 deg refinement): {time.perf_counter() - started:.0f} s, "
+          f"{feasible.sum()} of {count} points feasible")
+    ref = reference[feasible]
+
+    print(f"\n{'solver':<12} {'>=99% of ref':>13} {'median ratio':>13} {'worst ratio':>12} "
+          f"{'ms/point':>9}   (median over {args.seeds} seeds; time: median run)")
+    histories = {}
+    for name in ("ga", "ga-improved", "de", "grid"):
+        shares, medians, worst, times = [], [], [], []
+        for seed in range(args.seeds if name != "grid" else 1):
+            rng = np.random.default_rng(seed)
+            started = time.perf_counter()
+            if name in ("ga", "ga-improved"):
+                result = genetic(problem, rng, improved=name == "ga-improved", archive=False)
+                histories.setdefault(name, []).append(result.history[feasible])
+            elif name == "de":
+                result = differential_evolution(problem, GaSettings().budget, rng, archive=False)
+            else:
+                result = grid_search(problem, GaSettings().budget, archive=False)
+            times.append(time.perf_counter() - started)
+            ratio = result.fitness[feasible] / ref
+            shares.append(np.mean(ratio >= 0.99))
+            medians.append(np.median(ratio))
+            worst.append(ratio.min())
+        print(f"{name:<12} {100 * np.median(shares):12.1f}% {np.median(medians):13.4f} "
+              f"{np.median(worst):12.3f} {1e3 * np.median(times) / count:9.1f}"
+              + (f"   shares per seed {', '.join(f'{100 * s:.1f}%' for s in shares)}"
+                 if len(shares) > 1 else ""))
+
+    print("\ngenerations to reach 99 % of the reference (points both GAs reach, all seeds):")
+    target = 0.99 * ref
+    plain = np.concatenate([first_generation_reaching(h, target) for h in histories["ga"]])
+    improved = np.concatenate([first_generation_reaching(h, target)
+                               for h in histories["ga-improved"]])
+    both = np.isfinite(plain) & np.isfinite(improved)
+    print(f"  plain GA    mean {np.mean(plain[both]):5.1f}  median {np.median(plain[both]):5.1f}"
+          f"  (never within 100: {np.mean(~np.isfinite(plain)) * 100:.1f} % of points)")
+    print(f"  improved GA mean {np.mean(improved[both]):5.1f}  median "
+          f"{np.median(improved[both]):5.1f}  (never within 100: "
+          f"{np.mean(~np.isfinite(improved)) * 100:.1f} % of points)")
+    print(f"  improved / plain, total generations: "
+          f"{improved[both].sum() / plain[both].sum():.2f} (paper: 0.60)")
+
+    rows = np.arange(0, count, max(1, count // 20))
+    sub = problem.at_points(rows)
+    x = np.random.default_rng(0).uniform(sub.lower, sub.upper, (len(rows), 50, 2))
+    started = time.perf_counter()
+    for _ in range(5):
+        sub.evaluate(x)
+    batched = (time.perf_counter() - started) / 5
+    started = time.perf_counter()
+    for i in range(len(rows)):
+        single = sub.at_points([i])
+        for j in range(50):
+            single.evaluate(x[i:i + 1, j:j + 1])
+    one_by_one = time.perf_counter() - started
+    print(f"\nevaluation of {len(rows)} x 50 candidates: batched {1e3 * batched:.1f} ms, one at a "
+          f"time {1e3 * one_by_one:.0f} ms: {one_by_one / batched:.0f}x")
+
+    print("\nwhole plan (ga-improved, path, defaults at the cell's default positioner angles):")
+    for objective in ("vf", "deflection"):
+        objective_problem = WeldProblem(cell, stiffness, problem.seam,
+                                        ProblemSettings(objective=objective))
+        started = time.perf_counter()
+        plan = plan_seam(objective_problem, PlanSettings(skip_unreachable=True))
+        seconds = time.perf_counter() - started
+        planned_dev = 1e3 * np.linalg.norm(plan.planned.deviation, axis=1)
+        default_dev = 1e3 * np.linalg.norm(plan.default.deviation, axis=1)
+        both = plan.default_rows
+        print(f"  objective {objective:<10} {seconds:5.1f} s; V_f mean planned "
+              f"{plan.planned.vf.mean():7.1f} vs default {plan.default.vf.mean():7.1f} N/mm; "
+              f"deviation mean {planned_dev.mean():.2f} (max {planned_dev.max():.2f}) vs default "
+              f"{default_dev.mean():.2f} (max {default_dev.max():.2f}) mm; where both reach: "
+              f"{planned_dev[both].mean():.2f} vs {default_dev.mean():.2f} mm; default misses "
+              f"{len(plan.rows) - len(both)} points; largest joint step "
+              f"{np.degrees(plan.planned.steps).max():.2f} deg")
+
+
+if __name__ == "__main__":
+    main()
