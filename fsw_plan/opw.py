@@ -108,7 +108,7 @@ def opw_inverse(params: OpwParameters, rotation: np.ndarray,
     arm = np.stack([theta1, theta2, theta3], -1)
     theta = np.concatenate([np.repeat(arm, 2, axis=-2), wrist], -1)
     q = (theta + np.asarray(params.offsets)) * np.asarray(params.signs)
-    q = np.angle(np.exp(1j * q))
+    q = np.pi - (np.pi - q) % (2 * np.pi)          # wrapped to (-pi, pi]
     reachable = np.all(np.isfinite(q), axis=-1)
     return q, reachable
 

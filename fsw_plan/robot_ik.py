@@ -104,10 +104,9 @@ def inside_limits(q: np.ndarray, valid: np.ndarray, lower: np.ndarray,
     Returns the moved angles and ``valid`` and-ed with "every joint inside its limits".
     """
     q = np.where(valid[..., None], q, 0.0)
-    for shift in (-2 * np.pi, 2 * np.pi):
-        outside = (q < lower) | (q > upper)
-        shifted = q + shift
-        q = np.where(outside & (shifted >= lower) & (shifted <= upper), shifted, q)
+    turn = 2 * np.pi
+    q = q + turn * (np.maximum(np.ceil((lower - q) / turn), 0.0)
+                    - np.maximum(np.ceil((q - upper) / turn), 0.0))
     inside = np.all((q >= lower) & (q <= upper), axis=-1)
     return q, valid & inside
 

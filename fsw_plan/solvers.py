@@ -175,7 +175,8 @@ def _attitude_mutation(problem, children, decode, encode, settings, rng):
     rotation = settings.attitude_step * rng.integers(-steps, steps + 1, (len(rows), 3))
     single = problem.at_points(rows)
     jacobian = single.attitude_jacobian(x[:, None, :])[:, 0]
-    change = (np.linalg.pinv(jacobian) @ rotation[..., None])[..., 0]
+    transposed = np.swapaxes(jacobian, -1, -2)           # least squares: (J^T J) dx = J^T w
+    change = np.linalg.solve(transposed @ jacobian, (transposed @ rotation[..., None]))[..., 0]
     children = children.copy()
     children[rows, columns] = encode(x + change)
     return children

@@ -131,6 +131,26 @@ def test_every_feasible_branch_puts_the_tool_on_the_seam_point(problem):
     assert np.all(np.sum(rotation[..., :, 0] * tangent[:, :, None], -1)[valid] > 0.99)
 
 
+def test_the_free_spindle_rotation_turns_the_tool_about_its_axis(cell, problem):
+    spun = WeldProblem(cell, problem.stiffness, problem.seam,
+                       ProblemSettings(spindle_range=np.radians(90.0))).at_points([100])
+    assert spun.dimension == 3 and np.isclose(spun.upper[2], np.radians(90.0))
+    x = grid_search(spun.at_points([0]), 2000, archive=False).x[:, None, :]
+    turned = x.copy()
+    turned[..., 2] += np.radians(30.0)
+    _, normal, tangent, _ = spun.points(x)
+    base, moved = spun.tool_rotation(x, normal, tangent), spun.tool_rotation(turned, normal,
+                                                                              tangent)
+    assert np.allclose(base[..., :, 2], moved[..., :, 2])          # the same tool axis
+    cosine = np.sum(base[..., :, 0] * moved[..., :, 0], -1)
+    assert np.allclose(np.degrees(np.arccos(cosine)), 30.0)
+    evaluation = spun.evaluate(turned)
+    assert evaluation.valid.any()
+    point = spun.points(turned)[0]
+    position = cell.robot.frame_pose(evaluation.q, "tcp")[1]
+    assert np.abs(position - point[:, :, None])[evaluation.valid].max() < 1e-9
+
+
 def test_wrist_flipped_twins_have_the_same_cartesian_compliance(problem):
     """What lets evaluate compute one branch of each closed-form pair (diagonal K_theta)."""
     sub = problem.at_points(np.arange(0, problem.seam.count, 30))
