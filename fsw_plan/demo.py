@@ -1,0 +1,269 @@
+"""``fsw-demo``: the whole chain on the shipped cell, from the virtual rig to a welding plan.
+
+One command runs, through the public commands: ``fsw-ident design`` on the identification
+protocol (and the Nano17 counter-example), ``fsw-ident simulate`` of the protocol on the virtual
+rig (the shipped robot with a true stiffness that is not the nominal one, the F/T sensor over the
+simulated CAN bus), a second simulated recording with another seed held out for validation,
+``fsw-ident fit``, ``fsw-ident validate`` on the held-out log, and ``fsw-plan`` of the shipped seam
+with the fitted stiffness. Everything goes into one new folder with a self-contained
+``report.html``; progress on stderr, a short summary on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import shutil
+import sys
+import time
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from fsw_ident import __version__
+from fsw_ident import cli as ident_cli
+from fsw_ident.atomic_write import build_folder_atomic, check_new_folder
+from fsw_ident.cli_support import run_command
+from fsw_ident.errors import UserError
+from fsw_ident.shipped import data_path, protocol_path
+from fsw_plan import cli as plan_cli
+from fsw_plan.demo_results import (AGREEMENT_STD, DemoResults, design_verdict, get,
+                                   joint_results, plan_comparison, read_results,
+                                   validation_rows)
+from fsw_plan.report import write_report
+from fsw_plan.solvers import GaSettings
+
+PROGRAM = "fsw-demo"
+DEFAULT_OUT = Path("demo")
+TRUTH = data_path("samples", "truth.json")
+NANO17 = data_path("sensors", "nano17_si-25-0.25.cal")
+TARGET_FRAME = "tracker_target"
+
+
+@dataclass(frozen=True)
+class DemoSettings:
+    """What the demo runs: protocol files (shipped names) and the GA's size."""
+
+    protocol: str
+    held_out_protocol: str
+    generations: int
+    population: int
+
+
+#: The full demo: the shipped static identification protocol (8 poses, about 13 min of simulated
+#: recording), the short recalibration protocol held out, the paper's GA size.
+FULL = DemoSettings("static-full.toml", "recalibration-short.toml", GaSettings.generations,
+                    GaSettings.population)
+#: ``--quick``: the short protocol for the fit, the sample protocol held out, a small GA.
+QUICK = DemoSettings("recalibration-short.toml", "sample.toml", 20, 20)
+
+
+class StepFailed(UserError):
+    """A step's command did not end as expected; its own message is already on stderr."""
+
+    def __init__(self, message: str, exit_code: int):
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+@dataclass(frozen=True)
+class Step:
+    """One command of the demo: ``program`` is a CLI's ``main``, its stdout goes to ``output``."""
+
+    title: str
+    tool: str
+    program: Callable[[list[str]], int]
+    argv: list[str]
+    output: str
+    expected: tuple[int, ...] = (0,)
+    quiet: bool = False          # its stderr (an expected refusal) is not shown
+
+    @property
+    def command(self) -> str:
+        """The step as a user would type it."""
+        return " ".join([self.tool, *self.argv])
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROGRAM, description=__doc__.split("\n\n")[0],
+        epilog="exit codes: 0 done, 2 bad input (e.g. --out is not empty; nothing written); "
+               "a failing step's exit code otherwise (its message above; nothing written)")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                        help="new folder for everything (default: ./demo); never written over")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of the recording and the GA; the held-out recording uses "
+                             "seed + 1 (default: 0)")
+    parser.add_argument("--quick", action="store_true",
+                        help="short protocol, small GA (about 30 s instead of 2 minutes)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
+    return run_command(PROGRAM, lambda: demo_command(args))
+
+
+def demo_command(args: argparse.Namespace) -> int:
+    """Run the demo into ``args.out``; the summary on stdout."""
+    out = args.out.absolute()
+    check_new_folder(out)                    # before anything runs
+    settings = QUICK if args.quick else FULL
+    steps = demo_steps(settings, args.seed)
+    print(f"{PROGRAM}: {len(steps)} steps into {args.out}/"
+          + (" (quick settings)" if args.quick else ""), file=sys.stderr, flush=True)
+    start = time.monotonic()
+    build_folder_atomic(out, lambda folder: run_demo(folder, steps, settings, args, start))
+    results = read_results(out)
+    print(format_summary(results, args.out))
+    return 0
+
+
+def _protocol_name(file: str) -> str:
+    with open(protocol_path(file), "rb") as stream:
+        return tomllib.load(stream)["name"]
+
+
+def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
+    """The commands of the demo, with paths relative to the demo folder."""
+    protocol = str(protocol_path(settings.protocol))
+    held_out = str(protocol_path(settings.held_out_protocol))
+    name, held_out_name = _protocol_name(settings.protocol), \
+        _protocol_name(settings.held_out_protocol)
+    ident, plan = ("fsw-ident", ident_cli.main), ("fsw-plan", plan_cli.main)
+    return [
+        Step(f"design: predicted uncertainty of {name} (its sensor, encoders and tracker)",
+             *ident, ["design", "--protocol", protocol, "--json"], "design.json"),
+        Step("design: the same protocol with a Nano17 sensor and the tracker alone",
+             *ident, ["design", "--protocol", protocol, "--sensor", str(NANO17), "--setup",
+                      "tracker", "--json"], "design-nano17.json", expected=(0, 3), quiet=True),
+        Step(f"simulate: {name} on the virtual rig (true stiffness truth.json, seed {seed})",
+             *ident, ["simulate", "--protocol", protocol, "--truth", "truth.json", "--out",
+                      "ident", "--seed", str(seed)], "simulate.txt"),
+        Step(f"simulate: held-out recording {held_out_name} (seed {seed + 1})",
+             *ident, ["simulate", "--protocol", held_out, "--truth", "truth.json", "--out",
+                      "held-out", "--seed", str(seed + 1)], "simulate-held-out.txt"),
+        Step(f"fit: joint stiffness from ident/{name}.mcap",
+             *ident, ["fit", f"ident/{name}.mcap", "--target-frame", TARGET_FRAME, "-o",
+                      "stiffness.json"], "fit.txt"),
+        Step("validate: stiffness.json against the held-out log",
+             *ident, ["validate", "stiffness.json", f"held-out/{held_out_name}.mcap", "--json"],
+             "validation.json"),
+        Step("plan: the shipped seam with the fitted stiffness "
+             f"(GA {settings.population} x {settings.generations})",
+             *plan, ["--stiffness", "stiffness.json", "--out", "plan", "--seed", str(seed),
+                     "--generations", str(settings.generations),
+                     "--population", str(settings.population)], "plan.txt"),
+    ]
+
+
+def run_demo(folder: Path, steps: list[Step], settings: DemoSettings, args: argparse.Namespace,
+             start: float) -> None:
+    """Run the steps in ``folder`` (as the working folder, so that the paths the files record
+    stay valid when it is renamed or moved), then write ``demo.json`` and ``report.html``."""
+    with contextlib.chdir(folder):
+        _run_steps(steps, settings, args, start)
+
+
+def _run_steps(steps: list[Step], settings: DemoSettings, args: argparse.Namespace,
+               start: float) -> None:
+    shutil.copyfile(TRUTH, "truth.json")
+    records = []
+    for number, step in enumerate(steps, 1):
+        print(f"[{number}/{len(steps)}] {step.title}", file=sys.stderr, flush=True)
+        records.append(run_step(step))
+    demo = {"tool": f"fsw-toolkit {__version__}", "seed": args.seed, "quick": args.quick,
+            "protocol": settings.protocol, "held_out_protocol": settings.held_out_protocol,
+            "held_out_seed": args.seed + 1, "truth_file": str(TRUTH),
+            "target_frame": TARGET_FRAME, "ga": {"population": settings.population,
+                                                 "generations": settings.generations},
+            "steps": records, "seconds": time.monotonic() - start,
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    Path("demo.json").write_text(json.dumps(demo, indent=2) + "\n")
+    print("[report] report.html", file=sys.stderr, flush=True)
+    write_report(Path("."))
+
+
+def run_step(step: Step) -> dict:
+    """Run one step, its stdout into ``step.output``; StepFailed on an unexpected exit code."""
+    stdout = io.StringIO()
+    stderr = io.StringIO() if step.quiet else sys.stderr
+    began = time.monotonic()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = step.program(list(step.argv))
+    Path(step.output).write_text(stdout.getvalue())
+    if code not in step.expected:
+        raise StepFailed(f"step failed (exit {code}): {step.command}; nothing written",
+                         code or 1)
+    return {"title": step.title, "command": step.command, "exit_code": code,
+            "output": step.output, "seconds": round(time.monotonic() - began, 2)}
+
+
+def format_summary(results: DemoResults, out: Path) -> str:
+    """The short summary printed at the end: identification, design, validation, plan, files."""
+    seconds = get(results.demo, "seconds")
+    lines = [f"{PROGRAM}: the chain from the virtual rig to a welding plan"
+             + (f" in {seconds:.0f} s" if seconds is not None else ""), ""]
+    lines += _identification_lines(results) + [""] + _design_lines(results)
+    lines += _validation_lines(results) + [""] + _plan_lines(results) + [""]
+    lines += [f"report: {out / 'report.html'} (self-contained, opens offline)",
+              f"files:  {out}/ (the fitted stiffness {out / 'stiffness.json'}, "
+              f"the plan {out / 'plan'}/)"]
+    return "\n".join(lines)
+
+
+def _identification_lines(results: DemoResults) -> list[str]:
+    lines = ["identified stiffness (N*m/rad) against the truth of the simulated robot:",
+             f"  {'joint':<9} {'identified':>11} {'+- std':>9} {'true':>11} {'error/std':>9}"]
+    for joint in joint_results(results):
+        if not joint.identified or joint.k is None:
+            lines.append(f"  {joint.name:<9} not identified: {joint.reason}")
+            continue
+        verdict = {None: "", True: f"within {AGREEMENT_STD:g} std",
+                   False: f"NOT within {AGREEMENT_STD:g} std"}[joint.agrees]
+        lines.append(f"  {joint.name:<9} {joint.k:11.4e} {_g(joint.std, '9.2e')} "
+                     f"{_g(joint.truth, '11.4e')} {_g(joint.z, '9.2f')}  {verdict}")
+    return lines
+
+
+def _g(value: float | None, spec: str) -> str:
+    width = int(spec.split(".")[0])
+    return "-".rjust(width) if value is None else format(value, spec)
+
+
+def _design_lines(results: DemoResults) -> list[str]:
+    lines = []
+    for label, design in (("design", results.design), ("counter-example", results.nano17)):
+        verdict = design_verdict(design)
+        if verdict is not None:
+            lines.append(f"{label + ':':<16} {verdict}")
+    return lines
+
+
+def _validation_lines(results: DemoResults) -> list[str]:
+    rows = validation_rows(results.validation)
+    lines = ["validation on the held-out log (RMS error of the predicted deflections):"]
+    for setup in dict.fromkeys(row.setup for row in rows):
+        fitted, *nominal = [row for row in rows if row.setup == setup]
+        line = (f"  {setup:<17} fitted {fitted.errors.rms:.3g} {fitted.unit} (noise "
+                f"{fitted.errors.noise_rms:.3g} {fitted.unit})")
+        lines.append(line + "".join(f", nominal stiffness {row.errors.rms:.3g} {row.unit}"
+                                    for row in nominal))
+    return lines if rows else []
+
+
+def _plan_lines(results: DemoResults) -> list[str]:
+    comparison = plan_comparison(results.plan_table, get(results.plan_summary, "points"))
+    if comparison is None:
+        return ["plan: no seam point reached by both the planned and the default poses"]
+    c = comparison
+    return [f"plan of the shipped seam: {c.planned_points} of {c.points} points; against the "
+            f"default poses on the {c.both} points they reach:",
+            f"  V_f (N/mm)                 planned mean {c.vf_planned:7.0f}, default mean "
+            f"{c.vf_default:7.0f} ({100 * c.vf_gain:+.0f} %)",
+            f"  predicted tool deviation   planned mean {c.deviation_planned_mean:.2f} mm "
+            f"(max {c.deviation_planned_max:.2f}), default mean {c.deviation_default_mean:.2f} "
+            f"mm (max {c.deviation_default_max:.2f})"]

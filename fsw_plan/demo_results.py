@@ -1,0 +1,238 @@
+"""What a demo folder holds, read from its files in one place, and the numbers derived from them.
+
+A demo folder (written by ``fsw-demo``, or put together by hand) may hold: ``stiffness.json``
+(from ``fsw-ident fit``), ``truth.json`` (the true stiffness of a simulated robot),
+``validation.json`` (``fsw-ident validate --json``), ``design.json`` and ``design-nano17.json``
+(``fsw-ident design --json``), ``plan/summary.json`` and ``plan/plan.csv`` (``fsw-plan --out``)
+and ``demo.json`` (how the demo ran). Every file is optional; a missing file or key gives
+``None``, so that the summary and the report show what is there.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from fsw_ident.errors import InputError
+from fsw_ident.validation import ErrorSummary
+
+#: Files of a demo folder, relative to it, and what each one is.
+FILES = {
+    "report.html": "this report (self-contained: open it offline)",
+    "demo.json": "how the demo ran: settings, the command of each step, times",
+    "truth.json": "the true stiffness of the simulated robot (not the nominal one)",
+    "design.json": "fsw-ident design --json: the predicted uncertainty of the protocol",
+    "design-nano17.json": "fsw-ident design --json: the same protocol with a Nano17, tracker only",
+    "stiffness.json": "fsw-ident fit: the identified stiffness file (use it with fsw-plan)",
+    "simulate.txt": "fsw-ident simulate: what it wrote (the recording for the fit)",
+    "simulate-held-out.txt": "fsw-ident simulate: what it wrote (the held-out recording)",
+    "fit.txt": "fsw-ident fit: the table it printed",
+    "validation.json": "fsw-ident validate --json on the held-out log",
+    "stiffness.validation.png": "fsw-ident validate: predicted against measured deflections",
+    "plan.txt": "fsw-plan: the summary it printed",
+    "plan/plan.csv": "the plan: one row per seam point, planned and default poses, V_f, deviation",
+    "plan/plan.mcap": "the planned joint trajectory (/joint_states) for a ROS 2 viewer",
+    "plan/summary.json": "the plan's summary numbers",
+    "plan/vf.png": "V_f along the seam, planned and default poses",
+    "plan/deviation.png": "predicted tool deviation along the seam, planned and default poses",
+    "plan/joints.png": "the planned joint trajectory",
+}
+
+#: Per deflection set-up of ``validate``: the name shown, the factor from SI and the unit.
+SETUP_UNITS = {"joint_deflection": ("joint deflection", 1e6, "urad"),
+               "tracker": ("tracker", 1e6, "um")}
+
+#: How many standard deviations from the truth still count as agreement.
+AGREEMENT_STD = 3.0
+
+
+@dataclass(frozen=True)
+class JointResult:
+    """One joint's identified stiffness against the truth, N*m/rad (``None`` where unknown)."""
+
+    name: str
+    k: float | None
+    std: float | None
+    interval95: tuple[float, float] | None
+    truth: float | None
+    identified: bool
+    reason: str | None
+
+    @property
+    def z(self) -> float | None:
+        """(identified - true) / std, or ``None``."""
+        if None in (self.k, self.std, self.truth) or not self.std > 0:
+            return None
+        return (self.k - self.truth) / self.std
+
+    @property
+    def agrees(self) -> bool | None:
+        """Whether the truth lies within :data:`AGREEMENT_STD` standard deviations."""
+        return None if self.z is None else abs(self.z) <= AGREEMENT_STD
+
+
+@dataclass(frozen=True)
+class PlanComparison:
+    """Planned against default poses on the seam points both reach: V_f in N/mm, deviation mm."""
+
+    points: int
+    planned_points: int
+    both: int
+    vf_planned: float
+    vf_default: float
+    deviation_planned_mean: float
+    deviation_default_mean: float
+    deviation_planned_max: float
+    deviation_default_max: float
+
+    @property
+    def vf_gain(self) -> float:
+        """Relative gain of the mean V_f, planned over default."""
+        return self.vf_planned / self.vf_default - 1.0
+
+
+@dataclass(frozen=True)
+class DemoResults:
+    """The parsed files of a demo folder (``None`` for each file that is missing)."""
+
+    folder: Path
+    demo: dict | None
+    stiffness: dict | None
+    truth: dict | None
+    validation: dict | None
+    design: dict | None
+    nano17: dict | None
+    plan_summary: dict | None
+    plan_table: pd.DataFrame | None
+
+
+def read_results(folder: Path) -> DemoResults:
+    """Read every known file of ``folder``; InputError if it is not a folder or a file is bad."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(f"{folder} is not a folder")
+    table_path = folder / "plan" / "plan.csv"
+    return DemoResults(folder, _json(folder / "demo.json"), _json(folder / "stiffness.json"),
+                       _json(folder / "truth.json"), _json(folder / "validation.json"),
+                       _json(folder / "design.json"), _json(folder / "design-nano17.json"),
+                       _json(folder / "plan" / "summary.json"),
+                       pd.read_csv(table_path) if table_path.is_file() else None)
+
+
+def _json(path: Path) -> dict | None:
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise InputError(f"{path}: not a JSON file ({error})") from None
+
+
+def get(document: dict | None, *keys, default=None):
+    """``document[k1][k2]...``, or ``default`` where a level is missing or not a mapping."""
+    for key in keys:
+        if not isinstance(document, dict) or key not in document:
+            return default
+        document = document[key]
+    return document
+
+
+def _diagonal(values) -> np.ndarray | None:
+    """A diagonal model's list as an array (``None`` becomes NaN); a full model's diagonal."""
+    if values is None:
+        return None
+    array = np.array(values, dtype=float)
+    return np.diag(array) if array.ndim == 2 else array
+
+
+def joint_results(results: DemoResults) -> list[JointResult]:
+    """Per joint of the stiffness file: k, std, 95 % interval, the truth and the verdict."""
+    stiffness = results.stiffness
+    names = get(stiffness, "joint_names", default=[])
+    k, std = _diagonal(get(stiffness, "k_theta")), _diagonal(get(stiffness, "k_theta_std"))
+    intervals = get(stiffness, "interval95") or [None] * len(names)
+    identified = get(stiffness, "identified") or [True] * len(names)
+    reasons = get(stiffness, "not_identified") or {}
+    true_k = _diagonal(get(results.truth, "k_theta"))
+    truth = {} if true_k is None else dict(zip(get(results.truth, "joint_names", default=[]),
+                                               true_k.tolist()))
+    return [JointResult(name, _number(k, i), _number(std, i),
+                        tuple(intervals[i]) if intervals[i] is not None else None,
+                        truth.get(name), bool(identified[i]), reasons.get(name))
+            for i, name in enumerate(names)]
+
+
+def _number(values: np.ndarray | None, index: int) -> float | None:
+    if values is None or values[index] is None or not np.isfinite(values[index]):
+        return None
+    return float(values[index])
+
+
+def plan_comparison(table: pd.DataFrame | None, points: int | None = None) -> PlanComparison | None:
+    """Planned against default poses where both reach the seam point (``None`` if none does)."""
+    if table is None or not {"vf", "vf_default", "dev_mm", "dev_default_mm"} <= set(table):
+        return None
+    both = table[np.isfinite(table["vf_default"]) & np.isfinite(table["vf"])]
+    if both.empty:
+        return None
+    return PlanComparison(points if points is not None else len(table), len(table), len(both),
+                          float(both["vf"].mean()), float(both["vf_default"].mean()),
+                          float(both["dev_mm"].mean()), float(both["dev_default_mm"].mean()),
+                          float(both["dev_mm"].max()), float(both["dev_default_mm"].max()))
+
+
+def fitted_label(validation: dict | None) -> str | None:
+    """The key of the fitted file in ``validate --json``'s errors (the other one is nominal)."""
+    labels = [label for label in get(validation, "errors", default={}) if label != "nominal"]
+    return labels[0] if labels else None
+
+
+@dataclass(frozen=True)
+class ValidationRow:
+    """One model's overall error on one set-up of the held-out log, in ``unit``."""
+
+    setup: str
+    model: str
+    unit: str
+    errors: ErrorSummary
+
+
+def validation_rows(validation: dict | None) -> list[ValidationRow]:
+    """Per set-up, the fitted file's row then the nominal stiffness's, from ``validate --json``."""
+    errors, fitted = get(validation, "errors", default={}), fitted_label(validation)
+    if fitted is None:
+        return []
+    rows = []
+    for setup in get(errors, fitted, default={}):
+        name, scale, unit = SETUP_UNITS.get(setup, (setup, 1.0, "SI"))
+        for label in (fitted, "nominal"):
+            overall = get(errors, label, setup, "overall")
+            if overall is None:
+                continue
+            rows.append(ValidationRow(name, "fitted" if label == fitted else "nominal", unit,
+                                      ErrorSummary(overall.get("plateaus"), *(
+                                          scale * float(overall.get(key, np.nan)) for key in
+                                          ("rms", "max", "noise_rms", "measured_rms")))))
+    return rows
+
+
+def design_verdict(design: dict | None) -> str | None:
+    """One line: what a design document predicts (worst relative std, unidentifiable joints)."""
+    if design is None:
+        return None
+    relative = [np.inf if r is None else r for r in get(design, "relative_std", default=[])]
+    names = get(design, "joint_names", default=[])
+    missing = get(design, "not_identifiable", default={})
+    sensor = Path(str(get(design, "sensor", default="?"))).stem
+    setups = ", ".join(get(design, "setups", default=[]))
+    if missing:
+        return f"{sensor} ({setups}): cannot identify {', '.join(missing)}"
+    if not relative:
+        return f"{sensor} ({setups}): no prediction"
+    worst = int(np.argmax(relative))
+    return (f"{sensor} ({setups}): identifies every joint, worst predicted std "
+            f"{100 * relative[worst]:.2g} % ({names[worst]})")
