@@ -266,4 +266,7 @@ def _plan_lines(results: DemoResults) -> list[str]:
             f"{c.vf_default:7.0f} ({100 * c.vf_gain:+.0f} %)",
             f"  predicted tool deviation   planned mean {c.deviation_planned_mean:.2f} mm "
             f"(max {c.deviation_planned_max:.2f}), default mean {c.deviation_default_mean:.2f} "
-            f"mm (max {c.deviation_default_max:.2f})"]
+            f"mm (max {c.deviation_default_max:.2f})"] + (
+        [f"  V_f (the paper's objective) does not lower the predicted deviation here; "
+         "fsw-plan --objective deflection does"]
+        if c.deviation_planned_mean > c.deviation_default_mean else [])

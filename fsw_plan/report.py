@@ -200,11 +200,15 @@ def _plan(results: DemoResults) -> str:
                   f"planned mean {c.deviation_planned_mean:.2f} (max "
                   f"{c.deviation_planned_max:.2f}), default mean "
                   f"{c.deviation_default_mean:.2f} (max {c.deviation_default_max:.2f})"]]
+    notes = ("Default poses: the cell's default positioner angles, as a programmer would set "
+             "them without the planner. Deviation: the tool tip's predicted displacement under "
+             "the process forces.")
+    if comparison is not None and comparison.deviation_planned_mean > \
+            comparison.deviation_default_mean:
+        notes += (" Maximising V_f (the paper's objective) does not lower the predicted "
+                  "deviation here; fsw-plan --objective deflection minimises it.")
     folder = results.folder
-    return _section(title, table(["", "value"], rows, (0, 1)),
-                    _paragraph("Default poses: the cell's default positioner angles, as a "
-                               "programmer would set them without the planner. Deviation: the "
-                               "tool tip's predicted displacement under the process forces."),
+    return _section(title, table(["", "value"], rows, (0, 1)), _paragraph(notes),
                     image(folder, "plan/vf.png", "V_f along the seam"),
                     image(folder, "plan/deviation.png", "predicted tool deviation along the seam"),
                     image(folder, "plan/joints.png", "planned joint trajectory"))

@@ -1,0 +1,135 @@
+"""``fsw-demo`` end to end with the quick settings, and its refusals."""
+
+import contextlib
+import io
+import json
+from html.parser import HTMLParser
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fsw_plan import demo
+from fsw_plan.demo_results import FILES
+
+#: How far (in standard deviations) the fitted stiffness may lie from the truth.
+TOLERANCE_STD = 4.0
+
+
+@pytest.fixture(scope="module")
+def quick_demo(tmp_path_factory):
+    """The quick demo run once into a new folder: (folder, exit code, stdout, stderr)."""
+    parent = tmp_path_factory.mktemp("demo")
+    folder = parent / "demo"
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = demo.main(["--out", str(folder), "--quick", "--seed", "3"])
+    return folder, code, out.getvalue(), err.getvalue()
+
+
+class Elements(HTMLParser):
+    """Tags, image sources and links of an HTML document."""
+
+    def __init__(self):
+        super().__init__()
+        self.tags, self.sources = [], []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append(tag)
+        self.sources += [value for name, value in attrs if name in ("src", "href")]
+
+
+def test_every_output_exists_and_the_folder_is_complete(quick_demo):
+    folder, code, out, err = quick_demo
+    assert code == 0, err
+    for name in FILES:
+        assert (folder / name).is_file(), name
+    assert (folder / "ident" / "recalibration-short.mcap").is_file()
+    assert (folder / "held-out" / "sample.mcap").is_file()
+    assert [p.name for p in folder.parent.iterdir()] == ["demo"]     # no temporary left over
+    for number in range(1, 8):
+        assert f"[{number}/7]" in err
+    assert str(folder / "report.html") in out
+
+
+def test_fitted_stiffness_agrees_with_the_truth(quick_demo):
+    folder = quick_demo[0]
+    fitted = json.loads((folder / "stiffness.json").read_text())
+    truth = json.loads((folder / "truth.json").read_text())
+    assert fitted["joint_names"] == truth["joint_names"]
+    k, std = np.array(fitted["k_theta"]), np.array(fitted["k_theta_std"])
+    identified = np.array(fitted["identified"])
+    assert identified.all()
+    assert np.all(np.abs(k - truth["k_theta"])[identified] <= TOLERANCE_STD * std[identified])
+    nominal = json.loads(demo.data_path("robots", "zk3000_500.stiffness.json").read_text())
+    assert np.all(np.abs(np.array(nominal["k_theta"]) - truth["k_theta"]) > 10 * std)
+    assert "within 3 std" in quick_demo[2]
+
+
+def test_validation_is_held_out_and_explains_the_data(quick_demo):
+    folder = quick_demo[0]
+    validation = json.loads((folder / "validation.json").read_text())
+    assert validation["held_out"]
+    held_out = json.loads((folder / "held-out" / "sample.simulation.json").read_text())
+    assert held_out["seed"] == 4
+    for setup, errors in validation["errors"]["stiffness.json"].items():
+        fitted, nominal = errors["overall"], validation["errors"]["nominal"][setup]["overall"]
+        assert fitted["rms"] < 2 * fitted["noise_rms"]
+        assert nominal["rms"] > 5 * fitted["rms"]
+
+
+def test_design_verdicts(quick_demo):
+    folder = quick_demo[0]
+    design = json.loads((folder / "design.json").read_text())
+    nano17 = json.loads((folder / "design-nano17.json").read_text())
+    assert design["not_identifiable"] == {}
+    assert "joint_6" in nano17["not_identifiable"]
+    steps = json.loads((folder / "demo.json").read_text())["steps"]
+    assert [s["exit_code"] for s in steps] == [0, 3, 0, 0, 0, 0, 0]
+
+
+def test_plan_is_not_worse_than_the_default_poses(quick_demo):
+    folder = quick_demo[0]
+    table = pd.read_csv(folder / "plan" / "plan.csv")
+    both = table["vf_default"].notna()
+    assert both.sum() > 0.5 * len(table)
+    assert table["vf"][both].mean() >= table["vf_default"][both].mean()
+    summary = json.loads((folder / "plan" / "summary.json").read_text())
+    assert summary["planned"] == summary["points"] == len(table)
+    assert summary["stiffness_file"] == "stiffness.json"       # valid inside the demo folder
+
+
+def test_report_embeds_the_plots_and_tables(quick_demo):
+    folder = quick_demo[0]
+    html = (folder / "report.html").read_text()
+    elements = Elements()
+    elements.feed(html)
+    assert elements.tags.count("img") == 4
+    assert all(source.startswith("data:image/png;base64,") for source in elements.sources)
+    assert elements.tags.count("table") >= 6
+    for heading in ("Identification", "Validation", "Experiment design", "The plan", "Files"):
+        assert heading in html
+    assert "joint_6" in html and "is not in this folder" not in html
+
+
+def test_refuses_a_folder_that_is_not_empty(tmp_path, capsys):
+    folder = tmp_path / "demo"
+    folder.mkdir()
+    (folder / "mine.txt").write_text("keep me")
+    assert demo.main(["--out", str(folder), "--quick"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert "not an empty folder" in err and "Traceback" not in err
+    assert [p.name for p in folder.iterdir()] == ["mine.txt"]
+    assert [p.name for p in tmp_path.iterdir()] == ["demo"]
+
+
+def test_a_failing_step_leaves_nothing(tmp_path, capsys, monkeypatch):
+    bad = tmp_path / "truth.json"
+    bad.write_text(json.dumps({"joint_names": ["a"], "k_theta": [1.0]}))
+    monkeypatch.setattr(demo, "TRUTH", bad)
+    out = tmp_path / "out"
+    assert demo.main(["--out", str(out), "--quick"]) == 2
+    err = capsys.readouterr().err
+    assert "step failed (exit 2): fsw-ident simulate" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["truth.json"]

@@ -1,0 +1,111 @@
+"""The HTML report on its own: any folder with some of the demo's files, escaped, self-contained."""
+
+import json
+from html.parser import HTMLParser
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.figure import Figure
+
+from fsw_ident.errors import InputError
+from fsw_plan.demo_results import joint_results, plan_comparison, read_results
+from fsw_plan.report import render_report, write_report
+
+NAMES = ["joint_1", "joint_2"]
+
+
+def _write_json(path, document):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(document))
+
+
+def _png(path):
+    figure = Figure(figsize=(1, 1))
+    figure.subplots().plot([0, 1], [0, 1])
+    figure.savefig(path, dpi=20)
+
+
+@pytest.fixture
+def folder(tmp_path):
+    """A hand-made folder: a two-joint fit (joint_2 not identified), truth, validation, design,
+    a three-point plan and one plot."""
+    _write_json(tmp_path / "stiffness.json", {
+        "joint_names": NAMES, "k_theta": [1.02e7, 5e6], "k_theta_std": [1e5, None],
+        "interval95": [[1.0e7, 1.04e7], None], "identified": [True, False],
+        "not_identified": {"joint_2": "the target lies on its axis <&>"}})
+    _write_json(tmp_path / "truth.json", {"joint_names": NAMES, "k_theta": [1e7, 6e6]})
+    overall = {"plateaus": 4, "rms": 2e-6, "max": 4e-6, "noise_rms": 2e-6, "measured_rms": 1e-4}
+    _write_json(tmp_path / "validation.json", {
+        "held_out": True, "logs": ["held-out/x.mcap"],
+        "errors": {"stiffness.json": {"tracker": {"overall": overall}},
+                   "nominal": {"tracker": {"overall": {**overall, "rms": 2e-5}}}}})
+    _write_json(tmp_path / "design.json", {
+        "sensor": "data/sensors/nano17.cal", "setups": ["tracker"], "joint_names": NAMES,
+        "relative_std": [0.1, None], "not_identifiable": {"joint_2": "too small"}})
+    _write_json(tmp_path / "plan" / "summary.json", {"points": 4, "planned": 3})
+    pd.DataFrame({"vf": [3000.0, 3100.0, 3200.0], "vf_default": [2000.0, np.nan, 2400.0],
+                  "dev_mm": [1.0, 1.1, 1.2], "dev_default_mm": [2.0, np.nan, 3.0]}).to_csv(
+        tmp_path / "plan" / "plan.csv", index=False)
+    _png(tmp_path / "plan" / "vf.png")
+    return tmp_path
+
+
+class Document(HTMLParser):
+    """Collects tags, image sources, links and the text of an HTML document."""
+
+    def __init__(self, html):
+        super().__init__()
+        self.tags, self.sources, self.text = [], [], []
+        self.feed(html)
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append(tag)
+        self.sources += [value for name, value in attrs if name in ("src", "href")]
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+def test_joint_results_against_the_truth(folder):
+    joint_1, joint_2 = joint_results(read_results(folder))
+    assert joint_1.z == pytest.approx(2.0) and joint_1.agrees
+    assert joint_2.z is None and not joint_2.identified
+    assert joint_2.reason == "the target lies on its axis <&>"
+
+
+def test_plan_comparison_only_where_both_reach(folder):
+    comparison = plan_comparison(read_results(folder).plan_table, 4)
+    assert (comparison.points, comparison.planned_points, comparison.both) == (4, 3, 2)
+    assert comparison.vf_planned == pytest.approx(3100.0)
+    assert comparison.vf_default == pytest.approx(2200.0)
+    assert comparison.deviation_default_max == pytest.approx(3.0)
+
+
+def test_report_is_self_contained_and_escaped(folder):
+    path = write_report(folder)
+    html = path.read_text()
+    document = Document(html)
+    assert document.tags.count("img") == 1
+    assert all(s.startswith("data:image/png;base64,") for s in document.sources)
+    assert "<&>" not in html and "the target lies on its axis &lt;&amp;&gt;" in html
+    text = " ".join(document.text)
+    assert "2.00" in text                                # error/std of joint_1
+    assert "plan/deviation.png is not in this folder." in text
+    assert "nano17" in text and "cannot identify joint_2" in text
+    assert "planned 3100, default 2200 (+40.9 %)" in text
+    assert write_report(folder) == path                  # a second report replaces the first
+
+
+def test_report_of_an_empty_folder_says_what_is_missing(tmp_path):
+    text = " ".join(Document(render_report(read_results(tmp_path))).text)
+    for name in ("stiffness.json", "validation.json", "design.json", "plan/summary.json"):
+        assert f"{name} is not in this folder." in text
+
+
+def test_bad_files_are_input_errors(tmp_path):
+    (tmp_path / "stiffness.json").write_text("{not json")
+    with pytest.raises(InputError, match="stiffness.json: not a JSON file"):
+        read_results(tmp_path)
+    with pytest.raises(InputError, match="is not a folder"):
+        read_results(tmp_path / "absent")
