@@ -98,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="seed of the recording and the GA; the held-out recording uses "
                              "seed + 1 (default: 0)")
     parser.add_argument("--quick", action="store_true",
-                        help="short protocol, small GA (about 30 s instead of 2 minutes)")
+                        help="short protocol, small GA (about 25 s instead of about 1.5 minutes)")
     return parser
 
 

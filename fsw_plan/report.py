@@ -20,7 +20,8 @@ from fsw_plan.demo_results import (AGREEMENT_STD, FILES, DemoResults, design_ver
 STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 60rem; margin: 2rem auto; padding: 0 1rem;
        color: #222; line-height: 1.45; }
-h1 { font-size: 1.6rem; } h2 { font-size: 1.25rem; border-bottom: 1px solid #ccc; margin-top: 2rem; }
+h1 { font-size: 1.6rem; }
+h2 { font-size: 1.25rem; border-bottom: 1px solid #ccc; margin-top: 2rem; }
 table { border-collapse: collapse; margin: 0.6rem 0; font-size: 0.92rem; }
 th, td { border: 1px solid #ccc; padding: 0.25rem 0.55rem; text-align: right; }
 th { background: #f2f2f2; } td:first-child, th:first-child { text-align: left; }
@@ -40,7 +41,7 @@ def write_report(folder: Path) -> Path:
 
 def render_report(results: DemoResults) -> str:
     """The report as one HTML document (str)."""
-    body = [f"<h1>fsw-toolkit: from the virtual rig to a welding plan</h1>", _intro(results),
+    body = ["<h1>fsw-toolkit: from the virtual rig to a welding plan</h1>", _intro(results),
             _identification(results), _validation(results), _design(results), _plan(results),
             _steps(results), _files(results)]
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
@@ -107,7 +108,7 @@ def _identification(results: DemoResults) -> str:
     rows = []
     for joint in joint_results(results):
         interval = ("-" if joint.interval95 is None else
-                    f"[{_number(joint.interval95[0], '.5g')}, {_number(joint.interval95[1], '.5g')}]")
+                    "[" + ", ".join(_number(v, ".5g") for v in joint.interval95) + "]")
         status = "yes" if joint.identified else f"no: {joint.reason or 'unknown'}"
         if joint.agrees is False:
             status += f" (truth beyond {AGREEMENT_STD:g} std)"
