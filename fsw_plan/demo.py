@@ -131,8 +131,8 @@ def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
     """The commands of the demo, with paths relative to the demo folder."""
     protocol = str(protocol_path(settings.protocol))
     held_out = str(protocol_path(settings.held_out_protocol))
-    name, held_out_name = _protocol_name(settings.protocol), \
-        _protocol_name(settings.held_out_protocol)
+    name = _protocol_name(settings.protocol)
+    held_out_name = _protocol_name(settings.held_out_protocol)
     ident, plan = ("fsw-ident", ident_cli.main), ("fsw-plan", plan_cli.main)
     return [
         Step(f"design: predicted uncertainty of {name} (its sensor, encoders and tracker)",

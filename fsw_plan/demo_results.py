@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import numpy as np
 import pandas as pd
@@ -20,7 +20,7 @@ import pandas as pd
 from fsw_ident.errors import InputError
 from fsw_ident.validation import ErrorSummary
 
-#: Files of a demo folder, relative to it, and what each one is.
+#: Files of a demo folder (paths relative to it, or glob patterns), and what each one is.
 FILES = {
     "report.html": "this report (self-contained: open it offline)",
     "demo.json": "how the demo ran: settings, the command of each step, times",
@@ -30,6 +30,10 @@ FILES = {
     "stiffness.json": "fsw-ident fit: the identified stiffness file (use it with fsw-plan)",
     "simulate.txt": "fsw-ident simulate: what it wrote (the recording for the fit)",
     "simulate-held-out.txt": "fsw-ident simulate: what it wrote (the held-out recording)",
+    "ident/*.mcap": "the simulated recording the fit used (the log contract)",
+    "ident/*.simulation.json": "what the simulation did: the truth, the seed, the bus",
+    "held-out/*.mcap": "the held-out simulated recording (validation only)",
+    "held-out/*.simulation.json": "what the held-out simulation did",
     "fit.txt": "fsw-ident fit: the table it printed",
     "validation.json": "fsw-ident validate --json on the held-out log",
     "stiffness.validation.png": "fsw-ident validate: predicted against measured deflections",
@@ -108,6 +112,13 @@ class DemoResults:
     nano17: dict | None
     plan_summary: dict | None
     plan_table: pd.DataFrame | None
+
+
+def describe(relative: str) -> str:
+    """What the file at ``relative`` (a POSIX path inside a demo folder) is, or ``""``."""
+    return next((text for pattern, text in FILES.items()
+                 if PurePosixPath(relative).match(pattern)
+                 and relative.count("/") == pattern.count("/")), "")
 
 
 def read_results(folder: Path) -> DemoResults:

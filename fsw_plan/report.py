@@ -14,7 +14,7 @@ from html import escape
 from pathlib import Path
 
 from fsw_ident.atomic_write import write_text_atomic
-from fsw_plan.demo_results import (AGREEMENT_STD, FILES, DemoResults, design_verdict, get,
+from fsw_plan.demo_results import (AGREEMENT_STD, DemoResults, describe, design_verdict, get,
                                    joint_results, plan_comparison, read_results, validation_rows)
 
 STYLE = """
@@ -108,12 +108,12 @@ def _identification(results: DemoResults) -> str:
     rows = []
     for joint in joint_results(results):
         interval = ("-" if joint.interval95 is None else
-                    "[" + ", ".join(_number(v, ".5g") for v in joint.interval95) + "]")
+                    "[" + ", ".join(_number(v, ".4e") for v in joint.interval95) + "]")
         status = "yes" if joint.identified else f"no: {joint.reason or 'unknown'}"
         if joint.agrees is False:
             status += f" (truth beyond {AGREEMENT_STD:g} std)"
-        rows.append([joint.name, _number(joint.k, ".5g"), _number(joint.std, ".3g"), interval,
-                     _number(joint.truth, ".5g"), _number(joint.z, ".2f"), status])
+        rows.append([joint.name, _number(joint.k, ".4e"), _number(joint.std, ".3g"), interval,
+                     _number(joint.truth, ".4e"), _number(joint.z, ".2f"), status])
     stiffness = results.stiffness
     plateaus = get(stiffness, "plateaus", default={})
     residuals = ", ".join(f"{key} {value:.3g}" for key, value in
@@ -230,9 +230,12 @@ def _steps(results: DemoResults) -> str:
 
 def _files(results: DemoResults) -> str:
     folder = results.folder
-    rows = [[path.relative_to(folder).as_posix(), f"{path.stat().st_size / 1e6:.2f}",
-             FILES.get(path.relative_to(folder).as_posix(), "")]
-            for path in sorted(folder.rglob("*"))
-            if path.is_file() and not any(part.startswith(".")
-                                          for part in path.relative_to(folder).parts)]
-    return _section(f"Files in {folder.resolve()}", table(["file", "MB", "what"], rows, (0, 2)))
+    names = sorted({path.relative_to(folder).as_posix() for path in folder.rglob("*")
+                    if path.is_file()} | {"report.html"})
+    rows = [[name, _megabytes(folder / name), describe(name)] for name in names
+            if not any(part.startswith(".") for part in name.split("/"))]
+    return _section("The files of this folder", table(["file", "MB", "what"], rows, (0, 2)))
+
+
+def _megabytes(path: Path) -> str:
+    return f"{path.stat().st_size / 1e6:.2f}" if path.is_file() else "-"

@@ -42,8 +42,8 @@ class Elements(HTMLParser):
 def test_every_output_exists_and_the_folder_is_complete(quick_demo):
     folder, code, out, err = quick_demo
     assert code == 0, err
-    for name in FILES:
-        assert (folder / name).is_file(), name
+    for pattern in FILES:
+        assert [path for path in folder.glob(pattern) if path.is_file()], pattern
     assert (folder / "ident" / "recalibration-short.mcap").is_file()
     assert (folder / "held-out" / "sample.mcap").is_file()
     assert [p.name for p in folder.parent.iterdir()] == ["demo"]     # no temporary left over
@@ -107,9 +107,12 @@ def test_report_embeds_the_plots_and_tables(quick_demo):
     assert elements.tags.count("img") == 4
     assert all(source.startswith("data:image/png;base64,") for source in elements.sources)
     assert elements.tags.count("table") >= 6
-    for heading in ("Identification", "Validation", "Experiment design", "The plan", "Files"):
+    for heading in ("Identification", "Validation", "Experiment design", "The plan",
+                    "The files of this folder"):
         assert heading in html
     assert "joint_6" in html and "is not in this folder" not in html
+    assert ".demo." not in html                    # the temporary folder's name does not leak
+    assert "the held-out simulated recording" in html
 
 
 def test_refuses_a_folder_that_is_not_empty(tmp_path, capsys):
