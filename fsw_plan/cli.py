@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fsw_ident.atomic_write import check_new_folder
 from fsw_ident.cli_support import Progress, join_number_lists, parse_numbers, run_command
 from fsw_ident.errors import InputError
 from fsw_ident.robot import RobotModel, load_robot
@@ -24,7 +25,7 @@ from fsw_plan.cartesian import KFD_READINGS, complementary_stiffness
 from fsw_plan.cell import load_cell
 from fsw_plan.ellipsoid import ellipsoid_axes
 from fsw_plan.evaluate import pose_stiffness
-from fsw_plan.plan_output import check_output_folder, write_plan
+from fsw_plan.plan_output import write_plan
 from fsw_plan.planning import PlanSettings, plan_seam
 from fsw_plan.seam import read_seam
 from fsw_plan.solvers import SOLVERS, GaSettings
@@ -125,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def plan_command(args: argparse.Namespace) -> int:
     """Plan the seam and write the plan folder; a summary on stdout, progress on stderr."""
-    check_output_folder(args.out)
+    check_new_folder(args.out)
     for option, value, low in (("--generations", args.generations, 2),
                                ("--population", args.population, 4)):
         if value < low:

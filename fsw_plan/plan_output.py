@@ -9,9 +9,6 @@ timed by the travel speed), ``vf.png``, ``deviation.png``, ``joints.png`` and ``
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +16,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from fsw_ident import cdr
-from fsw_ident.errors import InputError
+from fsw_ident.atomic_write import build_folder_atomic
 from fsw_ident.mcap_log import TopicData, write_log
 from fsw_plan.deflection import seam_axes
 from fsw_plan.planning import Plan
@@ -27,15 +24,6 @@ from fsw_plan.planning import Plan
 #: Where the trajectory's stamps start (ns): 1 s, so that no viewer mistakes it for "unset".
 TRAJECTORY_START_NS = 1_000_000_000
 AXES = ("travel", "lateral", "normal")
-
-
-def check_output_folder(path: Path) -> None:
-    """InputError unless ``path`` can become the plan folder (new, or an empty folder)."""
-    if path.exists() and (not path.is_dir() or any(path.iterdir())):
-        raise InputError(f"{path} exists and is not an empty folder; a plan is never written "
-                         "over another, choose another --out")
-    if not path.parent.is_dir():
-        raise InputError(f"cannot write {path}: folder {path.parent} does not exist")
 
 
 def plan_table(plan: Plan) -> pd.DataFrame:
@@ -128,31 +116,19 @@ def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
 
 def write_plan(out: Path, plan: Plan, sources: dict) -> dict:
     """Write the plan folder ``out`` (see the module docstring); returns the summary."""
-    check_output_folder(out)
     table = plan_table(plan)
     summary = plan_summary(plan, table, sources)
-    temporary = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
-        (temporary / "plan.csv").write_text(table.to_csv(index=False, float_format="%.9g"))
-        _write_trajectory(temporary / "plan.mcap", plan, table)
-        _plot_vf(temporary / "vf.png", table)
-        _plot_deviation(temporary / "deviation.png", table)
-        _plot_joints(temporary / "joints.png", plan, table)
-        (temporary / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        os.chmod(temporary, 0o777 & ~_umask())
-        if out.exists():
-            out.rmdir()           # empty, checked above
-        os.rename(temporary, out)
-    except BaseException:
-        shutil.rmtree(temporary, ignore_errors=True)
-        raise
+
+    def fill(folder: Path) -> None:
+        (folder / "plan.csv").write_text(table.to_csv(index=False, float_format="%.9g"))
+        _write_trajectory(folder / "plan.mcap", plan, table)
+        _plot_vf(folder / "vf.png", table)
+        _plot_deviation(folder / "deviation.png", table)
+        _plot_joints(folder / "joints.png", plan, table)
+        (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+
+    build_folder_atomic(out, fill)
     return summary
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def _write_trajectory(path: Path, plan: Plan, table: pd.DataFrame) -> None:

@@ -369,6 +369,6 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, seam
     taken.mkdir()
     (taken / "old.csv").write_text("keep me")
     code, line, _ = _plan_error(capsys, tmp_path, [])
-    assert code == 2 and "never written over another" in line
+    assert code == 2 and "is never written over" in line
     assert (taken / "old.csv").read_text() == "keep me"
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
