@@ -117,11 +117,11 @@ class CrossValidation:
     def jackknife_std(self) -> np.ndarray:
         """(n,) grouped-jackknife standard deviation of each k_i over the folds that identify it
         (NaN with fewer than two)."""
-        count = len(self.folds)
         result = np.full(self.k_theta.shape[1], np.nan)
         for i in range(self.k_theta.shape[1]):
             values = self.k_theta[self.identified[:, i], i]
-            if len(values) >= 2:
+            count = len(values)
+            if count >= 2:
                 result[i] = np.sqrt((count - 1) / count * np.sum((values - values.mean()) ** 2))
         return result
 

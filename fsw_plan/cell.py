@@ -115,8 +115,9 @@ class _Table:
     def numbers(self, key: str, count: int, default: list | None = None) -> np.ndarray:
         value = self.data.get(key, default)
         if (not isinstance(value, list) or len(value) != count
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-            raise InputError(f"{self.where}: {key} must be a list of {count} numbers")
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                           and np.isfinite(v) for v in value)):
+            raise InputError(f"{self.where}: {key} must be a list of {count} finite numbers")
         return np.array(value, dtype=float)
 
     def text(self, key: str, default: str | None = None) -> str:

@@ -110,6 +110,8 @@ def _add_plan_options(parser: argparse.ArgumentParser) -> None:
 
 
 DEFAULT_CELL = data_path("cells/zk3000_500_positioner.toml")
+#: A joint step (deg) between neighbouring seam points beyond which fsw-plan warns.
+LARGE_STEP_DEG = 10.0
 DEFAULT_SEAM = data_path("seams/saddle_s_curve.csv")
 
 
@@ -128,13 +130,14 @@ def plan_command(args: argparse.Namespace) -> int:
     """Plan the seam and write the plan folder; a summary on stdout, progress on stderr."""
     check_new_folder(args.out)
     for option, value, low in (("--generations", args.generations, 2),
-                               ("--population", args.population, 4)):
+                               ("--population", args.population, 4), ("--seed", args.seed, 0)):
         if value < low:
             raise InputError(f"{option} must be at least {low}, got {value}")
-    if not 0.0 <= args.spindle_range <= 180.0:
-        raise InputError(f"--spindle-range must be in 0 .. 180 deg, got {args.spindle_range:g}")
-    if not 0.0 <= args.min_wrist < 90.0 or args.limit_margin < 0.0:
-        raise InputError("--min-wrist must be in 0 .. 90 deg and --limit-margin not negative")
+    for option, value, low, high in (("--spindle-range", args.spindle_range, 0.0, 180.0),
+                                     ("--min-wrist", args.min_wrist, 0.0, 89.0),
+                                     ("--limit-margin", args.limit_margin, 0.0, 45.0)):
+        if not low <= value <= high:            # also refuses NaN
+            raise InputError(f"{option} must be in {low:g} .. {high:g} deg, got {value:g}")
     cell = load_cell(args.cell)
     stiffness, stiffness_path = load_stiffness_for(cell.robot, args.stiffness)
     seam = read_seam(args.seam)
@@ -157,6 +160,12 @@ def plan_command(args: argparse.Namespace) -> int:
         "stiffness_file": str(stiffness_path), "stiffness_sha256": _sha256(stiffness_path),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
     print(format_summary(summary, args.out))
+    step = summary["largest_joint_step_deg"]
+    if step["value"] > LARGE_STEP_DEG:
+        print(f"{PROGRAM}: warning: {step['joint']} moves {step['value']:.1f} deg between seam "
+              f"points {step['between_indices'][0]} and {step['between_indices'][1]}: no smooth "
+              "path was found there (look at joints.png; a larger --generations, --spindle-range "
+              "or another cell layout may help)", file=sys.stderr)
     return 0
 
 

@@ -21,8 +21,9 @@ from fsw_plan.weld_problem import WeldProblem
 
 #: Points per solver batch (memory: a batch evaluates batch x population x 8 IK branches at once).
 BATCH_POINTS = 64
-#: Grid of the reachability check (per axis of the positioner angles).
+#: Grid of the reachability check (per axis of the positioner angles), and spindle angles.
 REACH_GRID = (19, 37)
+REACH_SPINDLE = 5
 
 
 @dataclass(frozen=True)
@@ -67,13 +68,15 @@ class Plan:
 
 
 def reachable_points(problem: WeldProblem) -> tuple[np.ndarray, np.ndarray]:
-    """Which points some candidate of a coarse grid reaches (IK inside the limits, no wrist
-    singularity), and one such candidate per point ``(N, d)`` (the default where none)."""
+    """Which points some candidate of a coarse grid (:data:`REACH_GRID` positioner angles, with
+    :data:`REACH_SPINDLE` spindle angles when the spindle is free) reaches (IK inside the limits
+    less the margin, away from the wrist singularity), and one such candidate per point
+    ``(N, d)`` (the default where none). A feasible region narrower than the grid is missed."""
     axes = [np.linspace(lo, hi, count)
             for lo, hi, count in zip(problem.lower[:2], problem.upper[:2], REACH_GRID)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 2)
     if problem.dimension == 3:
-        grid = np.concatenate([grid, np.zeros((len(grid), 1))], 1)
+        axes.append(np.linspace(problem.lower[2], problem.upper[2], REACH_SPINDLE))
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, problem.dimension)
     grid = np.concatenate([problem.default_candidate()[None], grid])
     feasible = np.zeros((problem.seam.count, len(grid)), dtype=bool)
     for start in range(0, problem.seam.count, BATCH_POINTS):
@@ -92,8 +95,8 @@ def plan_seam(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
     reachable, witness = reachable_points(problem)
     unreachable = np.flatnonzero(~reachable)
     if unreachable.size and not settings.skip_unreachable:
-        raise InputError(f"seam file {problem.seam.source}: no pose of the cell reaches "
-                         f"{unreachable.size} of {problem.seam.count} points: "
+        raise InputError(f"seam file {problem.seam.source}: no pose of the cell's search grid "
+                         f"reaches {unreachable.size} of {problem.seam.count} points: "
                          f"{describe_points(problem, unreachable)} (--skip-unreachable plans "
                          "the rest)")
     rows = np.flatnonzero(reachable)
@@ -156,5 +159,6 @@ def solve(problem: WeldProblem, settings: PlanSettings, rng: np.random.Generator
 def describe_points(problem: WeldProblem, indices: np.ndarray, shown: int = 12) -> str:
     """``index 3 (line 5), ...`` for the first ``shown`` seam points of ``indices``."""
     lines = problem.seam.lines[indices]
-    text = ", ".join(f"{i} (line {line})" for i, line in zip(indices[:shown], lines[:shown]))
+    text = ", ".join(f"index {i} (line {line})" for i, line in zip(indices[:shown],
+                                                                   lines[:shown]))
     return text + (f" and {indices.size - shown} more" if indices.size > shown else "")

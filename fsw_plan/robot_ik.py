@@ -129,7 +129,8 @@ def build_ik(robot: RobotModel, frame: str, opw: OpwParameters | None, where: st
     position_error = np.linalg.norm(predicted_p - model_p, axis=-1)
     rotation_error = np.linalg.norm(_rotation_error(flange_r @ tool_r, model_r), axis=-1)
     worst = int(np.argmax(position_error + rotation_error))
-    if position_error[worst] > MODEL_CHECK_TOLERANCE or rotation_error[worst] > MODEL_CHECK_TOLERANCE:
+    if not (position_error[worst] <= MODEL_CHECK_TOLERANCE
+            and rotation_error[worst] <= MODEL_CHECK_TOLERANCE):
         raise InputError(
             f"{where}: the OPW parameters do not describe robot {robot.source}: at q = "
             f"{np.round(np.degrees(q[worst]), 1).tolist()} deg their {frame} is "

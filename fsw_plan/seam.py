@@ -50,7 +50,7 @@ def read_seam(path: str | Path) -> Seam:
     """Read and check a seam file; a bad row is an InputError that gives its line number."""
     path = Path(path)
     try:
-        with open(path, newline="", encoding="utf-8") as stream:
+        with open(path, newline="", encoding="utf-8-sig") as stream:
             rows = list(csv.reader(stream))
     except FileNotFoundError:
         raise InputError(f"seam file {path} does not exist") from None

@@ -130,8 +130,12 @@ def plan_path(problem: WeldProblem, positions: np.ndarray, start: np.ndarray,
             evaluation.fitness_by_branch >= floor * best[:, None, None])
     reachable = feasible_state.reshape(len(best), -1).any(axis=1)
     rows = np.flatnonzero(reachable)
+    if rows.size == 0:
+        d = positions.shape[-1]
+        return SeamPath(np.zeros((0, d)), np.zeros((0, 6)), np.zeros(0), np.zeros((0, 3)),
+                        np.zeros(0), np.zeros(0)), reachable
     states = _states(evaluation, feasible_state, rows, best,
-                     loss_weight if floor is not None else 0.0, problem.cell.robot)
+                     loss_weight if floor is not None else 0.0, *problem.joint_limits())
     chosen = _dynamic_programme(states.joints, states.mask, states.cost, start)
     take = np.arange(len(chosen))
     joints = states.joints[take, chosen]
@@ -156,16 +160,16 @@ class _States:
 
 
 def _states(evaluation: Evaluation, feasible: np.ndarray, rows: np.ndarray, best: np.ndarray,
-            loss_weight: float, robot) -> _States:
+            loss_weight: float, robot_lower: np.ndarray, robot_upper: np.ndarray) -> _States:
     """The feasible (candidate, branch, turn) states of each point in ``rows``, padded.
 
     A robot joint whose range spans more than a turn can take an angle and the same angle plus
-    or minus a turn: these are distinct states (the path must really turn the joint between
-    them). Duplicate states are merged.
+    or minus a turn inside ``robot_lower .. robot_upper`` (rad): these are distinct states (the
+    path must really turn the joint between them). Duplicate states are merged.
     """
-    periodic = 2 + np.flatnonzero(robot.upper_limits - robot.lower_limits > 2 * np.pi)
-    lower = np.concatenate([[-np.inf, -np.inf], robot.lower_limits])
-    upper = np.concatenate([[np.inf, np.inf], robot.upper_limits])
+    periodic = 2 + np.flatnonzero(robot_upper - robot_lower > 2 * np.pi)
+    lower = np.concatenate([[-np.inf, -np.inf], robot_lower])
+    upper = np.concatenate([[np.inf, np.inf], robot_upper])
     turns = np.stack(np.meshgrid(*[2 * np.pi * np.arange(-1, 2)] * periodic.size,
                                  indexing="ij"), -1).reshape(-1, periodic.size)
     points = []

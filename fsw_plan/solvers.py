@@ -27,6 +27,9 @@ import scipy.optimize
 from fsw_plan.weld_problem import WeldProblem
 
 SOLVERS = ("ga", "ga-improved", "de", "grid")
+#: Damping of the improved mutation's least squares (the attitude Jacobian's columns are unit
+#: rotations, so this is about a 0.1 rad^2 floor on its normal matrix).
+ATTITUDE_DAMPING = 1e-2
 
 
 @dataclass(frozen=True)
@@ -175,8 +178,13 @@ def _attitude_mutation(problem, children, decode, encode, settings, rng):
     rotation = settings.attitude_step * rng.integers(-steps, steps + 1, (len(rows), 3))
     single = problem.at_points(rows)
     jacobian = single.attitude_jacobian(x[:, None, :])[:, 0]
-    transposed = np.swapaxes(jacobian, -1, -2)           # least squares: (J^T J) dx = J^T w
-    change = np.linalg.solve(transposed @ jacobian, (transposed @ rotation[..., None]))[..., 0]
+    # damped least squares (J^T J + mu I) dx = J^T w: where two axes line up (the rotate axis and
+    # a free spindle on a flat seam) the step stays small instead of blowing up
+    transposed = np.swapaxes(jacobian, -1, -2)
+    damping = ATTITUDE_DAMPING * np.eye(jacobian.shape[-1])
+    change = np.linalg.solve(transposed @ jacobian + damping,
+                             transposed @ rotation[..., None])[..., 0]
+    change = np.clip(change, -3 * settings.attitude_max, 3 * settings.attitude_max)
     children = children.copy()
     children[rows, columns] = encode(x + change)
     return children

@@ -3,8 +3,8 @@
 Decision variables per point, rad: the positioner's tilt and rotation, and (option
 ``spindle_range``) the tool's rotation about its own axis, which an axisymmetric FSW tool leaves
 free. For a candidate the positioner carries the seam point, the tool is set on it (axis along
-the normal leaning back by the process's tilt, x along the travel direction turned by the
-spindle angle), every IK branch of the robot is solved and the fitness is the best branch's:
+the normal, tilted back by the process's travel angle: the top of the tool behind its tip, so the
+heel of the shoulder trails lower; x along the travel direction turned by the spindle angle), every IK branch of the robot is solved and the fitness is the best branch's:
 V_f (N/mm) or, with ``objective="deflection"``, 1 / (tool deviation in mm) under the process
 forces. Infeasible candidates (no branch inside the joint limits less a margin, or too close
 to a wrist singularity) have fitness 0. :meth:`WeldProblem.evaluate` takes ``(M, P, d)`` candidates for the problem's
@@ -22,6 +22,7 @@ from fsw_plan.cartesian import KFD_READINGS, cartesian_compliance
 from fsw_plan.cell import Cell
 from fsw_plan.deflection import in_seam_axes, process_force, tool_deflection
 from fsw_plan.evaluate import stiffness_of_compliance
+from fsw_plan.robot_ik import inside_limits
 from fsw_plan.seam import Seam
 from fsw_plan.stiffness_index import VF_VARIANTS
 
@@ -101,6 +102,11 @@ class WeldProblem:
         default = self.cell.positioner.default
         return np.append(default, 0.0) if self.dimension == 3 else default
 
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """The robot's joint limits less the margin (rad): what the planner may use."""
+        robot, margin = self.cell.robot, self.settings.limit_margin
+        return robot.lower_limits + margin, robot.upper_limits - margin
+
     def at_points(self, keep: np.ndarray) -> "WeldProblem":
         """The same problem at the seam points ``keep`` (indices or mask)."""
         return replace(self, seam=self.seam.subset(keep))
@@ -117,8 +123,8 @@ class WeldProblem:
     def tool_rotation(self, x: np.ndarray, normal: np.ndarray, tangent: np.ndarray) -> np.ndarray:
         """``(M, P, 3, 3)`` tool frame in the robot base frame (columns x, y, z = tool axis)."""
         tilt = self.cell.process.tool_tilt
-        axis = -(np.cos(tilt) * normal + np.sin(tilt) * tangent)
-        x_axis = np.cos(tilt) * tangent - np.sin(tilt) * normal
+        axis = np.sin(tilt) * tangent - np.cos(tilt) * normal
+        x_axis = np.cos(tilt) * tangent + np.sin(tilt) * normal
         y_axis = np.cross(axis, x_axis)
         if self.dimension == 3:
             spin = x[..., 2:3]
@@ -131,11 +137,9 @@ class WeldProblem:
         point, normal, tangent, _ = self.points(x)
         tool = self.tool_rotation(x, normal, tangent)
         q, valid = self.cell.ik.solve(tool, point)
-        robot, margin = self.cell.robot, self.settings.limit_margin
-        clear = np.all((q >= robot.lower_limits + margin) & (q <= robot.upper_limits - margin),
-                       axis=-1)
-        valid = (valid & clear
-                 & (np.abs(np.sin(q[..., 4])) >= np.sin(self.settings.min_wrist_angle)))
+        lower, upper = self.joint_limits()
+        q, valid = inside_limits(q, valid, lower, upper)
+        valid = valid & (np.abs(np.sin(q[..., 4])) >= np.sin(self.settings.min_wrist_angle))
         return normal, tangent, q, valid
 
     def feasible(self, x: np.ndarray) -> np.ndarray:

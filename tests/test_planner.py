@@ -1,6 +1,7 @@
 """The planner: cell and seam files, the problem's geometry and physics, solvers, the seam path,
 and ``fsw-plan`` end to end."""
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -12,12 +13,14 @@ from hypothesis import given, settings, strategies as st
 from conftest import CELL, NOMINAL_STIFFNESS, SEAM
 from fsw_ident.errors import InputError
 from fsw_ident.mcap_log import read_log
-from fsw_ident.stiffness_file import read_stiffness
+from fsw_ident.stiffness_file import JointStiffness, read_stiffness
 from fsw_plan import cli
 from fsw_plan.cartesian import cartesian_stiffness
+from fsw_plan.evaluate import pose_stiffness
 from fsw_plan.cell import Cell, Positioner, load_cell, rotation_rpy
 from fsw_plan.planning import PlanSettings, plan_seam
-from fsw_plan.seam import COLUMNS, read_seam
+from fsw_plan.plan_output import write_plan
+from fsw_plan.seam import COLUMNS, Seam, read_seam
 from fsw_plan.seam_path import _dynamic_programme
 from fsw_plan.solvers import GaSettings, genetic, grid_search
 from fsw_plan.weld_problem import ProblemSettings, WeldProblem
@@ -127,8 +130,12 @@ def test_every_feasible_branch_puts_the_tool_on_the_seam_point(problem):
     axis = rotation[..., :, 2]
     tilt = np.degrees(np.arccos(np.clip(np.sum(axis * -normal[:, :, None], -1), -1, 1)))
     assert np.allclose(tilt[valid], np.degrees(problem.cell.process.tool_tilt), atol=1e-6)
-    # x of the tool along the travel direction (the tilt leans it by the same angle)
-    assert np.all(np.sum(rotation[..., :, 0] * tangent[:, :, None], -1)[valid] > 0.99)
+    # tilted back: the tip ahead of the top along the travel direction, so the heel trails lower
+    along_travel = np.sum(axis * tangent[:, :, None], -1)
+    assert np.allclose(along_travel[valid], np.sin(problem.cell.process.tool_tilt))
+    # x of the tool along the travel direction, tilted up by the same angle
+    assert np.allclose(np.sum(rotation[..., :, 0] * tangent[:, :, None], -1)[valid],
+                       np.cos(problem.cell.process.tool_tilt))
 
 
 def test_the_free_spindle_rotation_turns_the_tool_about_its_axis(cell, problem):
@@ -163,8 +170,25 @@ def test_wrist_flipped_twins_have_the_same_cartesian_compliance(problem):
     first, second = (problem.cell.robot.jacobian(q[:, k], "tcp") for k in (0, 1))
     assert np.allclose(first @ compliance @ first.transpose(0, 2, 1),
                        second @ compliance @ second.transpose(0, 2, 1), rtol=1e-9, atol=1e-15)
-    vf = evaluation.vf.reshape(evaluation.vf.shape[:-1] + (4, 2))[pairs]
-    assert np.array_equal(vf[:, 0], vf[:, 1])
+
+
+def test_a_full_joint_stiffness_evaluates_every_branch_on_its_own(cell, problem):
+    full = problem.stiffness.matrix().copy()
+    full[3, 4] = full[4, 3] = 0.4 * np.sqrt(full[3, 3] * full[4, 4])    # joints 4 and 5 coupled
+    stiffness = JointStiffness(problem.stiffness.joint_names, full, {})
+    sub = WeldProblem(cell, stiffness, problem.seam).at_points(np.arange(0, problem.seam.count,
+                                                                         30))
+    x = np.random.default_rng(4).uniform(sub.lower, sub.upper, (sub.seam.count, 30, 2))
+    evaluation = sub.evaluate(x)
+    valid = evaluation.valid
+    jacobian = cell.robot.jacobian(evaluation.q[valid], "tcp")
+    _, normal, _, _ = sub.points(x)
+    normals = np.broadcast_to(normal[:, :, None, :], valid.shape + (3,))[valid]
+    direct = pose_stiffness(jacobian, full, normals, "compliance").vf
+    assert np.allclose(evaluation.vf[valid], direct, rtol=1e-9)
+    pairs = valid.reshape(valid.shape[:-1] + (4, 2)).all(-1)
+    twins = evaluation.vf.reshape(valid.shape[:-1] + (4, 2))[pairs]
+    assert np.abs(twins[:, 0] / twins[:, 1] - 1).max() > 1e-3   # the coupling tells them apart
 
 
 def test_deflection_equals_the_deflected_arm_and_the_stiffness_matrix(problem):
@@ -236,12 +260,22 @@ def test_the_gas_come_close_to_a_dense_grid(problem):
     reference = grid_search(sub, 91 * 181, archive=False).fitness
     for improved in (False, True):
         result = genetic(sub, np.random.default_rng(3), GaSettings(), improved=improved)
-        assert result.history.shape == (len(rows), 100)
-        assert np.all(np.diff(result.history, axis=1) >= 0)
-        assert np.allclose(result.history[:, -1], result.fitness)
         assert np.median(result.fitness / reference) > 0.99
-        # the archive holds what was evaluated: its best is the result
-        assert np.allclose(result.archive_fitness.max(axis=1), result.fitness)
+        # the reported best is what the problem gives at the reported candidate
+        again = sub.evaluate(result.x[:, None, :]).fitness[:, 0]
+        assert np.allclose(again, result.fitness)
+
+
+def test_the_improved_mutation_stays_finite_where_the_spindle_and_table_axes_line_up(cell):
+    flat = dataclasses.replace(cell, process=dataclasses.replace(cell.process, tool_tilt=0.0))
+    points = np.array([[0.0, 0.0, 0.05], [0.1, 0.0, 0.05], [0.2, 0.0, 0.05]])
+    up, travel = np.tile([0.0, 0.0, 1.0], (3, 1)), np.tile([1.0, 0.0, 0.0], (3, 1))
+    seam = Seam(Path("flat.csv"), points, up, travel, np.arange(2, 5))
+    problem = WeldProblem(flat, read_stiffness(NOMINAL_STIFFNESS), seam,
+                          ProblemSettings(spindle_range=np.radians(30.0)))
+    result = genetic(problem, np.random.default_rng(0), SMALL_GA, improved=True)
+    assert np.all(result.fitness > 0) and np.all(np.isfinite(result.x))
+    assert np.all((result.x >= problem.lower) & (result.x <= problem.upper))
 
 
 def test_dynamic_programme_prefers_the_smooth_path_over_greedy_jumps():
@@ -312,10 +346,14 @@ def test_plan_command_writes_a_complete_folder(tmp_path, capsys, seam):
                        table[[f"theta_{i}_deg" for i in range(1, 7)]].to_numpy(), atol=1e-4)
     duration = group.stamp[-1] - group.stamp[0]
     assert np.isclose(duration, table["s_mm"].iloc[-1] / (300.0 / 60.0), rtol=1e-5)
-    # the compensated command is the seam point minus the deflection
-    deviation = np.linalg.norm(table[["cmd_x_mm", "cmd_y_mm", "cmd_z_mm"]].to_numpy()
-                               - table[["x_mm", "y_mm", "z_mm"]].to_numpy(), axis=1)
-    assert np.allclose(deviation, table["dev_mm"], rtol=1e-4)
+    # the compensated command is the seam point minus the deflection (table frame)
+    small = read_seam(seam_file)
+    lateral = np.cross(small.normals, small.tangents)
+    deflection = (table[["dev_travel_mm"]].to_numpy() * small.tangents
+                  + table[["dev_lateral_mm"]].to_numpy() * lateral
+                  + table[["dev_normal_mm"]].to_numpy() * small.normals)
+    command = table[["cmd_x_mm", "cmd_y_mm", "cmd_z_mm"]].to_numpy()
+    assert np.allclose(command, 1e3 * small.points - deflection, atol=1e-6)
     # V_f equals fsw-plan evaluate at the planned joints (normal in the robot's base frame)
     cell = load_cell(CELL)
     problem = WeldProblem(cell, read_stiffness(NOMINAL_STIFFNESS), read_seam(seam_file))
@@ -342,7 +380,7 @@ def test_unreachable_points_are_listed_and_skip_plans_the_rest(tmp_path, capsys,
     rows[2, 2] += 20000.0                                # 20 m up: nothing reaches it
     seam_file = write_seam(tmp_path / "seam.csv", rows)
     code, line, out = _plan_error(capsys, tmp_path, ["--seam", str(seam_file)])
-    assert code == 2 and "no pose of the cell reaches 1 of 5 points: 2 (line 4)" in line
+    assert code == 2 and "no pose of the cell's search grid reaches 1 of 5 points: index 2 (line 4)" in line
     assert not out.exists()
     code = cli.main(["--seam", str(seam_file), "--out", str(out), "--generations", "5",
                      "--population", "6", "--skip-unreachable"])
@@ -372,3 +410,16 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, seam
     assert code == 2 and "is never written over" in line
     assert (taken / "old.csv").read_text() == "keep me"
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_a_default_that_reaches_nothing_still_gives_a_plan(tmp_path, cell, problem):
+    unreachable = dataclasses.replace(cell, positioner=dataclasses.replace(
+        cell.positioner, default=np.radians([-130.0, 0.0])))
+    sub = WeldProblem(unreachable, problem.stiffness, problem.seam).at_points(np.arange(0, 301,
+                                                                                      60))
+    plan = plan_seam(sub, PlanSettings(ga=SMALL_GA))
+    assert len(plan.default_rows) == 0 and len(plan.planned.vf) == sub.seam.count
+    summary = write_plan(tmp_path / "plan", plan, {})
+    assert summary["default_unreachable"] == sub.seam.count
+    assert summary["vf_n_per_mm"]["default"] is None
+    assert "no default pose reaches" in cli.format_summary(summary, tmp_path / "plan")
