@@ -114,7 +114,7 @@ def _frame_pose(frames, q, parent, rotation, translation):
 
 
 def _world_axes(chain, frames):
-    return np.einsum("...nij,nj->...ni", frames[0], chain.axis)
+    return (frames[0] @ chain.axis[:, :, None])[..., 0]
 
 
 def jacobian(chain: Chain, q: np.ndarray, parent: int, translation: np.ndarray) -> np.ndarray:

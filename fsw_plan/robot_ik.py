@@ -48,11 +48,13 @@ class RobotIk:
     def n_solutions(self) -> int:
         return N_BRANCHES if self.closed_form else NUMERICAL_STARTS
 
-    def solve(self, rotation: np.ndarray, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def solve(self, rotation: np.ndarray, position: np.ndarray, lower: np.ndarray | None = None,
+              upper: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Joint solutions ``(..., S, 6)`` for tool poses ``(..., 3, 3)``, ``(..., 3)``.
 
         Returns the angles and a mask ``(..., S)`` of the solutions that reach the pose inside
-        every joint limit (each angle is moved by a whole turn when that brings it inside).
+        every joint limit, or inside ``lower .. upper`` (rad) when given (each angle is moved by a
+        whole turn when that brings it inside).
         """
         if self.closed_form:
             flange_rotation = rotation @ self.tool_rotation.T
@@ -60,7 +62,9 @@ class RobotIk:
             q, valid = opw_inverse(self.opw, flange_rotation, flange_position)
         else:
             q, valid = self._numerical(rotation, position)
-        return inside_limits(q, valid, self.robot.lower_limits, self.robot.upper_limits)
+        lower = self.robot.lower_limits if lower is None else lower
+        upper = self.robot.upper_limits if upper is None else upper
+        return inside_limits(q, valid, lower, upper)
 
     def _numerical(self, rotation, position):
         batch = position.shape[:-1]

@@ -22,7 +22,6 @@ from fsw_plan.cartesian import KFD_READINGS, cartesian_compliance
 from fsw_plan.cell import Cell
 from fsw_plan.deflection import in_seam_axes, process_force, tool_deflection
 from fsw_plan.evaluate import stiffness_of_compliance
-from fsw_plan.robot_ik import inside_limits
 from fsw_plan.seam import Seam
 from fsw_plan.stiffness_index import VF_VARIANTS
 
@@ -136,9 +135,7 @@ class WeldProblem:
         """Normals, travel directions (base frame), IK solutions and their feasibility."""
         point, normal, tangent, _ = self.points(x)
         tool = self.tool_rotation(x, normal, tangent)
-        q, valid = self.cell.ik.solve(tool, point)
-        lower, upper = self.joint_limits()
-        q, valid = inside_limits(q, valid, lower, upper)
+        q, valid = self.cell.ik.solve(tool, point, *self.joint_limits())
         valid = valid & (np.abs(np.sin(q[..., 4])) >= np.sin(self.settings.min_wrist_angle))
         return normal, tangent, q, valid
 
