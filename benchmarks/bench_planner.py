@@ -12,7 +12,8 @@ Prints, in one run:
 - the whole plan (path, defaults): V_f and predicted tool deviation of planned against default
   poses, for the V_f objective and for the deflection objective.
 
-Usage: python benchmarks/bench_planner.py [--seeds 3] [--every 1]
+Usage: python benchmarks/bench_planner.py [--seeds 3] [--every 1] [--cell CELL.toml]
+                                          [--seam SEAM.csv]
 """
 
 from __future__ import annotations
@@ -56,9 +57,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--every", type=int, default=1, help="use every n-th seam point")
+    parser.add_argument("--cell", default=data_path("cells/zk3000_500_positioner.toml"))
+    parser.add_argument("--seam", default=data_path("seams/saddle_s_curve.csv"))
     args = parser.parse_args()
-    cell = load_cell(data_path("cells/zk3000_500_positioner.toml"))
-    seam = read_seam(data_path("seams/saddle_s_curve.csv"))
+    cell = load_cell(args.cell)
+    seam = read_seam(args.seam)
     stiffness = read_stiffness(data_path("robots/zk3000_500.stiffness.json"))
     problem = WeldProblem(cell, stiffness, seam).at_points(np.arange(0, seam.count, args.every))
     count = problem.seam.count
