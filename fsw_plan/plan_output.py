@@ -73,6 +73,7 @@ def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
     names = (problem.cell.positioner.model.joint_names + problem.cell.robot.joint_names)
     steps = np.degrees(planned.steps) if len(planned.q) > 1 else np.zeros((1, 8))
     worst = np.unravel_index(np.argmax(steps), steps.shape)
+    default_steps = np.degrees(plan.default.steps) if len(plan.default.q) > 1 else np.zeros(1)
     both = table["vf_default"].notna()
 
     def stats(column):
@@ -107,6 +108,7 @@ def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
         "largest_joint_step_deg": {"value": float(steps[worst]), "joint": names[worst[1]],
                                    "between_indices": [int(plan.rows[worst[0]]),
                                                        int(plan.rows[worst[0] + 1])]},
+        "default_largest_joint_step_deg": float(default_steps.max()),
         "path_fitness_share_min": float(np.min(planned.fitness / planned.best_fitness)),
         "evaluations_per_point": int(plan.solver.evaluations),
         "seconds": plan.seconds,
