@@ -5,7 +5,8 @@ protocol (and the Nano17 counter-example), ``fsw-ident simulate`` of the protoco
 rig (the shipped robot with a true stiffness that is not the nominal one, the F/T sensor over the
 simulated CAN bus), a second simulated recording with another seed held out for validation,
 ``fsw-ident fit``, ``fsw-ident validate`` on the held-out log, and ``fsw-plan`` of the shipped seam
-with the fitted stiffness. Everything goes into one new folder with a self-contained
+with the fitted stiffness, once maximising V_f (the paper) and once minimising the predicted tool
+deviation. Everything goes into one new folder with a self-contained
 ``report.html``; progress on stderr, a short summary on stdout.
 """
 
@@ -30,7 +31,7 @@ from fsw_ident.cli_support import run_command
 from fsw_ident.errors import UserError
 from fsw_ident.shipped import data_path, protocol_path
 from fsw_plan import cli as plan_cli
-from fsw_plan.demo_results import (AGREEMENT_STD, DemoResults, design_verdict, get,
+from fsw_plan.demo_results import (AGREEMENT_STD, PLANS, DemoResults, design_verdict, get,
                                    joint_results, plan_comparison, read_results,
                                    validation_rows)
 from fsw_plan.report import write_report
@@ -152,12 +153,13 @@ def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
         Step("validate: stiffness.json against the held-out log",
              *ident, ["validate", "stiffness.json", f"held-out/{held_out_name}.mcap", "--json"],
              "validation.json"),
-        Step("plan: the shipped seam with the fitted stiffness "
-             f"(GA {settings.population} x {settings.generations})",
-             *plan, ["--stiffness", "stiffness.json", "--out", "plan", "--seed", str(seed),
-                     "--generations", str(settings.generations),
-                     "--population", str(settings.population)], "plan.txt"),
-    ]
+    ] + [Step(f"plan: the shipped seam with the fitted stiffness, {objective} "
+              f"(GA {settings.population} x {settings.generations})",
+              *plan, ["--stiffness", "stiffness.json", "--out", folder, "--seed", str(seed),
+                      "--objective", "vf" if folder == "plan" else "deflection",
+                      "--generations", str(settings.generations),
+                      "--population", str(settings.population)], f"{folder}.txt")
+         for folder, objective in PLANS.items()]
 
 
 def run_demo(folder: Path, steps: list[Step], settings: DemoSettings, args: argparse.Namespace,
@@ -256,17 +258,20 @@ def _validation_lines(results: DemoResults) -> list[str]:
 
 
 def _plan_lines(results: DemoResults) -> list[str]:
-    comparison = plan_comparison(results.plan_table, get(results.plan_summary, "points"))
-    if comparison is None:
-        return ["plan: no seam point reached by both the planned and the default poses"]
-    c = comparison
-    return [f"plan of the shipped seam: {c.planned_points} of {c.points} points; against the "
-            f"default poses on the {c.both} points they reach:",
-            f"  V_f (N/mm)                 planned mean {c.vf_planned:7.0f}, default mean "
-            f"{c.vf_default:7.0f} ({100 * c.vf_gain:+.0f} %)",
-            f"  predicted tool deviation   planned mean {c.deviation_planned_mean:.2f} mm "
-            f"(max {c.deviation_planned_max:.2f}), default mean {c.deviation_default_mean:.2f} "
-            f"mm (max {c.deviation_default_max:.2f})"] + (
-        [f"  V_f (the paper's objective) does not lower the predicted deviation here; "
-         "fsw-plan --objective deflection does"]
-        if c.deviation_planned_mean > c.deviation_default_mean else [])
+    lines = []
+    for (folder, objective), summary, table in zip(
+            PLANS.items(), (results.plan_summary, results.deflection_plan_summary),
+            (results.plan_table, results.deflection_plan_table)):
+        c = plan_comparison(table, get(summary, "points"))
+        if c is None:
+            lines.append(f"{folder}: no seam point reached by both the planned and the default "
+                         "poses")
+            continue
+        lines += [f"{folder}/, {objective}: {c.planned_points} of {c.points} points; against "
+                  f"the default poses on the {c.both} points they reach:",
+                  f"  V_f (N/mm)                 planned mean {c.vf_planned:7.0f}, default mean "
+                  f"{c.vf_default:7.0f} ({100 * c.vf_gain:+.0f} %)",
+                  f"  predicted tool deviation   planned mean {c.deviation_planned_mean:.2f} mm "
+                  f"(max {c.deviation_planned_max:.2f}), default mean "
+                  f"{c.deviation_default_mean:.2f} mm (max {c.deviation_default_max:.2f})"]
+    return lines

@@ -37,14 +37,27 @@ FILES = {
     "fit.txt": "fsw-ident fit: the table it printed",
     "validation.json": "fsw-ident validate --json on the held-out log",
     "stiffness.validation.png": "fsw-ident validate: predicted against measured deflections",
-    "plan.txt": "fsw-plan: the summary it printed",
-    "plan/plan.csv": "the plan: one row per seam point, planned and default poses, V_f, deviation",
-    "plan/plan.mcap": "the planned joint trajectory (/joint_states) for a ROS 2 viewer",
-    "plan/summary.json": "the plan's summary numbers",
-    "plan/vf.png": "V_f along the seam, planned and default poses",
-    "plan/deviation.png": "predicted tool deviation along the seam, planned and default poses",
-    "plan/joints.png": "the planned joint trajectory",
 }
+
+#: The demo's two plans: folder -> what it optimises.
+PLANS = {"plan": "maximising V_f, the paper's objective",
+         "plan-deflection": "minimising the predicted tool deviation"}
+
+
+def _plan_files(folder: str, objective: str) -> dict[str, str]:
+    return {f"{folder}.txt": f"fsw-plan: the summary it printed ({objective})",
+            f"{folder}/plan.csv": f"the plan {objective}: one row per seam point, planned and "
+                                  "default poses, V_f, deviation",
+            f"{folder}/plan.mcap": "its joint trajectory (/joint_states) for a ROS 2 viewer",
+            f"{folder}/summary.json": "its summary numbers",
+            f"{folder}/vf.png": "V_f along the seam, planned and default poses",
+            f"{folder}/deviation.png": "predicted tool deviation along the seam, planned and "
+                                       "default poses",
+            f"{folder}/joints.png": "the planned joint trajectory"}
+
+
+for _folder, _objective in PLANS.items():
+    FILES.update(_plan_files(_folder, _objective))
 
 #: Per deflection set-up of ``validate``: the name shown, the factor from SI and the unit.
 SETUP_UNITS = {"joint_deflection": ("joint deflection", 1e6, "urad"),
@@ -112,6 +125,8 @@ class DemoResults:
     nano17: dict | None
     plan_summary: dict | None
     plan_table: pd.DataFrame | None
+    deflection_plan_summary: dict | None
+    deflection_plan_table: pd.DataFrame | None
 
 
 def describe(relative: str) -> str:
@@ -126,12 +141,16 @@ def read_results(folder: Path) -> DemoResults:
     folder = Path(folder)
     if not folder.is_dir():
         raise InputError(f"{folder} is not a folder")
-    table_path = folder / "plan" / "plan.csv"
+    plans = [(_json(folder / name / "summary.json"), _csv(folder / name / "plan.csv"))
+             for name in PLANS]
     return DemoResults(folder, _json(folder / "demo.json"), _json(folder / "stiffness.json"),
                        _json(folder / "truth.json"), _json(folder / "validation.json"),
                        _json(folder / "design.json"), _json(folder / "design-nano17.json"),
-                       _json(folder / "plan" / "summary.json"),
-                       pd.read_csv(table_path) if table_path.is_file() else None)
+                       *plans[0], *plans[1])
+
+
+def _csv(path: Path) -> pd.DataFrame | None:
+    return pd.read_csv(path) if path.is_file() else None
 
 
 def _json(path: Path) -> dict | None:

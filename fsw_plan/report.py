@@ -13,8 +13,10 @@ import base64
 from html import escape
 from pathlib import Path
 
+import pandas as pd
+
 from fsw_ident.atomic_write import write_text_atomic
-from fsw_plan.demo_results import (AGREEMENT_STD, DemoResults, describe, design_verdict, get,
+from fsw_plan.demo_results import (AGREEMENT_STD, PLANS, DemoResults, describe, design_verdict, get,
                                    joint_results, plan_comparison, read_results, validation_rows)
 
 STYLE = """
@@ -42,7 +44,10 @@ def write_report(folder: Path) -> Path:
 def render_report(results: DemoResults) -> str:
     """The report as one HTML document (str)."""
     body = ["<h1>fsw-toolkit: from the virtual rig to a welding plan</h1>", _intro(results),
-            _identification(results), _validation(results), _design(results), _plan(results),
+            _identification(results), _validation(results), _design(results),
+            _plan(results, "plan", results.plan_summary, results.plan_table),
+            _plan(results, "plan-deflection", results.deflection_plan_summary,
+                  results.deflection_plan_table),
             _steps(results), _files(results)]
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             "<title>fsw-toolkit report</title>\n"
@@ -178,12 +183,12 @@ def _relative(design: dict, index: int) -> str:
     return shown + (" (not identifiable)" if reason else "")
 
 
-def _plan(results: DemoResults) -> str:
-    title = "The plan of the seam"
-    summary = results.plan_summary
+def _plan(results: DemoResults, folder_name: str, summary: dict | None,
+          plan_table: pd.DataFrame | None) -> str:
+    title = f"The plan of the seam, {PLANS[folder_name]} ({folder_name}/)"
     if summary is None:
-        return _section(title, _missing("plan/summary.json"))
-    comparison = plan_comparison(results.plan_table, get(summary, "points"))
+        return _section(title, _missing(f"{folder_name}/summary.json"))
+    comparison = plan_comparison(plan_table, get(summary, "points"))
     step = get(summary, "largest_joint_step_deg", default={})
     rows = [["seam points", get(summary, "points")], ["planned", get(summary, "planned")],
             ["default poses cannot reach", get(summary, "default_unreachable")],
@@ -206,13 +211,15 @@ def _plan(results: DemoResults) -> str:
              "the process forces.")
     if comparison is not None and comparison.deviation_planned_mean > \
             comparison.deviation_default_mean:
-        notes += (" Maximising V_f (the paper's objective) does not lower the predicted "
-                  "deviation here; fsw-plan --objective deflection minimises it.")
+        notes += (" Maximising V_f does not lower the predicted deviation here: the stiffest "
+                  "section of the ellipsoid is not where the process forces move the tool least;"
+                  " the plan minimising the deviation asks that question directly.")
     folder = results.folder
     return _section(title, table(["", "value"], rows, (0, 1)), _paragraph(notes),
-                    image(folder, "plan/vf.png", "V_f along the seam"),
-                    image(folder, "plan/deviation.png", "predicted tool deviation along the seam"),
-                    image(folder, "plan/joints.png", "planned joint trajectory"))
+                    image(folder, f"{folder_name}/vf.png", "V_f along the seam"),
+                    image(folder, f"{folder_name}/deviation.png",
+                          "predicted tool deviation along the seam"),
+                    image(folder, f"{folder_name}/joints.png", "planned joint trajectory"))
 
 
 def _steps(results: DemoResults) -> str:

@@ -47,8 +47,8 @@ def test_every_output_exists_and_the_folder_is_complete(quick_demo):
     assert (folder / "ident" / "recalibration-short.mcap").is_file()
     assert (folder / "held-out" / "sample.mcap").is_file()
     assert [p.name for p in folder.parent.iterdir()] == ["demo"]     # no temporary left over
-    for number in range(1, 8):
-        assert f"[{number}/7]" in err
+    for number in range(1, 9):
+        assert f"[{number}/8]" in err
     assert str(folder / "report.html") in out
 
 
@@ -85,7 +85,7 @@ def test_design_verdicts(quick_demo):
     assert design["not_identifiable"] == {}
     assert "joint_6" in nano17["not_identifiable"]
     steps = json.loads((folder / "demo.json").read_text())["steps"]
-    assert [s["exit_code"] for s in steps] == [0, 3, 0, 0, 0, 0, 0]
+    assert [s["exit_code"] for s in steps] == [0, 3, 0, 0, 0, 0, 0, 0]
 
 
 def test_plan_is_not_worse_than_the_default_poses(quick_demo):
@@ -99,12 +99,22 @@ def test_plan_is_not_worse_than_the_default_poses(quick_demo):
     assert summary["stiffness_file"] == "stiffness.json"       # valid inside the demo folder
 
 
+def test_the_deflection_plan_lowers_the_predicted_deviation(quick_demo):
+    folder = quick_demo[0]
+    table = pd.read_csv(folder / "plan-deflection" / "plan.csv")
+    summary = json.loads((folder / "plan-deflection" / "summary.json").read_text())
+    assert summary["objective"] == "deflection"
+    both = table["dev_default_mm"].notna()
+    assert table["dev_mm"][both].mean() < table["dev_default_mm"][both].mean()
+    assert "plan-deflection/, minimising the predicted tool deviation" in quick_demo[2]
+
+
 def test_report_embeds_the_plots_and_tables(quick_demo):
     folder = quick_demo[0]
     html = (folder / "report.html").read_text()
     elements = Elements()
     elements.feed(html)
-    assert elements.tags.count("img") == 4
+    assert elements.tags.count("img") == 7
     assert all(source.startswith("data:image/png;base64,") for source in elements.sources)
     assert elements.tags.count("table") >= 6
     for heading in ("Identification", "Validation", "Experiment design", "The plan",
