@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 import time
@@ -28,7 +29,8 @@ from fsw_ident import __version__, cdr
 from fsw_ident.atomic_write import write_text_atomic
 from fsw_ident.calibration import SETUPS, calibrate, json_numbers, select_setup
 from fsw_ident.can_bus import BusClock, PacedBus
-from fsw_ident.cli_support import Progress, run_command
+from fsw_ident.cli_support import (Progress, non_negative_float, non_negative_int, positive_float,
+                                  positive_int, run_command)
 from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
 from fsw_ident.experiment_design import (CRITERIA, Design, NoiseModel, candidate_poses,
                                          choose_poses, evaluate_design, expected_observations,
@@ -127,29 +129,29 @@ def build_parser() -> argparse.ArgumentParser:
     _add_setup_options(design, "the protocol's target_frame")
     _add_max_relative_std(design)
     noise = MeasurementNoise()
-    design.add_argument("--gauge-noise-counts", type=float, default=GaugeModel.noise_counts,
+    design.add_argument("--gauge-noise-counts", type=non_negative_float, default=GaugeModel.noise_counts,
                         help="white noise of each strain gauge, ADC counts, mapped to N and N*m "
                              f"by the sensor's matrix (default: {GaugeModel.noise_counts:g})")
-    design.add_argument("--force-noise-n", type=float,
+    design.add_argument("--force-noise-n", type=positive_float,
                         help="per-sample force noise, N (instead of the gauge model)")
-    design.add_argument("--torque-noise-nm", type=float,
+    design.add_argument("--torque-noise-nm", type=positive_float,
                         help="per-sample moment noise, N*m (instead of the gauge model)")
-    design.add_argument("--deflection-noise-urad", type=float,
+    design.add_argument("--deflection-noise-urad", type=positive_float,
                         default=1e6 * noise.deflection_rad,
                         help="per-sample noise of the joint-side deflection, urad "
                              f"(default: {1e6 * noise.deflection_rad:g})")
-    design.add_argument("--tracker-noise-um", type=float, default=1e6 * noise.tracker_m,
+    design.add_argument("--tracker-noise-um", type=positive_float, default=1e6 * noise.tracker_m,
                         help="per-sample noise of the tracker per axis, um "
                              f"(default: {1e6 * noise.tracker_m:g})")
-    design.add_argument("--poses", type=int, metavar="N",
+    design.add_argument("--poses", type=positive_int, metavar="N",
                         help="choose N poses from random candidates inside the joint limits and "
                              "write them as a protocol (--out)")
-    design.add_argument("--candidates", type=int, default=300,
+    design.add_argument("--candidates", type=positive_int, default=300,
                         help="candidate poses to choose from (default: 300)")
     design.add_argument("--criterion", choices=CRITERIA, default="d-optimal",
                         help="d-optimal (largest determinant of the information) or worst "
                              "(smallest worst relative std) (default: d-optimal)")
-    design.add_argument("--seed", type=int, default=0, help="seed of the candidates (default: 0)")
+    design.add_argument("--seed", type=non_negative_int, default=0, help="seed of the candidates (default: 0)")
     design.add_argument("-o", "--out", type=Path,
                         help="protocol TOML to write with --poses (never overwritten)")
     design.add_argument("--json", action="store_true", help="one JSON object on stdout")
@@ -169,9 +171,9 @@ def build_parser() -> argparse.ArgumentParser:
                              help="the calibration to compare with (default: the history's "
                                   "latest; needed for the first)")
     _add_fit_options(recalibrate, "the previous calibration's target_frame")
-    recalibrate.add_argument("--max-change", type=float, default=0.10,
+    recalibrate.add_argument("--max-change", type=positive_float, default=0.10,
                              help="relative change of a k that matters (default: 0.10)")
-    recalibrate.add_argument("--z-threshold", type=float, default=3.0,
+    recalibrate.add_argument("--z-threshold", type=positive_float, default=3.0,
                              help="|z| beyond which a change is significant (default: 3)")
     recalibrate.add_argument("--lock-timeout", type=float, default=60.0, metavar="S",
                              help="how long to wait for another recalibration of the same "
@@ -207,7 +209,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--truth", type=Path,
                           help="the true stiffness (default: the robot's nominal stiffness)")
     simulate.add_argument("--out", type=Path, required=True, help="output folder")
-    simulate.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    simulate.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default: 0)")
     simulate.set_defaults(handler=simulate_command)
 
     acquire = commands.add_parser(
@@ -256,7 +258,7 @@ def _add_setup_options(parser: argparse.ArgumentParser, target_default: str) -> 
 
 
 def _add_max_relative_std(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--max-relative-std", type=float, default=FitSettings.max_relative_std,
+    parser.add_argument("--max-relative-std", type=positive_float, default=FitSettings.max_relative_std,
                         help="largest relative std of an identified k (default: 0.3)")
 
 
@@ -355,6 +357,9 @@ def validate_command(args: argparse.Namespace) -> int:
         models["nominal"] = nominal.compliance()
     comparisons = {label: compare_predictions(observations, robot, compliance)
                    for label, compliance in models.items()}
+    _warn([f"{c.setup}: {c.dropped} loaded plateaus have no finite measurement (e.g. the "
+           "tracker lost its target) and are left out" for c in next(iter(comparisons.values()))
+           if c.dropped])
     summaries = {label: {c.setup: (per_pose(c), summarize(c)) for c in items}
                  for label, items in comparisons.items()}
     plot = args.plot or args.stiffness.with_name(
@@ -519,17 +524,17 @@ def _recorded(recording: Recording) -> str:
 
 def recalibrate_command(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
-    if args.max_change <= 0 or args.z_threshold <= 0:
-        raise InputError("--max-change and --z-threshold must be positive")
     history = read_history(args.history, must_exist=False)
     if history.robot is not None and history.robot != robot.name:
         raise InputError(f"history {args.history}: is the history of robot {history.robot}, "
                          f"not {robot.name}")
+    compared_with_latest = None
     if args.previous is not None:
         previous_path = args.previous
         previous = read_stiffness(previous_path)
     elif (latest := history.latest()) is not None:
         previous_path, previous = latest
+        compared_with_latest = previous_path.name
     else:
         raise InputError(f"history {args.history}: no calibrations yet; give --previous "
                          "STIFFNESS (e.g. the robot's nominal stiffness) for the first")
@@ -552,7 +557,9 @@ def recalibrate_command(args: argparse.Namespace) -> int:
              "k_theta_std": json_numbers(diagonal_values(stiffness, "k_theta_std")),
              "interval95": json_numbers(calibration.result.interval95),
              "identified": identified_joints(stiffness).tolist(),
-             "previous": str(previous_path),
+             "previous": (compared_with_latest if compared_with_latest is not None
+                          else str(Path(previous_path).resolve())),
+             "previous_sha256": hashlib.sha256(Path(previous_path).read_bytes()).hexdigest(),
              "changes": [{"joint": c.name, "change": json_numbers([c.change])[0],
                           "z": json_numbers([c.z])[0], "status": c.status} for c in changes],
              "drifted": drifted,
@@ -560,7 +567,8 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     path = append_calibration(
         args.history, stiffness, robot.name, entry, args.lock_timeout,
         on_wait=lambda: print(f"fsw-ident recalibrate: waiting for another recalibration of "
-                              f"{args.history}", file=sys.stderr))
+                              f"{args.history}", file=sys.stderr),
+        compared_with_latest=compared_with_latest)
     print(f"wrote {path}")
     if drifted:
         details = ", ".join(f"{c.name} {100 * c.change:+.1f} % (z = {c.z:.1f})"

@@ -3,6 +3,8 @@ stderr, and parsing comma-separated numbers."""
 
 from __future__ import annotations
 
+import argparse
+
 import os
 import sys
 import time
@@ -73,3 +75,23 @@ class Progress:
             self._last = now
             print(f"{self.label}: {100 * min(max(fraction, 0.0), 1.0):.0f} %", file=sys.stderr,
                   flush=True)
+
+
+def _number_type(kind, test, wanted: str):
+    """An argparse type: ``kind(text)`` that passes ``test`` (NaN never does), else an error."""
+    def convert(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not test(value):
+            raise argparse.ArgumentTypeError(f"must be {wanted}, got {text}")
+        return value
+    convert.__name__ = wanted
+    return convert
+
+
+non_negative_int = _number_type(int, lambda v: v >= 0, "a whole number >= 0")
+positive_int = _number_type(int, lambda v: v >= 1, "a whole number >= 1")
+positive_float = _number_type(float, lambda v: 0.0 < v < float("inf"), "a positive number")
+non_negative_float = _number_type(float, lambda v: 0.0 <= v < float("inf"), "a number >= 0")

@@ -69,7 +69,11 @@ def read_history(folder: Path, must_exist: bool = True) -> History:
     if not index.is_file():
         if folder.exists() and not folder.is_dir():
             raise InputError(f"history {folder}: is not a folder")
-        present = [p.name for p in folder.iterdir() if p.name != LOCK] if folder.is_dir() else []
+        # a crash during the first calibration leaves its file (an orphan) and maybe a hidden
+        # temporary file: still an empty history
+        present = [p.name for p in folder.iterdir()
+                   if p.name != LOCK and not _FILE.match(p.name) and not p.name.startswith(".")
+                   ] if folder.is_dir() else []
         if present:
             raise InputError(f"history {folder}: has no {INDEX} but holds other files "
                              f"({', '.join(sorted(present)[:3])}); not a calibration history")
@@ -94,6 +98,10 @@ def read_history(folder: Path, must_exist: bool = True) -> History:
     entries = document.get("calibrations")
     if not isinstance(entries, list):
         raise InputError(f"{where}: 'calibrations' must be a list")
+    names = document.get("joint_names")
+    if entries and (not isinstance(names, list) or not names
+                    or not all(isinstance(name, str) for name in names)):
+        raise InputError(f"{where}: 'joint_names' must be a list of joint names")
     for position, entry in enumerate(entries, start=1):
         missing = [key for key in _ENTRY_KEYS if not isinstance(entry, dict) or key not in entry]
         if missing:
@@ -103,6 +111,10 @@ def read_history(folder: Path, must_exist: bool = True) -> History:
                              f"{entry['number']!r} with file {entry['file']!r}")
         if not (folder / entry["file"]).is_file():
             raise InputError(f"{where}: calibration {position}: {entry['file']} is missing")
+        for key in ("k_theta", "k_theta_std", "identified"):
+            if not isinstance(entry[key], list) or len(entry[key]) != len(names):
+                raise InputError(f"{where}: calibration {position}: {key} must have one value "
+                                 f"per joint ({len(names)})")
     return History(folder, document.get("robot"), document.get("joint_names"), entries)
 
 
@@ -135,10 +147,15 @@ def locked(folder: Path, timeout_s: float,
 
 def append_calibration(folder: Path, stiffness: JointStiffness, robot_name: str,
                        entry: dict, timeout_s: float = 60.0,
-                       on_wait: Callable[[], None] | None = None) -> Path:
+                       on_wait: Callable[[], None] | None = None,
+                       compared_with_latest: str | None = None) -> Path:
     """Add a calibration to the history under its lock: the stiffness file under the next
     number, then the index with ``entry`` (the caller's summary; number and file are set here).
-    Creates the folder (not its parents) for the first calibration. Returns the file's path."""
+    Creates the folder (not its parents) for the first calibration. Returns the file's path.
+
+    ``compared_with_latest``: the file name of the history's latest calibration the caller
+    compared with; if another recalibration added one meanwhile, nothing is written and an
+    InputError says to run again (so no calibration is ever compared with an outdated one)."""
     folder = Path(folder)
     if not folder.parent.is_dir():
         raise InputError(f"history {folder}: folder {folder.parent} does not exist")
@@ -152,6 +169,11 @@ def append_calibration(folder: Path, stiffness: JointStiffness, robot_name: str,
                 stiffness.joint_names):
             raise InputError(f"history {folder}: its joints are {', '.join(history.joint_names)}"
                              f", not {', '.join(stiffness.joint_names)}")
+        latest = history.entries[-1]["file"] if history.entries else None
+        if compared_with_latest is not None and latest != compared_with_latest:
+            raise InputError(f"history {folder}: another recalibration added {latest} while this "
+                             f"one compared with {compared_with_latest}; nothing written, run "
+                             "again to compare with it")
         taken = [int(_FILE.match(name).group(1)) for name in history.orphans()]
         number = max([len(history.entries)] + taken) + 1
         path = folder / f"calibration-{number:04d}.json"

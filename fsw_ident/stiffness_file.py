@@ -20,6 +20,11 @@ from fsw_ident.errors import InputError
 SYMMETRY_TOLERANCE = 1e-9
 
 
+#: Metadata lists with one value per joint, in the order of ``joint_names`` (for a full model
+#: ``k_theta_std`` etc. may be n x n; only per-joint lists of length n are reordered).
+PER_JOINT_KEYS = ("k_theta_std", "relative_std", "interval95", "identified", "from_prior")
+
+
 @dataclass(frozen=True, eq=False)
 class JointStiffness:
     """Joint stiffness of an arm: ``k_theta`` (n,) diagonal or (n, n) full, N*m/rad."""
@@ -58,10 +63,18 @@ class JointStiffness:
         return self.reordered(robot.joint_order(self.joint_names, where))
 
     def reordered(self, order: np.ndarray) -> "JointStiffness":
-        """The same stiffness with joints taken in ``order`` (indices into ``joint_names``)."""
+        """The same stiffness with joints taken in ``order`` (indices into ``joint_names``); the
+        per-joint metadata (:data:`PER_JOINT_KEYS`) is reordered with it."""
+        order = np.asarray(order)
         names = tuple(self.joint_names[i] for i in order)
         k = self.k_theta[order] if self.is_diagonal else self.k_theta[np.ix_(order, order)]
-        return JointStiffness(names, k, self.metadata)
+        metadata = dict(self.metadata)
+        n = len(self.joint_names)
+        for key in PER_JOINT_KEYS:
+            values = metadata.get(key)
+            if isinstance(values, list) and len(values) == n:
+                metadata[key] = [values[i] for i in order]
+        return JointStiffness(names, k, metadata)
 
 
 def parse_stiffness(document: object, where: str) -> JointStiffness:

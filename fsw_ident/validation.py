@@ -13,8 +13,12 @@ with the measured changes. Per set-up, per pose and overall:
 
 Cross-validation by pose (:func:`cross_validate`): the poses are dealt into K folds; each fold's
 poses are predicted by a fit of the other folds. The spread of each k_i over the folds gives the
-grouped-jackknife standard deviation ``sqrt((K-1)/K * sum (k_f - mean)^2)``, an estimate of the
-full fit's standard deviation that does not trust the fit's noise model.
+grouped-jackknife standard deviation ``sqrt((K-1)/K * sum (k_f - mean)^2)`` over the K folds
+that identify the joint, an estimate of the full fit's standard deviation that does not trust
+the fit's noise model.
+
+Plateaus whose measured change is not finite (a tracker that lost its target during one of the
+two plateaus) are left out of the comparison and counted in ``SetupComparison.dropped``.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from fsw_ident.robot import RobotModel
 from fsw_ident.stiffness_fit import FitSettings
 
 #: Display scale and unit of each measured quantity.
-DISPLAY = {"joint_deflection": (1e6, "urad"), "tracker": (1e3, "mm")}
+DISPLAY = {"joint_deflection": (1e6, "urad"), "tracker": (1e6, "um")}
 
 
 @dataclass
@@ -44,6 +48,14 @@ class SetupComparison:
     measured: np.ndarray
     predicted: np.ndarray
     noise: np.ndarray
+    dropped: int = 0
+
+    @classmethod
+    def of_finite(cls, setup, pose, measured, predicted, noise) -> "SetupComparison":
+        """The comparison of the plateaus whose measurement is finite (the others counted)."""
+        keep = np.all(np.isfinite(measured), axis=1) & np.all(np.isfinite(noise), axis=1)
+        return cls(setup, pose[keep], measured[keep], predicted[keep], noise[keep],
+                   int(np.count_nonzero(~keep)))
 
 
 @dataclass(frozen=True)
@@ -71,13 +83,13 @@ def compare_predictions(observations: Observations, robot: RobotModel,
     comparisons = []
     if deflected.joint_deflection is not None:
         measured = deflected.joint_deflection
-        comparisons.append(SetupComparison(
+        comparisons.append(SetupComparison.of_finite(
             "joint_deflection", deflected.pose[loaded], measured.value[loaded],
             predicted_joint_deflection(compliance, deflected.torque)[loaded],
             measured.se[loaded]))
     if deflected.point is not None:
         measured = deflected.point
-        comparisons.append(SetupComparison(
+        comparisons.append(SetupComparison.of_finite(
             "tracker", deflected.pose[loaded], measured.value[loaded],
             predicted_point(compliance, deflected.target_jacobian, deflected.torque)[loaded],
             measured.se[loaded]))

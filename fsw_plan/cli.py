@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from fsw_ident.atomic_write import check_new_folder
-from fsw_ident.cli_support import Progress, join_number_lists, parse_numbers, run_command
+from fsw_ident.cli_support import (Progress, join_number_lists, non_negative_int, parse_numbers,
+                                  run_command)
 from fsw_ident.errors import InputError
 from fsw_ident.robot import RobotModel, load_robot
 from fsw_ident.shipped import DEFAULT_ROBOT, data_path
@@ -85,7 +86,8 @@ def _add_plan_options(parser: argparse.ArgumentParser) -> None:
     plan.add_argument("--out", type=Path, help="new folder for the plan")
     plan.add_argument("--solver", choices=SOLVERS, default="ga-improved",
                       help="per-point optimiser (default: ga-improved, the paper's)")
-    plan.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    plan.add_argument("--seed", type=non_negative_int, default=0,
+                      help="random seed (default: 0)")
     plan.add_argument("--objective", choices=OBJECTIVES, default="vf",
                       help="maximise V_f (the paper) or minimise the predicted tool deviation")
     plan.add_argument("--spindle-range", type=float, default=0.0, metavar="DEG",
@@ -130,7 +132,7 @@ def plan_command(args: argparse.Namespace) -> int:
     """Plan the seam and write the plan folder; a summary on stdout, progress on stderr."""
     check_new_folder(args.out)
     for option, value, low in (("--generations", args.generations, 2),
-                               ("--population", args.population, 4), ("--seed", args.seed, 0)):
+                               ("--population", args.population, 4)):
         if value < low:
             raise InputError(f"{option} must be at least {low}, got {value}")
     for option, value, low, high in (("--spindle-range", args.spindle_range, 0.0, 180.0),

@@ -27,7 +27,7 @@ from pathlib import Path
 from fsw_ident import __version__
 from fsw_ident import cli as ident_cli
 from fsw_ident.atomic_write import build_folder_atomic, check_new_folder
-from fsw_ident.cli_support import run_command
+from fsw_ident.cli_support import non_negative_int, run_command
 from fsw_ident.errors import UserError
 from fsw_ident.shipped import data_path, protocol_path
 from fsw_plan import cli as plan_cli
@@ -95,11 +95,11 @@ def build_parser() -> argparse.ArgumentParser:
                "a failing step's exit code otherwise (its message above; nothing written)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
                         help="new folder for everything (default: ./demo); never written over")
-    parser.add_argument("--seed", type=int, default=0,
+    parser.add_argument("--seed", type=non_negative_int, default=0,
                         help="seed of the recording and the GA; the held-out recording uses "
                              "seed + 1 (default: 0)")
     parser.add_argument("--quick", action="store_true",
-                        help="short protocol, small GA (about 25 s instead of about 1.5 minutes)")
+                        help="short protocol, small GA (about 30 s instead of under 2 minutes)")
     return parser
 
 

@@ -93,7 +93,8 @@ def test_recalibrate_end_to_end_flags_a_15_percent_drift(capsys, tmp_path, drift
     index = json.loads((history / INDEX).read_text())
     assert [e["number"] for e in index["calibrations"]] == [1, 2]
     assert index["calibrations"][1]["drifted"] == ["joint_3"]
-    assert index["calibrations"][1]["previous"] == str(history / "calibration-0001.json")
+    assert index["calibrations"][1]["previous"] == "calibration-0001.json"     # in the history
+    assert index["calibrations"][0]["previous"] == str(first.resolve())
     change = index["calibrations"][1]["changes"][2]
     assert change["change"] == pytest.approx(-0.15, abs=0.02) and change["z"] < -10
     stored = json.loads((history / "calibration-0002.json").read_text())
@@ -194,6 +195,42 @@ def test_a_held_lock_makes_the_second_writer_fail_clearly_and_write_nothing(tmp_
                               _entry(TRUE_K))
     assert path.name == "calibration-0003.json"
     assert read_history(folder).orphans() == ["calibration-0002.json"]
+
+
+def test_a_crash_during_the_first_calibration_leaves_a_usable_history(tmp_path):
+    folder = tmp_path / "history"
+    folder.mkdir()
+    write_stiffness(folder / "calibration-0001.json", JointStiffness(NAMES, TRUE_K))
+    (folder / ".index.json.x1y2.tmp").write_text("{")          # a rename that never happened
+    assert read_history(folder, must_exist=False).orphans() == ["calibration-0001.json"]
+    path = append_calibration(folder, JointStiffness(NAMES, TRUE_K), "zk3000_500",
+                              _entry(TRUE_K))
+    assert path.name == "calibration-0002.json"
+    assert [e["file"] for e in read_history(folder).entries] == ["calibration-0002.json"]
+
+
+def test_a_calibration_compared_with_an_outdated_latest_is_refused(tmp_path):
+    folder = tmp_path / "history"
+    _append_many(folder, 0, 2)
+    before = (folder / INDEX).read_text()
+    with pytest.raises(InputError, match="another recalibration added calibration-0002.json"):
+        append_calibration(folder, JointStiffness(NAMES, TRUE_K), "zk3000_500", _entry(TRUE_K),
+                           compared_with_latest="calibration-0001.json")
+    assert (folder / INDEX).read_text() == before
+    assert not (folder / "calibration-0003.json").exists()
+
+
+def test_an_index_without_joint_names_or_with_short_entries_is_one_line(tmp_path, capsys):
+    folder = tmp_path / "history"
+    _append_many(folder, 0, 1)
+    index = json.loads((folder / INDEX).read_text())
+    for broken, message in ((dict(index, joint_names=None), "'joint_names' must be a list"),
+                            (dict(index, calibrations=[dict(index["calibrations"][0],
+                                                            k_theta=[1.0])]),
+                             "k_theta must have one value per joint")):
+        (folder / INDEX).write_text(json.dumps(broken))
+        code, out, err = run(capsys, "history", folder)
+        assert code == 2 and message in err and len(err.strip().splitlines()) == 1
 
 
 def test_two_recalibrate_commands_at_once_on_one_history(tmp_path, drift_logs):

@@ -86,3 +86,19 @@ def test_write_never_overwrites_and_leaves_no_temporary_file(tmp_path):
     assert read_stiffness(path).k_theta[0] == 2 * NOMINAL_K[0]
     with pytest.raises(InputError, match="does not exist"):
         write_stiffness(tmp_path / "no" / "k.json", first)
+
+
+def test_reordering_takes_the_per_joint_metadata_along():
+    from fsw_ident.stiffness_file import JointStiffness
+    names = ("a", "b", "c")
+    stiffness = JointStiffness(names, np.array([1.0, 2.0, 3.0]),
+                               {"k_theta_std": [0.1, 0.2, 0.3], "identified": [True, False, True],
+                                "interval95": [[0, 1], [1, 2], [2, 3]], "sources": [1, 2, 3]})
+    turned = stiffness.reordered(np.array([2, 0, 1]))
+    assert turned.joint_names == ("c", "a", "b")
+    assert list(turned.k_theta) == [3.0, 1.0, 2.0]
+    assert turned.metadata["k_theta_std"] == [0.3, 0.1, 0.2]
+    assert turned.metadata["identified"] == [True, True, False]
+    assert turned.metadata["interval95"] == [[2, 3], [0, 1], [1, 2]]
+    assert turned.metadata["sources"] == [1, 2, 3]          # not per joint: untouched
+    assert stiffness.metadata["k_theta_std"] == [0.1, 0.2, 0.3]   # the original is unchanged

@@ -70,7 +70,8 @@ def test_a_wrong_stiffness_shows_its_error(capsys, tmp_path, robot, logs):
     for setup in ("joint_deflection", "tracker"):
         overall = result["errors"]["wrong.json"][setup]["overall"]
         assert overall["rms"] / overall["noise_rms"] > 5
-    # the error is what the wrong joint leaves: 1 - 1/1.3 of joint_2's deflection, by hand
+    # an upper bound by hand: the error is joint_2's component only, 1 - 1/1.3 of its
+    # deflection, so its RMS over all components is below that share of the measured RMS
     right = write_stiffness(tmp_path / "right.json", JointStiffness(robot.joint_names, TRUE_K))
     code, out, err = run(capsys, "validate", path, logs["held_out"], "--setup", "joint",
                          "--plot", tmp_path / "w.png")
@@ -134,3 +135,31 @@ def test_bad_input_gives_one_line_and_exit_2(capsys, tmp_path, robot, fitted, lo
         code, out, err = run(capsys, "validate", *arguments, "--plot", plot)
         assert code == 2 and err.count("\n") == 1 and message in err, (arguments, err)
         assert not plot.exists()
+
+
+def test_plateaus_without_a_finite_measurement_are_left_out_and_counted():
+    from fsw_ident.validation import SetupComparison, summarize
+    measured = np.array([[1.0, 2.0, 3.0], [np.nan, 2.0, 3.0], [1.5, 2.5, 3.5]])
+    noise = np.full((3, 3), 0.1)
+    comparison = SetupComparison.of_finite("tracker", np.array([0, 0, 1]), measured,
+                                           measured + 0.1, noise)
+    assert comparison.dropped == 1 and list(comparison.pose) == [0, 1]
+    summary = summarize(comparison)
+    assert summary.plateaus == 2 and np.isclose(summary.rms, 0.1) and np.isfinite(summary.ratio)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", "--seed", "-1", "--out", "x"], "--seed: must be a whole number >= 0"),
+    (["design", "--tracker-noise-um", "0"], "--tracker-noise-um: must be a positive number"),
+    (["design", "--poses", "0"], "--poses: must be a whole number >= 1"),
+    (["recalibrate", "x.mcap", "--history", "h", "--max-change", "nan"],
+     "--max-change: must be a positive number"),
+])
+def test_bad_numbers_on_the_command_line_are_refused(capsys, tmp_path, monkeypatch, argv, message):
+    from fsw_ident.cli import main
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2
+    assert message in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
