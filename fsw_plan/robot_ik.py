@@ -18,7 +18,7 @@ import numpy as np
 
 from fsw_ident.errors import InputError
 from fsw_ident.robot import RobotModel
-from fsw_plan.opw import N_BRANCHES, OpwParameters, opw_forward, opw_inverse
+from fsw_plan.opw import OpwParameters, opw_forward, opw_inverse
 
 #: Largest disagreement (m, and rad of rotation) tolerated between the OPW formulas and the model.
 MODEL_CHECK_TOLERANCE = 1e-6
@@ -43,10 +43,6 @@ class RobotIk:
     @property
     def closed_form(self) -> bool:
         return self.opw is not None
-
-    @property
-    def n_solutions(self) -> int:
-        return N_BRANCHES if self.closed_form else NUMERICAL_STARTS
 
     def solve(self, rotation: np.ndarray, position: np.ndarray, lower: np.ndarray | None = None,
               upper: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
