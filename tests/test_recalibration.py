@@ -4,6 +4,7 @@ import json
 import multiprocessing
 import subprocess
 import sys
+import threading
 
 import numpy as np
 import pytest
@@ -248,3 +249,28 @@ def test_two_recalibrate_commands_at_once_on_one_history(tmp_path, drift_logs):
     assert [e["number"] for e in history_index.entries] == [1, 2]
     assert {e["sources"][0]["path"] for e in history_index.entries} == {
         str(drift_logs["first"]), str(drift_logs["same"])}
+
+
+def test_recalibrate_waits_for_a_held_lock_then_writes(tmp_path, drift_logs):
+    history = tmp_path / "history"
+    _append_many(history, 0, 1)
+    command = [sys.executable, "-c", "import sys; from fsw_ident.cli import main; "
+               "sys.exit(main())", "recalibrate", str(drift_logs["same"]), "--history",
+               str(history), "--previous", str(NOMINAL_STIFFNESS), "--target-frame",
+               "tracker_target", "--lock-timeout", "120"]
+    with locked(history, 1.0):
+        run = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, cwd=ROOT)
+        watchdog = threading.Timer(120, run.kill)
+        watchdog.start()
+        waiting = ""
+        while "waiting for another recalibration" not in waiting:
+            line = run.stderr.readline()
+            assert line, "recalibrate ended without waiting for the held lock"
+            waiting += line
+        assert [e["number"] for e in read_history(history).entries] == [1]   # nothing yet
+    out, _ = run.communicate(timeout=120)
+    watchdog.cancel()
+    assert run.returncode == 4                     # against the nominal stiffness: drifted
+    assert [e["number"] for e in read_history(history).entries] == [1, 2]
+    assert "wrote " in out
