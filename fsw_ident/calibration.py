@@ -54,7 +54,7 @@ class Calibration:
             "at_bound": r.at_bound,
             "units": "N*m/rad",
             "robot": {"name": self.robot.name, "file": str(self.robot.source),
-                      "sha256": _sha256(self.robot.source)},
+                      "sha256": file_sha256(self.robot.source)},
             "setups": list(r.equations),
             "wrench_frame": o.wrench_frame,
             "target_frame": o.target_frame,
@@ -84,7 +84,8 @@ def json_numbers(values: np.ndarray) -> list:
             for v in values]
 
 
-def _sha256(path: Path) -> str:
+def file_sha256(path: Path) -> str:
+    """The SHA-256 of a file's bytes (hex), as recorded for sources and compared files."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 

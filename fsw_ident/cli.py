@@ -15,7 +15,6 @@
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import sys
 import time
@@ -27,7 +26,7 @@ import numpy as np
 
 from fsw_ident import __version__, cdr
 from fsw_ident.atomic_write import write_text_atomic
-from fsw_ident.calibration import SETUPS, calibrate, json_numbers, select_setup
+from fsw_ident.calibration import SETUPS, calibrate, file_sha256, json_numbers, select_setup
 from fsw_ident.can_bus import BusClock, PacedBus
 from fsw_ident.cli_support import (Progress, non_negative_float, non_negative_int, positive_float,
                                   positive_int, run_command)
@@ -559,7 +558,7 @@ def recalibrate_command(args: argparse.Namespace) -> int:
              "identified": identified_joints(stiffness).tolist(),
              "previous": (compared_with_latest if compared_with_latest is not None
                           else str(Path(previous_path).resolve())),
-             "previous_sha256": hashlib.sha256(Path(previous_path).read_bytes()).hexdigest(),
+             "previous_sha256": file_sha256(previous_path),
              "changes": [{"joint": c.name, "change": json_numbers([c.change])[0],
                           "z": json_numbers([c.z])[0], "status": c.status} for c in changes],
              "drifted": drifted,

@@ -7,7 +7,6 @@
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import sys
 import time
@@ -16,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from fsw_ident.atomic_write import check_new_folder
+from fsw_ident.calibration import file_sha256
 from fsw_ident.cli_support import (Progress, join_number_lists, non_negative_int, parse_numbers,
                                   run_command)
 from fsw_ident.errors import InputError
@@ -159,7 +159,7 @@ def plan_command(args: argparse.Namespace) -> int:
     plan = plan_seam(problem, settings, Progress(f"{PROGRAM}: planning", every_s=2.0))
     summary = write_plan(args.out, plan, {
         "cell_file": str(cell.source), "seam_file": str(seam.source),
-        "stiffness_file": str(stiffness_path), "stiffness_sha256": _sha256(stiffness_path),
+        "stiffness_file": str(stiffness_path), "stiffness_sha256": file_sha256(stiffness_path),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
     print(format_summary(summary, args.out))
     step = summary["largest_joint_step_deg"]
@@ -169,10 +169,6 @@ def plan_command(args: argparse.Namespace) -> int:
               "path was found there (look at joints.png; a larger --generations, --spindle-range "
               "or another cell layout may help)", file=sys.stderr)
     return 0
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def format_summary(summary: dict, out: Path) -> str:

@@ -1,12 +1,13 @@
 """A smooth joint path along the seam from per-point candidates (dynamic programming).
 
-Per point the solvers give the best candidate and an archive of everything they evaluated. The
-path may take, at each point, any candidate (positioner angles and IK branch) whose fitness is
-within ``tolerance`` of that point's best, and also the neighbours' best candidates when they
-are as good here. Among those, dynamic programming picks the sequence with the smallest sum of
-squared joint steps (deg^2, robot and positioner joints) plus ``loss_weight`` deg^2 per 1 % of
-fitness given up, so the path neither jumps between IK branches nor between positioner
-solutions unless no smooth path exists. A robot joint with more than a turn of range has a
+Per point the solvers give the best candidate and an archive of everything they evaluated.
+Candidates per point (:func:`candidate_positions`, :func:`track_positions`): archive entries
+near the point's best, the neighbours' best, and continuations of a few optima along the whole
+seam. Every (candidate, IK branch) state at or above ``floor`` times the point's best fitness may
+be taken; dynamic programming picks the sequence with the smallest sum of squared joint steps
+(deg^2, robot and positioner joints) plus ``loss_weight`` deg^2 per 1 % of fitness given up, so
+the path neither jumps between IK branches nor between positioner solutions unless no smooth
+path exists. A robot joint with more than a turn of range has a
 state per turn inside its limits, so a path that would run into a limit unwinds in time.
 """
 

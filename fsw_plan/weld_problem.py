@@ -2,13 +2,14 @@
 
 Decision variables per point, rad: the positioner's tilt and rotation, and (option
 ``spindle_range``) the tool's rotation about its own axis, which an axisymmetric FSW tool leaves
-free. For a candidate the positioner carries the seam point, the tool is set on it (axis along
-the normal, tilted back by the process's travel angle: the top of the tool behind its tip, so the
-heel of the shoulder trails lower; x along the travel direction turned by the spindle angle), every IK branch of the robot is solved and the fitness is the best branch's:
-V_f (N/mm) or, with ``objective="deflection"``, 1 / (tool deviation in mm) under the process
-forces. Infeasible candidates (no branch inside the joint limits less a margin, or too close
-to a wrist singularity) have fitness 0. :meth:`WeldProblem.evaluate` takes ``(M, P, d)`` candidates for the problem's
-``M`` points at once.
+free. For a candidate the positioner carries the seam point and the tool is set on it: axis
+along the normal, tilted back by the process's travel angle (the top of the tool behind its tip,
+so the heel of the shoulder trails lower), x along the travel direction turned by the spindle
+angle. Every IK branch of the robot is solved and the fitness is the best branch's: V_f (N/mm)
+or, with ``objective="deflection"``, 1 / (tool deviation in mm) under the process forces.
+Infeasible candidates (no branch inside the joint limits less a margin, or too close to a wrist
+singularity) have fitness 0. :meth:`WeldProblem.evaluate` takes ``(M, P, d)`` candidates for
+the problem's ``M`` points at once.
 """
 
 from __future__ import annotations
@@ -117,7 +118,7 @@ class WeldProblem:
                                         self.seam.points[:, None, :])
         normal = np.einsum("...ij,...j->...i", rotation, self.seam.normals[:, None, :])
         tangent = np.einsum("...ij,...j->...i", rotation, self.seam.tangents[:, None, :])
-        return point, normal, tangent, rotation
+        return point, normal, tangent
 
     def tool_rotation(self, x: np.ndarray, normal: np.ndarray, tangent: np.ndarray) -> np.ndarray:
         """``(M, P, 3, 3)`` tool frame in the robot base frame (columns x, y, z = tool axis)."""
@@ -133,7 +134,7 @@ class WeldProblem:
 
     def _solutions(self, x: np.ndarray):
         """Normals, travel directions (base frame), IK solutions and their feasibility."""
-        point, normal, tangent, _ = self.points(x)
+        point, normal, tangent = self.points(x)
         tool = self.tool_rotation(x, normal, tangent)
         q, valid = self.cell.ik.solve(tool, point, *self.joint_limits())
         valid = valid & (np.abs(np.sin(q[..., 4])) >= np.sin(self.settings.min_wrist_angle))
@@ -188,7 +189,7 @@ class WeldProblem:
         Turning the positioner turns the workpiece and with it the tool set on the seam; turning
         the spindle angle turns the tool about its own axis.
         """
-        _, normal, tangent, _ = self.points(x)
+        _, normal, tangent = self.points(x)
         tool = self.tool_rotation(x, normal, tangent)
         axes_cell = self.cell.positioner.joint_axes(x[..., :2])
         axes_base = np.einsum("ji,...jk->...ik", self.cell.robot_base_rotation, axes_cell)

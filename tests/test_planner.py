@@ -123,7 +123,7 @@ def test_every_feasible_branch_puts_the_tool_on_the_seam_point(problem):
     x = rng.uniform(sub.lower, sub.upper, (len(rows), 40, 2))
     evaluation = sub.evaluate(x)
     assert evaluation.valid.any()
-    point, normal, tangent, _ = sub.points(x)
+    point, normal, tangent = sub.points(x)
     rotation, position = problem.cell.robot.frame_pose(evaluation.q, "tcp")
     valid = evaluation.valid
     assert np.abs(position - point[:, :, None])[valid].max() < 1e-9
@@ -145,7 +145,7 @@ def test_the_free_spindle_rotation_turns_the_tool_about_its_axis(cell, problem):
     x = grid_search(spun.at_points([0]), 2000, archive=False).x[:, None, :]
     turned = x.copy()
     turned[..., 2] += np.radians(30.0)
-    _, normal, tangent, _ = spun.points(x)
+    _, normal, tangent = spun.points(x)
     base, moved = spun.tool_rotation(x, normal, tangent), spun.tool_rotation(turned, normal,
                                                                               tangent)
     assert np.allclose(base[..., :, 2], moved[..., :, 2])          # the same tool axis
@@ -182,7 +182,7 @@ def test_a_full_joint_stiffness_evaluates_every_branch_on_its_own(cell, problem)
     evaluation = sub.evaluate(x)
     valid = evaluation.valid
     jacobian = cell.robot.jacobian(evaluation.q[valid], "tcp")
-    _, normal, _, _ = sub.points(x)
+    _, normal, _ = sub.points(x)
     normals = np.broadcast_to(normal[:, :, None, :], valid.shape + (3,))[valid]
     direct = pose_stiffness(jacobian, full, normals, "compliance").vf
     assert np.allclose(evaluation.vf[valid], direct, rtol=1e-9)
@@ -200,7 +200,7 @@ def test_deflection_equals_the_deflected_arm_and_the_stiffness_matrix(problem):
     assert evaluation.valid[0, 0, branch]
     q = evaluation.q[0, 0, branch]
     robot = problem.cell.robot
-    _, normal, tangent, _ = sub.points(x)
+    _, normal, tangent = sub.points(x)
     from fsw_plan.deflection import process_force, seam_axes
     force = process_force(normal[0, 0], tangent[0, 0], problem.cell.process)
     jacobian = robot.jacobian(q, "tcp")
@@ -240,12 +240,12 @@ def test_the_attitude_jacobian_is_the_rotation_of_the_tool(problem):
     x = np.radians([[[30.0, 60.0]]])
     step = 1e-6
     jacobian = sub.attitude_jacobian(x)[0, 0]
-    _, normal, tangent, _ = sub.points(x)
+    _, normal, tangent = sub.points(x)
     tool = sub.tool_rotation(x, normal, tangent)[0, 0]
     for column in range(2):
         moved_x = x.copy()
         moved_x[..., column] += step
-        _, n2, t2, _ = sub.points(moved_x)
+        _, n2, t2 = sub.points(moved_x)
         moved = sub.tool_rotation(moved_x, n2, t2)[0, 0]
         relative = tool.T @ moved                       # rotation in the tool's own axes
         rotation = np.array([relative[2, 1], relative[0, 2], relative[1, 0]]) / step
@@ -306,7 +306,7 @@ def test_planned_poses_are_on_the_seam_inside_the_limits_and_continuous(small_pl
     margin = problem.settings.limit_margin
     assert np.all(path.q >= robot.lower_limits + margin - 1e-12)
     assert np.all(path.q <= robot.upper_limits - margin + 1e-12)
-    point, normal, _, _ = problem.points(path.x[:, None, :])
+    point, normal, _ = problem.points(path.x[:, None, :])
     rotation, position = robot.frame_pose(path.q, "tcp")
     assert np.abs(position - point[:, 0]).max() < 1e-9
     tilt = np.degrees(np.arccos(np.sum(rotation[:, :, 2] * -normal[:, 0], -1)))
@@ -359,7 +359,7 @@ def test_plan_command_writes_a_complete_folder(tmp_path, capsys, seam):
     problem = WeldProblem(cell, read_stiffness(NOMINAL_STIFFNESS), read_seam(seam_file))
     for row in (0, 15, 30):
         x = np.radians(table.loc[row, ["theta_p1_deg", "theta_p2_deg"]].to_numpy(float))
-        _, normal, _, _ = problem.at_points([row]).points(x[None, None])
+        _, normal, _ = problem.at_points([row]).points(x[None, None])
         q = table.loc[row, [f"theta_{i}_deg" for i in range(1, 7)]].to_numpy(float)
         assert cli.main(["evaluate", "--q", ",".join(map(str, q)), "--deg", "--kfd",
                          "compliance", "--normal", ",".join(map(str, normal[0, 0])),
