@@ -24,12 +24,12 @@ from pathlib import Path
 import can
 import numpy as np
 
-from fsw_ident import __version__, cdr
-from fsw_ident.atomic_write import write_text_atomic
+from fsw_ident import __version__, cdr, netcan
+from fsw_ident.atomic_write import atomic_output, check_output_path, os_error, write_text_atomic
 from fsw_ident.calibration import SETUPS, calibrate, file_sha256, json_numbers, select_setup
-from fsw_ident.can_bus import BusClock, PacedBus
-from fsw_ident.cli_support import (Progress, non_negative_float, non_negative_int, positive_float,
-                                  positive_int, run_command)
+from fsw_ident.can_bus import BusClock, PacedBus, quiet_library_logs
+from fsw_ident.cli_support import (Progress, check_readable, non_negative_int, number_in,
+                                  run_command)
 from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
 from fsw_ident.experiment_design import (CRITERIA, Design, NoiseModel, candidate_poses,
                                          choose_poses, evaluate_design, expected_observations,
@@ -58,6 +58,18 @@ from fsw_ident.virtual_rig import load_rig_protocol, protocol_toml, run_virtual_
 
 PROGRAM = "fsw-ident"
 
+#: Limits of the options (stated in --help): the longest plateau, the most candidate poses, the
+#: longest acquisition and the fastest sample rate asked of the sensor.
+MAX_HOLD_S = 3600.0
+MAX_CANDIDATES = 10_000
+MAX_DURATION_S = 86_400.0
+MAX_RATE_HZ = 100_000.0
+MIN_BITRATE, MAX_BITRATE = 5_000, 1_000_000
+#: python-can interfaces on which a simulated sensor can share the bus with the host.
+SOFTWARE_BUSES = ("virtual", "udp_multicast")
+#: Below this share of the requested rate, acquire says that the rate was not achieved.
+RATE_SHORTFALL = 0.98
+
 EXIT_CODES = ("exit codes: 0 done; 2 bad input (one line on stderr); 3 the data or the protocol "
               "cannot identify a joint; 4 recalibrate: a joint drifted")
 
@@ -81,12 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
                               epilog=EXIT_CODES)
     _add_log_options(fit)
     fit.add_argument("-o", "--out", type=Path,
-                     help="stiffness file to write (default: FIRST_LOG.stiffness.json here); "
-                          "an existing file is never overwritten")
+                     help="stiffness file to write (default: the first log's name with "
+                          ".stiffness.json for .mcap, in the current folder); an existing file "
+                          "is never overwritten")
     _add_fit_options(fit, "the wrench frame")
     fit.add_argument("--prior", type=Path,
                      help="stiffness file that supplies the joints the data cannot identify")
-    fit.add_argument("--cv", type=int, metavar="K",
+    fit.add_argument("--cv", type=number_in(int, 2, 1000), metavar="K",
                      help="also K-fold cross-validation by pose: each fold's poses predicted by "
                           "a fit of the others, and the spread of each k_i over the folds")
     fit.add_argument("--json", action="store_true", help="the stiffness document on stdout")
@@ -103,7 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_setup_options(validate, "the file's target_frame, else the wrench frame")
     validate.add_argument("--plot", type=Path,
                           help="PNG of predicted against measured (default: "
-                               "STIFFNESS.validation.png beside the file; replaced if present)")
+                               "STIFFNESS.validation.png beside the file); an existing file is "
+                               "never overwritten")
     validate.add_argument("--json", action="store_true", help="one JSON object on stdout")
     validate.set_defaults(handler=validate_command)
 
@@ -128,25 +142,27 @@ def build_parser() -> argparse.ArgumentParser:
     _add_setup_options(design, "the protocol's target_frame")
     _add_max_relative_std(design)
     noise = MeasurementNoise()
-    design.add_argument("--gauge-noise-counts", type=non_negative_float, default=GaugeModel.noise_counts,
+    design.add_argument("--gauge-noise-counts", type=number_in(float, 0.0, 1e4), default=GaugeModel.noise_counts,
                         help="white noise of each strain gauge, ADC counts, mapped to N and N*m "
                              f"by the sensor's matrix (default: {GaugeModel.noise_counts:g})")
-    design.add_argument("--force-noise-n", type=positive_float,
+    design.add_argument("--force-noise-n", type=number_in(float, 0.0, 1e5, low_open=True),
                         help="per-sample force noise, N (instead of the gauge model)")
-    design.add_argument("--torque-noise-nm", type=positive_float,
+    design.add_argument("--torque-noise-nm", type=number_in(float, 0.0, 1e4, low_open=True),
                         help="per-sample moment noise, N*m (instead of the gauge model)")
-    design.add_argument("--deflection-noise-urad", type=positive_float,
+    design.add_argument("--deflection-noise-urad", type=number_in(float, 0.0, 1e6, low_open=True),
                         default=1e6 * noise.deflection_rad,
                         help="per-sample noise of the joint-side deflection, urad "
                              f"(default: {1e6 * noise.deflection_rad:g})")
-    design.add_argument("--tracker-noise-um", type=positive_float, default=1e6 * noise.tracker_m,
+    design.add_argument("--tracker-noise-um", type=number_in(float, 0.0, 1e6, low_open=True),
+                        default=1e6 * noise.tracker_m,
                         help="per-sample noise of the tracker per axis, um "
                              f"(default: {1e6 * noise.tracker_m:g})")
-    design.add_argument("--poses", type=positive_int, metavar="N",
+    design.add_argument("--poses", type=number_in(int, 1, MAX_CANDIDATES), metavar="N",
                         help="choose N poses from random candidates inside the joint limits and "
-                             "write them as a protocol (--out)")
-    design.add_argument("--candidates", type=positive_int, default=300,
-                        help="candidate poses to choose from (default: 300)")
+                             f"write them as a protocol (--out); at most {MAX_CANDIDATES}")
+    design.add_argument("--candidates", type=number_in(int, 1, MAX_CANDIDATES), default=300,
+                        help=f"candidate poses to choose from (default: 300, at most "
+                             f"{MAX_CANDIDATES})")
     design.add_argument("--criterion", choices=CRITERIA, default="d-optimal",
                         help="d-optimal (largest determinant of the information) or worst "
                              "(smallest worst relative std) (default: d-optimal)")
@@ -170,13 +186,16 @@ def build_parser() -> argparse.ArgumentParser:
                              help="the calibration to compare with (default: the history's "
                                   "latest; needed for the first)")
     _add_fit_options(recalibrate, "the previous calibration's target_frame")
-    recalibrate.add_argument("--max-change", type=positive_float, default=0.10,
+    recalibrate.add_argument("--max-change", type=number_in(float, 0.0, 100.0, low_open=True),
+                             default=0.10,
                              help="relative change of a k that matters (default: 0.10)")
-    recalibrate.add_argument("--z-threshold", type=positive_float, default=3.0,
+    recalibrate.add_argument("--z-threshold", type=number_in(float, 0.0, 1e6, low_open=True),
+                             default=3.0,
                              help="|z| beyond which a change is significant (default: 3)")
-    recalibrate.add_argument("--lock-timeout", type=float, default=60.0, metavar="S",
+    recalibrate.add_argument("--lock-timeout", type=number_in(float, 0.0, 86400.0),
+                             default=60.0, metavar="S",
                              help="how long to wait for another recalibration of the same "
-                                  "history (default: 60 s)")
+                                  "history, 0 .. 86400 s (default: 60 s)")
     recalibrate.set_defaults(handler=recalibrate_command)
 
     history = commands.add_parser(
@@ -185,7 +204,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "with its 95 % interval.", epilog=EXIT_CODES)
     history.add_argument("folder", type=Path, metavar="DIR", help="history folder")
     history.add_argument("--plot", type=Path,
-                         help="PNG to write (default: DIR/history.png, replaced if present)")
+                         help="PNG to write (default: DIR/history.png); an existing file is "
+                              "never overwritten")
     history.set_defaults(handler=history_command)
 
     inspect = commands.add_parser("inspect", help="topics, rates, frames, poses and plateaus",
@@ -214,23 +234,38 @@ def build_parser() -> argparse.ArgumentParser:
     acquire = commands.add_parser(
         "acquire", help="record the F/T sensor over CAN into MCAP",
         description="Read the sensor's configuration over CAN, tare it, poll it and write "
-                    "/ft_sensor/wrench into MCAP as it goes. With --interface virtual (the "
-                    "default) a simulated sensor answers on the virtual bus.")
+                    "/ft_sensor/wrench into MCAP. With --interface virtual (the default) a "
+                    "simulated sensor answers on the virtual bus unless --no-simulated-sensor. "
+                    "The file appears when the recording ends (Ctrl-C ends it early and keeps "
+                    "what was recorded).")
     acquire.add_argument("--interface", default="virtual",
                          help="python-can interface: virtual, socketcan, pcan, kvaser, ...; "
                               "'config' uses python-can's configuration file (default: virtual)")
     acquire.add_argument("--channel", default="fsw-can0", help="bus channel (default: fsw-can0)")
-    acquire.add_argument("--bitrate", type=int, default=1_000_000,
-                         help="bit/s (default: 1000000)")
-    acquire.add_argument("--base-id", type=lambda text: int(text, 0), default=0x7F,
-                         help="the sensor's base id (default: 0x7f)")
-    acquire.add_argument("--rate", type=float, default=1000.0, help="samples/s (default: 1000)")
-    acquire.add_argument("--duration", type=float, default=10.0, help="seconds (default: 10)")
+    acquire.add_argument("--bitrate", type=number_in(int, MIN_BITRATE, MAX_BITRATE),
+                         default=1_000_000,
+                         help=f"bit/s, classical CAN: {MIN_BITRATE} .. {MAX_BITRATE} "
+                              "(default: 1000000)")
+    acquire.add_argument("--base-id", type=number_in(int, 0, netcan.MAX_BASE_ID), default=0x7F,
+                         help=f"the sensor's base id, 0 .. {netcan.MAX_BASE_ID:#x} "
+                              "(default: 0x7f)")
+    acquire.add_argument("--rate", type=number_in(float, 0.0, MAX_RATE_HZ, low_open=True),
+                         default=1000.0,
+                         help=f"samples/s asked for, > 0 and <= {MAX_RATE_HZ:g}; the bus or the "
+                              "sensor may allow fewer, which is then said (default: 1000)")
+    acquire.add_argument("--duration", type=number_in(float, 0.0, MAX_DURATION_S, low_open=True),
+                         default=10.0,
+                         help=f"seconds, > 0 and <= {MAX_DURATION_S:g} (default: 10)")
+    acquire.add_argument("--simulated-sensor", action=argparse.BooleanOptionalAction,
+                         help="start a simulated sensor on the bus (default: only with "
+                              "--interface virtual); --no-simulated-sensor talks to whatever "
+                              "answers there; possible on virtual and udp_multicast")
     acquire.add_argument("--frame-id", default="ft_sensor",
                          help="header.frame_id of the wrench (default: ft_sensor)")
     acquire.add_argument("--sensor", type=Path, default=DEFAULT_SENSOR,
-                         help="calibration of the simulated sensor (virtual interface only)")
-    acquire.add_argument("--out", type=Path, required=True, help="MCAP file to write")
+                         help="calibration of the simulated sensor (with --simulated-sensor)")
+    acquire.add_argument("--out", type=Path, required=True,
+                         help="MCAP file to write; an existing file is never overwritten")
     acquire.set_defaults(handler=acquire_command)
     return parser
 
@@ -244,8 +279,9 @@ def _add_log_options(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(f"--{name.replace('_', '-')}-topic", dest=f"{name}_topic",
                             default=getattr(defaults, name), metavar="TOPIC",
                             help=f"(default: {getattr(defaults, name)})")
-    parser.add_argument("--min-hold", type=float, default=PlateauSettings.min_hold_s,
-                        metavar="S", help="shortest load plateau, s (default: 1)")
+    parser.add_argument("--min-hold", type=number_in(float, 0.0, MAX_HOLD_S, low_open=True),
+                        default=PlateauSettings.min_hold_s, metavar="S",
+                        help=f"shortest load plateau, > 0 and <= {MAX_HOLD_S:g} s (default: 1)")
 
 
 def _add_setup_options(parser: argparse.ArgumentParser, target_default: str) -> None:
@@ -257,7 +293,8 @@ def _add_setup_options(parser: argparse.ArgumentParser, target_default: str) -> 
 
 
 def _add_max_relative_std(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--max-relative-std", type=positive_float, default=FitSettings.max_relative_std,
+    parser.add_argument("--max-relative-std", type=number_in(float, 0.0, 1e3, low_open=True),
+                        default=FitSettings.max_relative_std,
                         help="largest relative std of an identified k (default: 0.3)")
 
 
@@ -290,13 +327,20 @@ def _warn(warnings: list[str]) -> None:
         print(f"fsw-ident: warning: {warning}", file=sys.stderr)
 
 
+def default_stiffness_name(log: Path) -> Path:
+    """The fit's default output, in the current folder: the first log's whole name without
+    ``.mcap``, then ``.stiffness.json`` (``run.2026-12.mcap`` -> ``run.2026-12.stiffness.json``)."""
+    name = log.name
+    return Path(f"{name[:-len('.mcap')] if name.lower().endswith('.mcap') else name}"
+                ".stiffness.json")
+
+
 def fit_command(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     prior = read_stiffness(args.prior) if args.prior is not None else None
-    out = args.out or Path(f"{args.logs[0].name.split('.')[0]}.stiffness.json")
-    if out.exists():
-        raise InputError(f"{out} exists already; it is never overwritten, choose another name "
-                         "with -o")
+    check_readable(args.logs, "log")
+    out = args.out or default_stiffness_name(args.logs[0])
+    check_output_path(out, "-o")
     calibration = calibrate(args.logs, robot, _topics(args), args.target_frame, args.setup,
                             _fit_settings(args), PlateauSettings(min_hold_s=args.min_hold),
                             prior, args.prior)
@@ -328,7 +372,8 @@ def fit_command(args: argparse.Namespace) -> int:
             "file written (--prior FILE takes such joints from a previous calibration)")
     write_stiffness(out, stiffness)
     if not args.json:
-        print(f"wrote {out}")
+        print(f"wrote {out}" + ("" if args.out else
+                                f" in the current folder ({Path.cwd()}); -o FILE to choose"))
     return 0
 
 
@@ -336,6 +381,10 @@ def validate_command(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     stiffness = read_stiffness(args.stiffness).for_robot(robot, f"stiffness file {args.stiffness}")
     topics = _topics(args)
+    check_readable(args.logs, "log")
+    plot = args.plot or args.stiffness.with_name(
+        f"{args.stiffness.name.removesuffix('.json')}.validation.png")
+    check_output_path(plot, "--plot")
     recording = select_setup(read_recording(args.logs, topics), args.setup, topics)
     _warn(recording.warnings)
     fitted = {source.get("sha256") for source in stiffness.metadata.get("sources", [])
@@ -361,8 +410,6 @@ def validate_command(args: argparse.Namespace) -> int:
            if c.dropped])
     summaries = {label: {c.setup: (per_pose(c), summarize(c)) for c in items}
                  for label, items in comparisons.items()}
-    plot = args.plot or args.stiffness.with_name(
-        f"{args.stiffness.name.removesuffix('.json')}.validation.png")
     validation_plot(plot, comparisons)
     if args.json:
         print(json.dumps({
@@ -588,9 +635,10 @@ def history_command(args: argparse.Namespace) -> int:
         raise InputError(f"history {args.folder}: the index lists no calibrations")
     _warn([f"history {args.folder}: {name} is not in the index (an interrupted "
            "recalibration?)" for name in history.orphans()])
-    print(history_table(history))
     n = len(history.joint_names)
     plot = args.plot or args.folder / "history.png"
+    check_output_path(plot, "--plot")
+    print(history_table(history))
     intervals = np.array([[[np.nan, np.nan] if v is None else
                            [np.nan if x is None else x for x in v] for v in e["interval95"]]
                           for e in history.entries], dtype=float).reshape(-1, n, 2)
@@ -628,6 +676,7 @@ def inspect_command(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    quiet_library_logs()
     args = build_parser().parse_args(argv)
     return run_command(PROGRAM, lambda: args.handler(args))
 
@@ -673,28 +722,31 @@ def simulate_command(args: argparse.Namespace) -> int:
     truth = read_stiffness(truth_path)
     truth = truth.for_robot(robot, f"stiffness file {truth_path}")
     rig = load_rig_protocol(args.protocol, robot)
-    args.out.mkdir(parents=True, exist_ok=True)
+    if args.out.is_symlink() and not args.out.is_dir():
+        raise InputError(f"--out {args.out} is a symbolic link to no folder; links are never "
+                         "followed for an output")
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise os_error(args.out, error) from None
     log_path = args.out / f"{rig.name}.mcap"
     summary_path = args.out / f"{rig.name}.simulation.json"
     for path in (log_path, summary_path):
-        if path.exists():
-            raise InputError(f"{path} exists already; it is never overwritten, choose another "
-                             "--out folder")
+        check_output_path(path, "--out folder")
     print(f"fsw-ident simulate: {rig.name}, {len(rig.load.poses)} poses, "
           f"{rig.load.duration_s:.0f} s of recording, sensor {rig.sensor.part_number}, "
           f"{rig.bitrate} bit/s", file=sys.stderr)
     run = run_virtual_rig(robot, rig, truth.k_theta, args.seed,
                           progress=Progress("fsw-ident simulate"))
-    partial = log_path.with_name(f".{log_path.name}.partial")
-    write_log(partial, run.topics, metadata={"robot": robot.name, "protocol": rig.name,
-                                             "seed": str(args.seed)})
-    partial.replace(log_path)
     summary = {"protocol": str(rig.source), "robot": str(robot.source),
                "truth": stiffness_document(truth), "truth_file": str(truth_path),
                "seed": args.seed, "duration_s": run.duration_s, "sensor": run.sensor_serial,
                "wrench_frame": rig.wrench_frame, "target_frame": rig.target_frame,
-               "bus": run.link, "log": str(log_path)}
-    write_text_atomic(summary_path, json.dumps(summary, indent=2) + "\n")
+               "bus": run.link, "log": log_path.name}
+    with atomic_output(log_path, option="--out folder") as temporary:
+        write_log(temporary, run.topics, metadata={"robot": robot.name, "protocol": rig.name,
+                                                   "seed": str(args.seed)})
+    write_text_atomic(summary_path, json.dumps(summary, indent=2) + "\n", option="--out folder")
     counts = ", ".join(f"{t.topic} {len(t.stamp_ns)}" for t in run.topics)
     print(f"wrote {log_path} ({counts} messages) and {summary_path}")
     print(f"next: fsw-ident fit {log_path} --robot {robot.source} --target-frame "
@@ -703,24 +755,21 @@ def simulate_command(args: argparse.Namespace) -> int:
 
 
 def acquire_command(args: argparse.Namespace) -> int:
-    if args.out.exists():
-        raise InputError(f"{args.out} exists already; it is never overwritten")
-    if args.rate <= 0 or args.duration <= 0:
-        raise InputError("--rate and --duration must be positive")
+    check_output_path(args.out, "--out")
+    simulated = (args.interface == "virtual" if args.simulated_sensor is None
+                 else args.simulated_sensor)
+    if simulated and args.interface not in SOFTWARE_BUSES:
+        raise InputError(f"--simulated-sensor: a simulated sensor can only share a software bus "
+                         f"({', '.join(SOFTWARE_BUSES)}), not {args.interface}")
+    if simulated:
+        calibration = read_calibration(args.sensor)
     clock = BusClock(args.bitrate, realtime=True)
     sensor = None
+    bus = _open_bus(args.interface, args.channel, args.bitrate)
     try:
-        if args.interface == "config":
-            bus = can.Bus()
-        else:
-            bus = can.Bus(interface=args.interface, channel=args.channel, bitrate=args.bitrate)
-    except (can.CanError, ValueError, OSError, ImportError) as error:
-        raise InputError(f"CAN: cannot open {args.interface} channel {args.channel}: "
-                         f"{' '.join(str(error).split())}") from None
-    try:
-        if args.interface == "virtual":
-            sensor_bus = can.Bus(interface="virtual", channel=args.channel)
-            sensor = SimulatedSensor(PacedBus(sensor_bus, clock), read_calibration(args.sensor),
+        if simulated:
+            sensor_bus = _open_bus(args.interface, args.channel, args.bitrate)
+            sensor = SimulatedSensor(PacedBus(sensor_bus, clock), calibration,
                                      lambda t: np.zeros(6), clock, np.random.default_rng(),
                                      base_id=args.base_id).start()
             bus = PacedBus(bus, clock)
@@ -730,25 +779,47 @@ def acquire_command(args: argparse.Namespace) -> int:
               f"{'.'.join(map(str, info.firmware))}, units {info.unit_names}, counts per unit "
               f"{info.counts_per_force}/{info.counts_per_torque}; taring", file=sys.stderr)
         bias = client.tare()
-        with LogWriter(args.out, metadata={"sensor": info.serial}) as writer:
-            def sink(stamps, wrench):
-                writer.write(TopicData("/ft_sensor/wrench", cdr.WRENCH_STAMPED,
-                                       np.round(stamps * 1e9).astype(np.int64), args.frame_id,
-                                       {"wrench": wrench}))
-                writer.flush()
-            epoch = time.time() - clock.now()
-            try:
-                count = stream_wrench(client, info, bias, clock, args.rate, args.duration, sink,
-                                      epoch_s=epoch, progress=Progress("fsw-ident acquire"))
-            finally:
-                print(f"fsw-ident acquire: link {json.dumps(client.stats.summary())}",
-                      file=sys.stderr)
-        print(f"wrote {args.out}: {count} samples in {args.duration:g} s "
-              f"({count / args.duration:.0f} per s)")
+        count, interrupted, began = 0, False, clock.now()
+        with atomic_output(args.out) as temporary:
+            with LogWriter(temporary, metadata={"sensor": info.serial}) as writer:
+                def sink(stamps, wrench):
+                    nonlocal count
+                    writer.write(TopicData("/ft_sensor/wrench", cdr.WRENCH_STAMPED,
+                                           np.round(stamps * 1e9).astype(np.int64),
+                                           args.frame_id, {"wrench": wrench}))
+                    writer.flush()
+                    count += len(stamps)
+                epoch = time.time() - clock.now()
+                try:
+                    stream_wrench(client, info, bias, clock, args.rate, args.duration, sink,
+                                  epoch_s=epoch, progress=Progress("fsw-ident acquire"))
+                except KeyboardInterrupt:
+                    interrupted = True
+                finally:
+                    print(f"fsw-ident acquire: link {json.dumps(client.stats.summary())}",
+                          file=sys.stderr)
+        seconds = min(clock.now() - began, args.duration) if interrupted else args.duration
+        achieved = count / seconds if seconds > 0 else 0.0
+        if achieved < RATE_SHORTFALL * args.rate:
+            _warn([f"achieved {achieved:.0f} samples/s, below the {args.rate:g}/s asked for "
+                   f"(the bus at {args.bitrate} bit/s or the sensor cannot go faster; the link "
+                   "statistics above show missing replies)"])
+        print(f"wrote {args.out}: {count} samples in {seconds:.3g} s ({achieved:.0f} per s, "
+              f"{args.rate:g} per s asked for)" + (", interrupted" if interrupted else ""))
     finally:
         if sensor is not None:
             sensor.stop()
             sensor.bus.shutdown()
         bus.shutdown()
-    return 0
+    return 130 if interrupted else 0
 
+
+def _open_bus(interface: str, channel: str, bitrate: int):
+    """A python-can bus (``config``: python-can's configuration file); one line if it fails."""
+    try:
+        if interface == "config":
+            return can.Bus()
+        return can.Bus(interface=interface, channel=channel, bitrate=bitrate)
+    except (can.CanError, ValueError, OSError, ImportError, TypeError) as error:
+        raise InputError(f"CAN: cannot open {interface} channel {channel}: "
+                         f"{' '.join(str(error).split())}") from None

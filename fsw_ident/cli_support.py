@@ -1,14 +1,16 @@
 """What both command-line tools share: running a command with user errors as one line on
-stderr, and parsing comma-separated numbers."""
+stderr, checking input files, and parsing numbers (argparse types that refuse NaN, infinities
+and values out of range, and comma-separated lists)."""
 
 from __future__ import annotations
 
 import argparse
-
+import math
 import os
 import sys
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -32,8 +34,9 @@ def join_number_lists(argv: Sequence[str]) -> list[str]:
     return joined
 
 
-def parse_numbers(text: str, count: int, option: str) -> np.ndarray:
-    """``count`` finite numbers from ``"a,b,c"``; ``option`` names the flag in the error."""
+def parse_numbers(text: str, count: int, option: str, largest: float = 1e9) -> np.ndarray:
+    """``count`` finite numbers from ``"a,b,c"``, each of magnitude at most ``largest``;
+    ``option`` names the flag in the error."""
     parts = [part.strip() for part in text.split(",")]
     try:
         values = np.array([float(part) for part in parts])
@@ -43,7 +46,32 @@ def parse_numbers(text: str, count: int, option: str) -> np.ndarray:
         raise InputError(f"{option}: expected {count} values, got {values.size}")
     if not np.all(np.isfinite(values)):
         raise InputError(f"{option}: values must be finite")
+    if np.abs(values).max() > largest:
+        raise InputError(f"{option}: {np.abs(values).max():g} is beyond the largest magnitude "
+                         f"accepted here, {largest:g}")
     return values
+
+
+def check_readable(paths: Sequence[Path], what: str) -> None:
+    """InputError (one line naming the file) unless every path is a file this process can read;
+    checked before anything is computed or any output is considered."""
+    for path in paths:
+        if not path.exists():
+            raise InputError(f"{what} {path}: no such file")
+        if path.is_dir():
+            raise InputError(f"{what} {path}: is a folder, not a file")
+        if not os.access(path, os.R_OK):
+            raise InputError(f"{what} {path}: cannot be read (permission denied)")
+
+
+def path_seen_from(folder: Path, path: Path) -> str:
+    """``path`` as an output folder's files record it: relative to ``folder`` when it lies in
+    the folder or beside it (in its parent's tree: the folder moves with its inputs, as a demo
+    or a project folder does), absolute otherwise (a shipped or system file, which stays)."""
+    path, folder = Path(path).absolute(), Path(folder).absolute()
+    if path.is_relative_to(folder.parent):
+        return os.path.relpath(path, folder)
+    return str(path.resolve())
 
 
 def run_command(program: str, command: Callable[[], int]) -> int:
@@ -77,21 +105,37 @@ class Progress:
                   flush=True)
 
 
-def _number_type(kind, test, wanted: str):
-    """An argparse type: ``kind(text)`` that passes ``test`` (NaN never does), else an error."""
+def number_in(kind: type, low: float, high: float | None = None, low_open: bool = False,
+              unit: str = ""):
+    """An argparse type: ``kind(text)`` (``int``, decimal or 0x hex, or ``float``) within
+    ``low .. high`` (``low`` excluded when ``low_open``, no upper bound when ``high`` is None);
+    NaN and infinities never pass. The message states the range."""
+    unit = f" {unit}" if unit else ""
+    show = (lambda v: str(v)) if kind is int else (lambda v: f"{v:g}")
+    bound = f"{'>' if low_open else '>='} {show(low)}"
+    if high is not None:
+        bound = (f"in {show(low)} .. {show(high)}" if not low_open
+                 else f"{bound} and <= {show(high)}")
+    wanted = f"{'a whole number' if kind is int else 'a number'} {bound}{unit}"
+
     def convert(text: str):
         try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not test(value):
-            raise argparse.ArgumentTypeError(f"must be {wanted}, got {text}")
+            value = _parse_int(text) if kind is int else float(text)
+        except (ValueError, OverflowError):
+            raise argparse.ArgumentTypeError(
+                f"{text[:40]!r} is not {'a whole number' if kind is int else 'a number'}") from None
+        if not ((kind is int or math.isfinite(value)) and (low < value if low_open else low <= value)
+                and (high is None or value <= high)):
+            raise argparse.ArgumentTypeError(f"must be {wanted}, got {text[:40]}")
         return value
     convert.__name__ = wanted
     return convert
 
 
-non_negative_int = _number_type(int, lambda v: v >= 0, "a whole number >= 0")
-positive_int = _number_type(int, lambda v: v >= 1, "a whole number >= 1")
-positive_float = _number_type(float, lambda v: 0.0 < v < float("inf"), "a positive number")
-non_negative_float = _number_type(float, lambda v: 0.0 <= v < float("inf"), "a number >= 0")
+def _parse_int(text: str) -> int:
+    """A whole number in decimal, or in hex with 0x (``--base-id 0x7f``)."""
+    text = text.strip()
+    return int(text, 16) if text.lower().startswith(("0x", "-0x")) else int(text)
+
+
+non_negative_int = number_in(int, 0)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import os
 import re
 import time
 from collections.abc import Callable, Iterator
@@ -26,7 +27,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from fsw_ident.atomic_write import write_text_atomic
+from fsw_ident.atomic_write import os_error, write_text_atomic
 from fsw_ident.errors import InputError
 from fsw_ident.stiffness_file import JointStiffness, read_stiffness, write_stiffness
 
@@ -118,12 +119,25 @@ def read_history(folder: Path, must_exist: bool = True) -> History:
     return History(folder, document.get("robot"), document.get("joint_names"), entries)
 
 
+def _open_lock(path: Path):
+    """The lock file, created if absent; never through a symbolic link (a dangling ``.lock``
+    link would otherwise create its target)."""
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666)
+    except OSError as error:
+        if path.is_symlink():
+            raise InputError(f"history {path.parent}: {LOCK} is a symbolic link; links are "
+                             "never followed, remove it") from None
+        raise os_error(path, error) from None
+    return os.fdopen(fd, "r+b")
+
+
 @contextmanager
 def locked(folder: Path, timeout_s: float,
            on_wait: Callable[[], None] | None = None) -> Iterator[None]:
     """Hold the history's lock (an exclusive ``flock`` on ``DIR/.lock``); wait for another
     holder up to ``timeout_s`` s (``on_wait`` is called once when waiting starts), then fail."""
-    with open(Path(folder) / LOCK, "a+") as stream:
+    with _open_lock(Path(folder) / LOCK) as stream:
         deadline = time.monotonic() + timeout_s
         waited = False
         while True:
@@ -159,7 +173,10 @@ def append_calibration(folder: Path, stiffness: JointStiffness, robot_name: str,
     folder = Path(folder)
     if not folder.parent.is_dir():
         raise InputError(f"history {folder}: folder {folder.parent} does not exist")
-    folder.mkdir(exist_ok=True)
+    try:
+        folder.mkdir(exist_ok=True)
+    except OSError as error:
+        raise os_error(folder, error) from None
     with locked(folder, timeout_s, on_wait):
         history = read_history(folder, must_exist=False)
         if history.robot is not None and history.robot != robot_name:

@@ -22,6 +22,7 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from fsw_ident import cdr
+from fsw_ident.atomic_write import open_new_file
 from fsw_ident.errors import InputError
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -393,7 +394,7 @@ class LogWriter:
     def __init__(self, path: str | Path, chunk_size: int = 1 << 20,
                  metadata: dict[str, str] | None = None):
         self.path = Path(path)
-        self._stream = open(self.path, "wb")
+        self._stream = open_new_file(self.path)      # never over a file, never through a link
         self._writer = Writer(self._stream, chunk_size=chunk_size,
                               compression=CompressionType.ZSTD)
         self._writer.start(profile="ros2", library="fsw-toolkit")

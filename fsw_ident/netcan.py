@@ -69,9 +69,13 @@ class Frame:
         return self.arbitration_id >> 4
 
 
+#: The largest base id: the identifier's upper 7 bits.
+MAX_BASE_ID = 0x7F
+
+
 def identifier(base_id: int, opcode: int) -> int:
     """The 11-bit identifier of ``opcode`` for a sensor at ``base_id``."""
-    if not 0 <= base_id <= 0x7F:
+    if not 0 <= base_id <= MAX_BASE_ID:
         raise ProtocolError(f"base id {base_id:#x} is outside 0..0x7f")
     if not 0 <= opcode <= 0xF:
         raise ProtocolError(f"opcode {opcode:#x} is outside 0..0xf")

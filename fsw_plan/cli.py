@@ -16,8 +16,8 @@ import numpy as np
 
 from fsw_ident.atomic_write import check_new_folder
 from fsw_ident.calibration import file_sha256
-from fsw_ident.cli_support import (Progress, join_number_lists, non_negative_int, parse_numbers,
-                                  run_command)
+from fsw_ident.cli_support import (Progress, join_number_lists, non_negative_int, number_in,
+                                  parse_numbers, path_seen_from, run_command)
 from fsw_ident.errors import InputError
 from fsw_ident.robot import RobotModel, load_robot
 from fsw_ident.shipped import DEFAULT_ROBOT, data_path
@@ -37,6 +37,15 @@ PROGRAM = "fsw-plan"
 
 #: Jacobian condition number above which a pose counts as singular (K is not defined there).
 SINGULAR_CONDITION = 1e6
+#: Limits of the options (stated in --help): the GA's size, its evaluations per seam point, the
+#: largest magnitude of a wrench component (N, N*m), of a joint angle (rad or deg) and of a
+#: normal's component on the command line.
+MAX_GENERATIONS = 10_000
+MAX_POPULATION = 5_000
+MAX_EVALUATIONS = 1_000_000
+LARGEST_WRENCH = 1e7
+LARGEST_ANGLE = 1e4
+LARGEST_NORMAL = 1e6
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -64,11 +73,13 @@ def build_parser() -> argparse.ArgumentParser:
                           help="reading of the force-displacement block (default: block)")
     evaluate.add_argument("--vf", choices=VF_VARIANTS, default="paper",
                           help="form of the stiffness index (default: paper)")
-    evaluate.add_argument("--ratio", type=float, default=FORWARD_TO_NORMAL_RATIO,
-                          help="forward over normal force in V_f (default: 0.75)")
+    evaluate.add_argument("--ratio", type=number_in(float, 0.0, 100.0),
+                          default=FORWARD_TO_NORMAL_RATIO,
+                          help="forward over normal force in V_f, 0 .. 100 (default: 0.75)")
     evaluate.add_argument("--wrench", metavar="FX,FY,FZ,MX,MY,MZ",
-                          help="external wrench on the tool at the frame, N and N*m in base axes: "
-                               "adds the complementary (CCT) stiffness of this load")
+                          help="external wrench on the tool at the frame, N and N*m in base axes, "
+                               f"each at most {LARGEST_WRENCH:g}: adds the complementary (CCT) "
+                               "stiffness of this load")
     evaluate.add_argument("--json", action="store_true", help="one JSON object on stdout")
     evaluate.set_defaults(handler=evaluate_command)
     return parser
@@ -90,23 +101,31 @@ def _add_plan_options(parser: argparse.ArgumentParser) -> None:
                       help="random seed (default: 0)")
     plan.add_argument("--objective", choices=OBJECTIVES, default="vf",
                       help="maximise V_f (the paper) or minimise the predicted tool deviation")
-    plan.add_argument("--spindle-range", type=float, default=0.0, metavar="DEG",
-                      help="also optimise the tool's rotation about its axis within +-DEG "
-                           "(default 0: tool x along the travel direction, as the paper)")
+    plan.add_argument("--spindle-range", type=number_in(float, 0.0, 180.0), default=0.0,
+                      metavar="DEG",
+                      help="also optimise the tool's rotation about its axis within +-DEG, "
+                           "0 .. 180 (default 0: tool x along the travel direction, as the "
+                           "paper)")
     plan.add_argument("--kfd", dest="plan_kfd", choices=KFD_READINGS, default="compliance",
                       help="K_fd reading for V_f (default: compliance, what the tool sees; "
                            "block rewards wrist singularities, docs/planner.md)")
     plan.add_argument("--vf", dest="plan_vf", choices=VF_VARIANTS, default="paper",
                       help="form of the stiffness index (default: paper)")
-    plan.add_argument("--min-wrist", type=float, default=10.0, metavar="DEG",
-                      help="smallest |joint 5| allowed, away from the wrist singularity "
-                           "(default 10)")
-    plan.add_argument("--limit-margin", type=float, default=5.0, metavar="DEG",
-                      help="margin kept from every robot joint limit (default 5)")
-    plan.add_argument("--generations", type=int, default=GaSettings.generations,
-                      help="GA generations; also sets the budget of de and grid (default 100)")
-    plan.add_argument("--population", type=int, default=GaSettings.population,
-                      help="GA population (default 50)")
+    plan.add_argument("--min-wrist", type=number_in(float, 0.0, 89.0), default=10.0,
+                      metavar="DEG",
+                      help="smallest |joint 5| allowed, away from the wrist singularity, "
+                           "0 .. 89 (default 10)")
+    plan.add_argument("--limit-margin", type=number_in(float, 0.0, 45.0), default=5.0,
+                      metavar="DEG",
+                      help="margin kept from every robot joint limit, 0 .. 45 (default 5)")
+    plan.add_argument("--generations", type=number_in(int, 2, MAX_GENERATIONS),
+                      default=GaSettings.generations,
+                      help="GA generations; also sets the budget of de and grid, 2 .. "
+                           f"{MAX_GENERATIONS} (default 100)")
+    plan.add_argument("--population", type=number_in(int, 4, MAX_POPULATION),
+                      default=GaSettings.population,
+                      help=f"GA population, 4 .. {MAX_POPULATION} (default 50); population x "
+                           f"generations at most {MAX_EVALUATIONS:g} evaluations per point")
     plan.add_argument("--skip-unreachable", action="store_true",
                       help="plan the points the cell reaches and list the others")
 
@@ -131,15 +150,10 @@ def main(argv: list[str] | None = None) -> int:
 def plan_command(args: argparse.Namespace) -> int:
     """Plan the seam and write the plan folder; a summary on stdout, progress on stderr."""
     check_new_folder(args.out)
-    for option, value, low in (("--generations", args.generations, 2),
-                               ("--population", args.population, 4)):
-        if value < low:
-            raise InputError(f"{option} must be at least {low}, got {value}")
-    for option, value, low, high in (("--spindle-range", args.spindle_range, 0.0, 180.0),
-                                     ("--min-wrist", args.min_wrist, 0.0, 89.0),
-                                     ("--limit-margin", args.limit_margin, 0.0, 45.0)):
-        if not low <= value <= high:            # also refuses NaN
-            raise InputError(f"{option} must be in {low:g} .. {high:g} deg, got {value:g}")
+    if args.population * args.generations > MAX_EVALUATIONS:
+        raise InputError(f"--population {args.population} x --generations {args.generations} "
+                         f"is more than the {MAX_EVALUATIONS:g} evaluations per seam point "
+                         "accepted")
     cell = load_cell(args.cell)
     stiffness, stiffness_path = load_stiffness_for(cell.robot, args.stiffness)
     seam = read_seam(args.seam)
@@ -158,8 +172,10 @@ def plan_command(args: argparse.Namespace) -> int:
           f"({settings.ga.budget} evaluations per point)", file=sys.stderr)
     plan = plan_seam(problem, settings, Progress(f"{PROGRAM}: planning", every_s=2.0))
     summary = write_plan(args.out, plan, {
-        "cell_file": str(cell.source), "seam_file": str(seam.source),
-        "stiffness_file": str(stiffness_path), "stiffness_sha256": file_sha256(stiffness_path),
+        "cell_file": path_seen_from(args.out, cell.source),
+        "seam_file": path_seen_from(args.out, seam.source),
+        "stiffness_file": path_seen_from(args.out, stiffness_path),
+        "stiffness_sha256": file_sha256(stiffness_path),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
     print(format_summary(summary, args.out))
     step = summary["largest_joint_step_deg"]
@@ -219,14 +235,18 @@ def evaluate_command(args: argparse.Namespace) -> int:
                          "the Cartesian stiffness needs a 6-joint arm")
     stiffness, stiffness_path = load_stiffness_for(robot, args.stiffness)
     unit = "deg" if args.deg else "rad"
-    q = parse_numbers(args.q, robot.n_joints, "--q")
+    q = parse_numbers(args.q, robot.n_joints, "--q", LARGEST_ANGLE)
     q = np.radians(q) if args.deg else q
     for index, angle in robot.limit_violations(q):
         scale = np.degrees if args.deg else float
+        looks_like_degrees = (not args.deg and np.abs(q).max() > 2 * np.pi
+                              and not robot.limit_violations(np.radians(q)))
         raise InputError(f"--q: {robot.joint_names[index]} = {scale(angle):g} {unit} is outside "
                          f"its limits {scale(robot.lower_limits[index]):g} .. "
-                         f"{scale(robot.upper_limits[index]):g} {unit}")
-    normal = parse_numbers(args.normal, 3, "--normal")
+                         f"{scale(robot.upper_limits[index]):g} {unit}"
+                         + ("; these look like degrees: add --deg" if looks_like_degrees
+                            else ""))
+    normal = parse_numbers(args.normal, 3, "--normal", LARGEST_NORMAL)
     if np.linalg.norm(normal) == 0.0:
         raise InputError("--normal: the surface normal must not be zero")
     normal = normal / np.linalg.norm(normal)
@@ -238,7 +258,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
                          f"{condition:.3g}); the Cartesian stiffness is not defined there")
     joint_stiffness, wrench = stiffness.matrix(), None
     if args.wrench is not None:
-        wrench = parse_numbers(args.wrench, 6, "--wrench")
+        wrench = parse_numbers(args.wrench, 6, "--wrench", LARGEST_WRENCH)
         joint_stiffness = joint_stiffness - complementary_stiffness(
             robot.kinematic_hessian(q, frame), wrench)
         if np.linalg.eigvalsh(0.5 * (joint_stiffness + joint_stiffness.T)).min() <= 0:

@@ -96,7 +96,7 @@ def test_plan_is_not_worse_than_the_default_poses(quick_demo):
     assert table["vf"][both].mean() >= table["vf_default"][both].mean()
     summary = json.loads((folder / "plan" / "summary.json").read_text())
     assert summary["planned"] == summary["points"] == len(table)
-    assert summary["stiffness_file"] == "stiffness.json"       # valid inside the demo folder
+    assert summary["stiffness_file"] == "../stiffness.json"    # relative to the plan folder
 
 
 def test_the_deflection_plan_lowers_the_predicted_deviation(quick_demo):

@@ -150,10 +150,10 @@ def test_plateaus_without_a_finite_measurement_are_left_out_and_counted():
 
 @pytest.mark.parametrize("argv, message", [
     (["simulate", "--seed", "-1", "--out", "x"], "--seed: must be a whole number >= 0"),
-    (["design", "--tracker-noise-um", "0"], "--tracker-noise-um: must be a positive number"),
-    (["design", "--poses", "0"], "--poses: must be a whole number >= 1"),
+    (["design", "--tracker-noise-um", "0"], "--tracker-noise-um: must be a number > 0 and <= 1e+06"),
+    (["design", "--poses", "0"], "--poses: must be a whole number in 1 .. 10000"),
     (["recalibrate", "x.mcap", "--history", "h", "--max-change", "nan"],
-     "--max-change: must be a positive number"),
+     "--max-change: must be a number > 0 and <= 100"),
 ])
 def test_bad_numbers_on_the_command_line_are_refused(capsys, tmp_path, monkeypatch, argv, message):
     from fsw_ident.cli import main
