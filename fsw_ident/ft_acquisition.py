@@ -1,9 +1,12 @@
 """The host side of the F/T sensor: read its configuration over CAN, tare, poll, convert.
 
 Works with any python-can bus (``can.Bus(interface=..., channel=..., bitrate=...)`` or
-python-can's configuration file) and with :class:`fsw_ident.can_bus.PacedBus` in simulation.
-Frames of other devices, of wrong length or with unknown opcodes are ignored and counted; a
-request without a reply is retried, and after ``retries`` a :class:`SensorNotAnswering` is raised.
+python-can's configuration file) and with :class:`fsw_ident.can_bus.PacedBus` in simulation, also
+on a bus it shares: frames that cannot be the awaited reply (other devices, unexpected opcodes,
+the host's own requests echoed back by the adapter, another host's requests with the same
+identifiers: a reply's identifier with another length) are ignored and counted, and the wait goes
+on to its deadline. A request without a reply is retried, and after ``retries`` a
+:class:`SensorNotAnswering` is raised.
 A sample whose status word reports an error, or whose gauges saturate, is never data: it is
 counted by reason and left out.
 """
@@ -87,6 +90,25 @@ class SensorClient:
         except can.CanError:
             self.stats.bus_errors += 1
 
+    def _reply(self, message: can.Message, opcodes) -> netcan.Frame | None:
+        """The frame of ``message`` if it can be one of the replies with ``opcodes``; None
+        (counted by reason) for anything else."""
+        if not getattr(message, "is_rx", True):
+            reason = "own echo"
+        else:
+            frame = to_frame(message)
+            if frame is None or frame.base_id != self.base_id:
+                reason = "other device"
+            elif frame.opcode not in opcodes:
+                reason = f"unexpected opcode {frame.opcode:#x}"
+            elif len(frame.data) != netcan.REPLIES[frame.opcode]:
+                reason = (f"not a reply: opcode {frame.opcode:#x} with {len(frame.data)} data "
+                          "bytes (a request on the bus, or a malformed frame)")
+            else:
+                return frame
+        self.stats.ignored_frames[reason] += 1
+        return None
+
     def _replies(self, opcodes: list[int], deadline: float) -> dict[int, bytes] | None:
         """The payloads of the reply frames with ``opcodes``, or None at the deadline.
 
@@ -108,12 +130,8 @@ class SensorClient:
                 message = self.bus.recv(remaining)
                 if message is None:
                     continue
-            frame = to_frame(message)
-            if frame is None or frame.base_id != self.base_id:
-                self.stats.ignored_frames["other device"] += 1
-            elif frame.opcode not in opcodes:
-                self.stats.ignored_frames[f"unexpected opcode {frame.opcode:#x}"] += 1
-            else:
+            frame = self._reply(message, opcodes)
+            if frame is not None:
                 got[frame.opcode] = frame.data
         return got
 
@@ -184,12 +202,19 @@ class SensorClient:
 
         while outstanding < depth and keep_going():
             ask()
+        deadline = time.monotonic() + self.timeout_s     # of the next reply (wall time)
         while outstanding:
             if self.on_wait is not None:
                 self.on_wait()
-            message = self.bus.recv(0.0 if self.on_wait is not None else self.timeout_s)
+                message = self.bus.recv(0.0)
+                silence = message is None and not self.on_wait()
+            else:
+                remaining = deadline - time.monotonic()
+                message = self.bus.recv(max(remaining, 0.0))    # 0: what is queued
+                silence = message is None and time.monotonic() >= deadline
             if message is None:
-                if self.on_wait is None or not self.on_wait():
+                if silence:
+                    deadline = time.monotonic() + self.timeout_s
                     silent += 1
                     self.stats.missing_replies += outstanding
                     if silent > self.retries:
@@ -198,16 +223,16 @@ class SensorClient:
                     self.stats.retries += 1
                     ask()
                 continue
-            silent = 0
-            reply = to_frame(message)
-            if reply is None or reply.base_id != self.base_id:
-                self.stats.ignored_frames["other device"] += 1
-            elif reply.opcode == netcan.READ_GAUGES and len(reply.data) == 8:
+            reply = self._reply(message, (netcan.READ_GAUGES, netcan.GAUGES_SECOND))
+            if reply is None:
+                continue
+            silent, deadline = 0, time.monotonic() + self.timeout_s
+            if reply.opcode == netcan.READ_GAUGES:
                 if first is not None:                 # the previous reading lost its 2nd frame
                     self.stats.missing_replies += 1
                     outstanding -= 1
                 first = reply.data
-            elif reply.opcode == netcan.GAUGES_SECOND and len(reply.data) == 6 and first:
+            elif first is not None:
                 status, gauges = netcan.parse_gauges(first, reply.data)
                 first = None
                 outstanding -= 1
@@ -215,9 +240,7 @@ class SensorClient:
                     ask()
                 yield status, np.array(gauges, dtype=float)
             else:
-                self.stats.ignored_frames[f"unexpected opcode {reply.opcode:#x}"
-                                          if reply.opcode not in (0x0, 0x1)
-                                          else "malformed reply"] += 1
+                self.stats.ignored_frames["second gauge frame without its first"] += 1
 
     def flag(self, status: int, gauges: np.ndarray) -> bool:
         """Whether a reading must not count as data; counts the reason."""

@@ -26,6 +26,12 @@ FIRMWARE_VERSION = 0xF   # reply: major u8, minor u8, build u16
 REQUESTS = {READ_GAUGES: 0, READ_MATRIX: 1, SERIAL_NUMBER: 0, SET_CALIBRATION: 1,
             COUNTS_PER_UNIT: 0, UNITS: 0, FIRMWARE_VERSION: 0}
 
+#: Reply opcodes and the length of their payload: a frame with a reply's identifier and another
+#: length (a request: its own echo, or another host's) is not a reply.
+REPLIES = {READ_GAUGES: 8, GAUGES_SECOND: 6, READ_MATRIX: 8, MATRIX_SECOND: 8, MATRIX_THIRD: 8,
+           SERIAL_NUMBER: 8, SET_CALIBRATION: 1, COUNTS_PER_UNIT: 8, UNITS: 2,
+           FIRMWARE_VERSION: 4}
+
 #: Unit codes of opcode 0x8 and their value in SI (N, N*m).
 FORCE_UNITS = {1: ("lbf", 4.4482216152605), 2: ("N", 1.0), 3: ("klbf", 4448.2216152605),
                4: ("kN", 1000.0), 5: ("kg", 9.80665), 6: ("g", 0.00980665)}
