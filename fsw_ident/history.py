@@ -88,7 +88,9 @@ def read_history(folder: Path, must_exist: bool = True) -> History:
     except json.JSONDecodeError as error:
         raise InputError(f"{where}: corrupt, not valid JSON (line {error.lineno}: "
                          f"{error.msg})") from None
-    except (OSError, UnicodeDecodeError) as error:
+    except RecursionError:
+        raise InputError(f"{where}: nested too deeply to be a history index") from None
+    except (OSError, ValueError) as error:           # UnicodeDecodeError, huge integers
         raise InputError(f"{where}: cannot be read ({error})") from None
     if not isinstance(document, dict) or document.get("format") != FORMAT:
         raise InputError(f"{where}: not a calibration history index (no \"format\": "
@@ -116,6 +118,10 @@ def read_history(folder: Path, must_exist: bool = True) -> History:
             if not isinstance(entry[key], list) or len(entry[key]) != len(names):
                 raise InputError(f"{where}: calibration {position}: {key} must have one value "
                                  f"per joint ({len(names)})")
+        if not all(isinstance(k, (int, float)) and not isinstance(k, bool) and 0 < k < 1e300
+                   for k in entry["k_theta"]):
+            raise InputError(f"{where}: calibration {position}: k_theta must be positive "
+                             "finite numbers")
     return History(folder, document.get("robot"), document.get("joint_names"), entries)
 
 

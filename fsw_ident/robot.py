@@ -209,8 +209,10 @@ def load_mdh_table(path: str | Path) -> RobotModel:
     path = Path(path)
     try:
         table = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+    except (ValueError, UnicodeDecodeError) as error:      # TOMLDecodeError is a ValueError
         raise InputError(f"robot table {path}: not valid TOML ({error})") from None
+    except RecursionError:
+        raise InputError(f"robot table {path}: nested too deeply to be a robot table") from None
     length = _unit(table, "length_unit", {"m": 1.0, "mm": 1e-3}, path)
     angle = _unit(table, "angle_unit", {"rad": 1.0, "deg": np.pi / 180.0}, path)
     joints = table.get("joints")
@@ -231,6 +233,8 @@ def load_mdh_table(path: str | Path) -> RobotModel:
         rotation = _rot_x(alpha) @ _rot_z(offset)
         translation = np.array([a, 0.0, 0.0]) + _rot_x(alpha) @ np.array([0.0, 0.0, d])
         lower, upper = (_field(row, key, float, where) * angle for key in ("lower", "upper"))
+        if not lower < upper:
+            raise InputError(f"{where}: 'lower' must be below 'upper'")
         parent = model.addJoint(parent, pin.JointModelRevoluteUnaligned(np.array([0, 0, sign])),
                                 pin.SE3(rotation, translation), name,
                                 np.array([1e9]), np.array([1e3]),
@@ -268,7 +272,7 @@ def _field(row, key, kind, where, default=None):
         raise InputError(f"{where}: missing '{key}'")
     value = row[key]
     if kind is float and isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
+        return _table_number(value, key, where)
     if kind is str and isinstance(value, str):
         return value
     raise InputError(f"{where}: '{key}' must be a {'number' if kind is float else 'string'}")
@@ -277,9 +281,28 @@ def _field(row, key, kind, where, default=None):
 def _vector(row, key, where):
     value = row.get(key, [0.0, 0.0, 0.0])
     if (not isinstance(value, list) or len(value) != 3
-            or not all(isinstance(v, (int, float)) for v in value)):
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
         raise InputError(f"{where}: '{key}' must be a list of 3 numbers")
-    return [float(v) for v in value]
+    return [_table_number(v, key, where) for v in value]
+
+
+#: The largest magnitude of a number in a modified-DH table (a length in mm or an angle in deg
+#: is far below it).
+LARGEST_TABLE_NUMBER = 1e6
+
+
+def _table_number(value, key, where) -> float:
+    """A finite number of plausible magnitude from the table, else one line naming the key."""
+    try:
+        number = float(value)
+    except OverflowError:
+        number = float("inf")
+    if not np.isfinite(number):
+        raise InputError(f"{where}: '{key}' must be a finite number, got {value}")
+    if abs(number) > LARGEST_TABLE_NUMBER:
+        raise InputError(f"{where}: '{key}' = {value:g} is beyond {LARGEST_TABLE_NUMBER:g} in "
+                         "magnitude; check the units")
+    return number
 
 
 def _rot_x(angle: float) -> np.ndarray:

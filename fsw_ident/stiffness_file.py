@@ -8,6 +8,7 @@ with the two required keys; writers go through :func:`fsw_ident.atomic_write.wri
 from __future__ import annotations
 
 import json
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,6 +19,15 @@ from fsw_ident.errors import InputError
 
 #: Relative asymmetry tolerated in a full K_theta, against its largest entry.
 SYMMETRY_TOLERANCE = 1e-9
+#: The range of a joint stiffness (N*m/rad, a diagonal value or a full matrix's largest entry):
+#: far beyond any arm at both ends, yet narrow enough that compliances, products and sums stay
+#: finite and meaningful.
+STIFFNESS_RANGE = (1e-6, 1e15)
+#: Smallest ratio of a full K_theta's smallest to largest eigenvalue (below: singular).
+SMALLEST_EIGENVALUE_RATIO = 1e-12
+#: The most joints a stiffness file may list (an arm has a handful; a file with more is refused
+#: at once).
+MAX_JOINTS = 64
 
 
 #: Metadata lists with one value per joint, in the order of ``joint_names`` (for a full model
@@ -85,35 +95,72 @@ def parse_stiffness(document: object, where: str) -> JointStiffness:
         if key not in document:
             raise InputError(f"{where}: missing key '{key}'")
     names = document["joint_names"]
-    if (not isinstance(names, list) or not names
-            or not all(isinstance(name, str) and name for name in names)):
+    if not isinstance(names, list) or not names:
         raise InputError(f"{where}: 'joint_names' must be a list of joint names")
-    duplicated = sorted({name for name in names if names.count(name) > 1})
+    if len(names) > MAX_JOINTS:
+        raise InputError(f"{where}: lists {len(names)} joints, more than the {MAX_JOINTS} a "
+                         "stiffness file may have")
+    if not all(isinstance(name, str) and name for name in names):
+        raise InputError(f"{where}: 'joint_names' must be a list of joint names")
+    duplicated = sorted(name for name, count in Counter(names).items() if count > 1)
     if duplicated:
         raise InputError(f"{where}: joint(s) {', '.join(duplicated)} listed twice")
     n = len(names)
-    try:
-        k = np.array(document["k_theta"], dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{where}: 'k_theta' must be {n} numbers or a {n}x{n} matrix") from None
-    if k.shape not in ((n,), (n, n)):
-        raise InputError(f"{where}: 'k_theta' must be {n} numbers or a {n}x{n} matrix "
-                         f"for {n} joints, got shape {'x'.join(map(str, k.shape)) or 'scalar'}")
-    if not np.all(np.isfinite(k)):
-        raise InputError(f"{where}: 'k_theta' has values that are not finite")
+    k = _stiffness_values(document["k_theta"], n, where)
+    low, high = STIFFNESS_RANGE
     if k.ndim == 1:
         bad = [f"{names[i]} ({k[i]:g})" for i in np.flatnonzero(k <= 0)]
         if bad:
             raise InputError(f"{where}: stiffness must be positive: {', '.join(bad)}")
+        bad = [f"{names[i]} ({k[i]:g})" for i in np.flatnonzero((k < low) | (k > high))]
+        if bad:
+            raise InputError(f"{where}: stiffness outside {low:g} .. {high:g} N*m/rad: "
+                             f"{', '.join(bad)}")
     else:
-        if np.abs(k - k.T).max() > SYMMETRY_TOLERANCE * np.abs(k).max():
+        largest = np.abs(k).max()
+        if largest > high:
+            raise InputError(f"{where}: full 'k_theta' has an entry of {largest:g}, beyond "
+                             f"{high:g} N*m/rad")
+        if np.abs(k - k.T).max() > SYMMETRY_TOLERANCE * largest:
             raise InputError(f"{where}: full 'k_theta' is not symmetric")
         k = 0.5 * (k + k.T)
-        if np.linalg.eigvalsh(k)[0] <= 0:
+        eigenvalues = np.linalg.eigvalsh(k)
+        if eigenvalues[0] <= 0:
             raise InputError(f"{where}: full 'k_theta' is not positive definite")
+        if eigenvalues[0] < max(low, SMALLEST_EIGENVALUE_RATIO * eigenvalues[-1]):
+            raise InputError(f"{where}: full 'k_theta' is nearly singular (eigenvalues "
+                             f"{eigenvalues[0]:.3g} .. {eigenvalues[-1]:.3g} N*m/rad)")
     metadata = {key: value for key, value in document.items()
                 if key not in ("joint_names", "k_theta")}
     return JointStiffness(tuple(names), k, metadata)
+
+
+def _stiffness_values(value: object, n: int, where: str) -> np.ndarray:
+    """``k_theta`` as n numbers or an n x n list of lists of numbers (JSON ``true`` is not a
+    number, nor is an integer beyond the float range), as a finite float array."""
+    wanted = f"'k_theta' must be {n} numbers or a {n}x{n} matrix for {n} joints"
+
+    def is_number(x) -> bool:
+        return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+    if not isinstance(value, list):
+        raise InputError(f"{where}: {wanted}")
+    if all(is_number(x) for x in value):
+        if len(value) != n:
+            raise InputError(f"{where}: {wanted}, got {len(value)} numbers")
+    elif all(isinstance(row, list) and all(is_number(x) for x in row) for row in value):
+        if len(value) != n or any(len(row) != n for row in value):
+            raise InputError(f"{where}: {wanted}, got {len(value)} rows of "
+                             f"{', '.join(sorted({str(len(row)) for row in value}))}")
+    else:
+        raise InputError(f"{where}: {wanted} (every value a number)")
+    try:
+        k = np.array(value, dtype=float)
+    except OverflowError:
+        raise InputError(f"{where}: 'k_theta' has an integer beyond the range of numbers") from None
+    if not np.all(np.isfinite(k)):
+        raise InputError(f"{where}: 'k_theta' has values that are not finite")
+    return k
 
 
 def read_stiffness(path: str | Path) -> JointStiffness:
@@ -130,6 +177,11 @@ def read_stiffness(path: str | Path) -> JointStiffness:
     except json.JSONDecodeError as error:
         raise InputError(f"stiffness file {path}: not valid JSON (line {error.lineno}: "
                          f"{error.msg})") from None
+    except RecursionError:
+        raise InputError(f"stiffness file {path}: nested too deeply to be a stiffness "
+                         "file") from None
+    except ValueError as error:            # e.g. an integer of more digits than Python reads
+        raise InputError(f"stiffness file {path}: not usable JSON ({error})") from None
     return parse_stiffness(document, f"stiffness file {path}")
 
 
