@@ -46,16 +46,26 @@ def os_error(path: str | Path, error: OSError) -> InputError:
     return InputError(f"cannot write {path}: {_os_problem(error)}")
 
 
+def _check_name_length(path: Path, option: str) -> None:
+    size = len(os.fsencode(path.name))
+    if size > NAME_MAX:
+        raise InputError(f"cannot write {option} {path.name[:40]}...: the name is {size} bytes, "
+                         f"longer than the {NAME_MAX} a file name may have")
+
+
 def check_output_path(path: str | Path, option: str = "--out", overwrite: bool = False) -> Path:
     """InputError (one line) unless ``path`` can be written as a new file now: its folder exists
     and is writable, its name fits in 255 bytes, it is not a symbolic link and (unless
     ``overwrite``) does not exist. ``option`` names the flag to change in the message. Called up
     front, before the work that produces the output, and again by the writers."""
     path = Path(path)
-    if len(os.fsencode(path.name)) > NAME_MAX:
-        raise InputError(f"cannot write {option} {path.name[:40]}...: the name is "
-                         f"{len(os.fsencode(path.name))} bytes, longer than the {NAME_MAX} a file "
-                         "name may have")
+    _check_name_length(path, option)
+    try:
+        path.lstat()
+    except FileNotFoundError:
+        pass
+    except OSError as error:                 # a folder of the path too long, not a folder, ...
+        raise os_error(path, error) from None
     if path.is_symlink():
         raise InputError(f"{path} is a symbolic link; links are never followed for an output, "
                          f"choose another {option}")
@@ -200,15 +210,19 @@ def check_new_folder(path: str | Path, option: str = "--out") -> None:
     empty, its name within 255 bytes, its parent an existing writable folder. ``option`` names
     the flag to change in the message."""
     path = Path(path)
+    _check_name_length(path, option)
+    try:
+        path.lstat()
+    except FileNotFoundError:
+        pass
+    except OSError as error:
+        raise os_error(path, error) from None
     if path.is_symlink():
         raise InputError(f"{path} is a symbolic link; links are never followed for an output, "
                          f"choose another {option}")
     if path.exists() and (not path.is_dir() or any(path.iterdir())):
         raise InputError(f"{path} exists and is not an empty folder; it is never written over, "
                          f"choose another {option}")
-    if len(os.fsencode(path.name)) > NAME_MAX:
-        raise InputError(f"cannot write {option} {path.name[:40]}...: the name is longer than "
-                         f"the {NAME_MAX} bytes a file name may have")
     if not path.parent.is_dir():
         raise InputError(f"cannot write {path}: folder {path.parent} does not exist")
     if not os.access(path.parent, os.W_OK | os.X_OK):
