@@ -85,6 +85,7 @@ def load_rig_protocol(path: str | Path, robot: RobotModel) -> RigProtocol:
         raise InputError(f"{where}: missing {error}") from None
     except (TypeError, ValueError) as error:
         raise InputError(f"{where}: {error}") from None
+    _check_protocol_numbers(where, poses, loads, increments, table, rates)
     if poses.ndim != 2 or poses.shape[1] != robot.n_joints:
         raise InputError(f"{where}: every pose needs {robot.n_joints} angles (q_deg)")
     if loads.ndim != 2 or loads.shape[1] != 6:
@@ -123,6 +124,30 @@ def load_rig_protocol(path: str | Path, robot: RobotModel) -> RigProtocol:
         raise InputError(f"{where}: a wrench rate of {wrench_rate:g} Hz is not possible: the bus "
                          f"at {rig.bitrate} bit/s allows at most {rig.max_wrench_rate():.0f} Hz")
     return rig
+
+
+#: The longest hold, ramp or move of a protocol (s), and the largest load increment factor.
+LONGEST_PHASE_S = 3600.0
+LARGEST_INCREMENT = 10.0
+
+
+def _check_protocol_numbers(where, poses, loads, increments, table, rates) -> None:
+    """Every number of a protocol finite and in range, named in the message (NaN or inf in a
+    pose would simulate NaN samples, a NaN hold an empty recording)."""
+    for key, values in (("q_deg", poses), ("wrench", loads), ("increments", increments),
+                        ("rates_hz", list(rates.values()))):
+        if not np.all(np.isfinite(np.asarray(values, dtype=float))):
+            raise InputError(f"{where}: '{key}' has values that are not finite")
+    if not all(0 < v <= LARGEST_INCREMENT for v in increments):
+        raise InputError(f"{where}: 'increments' must be in 0 .. {LARGEST_INCREMENT:g} (fractions "
+                         "of each load)")
+    for key in ("hold_s", "ramp_s", "move_s"):
+        if key in table:
+            value = table[key]
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or not 0 < value <= LONGEST_PHASE_S):
+                raise InputError(f"{where}: '{key}' must be a number > 0 and <= "
+                                 f"{LONGEST_PHASE_S:g} s, got {value}")
 
 
 @dataclass
