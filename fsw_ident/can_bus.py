@@ -13,7 +13,6 @@ as the computer allows with the timing of the real bus.
 from __future__ import annotations
 
 import heapq
-import logging
 import itertools
 import threading
 import time
@@ -120,15 +119,6 @@ class PacedBus:
 
     def shutdown(self) -> None:
         self.bus.shutdown()
-
-
-def quiet_library_logs() -> None:
-    """Keep python-can's own log lines (e.g. "uptime library not available") from the user:
-    what matters reaches them as the toolkit's messages, from the exceptions it raises."""
-    logger = logging.getLogger("can")
-    if not any(isinstance(handler, logging.NullHandler) for handler in logger.handlers):
-        logger.addHandler(logging.NullHandler())
-    logger.propagate = False
 
 
 def to_message(frame: netcan.Frame) -> can.Message:

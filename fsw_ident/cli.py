@@ -20,41 +20,29 @@ import sys
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import can
 import numpy as np
 
 from fsw_ident import __version__, cdr, netcan
 from fsw_ident.atomic_write import atomic_output, check_output_path, os_error, write_text_atomic
-from fsw_ident.calibration import SETUPS, calibrate, file_sha256, json_numbers, select_setup
-from fsw_ident.can_bus import BusClock, PacedBus, quiet_library_logs
 from fsw_ident.cli_support import (Progress, check_readable, non_negative_int, number_in,
-                                  run_command)
+                                  quiet_library_logs, run_command)
 from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
-from fsw_ident.experiment_design import (CRITERIA, Design, NoiseModel, candidate_poses,
-                                         choose_poses, evaluate_design, expected_observations,
-                                         loads_within_range, pose_informations, sensor_noise)
-from fsw_ident.ft_acquisition import SensorClient, stream_wrench
 from fsw_ident.ft_calibration import SensorCalibration, read_calibration
-from fsw_ident.ft_sensor import GaugeModel, SimulatedSensor
 from fsw_ident.history import append_calibration, read_history
-from fsw_ident.load_test import LoadProtocol, MeasurementNoise
-from fsw_ident.mcap_log import LogWriter, TopicData, write_log
-from fsw_ident.observations import build_observations
-from fsw_ident.plateaus import PlateauSettings, segment
-from fsw_ident.plots import history_plot, validation_plot
 from fsw_ident.recalibration import (DRIFTED, NOT_IDENTIFIED, change_table, compare_calibrations,
                                      diagonal_values, identified_joints)
-from fsw_ident.recording import Recording, TopicNames, read_recording
-from fsw_ident.reports import (cross_validation_table, design_table, fit_table, history_table,
-                               recording_table, validation_table)
-from fsw_ident.robot import RobotModel, load_robot
 from fsw_ident.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT, DEFAULT_SENSOR, data_path
 from fsw_ident.stiffness_file import (nominal_stiffness_path, read_stiffness,
                                       stiffness_document, write_stiffness)
-from fsw_ident.stiffness_fit import MODELS, FitSettings
-from fsw_ident.validation import compare_predictions, cross_validate, per_pose, summarize
-from fsw_ident.virtual_rig import load_rig_protocol, protocol_toml, run_virtual_rig
+
+if TYPE_CHECKING:                # the heavy modules are imported where a command uses them
+    from fsw_ident.experiment_design import Design, NoiseModel
+    from fsw_ident.load_test import LoadProtocol
+    from fsw_ident.recording import Recording, TopicNames
+    from fsw_ident.robot import RobotModel
+    from fsw_ident.stiffness_fit import FitSettings
 
 PROGRAM = "fsw-ident"
 
@@ -74,12 +62,38 @@ EXIT_CODES = ("exit codes: 0 done; 2 bad input (one line on stderr); 3 the data 
               "cannot identify a joint; 4 recalibrate: a joint drifted")
 
 
-def build_parser() -> argparse.ArgumentParser:
+#: The commands and their one-line summaries (what `fsw-ident --help` lists).
+SUMMARIES = {
+    "robot": "show the joints, limits and frames of a robot",
+    "fit": "identify joint stiffness from static load test logs",
+    "validate": "how well a stiffness file predicts measured deflections",
+    "design": "predict how well a protocol identifies the stiffness, or choose poses",
+    "recalibrate": "fit new logs, compare with the previous calibration, alarm on drift",
+    "history": "list the calibrations of a history and plot each k_i over time",
+    "inspect": "topics, rates, frames, poses and plateaus",
+    "simulate": "run a protocol on the virtual rig",
+    "acquire": "record the F/T sensor over CAN into MCAP",
+}
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command (``command`` None), or of one: the others are then listed
+    with their summary only, so that ``--help`` and ``--version`` import none of the heavy
+    modules the options name (cvxpy, Pinocchio, matplotlib, python-can)."""
     parser = argparse.ArgumentParser(prog=PROGRAM, description=__doc__.split("\n\n")[0],
                                      epilog=EXIT_CODES)
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    robot = commands.add_parser("robot", help="show the joints, limits and frames of a robot",
+    for name, add_command in _COMMAND_PARSERS.items():
+        if command is None or command == name:
+            add_command(commands)
+        else:
+            commands.add_parser(name, help=SUMMARIES[name])
+    return parser
+
+
+def _robot_parser(commands) -> None:
+    robot = commands.add_parser("robot", help=SUMMARIES["robot"],
                                 description="Show the joints, limits, frames and TCP of a robot "
                                             "as the toolkit reads them.")
     robot.add_argument("file", nargs="?", type=Path, default=DEFAULT_ROBOT,
@@ -87,7 +101,9 @@ def build_parser() -> argparse.ArgumentParser:
     robot.add_argument("--json", action="store_true", help="one JSON object on stdout")
     robot.set_defaults(handler=robot_command)
 
-    fit = commands.add_parser("fit", help="identify joint stiffness from static load test logs",
+
+def _fit_parser(commands) -> None:
+    fit = commands.add_parser("fit", help=SUMMARIES["fit"],
                               description="Identify the joint stiffness K_theta, with its "
                                           "uncertainty, from MCAP logs of a static load test.",
                               epilog=EXIT_CODES)
@@ -105,8 +121,10 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--json", action="store_true", help="the stiffness document on stdout")
     fit.set_defaults(handler=fit_command)
 
+
+def _validate_parser(commands) -> None:
     validate = commands.add_parser(
-        "validate", help="how well a stiffness file predicts measured deflections",
+        "validate", help=SUMMARIES["validate"],
         description="Predict every loaded plateau's deflection with the file's K_theta and "
                     "compare with the measurement: RMS and max error per pose and overall, "
                     "against the noise of the measurement and the robot's nominal stiffness. "
@@ -121,8 +139,13 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("--json", action="store_true", help="one JSON object on stdout")
     validate.set_defaults(handler=validate_command)
 
+
+def _design_parser(commands) -> None:
+    from fsw_ident.experiment_design import CRITERIA
+    from fsw_ident.ft_sensor import GaugeModel
+    from fsw_ident.load_test import MeasurementNoise
     design = commands.add_parser(
-        "design", help="predict how well a protocol identifies the stiffness, or choose poses",
+        "design", help=SUMMARIES["design"],
         description="Before anything runs: the predicted standard deviation of each k_i of a "
                     "protocol (information matrix of the fit's own rows and weights, with the "
                     "sensor's and the deflection measurement's noise), the expected deflection "
@@ -172,8 +195,10 @@ def build_parser() -> argparse.ArgumentParser:
     design.add_argument("--json", action="store_true", help="one JSON object on stdout")
     design.set_defaults(handler=design_command)
 
+
+def _recalibrate_parser(commands) -> None:
     recalibrate = commands.add_parser(
-        "recalibrate", help="fit new logs, compare with the previous calibration, alarm on drift",
+        "recalibrate", help=SUMMARIES["recalibrate"],
         description="Fit the new logs (typically the short recalibration protocol), compare "
                     "each joint with the previous calibration (z = change over the combined "
                     "standard deviation), add the new file to the history (never overwriting) "
@@ -198,8 +223,10 @@ def build_parser() -> argparse.ArgumentParser:
                                   "history, 0 .. 86400 s (default: 60 s)")
     recalibrate.set_defaults(handler=recalibrate_command)
 
+
+def _history_parser(commands) -> None:
     history = commands.add_parser(
-        "history", help="list the calibrations of a history and plot each k_i over time",
+        "history", help=SUMMARIES["history"],
         description="List the calibrations of a history folder and plot each k_i over them "
                     "with its 95 % interval.", epilog=EXIT_CODES)
     history.add_argument("folder", type=Path, metavar="DIR", help="history folder")
@@ -208,15 +235,19 @@ def build_parser() -> argparse.ArgumentParser:
                               "never overwritten")
     history.set_defaults(handler=history_command)
 
-    inspect = commands.add_parser("inspect", help="topics, rates, frames, poses and plateaus",
+
+def _inspect_parser(commands) -> None:
+    inspect = commands.add_parser("inspect", help=SUMMARIES["inspect"],
                                   description="Show what a recording holds: topics, rates, "
                                               "frames, and the poses and load plateaus found.")
     _add_log_options(inspect)
     inspect.add_argument("--json", action="store_true", help="one JSON object on stdout")
     inspect.set_defaults(handler=inspect_command)
 
+
+def _simulate_parser(commands) -> None:
     simulate = commands.add_parser(
-        "simulate", help="run a protocol on the virtual rig",
+        "simulate", help=SUMMARIES["simulate"],
         description="Run an identification protocol on the virtual rig: the robot deflects by the "
                     "true stiffness; the wrench is measured by a simulated sensor over a virtual "
                     "CAN bus and the acquisition, as on hardware. Writes NAME.mcap and "
@@ -231,8 +262,10 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default: 0)")
     simulate.set_defaults(handler=simulate_command)
 
+
+def _acquire_parser(commands) -> None:
     acquire = commands.add_parser(
-        "acquire", help="record the F/T sensor over CAN into MCAP",
+        "acquire", help=SUMMARIES["acquire"],
         description="Read the sensor's configuration over CAN, tare it, poll it and write "
                     "/ft_sensor/wrench into MCAP. With --interface virtual (the default) a "
                     "simulated sensor answers on the virtual bus unless --no-simulated-sensor. "
@@ -267,10 +300,17 @@ def build_parser() -> argparse.ArgumentParser:
     acquire.add_argument("--out", type=Path, required=True,
                          help="MCAP file to write; an existing file is never overwritten")
     acquire.set_defaults(handler=acquire_command)
-    return parser
+
+
+_COMMAND_PARSERS = {"robot": _robot_parser, "fit": _fit_parser, "validate": _validate_parser,
+                    "design": _design_parser, "recalibrate": _recalibrate_parser,
+                    "history": _history_parser, "inspect": _inspect_parser,
+                    "simulate": _simulate_parser, "acquire": _acquire_parser}
 
 
 def _add_log_options(parser: argparse.ArgumentParser) -> None:
+    from fsw_ident.plateaus import PlateauSettings
+    from fsw_ident.recording import TopicNames
     defaults = TopicNames()
     parser.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="MCAP files")
     parser.add_argument("--robot", type=Path, default=DEFAULT_ROBOT,
@@ -285,6 +325,7 @@ def _add_log_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_setup_options(parser: argparse.ArgumentParser, target_default: str) -> None:
+    from fsw_ident.calibration import SETUPS
     parser.add_argument("--target-frame",
                         help="frame whose origin the tracker target is (default: "
                              f"{target_default})")
@@ -293,12 +334,14 @@ def _add_setup_options(parser: argparse.ArgumentParser, target_default: str) -> 
 
 
 def _add_max_relative_std(parser: argparse.ArgumentParser) -> None:
+    from fsw_ident.stiffness_fit import FitSettings
     parser.add_argument("--max-relative-std", type=number_in(float, 0.0, 1e3, low_open=True),
                         default=FitSettings.max_relative_std,
                         help="largest relative std of an identified k (default: 0.3)")
 
 
 def _add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> None:
+    from fsw_ident.stiffness_fit import MODELS
     _add_setup_options(parser, target_default)
     parser.add_argument("--model", choices=MODELS, default="diagonal",
                         help="diagonal K_theta, or full (symmetric positive definite)")
@@ -306,6 +349,7 @@ def _add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> No
 
 
 def _topics(args: argparse.Namespace) -> TopicNames:
+    from fsw_ident.recording import TopicNames
     return TopicNames(args.joint_states_topic, args.wrench_topic, args.joint_deflection_topic,
                       args.tracker_topic)
 
@@ -319,6 +363,7 @@ def _nominal(robot: RobotModel) -> dict[str, float]:
 
 
 def _fit_settings(args: argparse.Namespace) -> FitSettings:
+    from fsw_ident.stiffness_fit import FitSettings
     return FitSettings(model=args.model, max_relative_std=args.max_relative_std)
 
 
@@ -336,6 +381,11 @@ def default_stiffness_name(log: Path) -> Path:
 
 
 def fit_command(args: argparse.Namespace) -> int:
+    from fsw_ident.calibration import calibrate, json_numbers
+    from fsw_ident.plateaus import PlateauSettings
+    from fsw_ident.reports import cross_validation_table, fit_table
+    from fsw_ident.robot import load_robot
+    from fsw_ident.validation import cross_validate
     robot = load_robot(args.robot)
     prior = read_stiffness(args.prior) if args.prior is not None else None
     check_readable(args.logs, "log")
@@ -378,6 +428,14 @@ def fit_command(args: argparse.Namespace) -> int:
 
 
 def validate_command(args: argparse.Namespace) -> int:
+    from fsw_ident.calibration import select_setup
+    from fsw_ident.observations import build_observations
+    from fsw_ident.plateaus import PlateauSettings
+    from fsw_ident.plots import validation_plot
+    from fsw_ident.recording import read_recording
+    from fsw_ident.reports import validation_table
+    from fsw_ident.robot import load_robot
+    from fsw_ident.validation import compare_predictions, per_pose, summarize
     robot = load_robot(args.robot)
     stiffness = read_stiffness(args.stiffness).for_robot(robot, f"stiffness file {args.stiffness}")
     topics = _topics(args)
@@ -430,6 +488,7 @@ def validate_command(args: argparse.Namespace) -> int:
 
 
 def _sensor_noise(args: argparse.Namespace, sensor: SensorCalibration) -> NoiseModel:
+    from fsw_ident.experiment_design import NoiseModel, sensor_noise
     wrench = sensor_noise(sensor, args.gauge_noise_counts)
     if args.force_noise_n is not None:
         wrench[:3] = args.force_noise_n
@@ -439,6 +498,8 @@ def _sensor_noise(args: argparse.Namespace, sensor: SensorCalibration) -> NoiseM
 
 
 def _design(args, robot, rig, protocol, sensor, k_theta, setup, target_frame) -> Design:
+    from fsw_ident.experiment_design import evaluate_design, expected_observations
+    from fsw_ident.stiffness_fit import FitSettings
     observations = expected_observations(robot, protocol, k_theta, _sensor_noise(args, sensor),
                                          rig.wrench_frame, target_frame, setup)
     return evaluate_design(observations, k_theta, _sensor_noise(args, sensor),
@@ -446,6 +507,7 @@ def _design(args, robot, rig, protocol, sensor, k_theta, setup, target_frame) ->
 
 
 def _scaled_loads(protocol: LoadProtocol, sensor: SensorCalibration) -> LoadProtocol:
+    from fsw_ident.experiment_design import loads_within_range
     factors = loads_within_range(protocol.loads, protocol.increments, sensor.rated_si)
     return replace(protocol, loads=protocol.loads * factors[:, None])
 
@@ -465,6 +527,12 @@ def _percent(value: float) -> str:
 
 
 def design_command(args: argparse.Namespace) -> int:
+    from fsw_ident.calibration import SETUPS, json_numbers
+    from fsw_ident.experiment_design import (candidate_poses, choose_poses, expected_observations,
+                                             loads_within_range, pose_informations)
+    from fsw_ident.reports import design_table
+    from fsw_ident.robot import load_robot
+    from fsw_ident.virtual_rig import load_rig_protocol, protocol_toml
     robot = load_robot(args.robot)
     rig = load_rig_protocol(args.protocol, robot)
     sensor = read_calibration(args.sensor) if args.sensor is not None else rig.sensor
@@ -569,6 +637,10 @@ def _recorded(recording: Recording) -> str:
 
 
 def recalibrate_command(args: argparse.Namespace) -> int:
+    from fsw_ident.calibration import calibrate, file_sha256, json_numbers
+    from fsw_ident.plateaus import PlateauSettings
+    from fsw_ident.reports import fit_table
+    from fsw_ident.robot import load_robot
     robot = load_robot(args.robot)
     history = read_history(args.history, must_exist=False)
     if history.robot is not None and history.robot != robot.name:
@@ -630,6 +702,8 @@ def recalibrate_command(args: argparse.Namespace) -> int:
 
 
 def history_command(args: argparse.Namespace) -> int:
+    from fsw_ident.plots import history_plot
+    from fsw_ident.reports import history_table
     history = read_history(args.folder)
     if not history.entries:
         raise InputError(f"history {args.folder}: the index lists no calibrations")
@@ -653,6 +727,9 @@ def history_command(args: argparse.Namespace) -> int:
 
 
 def inspect_command(args: argparse.Namespace) -> int:
+    from fsw_ident.plateaus import PlateauSettings, segment
+    from fsw_ident.recording import read_recording
+    from fsw_ident.reports import recording_table
     recording = read_recording(args.logs, _topics(args), require_deflection=False)
     settings = PlateauSettings(min_hold_s=args.min_hold)
     segmentation = segment(recording.joint_states.stamp, recording.joint_states.position,
@@ -677,11 +754,13 @@ def inspect_command(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     quiet_library_logs()
-    args = build_parser().parse_args(argv)
+    command = next((token for token in argv if not token.startswith("-")), None)
+    args = build_parser(command if command in SUMMARIES else "").parse_args(argv)
     return run_command(PROGRAM, lambda: args.handler(args))
 
 
 def robot_command(args: argparse.Namespace) -> int:
+    from fsw_ident.robot import load_robot
     robot = load_robot(args.file)
     nominal_path = nominal_stiffness_path(robot.source)
     nominal = read_stiffness(nominal_path) if nominal_path.is_file() else None
@@ -717,6 +796,9 @@ def robot_command(args: argparse.Namespace) -> int:
 
 
 def simulate_command(args: argparse.Namespace) -> int:
+    from fsw_ident.mcap_log import write_log
+    from fsw_ident.robot import load_robot
+    from fsw_ident.virtual_rig import load_rig_protocol, run_virtual_rig
     robot = load_robot(args.robot)
     truth_path = args.truth or nominal_stiffness_path(robot.source)
     truth = read_stiffness(truth_path)
@@ -755,6 +837,10 @@ def simulate_command(args: argparse.Namespace) -> int:
 
 
 def acquire_command(args: argparse.Namespace) -> int:
+    from fsw_ident.can_bus import BusClock, PacedBus
+    from fsw_ident.ft_acquisition import SensorClient, stream_wrench
+    from fsw_ident.ft_sensor import SimulatedSensor
+    from fsw_ident.mcap_log import LogWriter, TopicData
     check_output_path(args.out, "--out")
     simulated = (args.interface == "virtual" if args.simulated_sensor is None
                  else args.simulated_sensor)
@@ -816,6 +902,7 @@ def acquire_command(args: argparse.Namespace) -> int:
 
 def _open_bus(interface: str, channel: str, bitrate: int):
     """A python-can bus (``config``: python-can's configuration file); one line if it fails."""
+    import can
     try:
         if interface == "config":
             return can.Bus()

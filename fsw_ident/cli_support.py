@@ -5,6 +5,7 @@ and values out of range, and comma-separated lists)."""
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import os
 import sys
@@ -72,6 +73,15 @@ def path_seen_from(folder: Path, path: Path) -> str:
     if path.is_relative_to(folder.parent):
         return os.path.relpath(path, folder)
     return str(path.resolve())
+
+
+def quiet_library_logs() -> None:
+    """Keep the libraries' own log lines (python-can's "uptime library not available") from the
+    user: what matters reaches them as the toolkit's messages, from the exceptions it raises."""
+    logger = logging.getLogger("can")
+    if not any(isinstance(handler, logging.NullHandler) for handler in logger.handlers):
+        logger.addHandler(logging.NullHandler())
+    logger.propagate = False
 
 
 def run_command(program: str, command: Callable[[], int]) -> int:

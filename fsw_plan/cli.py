@@ -15,20 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from fsw_ident.atomic_write import check_new_folder
-from fsw_ident.calibration import file_sha256
 from fsw_ident.cli_support import (Progress, join_number_lists, non_negative_int, number_in,
                                   parse_numbers, path_seen_from, run_command)
 from fsw_ident.errors import InputError
-from fsw_ident.robot import RobotModel, load_robot
 from fsw_ident.shipped import DEFAULT_ROBOT, data_path
 from fsw_ident.stiffness_file import JointStiffness, nominal_stiffness_path, read_stiffness
 from fsw_plan.cartesian import KFD_READINGS, complementary_stiffness
-from fsw_plan.cell import load_cell
-from fsw_plan.ellipsoid import ellipsoid_axes
-from fsw_plan.evaluate import pose_stiffness
-from fsw_plan.plan_output import write_plan
-from fsw_plan.planning import PlanSettings, plan_seam
-from fsw_plan.seam import read_seam
 from fsw_plan.solvers import SOLVERS, GaSettings
 from fsw_plan.stiffness_index import FORWARD_TO_NORMAL_RATIO, VF_VARIANTS
 from fsw_plan.weld_problem import OBJECTIVES, ProblemSettings, WeldProblem
@@ -149,6 +141,11 @@ def main(argv: list[str] | None = None) -> int:
 
 def plan_command(args: argparse.Namespace) -> int:
     """Plan the seam and write the plan folder; a summary on stdout, progress on stderr."""
+    from fsw_ident.calibration import file_sha256
+    from fsw_plan.cell import load_cell
+    from fsw_plan.plan_output import write_plan
+    from fsw_plan.planning import PlanSettings, plan_seam
+    from fsw_plan.seam import read_seam, seam_warnings
     check_new_folder(args.out)
     if args.population * args.generations > MAX_EVALUATIONS:
         raise InputError(f"--population {args.population} x --generations {args.generations} "
@@ -157,6 +154,8 @@ def plan_command(args: argparse.Namespace) -> int:
     cell = load_cell(args.cell)
     stiffness, stiffness_path = load_stiffness_for(cell.robot, args.stiffness)
     seam = read_seam(args.seam)
+    for warning in seam_warnings(seam):
+        print(f"{PROGRAM}: warning: {warning}", file=sys.stderr)
     problem = WeldProblem(cell, stiffness, seam, ProblemSettings(
         objective=args.objective, kfd=args.plan_kfd, vf_variant=args.plan_vf,
         spindle_range=np.radians(args.spindle_range), min_wrist_angle=np.radians(args.min_wrist),
@@ -229,6 +228,9 @@ def load_stiffness_for(robot: RobotModel, path: Path | None) -> tuple[JointStiff
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
+    from fsw_ident.robot import load_robot
+    from fsw_plan.ellipsoid import ellipsoid_axes
+    from fsw_plan.evaluate import pose_stiffness
     robot = load_robot(args.robot)
     if robot.n_joints != 6:
         raise InputError(f"robot {robot.source}: has {robot.n_joints} joints; "

@@ -9,9 +9,12 @@ change of the Jacobian under the load). All arrays are batched over leading axes
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from fsw_plan.cell import Process
+if TYPE_CHECKING:                # an annotation only: fsw-plan --help need not load Pinocchio
+    from fsw_plan.cell import Process
 
 
 def seam_axes(normals: np.ndarray, tangents: np.ndarray) -> np.ndarray:

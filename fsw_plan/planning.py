@@ -97,8 +97,9 @@ def plan_seam(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
     if unreachable.size and not settings.skip_unreachable:
         raise InputError(f"seam file {problem.seam.source}: no pose of the cell's search grid "
                          f"reaches {unreachable.size} of {problem.seam.count} points: "
-                         f"{describe_points(problem, unreachable)} (--skip-unreachable plans "
-                         "the rest)")
+                         f"{describe_points(problem, unreachable)}; check that the seam is in "
+                         "mm in the table frame, that its normals point out of the material, and "
+                         "the cell's search ranges (--skip-unreachable plans the rest)")
     rows = np.flatnonzero(reachable)
     if rows.size == 0:
         raise InputError(f"seam file {problem.seam.source}: no pose of the cell reaches any "

@@ -16,6 +16,12 @@ import numpy as np
 from fsw_ident.errors import InputError
 
 COLUMNS = ("x_mm", "y_mm", "z_mm", "nx", "ny", "nz", "tx", "ty", "tz")
+#: The extent (diagonal of the bounding box, m) of a plausible seam for a robot cell: below, the
+#: file is probably in metres, not mm; above, in micrometres or another unit.
+PLAUSIBLE_EXTENT_M = (0.01, 20.0)
+#: Share of normals pointing down (-z of the table frame, into the part on the table) beyond
+#: which the normals are probably flipped.
+DOWNWARD_NORMALS_SHARE = 0.5
 #: Tolerated deviation of |n|, |t| from 1 and of n.t from 0 (what 4-5 printed decimals give).
 UNIT_TOLERANCE = 1e-3
 
@@ -96,6 +102,28 @@ def read_seam(path: str | Path) -> Seam:
     tangents = tangents - np.sum(tangents * normals, axis=1, keepdims=True) * normals
     tangents = tangents / np.linalg.norm(tangents, axis=1, keepdims=True)
     return Seam(path, points, normals, tangents, lines)
+
+
+def seam_warnings(seam: Seam) -> list[str]:
+    """What looks wrong in a seam that reads correctly: an extent implausible for a cell (a file
+    in metres rather than mm), normals that point into the part (down, towards the table, for
+    most points: they must point out of the material towards the tool)."""
+    warnings = []
+    extent = float(np.linalg.norm(seam.points.max(axis=0) - seam.points.min(axis=0)))
+    low, high = PLAUSIBLE_EXTENT_M
+    where = f"seam file {seam.source}"
+    if extent < low:
+        warnings.append(f"{where}: the seam spans only {1e3 * extent:.3g} mm; the columns are "
+                        "x_mm,y_mm,z_mm: is the file in metres?")
+    elif extent > high:
+        warnings.append(f"{where}: the seam spans {extent:.3g} m, more than a robot cell; the "
+                        "columns are x_mm,y_mm,z_mm: check the unit")
+    down = int(np.sum(seam.normals[:, 2] < 0.0))
+    if down > DOWNWARD_NORMALS_SHARE * seam.count:
+        warnings.append(f"{where}: {down} of {seam.count} normals point down, into the part on "
+                        "the table; normals must point out of the material towards the tool "
+                        "(flipped sign?)")
+    return warnings
 
 
 def _check_unit(path: Path, lines: np.ndarray, vectors: np.ndarray, what: str) -> None:

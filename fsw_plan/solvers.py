@@ -19,12 +19,12 @@ generations); repeated genomes within a generation are evaluated once.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
-import scipy.optimize
 
-from fsw_plan.weld_problem import WeldProblem
+if TYPE_CHECKING:                # imported where used: fsw-plan --help stays fast
+    from fsw_plan.weld_problem import WeldProblem
 
 SOLVERS = ("ga", "ga-improved", "de", "grid")
 #: Damping of the improved mutation's least squares (the attitude Jacobian's columns are unit
@@ -216,6 +216,7 @@ def differential_evolution(problem: WeldProblem, budget: int, rng: np.random.Gen
                            population: int = 50, archive: bool = True,
                            progress: Progress = _no_progress) -> SolverResult:
     """scipy's differential evolution at each point, ``budget`` evaluations per point."""
+    import scipy.optimize
     m, d = problem.seam.count, problem.dimension
     generations = max(1, budget // population)
     bounds = list(zip(problem.lower, problem.upper))

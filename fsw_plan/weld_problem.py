@@ -15,16 +15,19 @@ the problem's ``M`` points at once.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fsw_ident.stiffness_file import JointStiffness
 from fsw_plan.cartesian import KFD_READINGS, cartesian_compliance
-from fsw_plan.cell import Cell
 from fsw_plan.deflection import in_seam_axes, process_force, tool_deflection
 from fsw_plan.evaluate import stiffness_of_compliance
-from fsw_plan.seam import Seam
 from fsw_plan.stiffness_index import VF_VARIANTS
+
+if TYPE_CHECKING:                # annotations only: fsw-plan --help need not load Pinocchio
+    from fsw_plan.cell import Cell
+    from fsw_plan.seam import Seam
 
 OBJECTIVES = ("vf", "deflection")
 
