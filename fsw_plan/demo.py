@@ -128,10 +128,18 @@ def _protocol_name(file: str) -> str:
         return tomllib.load(stream)["name"]
 
 
+def demo_inputs(settings: DemoSettings) -> dict[Path, str]:
+    """The shipped files the demo's commands read, and their names in the demo folder: the
+    commands then name them relative to it, and the folder can be moved and run again."""
+    return {TRUTH: "truth.json", protocol_path(settings.protocol): settings.protocol,
+            protocol_path(settings.held_out_protocol): settings.held_out_protocol,
+            NANO17: NANO17.name}
+
+
 def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
-    """The commands of the demo, with paths relative to the demo folder."""
-    protocol = str(protocol_path(settings.protocol))
-    held_out = str(protocol_path(settings.held_out_protocol))
+    """The commands of the demo, with paths relative to the demo folder (its inputs are copied
+    into it: :func:`demo_inputs`)."""
+    protocol, held_out = settings.protocol, settings.held_out_protocol
     name = _protocol_name(settings.protocol)
     held_out_name = _protocol_name(settings.held_out_protocol)
     ident, plan = ("fsw-ident", ident_cli.main), ("fsw-plan", plan_cli.main)
@@ -139,7 +147,7 @@ def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
         Step(f"design: predicted uncertainty of {name} (its sensor, encoders and tracker)",
              *ident, ["design", "--protocol", protocol, "--json"], "design.json"),
         Step("design: the same protocol with a Nano17 sensor and the tracker alone",
-             *ident, ["design", "--protocol", protocol, "--sensor", str(NANO17), "--setup",
+             *ident, ["design", "--protocol", protocol, "--sensor", NANO17.name, "--setup",
                       "tracker", "--json"], "design-nano17.json", expected=(0, 3), quiet=True),
         Step(f"simulate: {name} on the virtual rig (true stiffness truth.json, seed {seed})",
              *ident, ["simulate", "--protocol", protocol, "--truth", "truth.json", "--out",
@@ -172,14 +180,15 @@ def run_demo(folder: Path, steps: list[Step], settings: DemoSettings, args: argp
 
 def _run_steps(steps: list[Step], settings: DemoSettings, args: argparse.Namespace,
                start: float) -> None:
-    shutil.copyfile(TRUTH, "truth.json")
+    for source, name in demo_inputs(settings).items():
+        shutil.copyfile(source, name)
     records = []
     for number, step in enumerate(steps, 1):
         print(f"[{number}/{len(steps)}] {step.title}", file=sys.stderr, flush=True)
         records.append(run_step(step))
     demo = {"tool": f"fsw-toolkit {__version__}", "seed": args.seed, "quick": args.quick,
             "protocol": settings.protocol, "held_out_protocol": settings.held_out_protocol,
-            "held_out_seed": args.seed + 1, "truth_file": str(TRUTH),
+            "held_out_seed": args.seed + 1, "truth_file": "truth.json",
             "target_frame": TARGET_FRAME, "ga": {"population": settings.population,
                                                  "generations": settings.generations},
             "steps": records, "seconds": time.monotonic() - start,

@@ -84,8 +84,16 @@ def test_design_verdicts(quick_demo):
     nano17 = json.loads((folder / "design-nano17.json").read_text())
     assert design["not_identifiable"] == {}
     assert "joint_6" in nano17["not_identifiable"]
-    steps = json.loads((folder / "demo.json").read_text())["steps"]
+    demo_json = json.loads((folder / "demo.json").read_text())
+    steps = demo_json["steps"]
     assert [s["exit_code"] for s in steps] == [0, 3, 0, 0, 0, 0, 0, 0]
+    # the folder is movable: its files name its own files relative to it, and the inputs the
+    # commands read are copied into it
+    assert demo_json["truth_file"] == "truth.json"
+    for step in steps:
+        assert not any(token.startswith("/") for token in step["command"].split()), step
+    for name in ("recalibration-short.toml", "sample.toml", "nano17_si-25-0.25.cal"):
+        assert (folder / name).is_file()
 
 
 def test_plan_is_not_worse_than_the_default_poses(quick_demo):
