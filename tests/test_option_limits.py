@@ -41,7 +41,7 @@ def test_option_values_out_of_range_are_refused(capsys, tmp_path, monkeypatch, p
     (["--out", "p", "--population", "5000", "--generations", "5000"],
      "--population 5000 x --generations 5000 is more than the 1e+06 evaluations"),
     (EVALUATE + ["--wrench", "1e308,0,0,0,0,0"],
-     "--wrench: 1e+308 is beyond the largest magnitude accepted here, 1e+07"),
+     "--wrench: 1e+308 is beyond the largest magnitude accepted here, 1e+09"),
     (EVALUATE + ["--normal=nan,0,1"], "--normal: values must be finite"),
 ])
 def test_values_checked_after_parsing_are_one_line(capsys, tmp_path, monkeypatch, argv, message):
