@@ -1,0 +1,31 @@
+"""--help and --version start fast: they import none of the heavy modules (the figure itself is
+printed by benchmarks/bench_startup.py; CI does not assert on time)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+HEAVY = ("cvxpy", "pinocchio", "matplotlib", "can", "scipy", "pandas", "mcap")
+
+
+@pytest.mark.parametrize("module, argv", [
+    ("fsw_ident.cli", ["--help"]), ("fsw_ident.cli", ["--version"]),
+    ("fsw_plan.cli", ["--help"]),
+])
+def test_help_and_version_import_no_heavy_module(module, argv):
+    code = (f"import sys, json\nfrom {module} import main\n"
+            f"try:\n    main({argv!r})\nexcept SystemExit:\n    pass\n"
+            f"print(json.dumps(sorted(m for m in {HEAVY!r} if m in sys.modules)), "
+            "file=sys.stderr)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True)
+    assert json.loads(result.stderr.strip().splitlines()[-1]) == []
+    assert result.stdout.strip()
+
+
+def test_a_command_still_finds_its_modules(capsys):
+    from fsw_ident.cli import main
+    assert main(["robot", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["robot"] == "zk3000_500"
