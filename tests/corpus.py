@@ -367,7 +367,6 @@ def _protocol_cases(rng) -> list[Case]:
 
 
 def _seam_cases(rng) -> list[Case]:
-    from fsw_plan.seam import read_seam, seam_warnings
     lines = SEAM.read_text().splitlines()
 
     def variant(name, change):
@@ -378,6 +377,7 @@ def _seam_cases(rng) -> list[Case]:
 
             def check():
                 from fsw_ident.errors import InputError
+                from fsw_plan.seam import read_seam, seam_warnings
                 try:
                     return seam_warnings(read_seam(folder / "seam.csv"))
                 except InputError as error:
