@@ -7,7 +7,8 @@ with an alarm for hangs. Its outcome is one of:
   correctly but look wrong, a warning that says so), and no link followed;
 * ``traceback``: an exception escaped;
 * ``hang``: no answer within the case's time limit;
-* ``accepted nonsense``: exit code 0 (or no warning) for input that is nonsense;
+* ``accepted nonsense``: exit code 0 (or no warning) for input that is nonsense, or a refusal
+  for another reason than the case's (a colliding default output name not seen);
 * ``wrong result with exit 0``: the command succeeded but wrote through a link, or replaced a
   file it must not touch.
 
@@ -55,6 +56,7 @@ class Case:
     untouched: tuple[str, ...] = ()      # files (relative) that must keep their content
     not_created: tuple[str, ...] = ()    # link targets that must not appear
     seconds: int = 60
+    expect: str = ""                     # what the refusal must say (else: not detected)
 
 
 class _Hang(Exception):
@@ -104,8 +106,8 @@ def run_case(case: Case, folder: Path) -> tuple[str, str]:
         return "traceback", message
     if changed or created:
         return "wrong result with exit 0", f"changed {changed}, created {created}"
-    if code == 0:
-        return "accepted nonsense", stdout.getvalue().strip()[-200:]
+    if code == 0 or case.expect not in stderr.getvalue():
+        return "accepted nonsense", (message if code else stdout.getvalue().strip()[-200:])
     return "handled", message
 
 
@@ -162,7 +164,8 @@ def _default_name_cases(rng) -> list[Case]:
             (folder / f"{stem}.stiffness.json").write_text("{}")
             return "fsw-ident", ["fit", f"{stem}.mcap"]
         cases.append(Case("default-name", f"fit {stem}.mcap beside its stiffness file",
-                          prepare, (f"{stem}.stiffness.json",)))
+                          prepare, (f"{stem}.stiffness.json",),
+                          expect=f"{stem}.stiffness.json exists already"))
     return cases
 
 
