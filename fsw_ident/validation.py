@@ -24,14 +24,16 @@ two plateaus) are left out of the comparison and counted in ``SetupComparison.dr
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fsw_ident.calibration import relinearized, relinearized_fit
 from fsw_ident.errors import InputError
-from fsw_ident.observations import Observations, predicted_joint_deflection, predicted_point
-from fsw_ident.robot import RobotModel
-from fsw_ident.stiffness_fit import FitSettings
+
+if TYPE_CHECKING:                # the fit's modules are imported where used: the demo's and the
+    from fsw_ident.observations import Observations            # report's start stays fast
+    from fsw_ident.robot import RobotModel
+    from fsw_ident.stiffness_fit import FitSettings
 
 #: Display scale and unit of each measured quantity.
 DISPLAY = {"joint_deflection": (1e6, "urad"), "tracker": (1e6, "um")}
@@ -78,6 +80,8 @@ def compare_predictions(observations: Observations, robot: RobotModel,
                         compliance: np.ndarray) -> list[SetupComparison]:
     """Predictions of ``compliance`` (n, n), rad/(N*m), against the measurements of the loaded
     plateaus, one comparison per set-up present."""
+    from fsw_ident.calibration import relinearized
+    from fsw_ident.observations import predicted_joint_deflection, predicted_point
     deflected = relinearized(observations, robot, compliance)
     loaded = observations.loaded_mask
     comparisons = []
@@ -141,6 +145,7 @@ class CrossValidation:
 def cross_validate(observations: Observations, robot: RobotModel, settings: FitSettings,
                    folds: int) -> CrossValidation:
     """Fit all poses but one fold's, predict that fold's poses; for each of ``folds`` folds."""
+    from fsw_ident.calibration import relinearized_fit
     poses = np.unique(observations.pose)
     if not 2 <= folds <= len(poses):
         raise InputError(f"--cv {folds}: the recording has {len(poses)} poses with loaded "

@@ -10,18 +10,19 @@ import pytest
 HEAVY = ("cvxpy", "pinocchio", "matplotlib", "can", "scipy", "pandas", "mcap")
 
 
-@pytest.mark.parametrize("module, argv", [
-    ("fsw_ident.cli", ["--help"]), ("fsw_ident.cli", ["--version"]),
-    ("fsw_plan.cli", ["--help"]),
+@pytest.mark.parametrize("module, argv, allowed", [
+    ("fsw_ident.cli", ["--help"], ()), ("fsw_ident.cli", ["--version"], ()),
+    ("fsw_plan.cli", ["--help"], ()),
+    ("fsw_plan.demo", ["--help"], ("pandas",)),     # the demo's summary tables need it
 ])
-def test_help_and_version_import_no_heavy_module(module, argv):
+def test_help_and_version_import_no_heavy_module(module, argv, allowed):
     code = (f"import sys, json\nfrom {module} import main\n"
             f"try:\n    main({argv!r})\nexcept SystemExit:\n    pass\n"
             f"print(json.dumps(sorted(m for m in {HEAVY!r} if m in sys.modules)), "
             "file=sys.stderr)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             check=True)
-    assert json.loads(result.stderr.strip().splitlines()[-1]) == []
+    assert json.loads(result.stderr.strip().splitlines()[-1]) == sorted(allowed)
     assert result.stdout.strip()
 
 
