@@ -547,8 +547,7 @@ def design_command(args: argparse.Namespace) -> int:
     if args.poses is not None:
         if args.out is None:
             raise InputError("--poses needs --out FILE.toml for the protocol it chooses")
-        if args.out.exists():
-            raise InputError(f"{args.out} exists already; it is never overwritten")
+        check_output_path(args.out, "--out")
         if args.candidates < args.poses:
             raise InputError(f"--candidates {args.candidates} must be at least --poses "
                              f"{args.poses}")
