@@ -19,6 +19,8 @@ from fsw_ident.recording import Recording, TopicNames, read_recording
 from fsw_ident.robot import RobotModel
 from fsw_ident.stiffness_file import JointStiffness
 from fsw_ident.stiffness_fit import FitResult, FitSettings, fit_stiffness
+from fsw_ident.systematic_uncertainty import (Budget, Equipment, combined_uncertainty,
+                                              systematic_budget)
 
 SETUPS = ("auto", "joint", "tracker")
 
@@ -39,15 +41,31 @@ class Calibration:
     result: FitResult
     effort_check: dict | None
     prior_path: Path | None
+    equipment: Equipment
+    budget: Budget
+
+    def combined(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) combined (statistical and Type B) standard deviation of each k_ii and its
+        (n, 2) 95 % interval, N*m/rad."""
+        return combined_uncertainty(self.result, self.budget)
 
     def stiffness(self) -> JointStiffness:
         """The stiffness file contents (contract keys plus everything the fit knows)."""
         r, o = self.result, self.observations
+        combined_std, combined_interval = self.combined()
         metadata = {
             "model": r.model,
             "k_theta_std": json_numbers(r.k_std),
+            "k_theta_std_type_b": (json_numbers(self.budget.total(r))
+                                   if any(v is not None for v in self.budget.inputs.values())
+                                   else None),
+            "k_theta_std_combined": json_numbers(combined_std),
             "relative_std": json_numbers(r.relative_std),
-            "interval95": json_numbers(r.interval95),
+            "interval95": json_numbers(combined_interval),
+            "interval95_statistical": json_numbers(r.interval95),
+            "type_b": {name: {"input": self.budget.inputs[name],
+                              "k_theta_std": json_numbers(self.budget.k_std[name])}
+                       for name in self.budget.k_std},
             "identified": r.identified.tolist(),
             "from_prior": r.from_prior.tolist(),
             "not_identified": r.reasons,
@@ -70,7 +88,8 @@ class Calibration:
             "effort_check": self.effort_check,
             "prior": None if self.prior_path is None else str(self.prior_path),
             "sources": [{"path": str(s.path), "sha256": s.sha256, "bytes": s.size}
-                        for s in self.recording.sources],
+                        for s in self.recording.sources]
+            + ([] if self.equipment.sensor is None else [self.equipment.sensor]),
             "dropped_samples": self.recording.dropped,
             "tool": f"fsw-toolkit {__version__}",
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -107,9 +126,11 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
               target_frame: str | None = None, setup: str = "auto",
               fit_settings: FitSettings = FitSettings(),
               plateau_settings: PlateauSettings = PlateauSettings(),
-              prior: JointStiffness | None = None, prior_path: Path | None = None) -> Calibration:
+              prior: JointStiffness | None = None, prior_path: Path | None = None,
+              equipment: Equipment = Equipment()) -> Calibration:
     """Read the logs, find the plateaus and fit; with ``prior``, joints the data cannot
-    identify are taken from it (and marked so)."""
+    identify are taken from it (and marked so). ``equipment``: the systematic errors to assess
+    (Type B, :mod:`fsw_ident.systematic_uncertainty`)."""
     recording = select_setup(read_recording(paths, topics), setup, topics)
     observations = build_observations(recording, robot, target_frame, plateau_settings)
     if observations.count == 0:
@@ -127,7 +148,8 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
     deflected, result = relinearized_fit(observations, robot, fit_settings, result, prior_k,
                                          prior_joints)
     return Calibration(robot, recording, observations, deflected, result,
-                       effort_consistency(deflected.effort, deflected.torque), prior_path)
+                       effort_consistency(deflected.effort, deflected.torque), prior_path,
+                       equipment, systematic_budget(deflected, result, equipment))
 
 
 def relinearized_fit(observations: Observations, robot: RobotModel, settings: FitSettings,

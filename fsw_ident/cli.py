@@ -44,7 +44,7 @@ from fsw_ident.observations import build_observations
 from fsw_ident.plateaus import PlateauSettings, segment
 from fsw_ident.plots import history_plot, validation_plot
 from fsw_ident.recalibration import (DRIFTED, NOT_IDENTIFIED, change_table, compare_calibrations,
-                                     diagonal_values, identified_joints)
+                                     diagonal_values, identified_joints, same_sensor)
 from fsw_ident.recording import Recording, TopicNames, read_recording
 from fsw_ident.reports import (cross_validation_table, design_table, fit_table, history_table,
                                recording_table, validation_table)
@@ -53,6 +53,7 @@ from fsw_ident.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT, DEFAULT_SENSOR, d
 from fsw_ident.stiffness_file import (nominal_stiffness_path, read_stiffness,
                                       stiffness_document, write_stiffness)
 from fsw_ident.stiffness_fit import MODELS, FitSettings
+from fsw_ident.systematic_uncertainty import Equipment
 from fsw_ident.validation import compare_predictions, cross_validate, per_pose, summarize
 from fsw_ident.virtual_rig import load_rig_protocol, protocol_toml, run_virtual_rig
 
@@ -266,6 +267,48 @@ def _add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> No
     parser.add_argument("--model", choices=MODELS, default="diagonal",
                         help="diagonal K_theta, or full (symmetric positive definite)")
     _add_max_relative_std(parser)
+    parser.add_argument("--sensor", type=Path, metavar="FILE.cal",
+                        help="the F/T sensor's calibration file: its serial and sha256 go into "
+                             "the stiffness file's sources, its AccuracyPercent into the Type B "
+                             "uncertainty")
+    parser.add_argument("--ft-accuracy-percent", type=non_negative_float, metavar="U95",
+                        help="expanded (95 %%) relative uncertainty of the F/T calibration, "
+                             "percent (default: the --sensor file's AccuracyPercent; without "
+                             "either the term is not assessed)")
+    parser.add_argument("--tracker-mpe-ppm", type=non_negative_float,
+                        default=EQUIPMENT_DEFAULTS["tracker_mpe_ppm"], metavar="PPM",
+                        help="maximum permissible length error of the tracker per metre, um/m "
+                             "(default: %(default)g)")
+    parser.add_argument("--encoder-resolution-urad", type=non_negative_float,
+                        default=EQUIPMENT_DEFAULTS["encoder_resolution_urad"], metavar="URAD",
+                        help="resolution of the link-side encoders, urad (default: %(default)g, "
+                             "26 bit)")
+    parser.add_argument("--gravity-uncertainty", type=non_negative_float,
+                        default=EQUIPMENT_DEFAULTS["gravity_uncertainty"], metavar="FRACTION",
+                        help="relative standard uncertainty of the robot model's gravity torque "
+                             "(default: %(default)g)")
+
+
+#: What the fit assumes of the equipment unless told (docs/identification.md, uncertainty budget).
+EQUIPMENT_DEFAULTS = {"tracker_mpe_ppm": 6.0, "encoder_resolution_urad": 2e6 * np.pi / 2 ** 26,
+                      "gravity_uncertainty": 0.2}
+
+
+def _equipment(args: argparse.Namespace) -> Equipment:
+    """The Type B inputs of fit and recalibrate from their options (GUM 4.3: an expanded 95 %
+    uncertainty counts half, a bound as rectangular, a / sqrt 3)."""
+    sensor, accuracy = None, args.ft_accuracy_percent
+    if args.sensor is not None:
+        calibration = read_calibration(args.sensor)
+        sensor = {"kind": "sensor_calibration", "path": str(args.sensor),
+                  "sha256": file_sha256(args.sensor), "bytes": args.sensor.stat().st_size,
+                  "serial": calibration.serial}
+        if accuracy is None:
+            accuracy = calibration.accuracy_percent
+    return Equipment(ft_scale=None if accuracy is None else accuracy / 200.0,
+                     tracker_scale=1e-6 * args.tracker_mpe_ppm / np.sqrt(3.0),
+                     encoder_resolution_rad=1e-6 * args.encoder_resolution_urad,
+                     gravity_model=args.gravity_uncertainty, sensor=sensor)
 
 
 def _topics(args: argparse.Namespace) -> TopicNames:
@@ -299,7 +342,7 @@ def fit_command(args: argparse.Namespace) -> int:
                          "with -o")
     calibration = calibrate(args.logs, robot, _topics(args), args.target_frame, args.setup,
                             _fit_settings(args), PlateauSettings(min_hold_s=args.min_hold),
-                            prior, args.prior)
+                            prior, args.prior, _equipment(args))
     stiffness = calibration.stiffness()
     _warn(calibration.recording.warnings)
     cv = None
@@ -541,20 +584,23 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     target_frame = args.target_frame or previous.metadata.get("target_frame")
     calibration = calibrate(args.logs, robot, _topics(args), target_frame, args.setup,
                             _fit_settings(args), PlateauSettings(min_hold_s=args.min_hold),
-                            previous, previous_path)
+                            previous, previous_path, _equipment(args))
     _warn(calibration.recording.warnings)
     stiffness = calibration.stiffness()
     changes = compare_calibrations(previous, stiffness, args.z_threshold, args.max_change)
     print(fit_table(calibration, _nominal(robot)))
+    basis = ("statistical std: the same F/T sensor" if same_sensor(previous, stiffness)
+             else "statistical and Type B std: not known to be the same F/T sensor")
     print(f"\nagainst the previous calibration {previous_path} (drift: |z| > "
-          f"{args.z_threshold:g} and |change| > {100 * args.max_change:g} %):")
+          f"{args.z_threshold:g} and |change| > {100 * args.max_change:g} %; {basis}):")
     print(change_table(changes))
     drifted = [c.name for c in changes if c.status == DRIFTED]
     unidentified = [c.name for c in changes if c.status == NOT_IDENTIFIED]
     entry = {"created": stiffness.metadata["created"], "recorded": _recorded(calibration.recording),
              "k_theta": json_numbers(diagonal_values(stiffness, "k_theta")),
              "k_theta_std": json_numbers(diagonal_values(stiffness, "k_theta_std")),
-             "interval95": json_numbers(calibration.result.interval95),
+             "k_theta_std_type_b": stiffness.metadata["k_theta_std_type_b"],
+             "interval95": json_numbers(calibration.combined()[1]),
              "identified": identified_joints(stiffness).tolist(),
              "previous": (compared_with_latest if compared_with_latest is not None
                           else str(Path(previous_path).resolve())),

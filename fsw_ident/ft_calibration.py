@@ -15,6 +15,11 @@ Each ``UserAxis`` row maps the six gauge readings (ADC counts) to that axis in t
 ``max`` is the rated range of the axis. ``CountsPerForce`` and ``CountsPerTorque`` (default
 1,000,000) are the board's output resolution: over CAN it sends the matrix scaled by them
 (``protocols/netcan.md``).
+
+``AccuracyPercent`` (optional, on ``Calibration``; our addition, ATI's files do not carry it) is
+the relative expanded uncertainty (95 %, coverage factor 2) of the calibration, in percent, from
+the sensor's calibration certificate: a systematic scale error of every wrench the sensor
+measures, and so of every identified stiffness (a Type B term of the fit's uncertainty).
 """
 
 from __future__ import annotations
@@ -48,6 +53,7 @@ class SensorCalibration:
     counts_per_force: int
     counts_per_torque: int
     source: Path | None = None
+    accuracy_percent: float | None = None   # expanded (95 %) relative uncertainty, percent
 
     @property
     def to_si(self) -> np.ndarray:
@@ -110,6 +116,15 @@ def read_calibration(path: str | Path) -> SensorCalibration:
                   int(calibration.get("CountsPerTorque", "1000000")))
     except ValueError:
         raise InputError(f"{where}: CountsPerForce and CountsPerTorque must be integers") from None
+    accuracy = calibration.get("AccuracyPercent")
+    if accuracy is not None:
+        try:
+            accuracy = float(accuracy)
+        except ValueError:
+            accuracy = float("nan")
+        if not 0 <= accuracy < 100:
+            raise InputError(f"{where}: AccuracyPercent must be a percentage from 0 to 100")
     return SensorCalibration(root.get("Serial", ""), root.get("BodyStyle", ""),
                              calibration.get("PartNumber", ""), _FORCE_NAMES[force],
-                             _TORQUE_NAMES[torque], matrix, rated, counts[0], counts[1], path)
+                             _TORQUE_NAMES[torque], matrix, rated, counts[0], counts[1], path,
+                             accuracy)

@@ -70,6 +70,9 @@ class Observations:
     segmentation: Segmentation
     samples_used: int
     samples_rejected: int
+    #: ``(K, n)`` the change of the gravity torque that :meth:`linearized_at` took off the
+    #: load's torque (N*m; None before): its share of the fit rests on the robot's mass model
+    gravity_change: np.ndarray | None = None
 
     @property
     def count(self) -> int:
@@ -100,7 +103,7 @@ class Observations:
                                          else self.joint_deflection.subset(rows)),
                        reference_deflection=pick(self.reference_deflection),
                        point=None if self.point is None else self.point.subset(rows),
-                       effort=pick(self.effort))
+                       effort=pick(self.effort), gravity_change=pick(self.gravity_change))
 
     @property
     def q(self) -> np.ndarray:
@@ -117,8 +120,9 @@ class Observations:
         loaded = reference + load_deflection
         torque, target = _linearize(robot, loaded, reference + 0.5 * load_deflection,
                                     self.wrench, self.wrench_frame, self.target_frame)
-        torque = torque - (gravity_torque(robot, loaded) - gravity_torque(robot, reference))
-        return replace(self, torque=torque, target_jacobian=target)
+        gravity_change = gravity_torque(robot, loaded) - gravity_torque(robot, reference)
+        return replace(self, torque=torque - gravity_change, target_jacobian=target,
+                       gravity_change=gravity_change)
 
 
 def _linearize(robot, loaded, midway, wrench, wrench_frame, target_frame):

@@ -4,8 +4,12 @@ Per joint, with the standard deviations the fits report (N*m/rad):
 
     z = (k_new - k_prev) / sqrt(std_new^2 + std_prev^2),   change = (k_new - k_prev) / k_prev
 
-A previous value without a standard deviation (the nominal stiffness, or a joint that came from a
-prior) counts as exact. A joint **drifted** when both ``|z| > z_threshold`` (the change is beyond
+The standard deviations are the statistical ones (``k_theta_std``) when both calibrations used the
+same F/T sensor (the same serial, or the same calibration file, among the stiffness files'
+``sources``): the sensor's calibration error and the other systematic (Type B) terms are then
+common to both and cancel in the difference. Otherwise each file's Type B term
+(``k_theta_std_type_b``) is added in quadrature to its statistical one. A previous value without
+a standard deviation (the nominal stiffness, or a joint that came from a prior) counts as exact. A joint **drifted** when both ``|z| > z_threshold`` (the change is beyond
 what the two fits' noise explains; 3 by default) and ``|change| > max_change`` (it matters; 10 %
 by default). With independent normal errors a joint of unchanged stiffness passes ``|z| > 3`` with
 probability 0.27 %, and the second condition makes a false alarm rarer still; a joint the new logs
@@ -65,13 +69,38 @@ def identified_joints(stiffness: JointStiffness) -> np.ndarray:
     return identified & ~from_prior
 
 
+def sensor_identity(stiffness: JointStiffness) -> tuple[set[str], set[str]]:
+    """The serials and calibration-file sha256 of the F/T sensor(s) in a file's ``sources``."""
+    entries = [s for s in stiffness.metadata.get("sources", []) or []
+               if isinstance(s, dict) and s.get("kind") == "sensor_calibration"]
+    return ({s["serial"] for s in entries if s.get("serial")},
+            {s["sha256"] for s in entries if s.get("sha256")})
+
+
+def same_sensor(previous: JointStiffness, new: JointStiffness) -> bool:
+    """Both calibrations name the same F/T sensor (serial or calibration file)."""
+    (serials_a, files_a), (serials_b, files_b) = sensor_identity(previous), sensor_identity(new)
+    return bool(serials_a & serials_b or files_a & files_b)
+
+
+def compared_std(stiffness: JointStiffness, statistical_only: bool) -> np.ndarray:
+    """(n,) the standard deviation of each k_ii a comparison uses: the statistical one, or with
+    the Type B term added in quadrature (a file without one counts its Type B as zero)."""
+    std = diagonal_values(stiffness, "k_theta_std")
+    if statistical_only:
+        return std
+    type_b = np.nan_to_num(diagonal_values(stiffness, "k_theta_std_type_b"), nan=0.0)
+    return np.sqrt(std ** 2 + type_b ** 2)
+
+
 def compare_calibrations(previous: JointStiffness, new: JointStiffness, z_threshold: float,
                          max_change: float) -> list[JointChange]:
     """Each joint of ``new`` against ``previous`` (both in the same joint order)."""
     k_prev, k_new = diagonal_values(previous, "k_theta"), diagonal_values(new, "k_theta")
-    std_prev = np.where(identified_joints(previous), diagonal_values(previous, "k_theta_std"),
+    statistical_only = same_sensor(previous, new)
+    std_prev = np.where(identified_joints(previous), compared_std(previous, statistical_only),
                         np.nan)
-    std_new = diagonal_values(new, "k_theta_std")
+    std_new = compared_std(new, statistical_only)
     identified = identified_joints(new)
     changes = []
     for i, name in enumerate(new.joint_names):

@@ -17,8 +17,11 @@ _UNITS = {"rad": (1e6, "urad"), "m": (1e6, "um")}
 
 
 def fit_table(calibration: Calibration, nominal: dict[str, float] | None = None) -> str:
-    """The fit's result as a table: joint, k, std, relative %, 95 % interval, nominal."""
+    """The fit's result as a table: joint, k, statistical std, relative %, Type B std, the 95 %
+    interval of both combined, nominal; then the Type B terms."""
     r, o = calibration.result, calibration.observations
+    type_b = calibration.budget.total(r)
+    combined_interval = calibration.combined()[1]
     setups = ", ".join(name if name != "tracker" else f"tracker at {o.target_frame}"
                        for name in r.equations)
     lines = [f"{len(calibration.recording.sources)} log file(s): {len(o.poses)} poses, "
@@ -26,12 +29,12 @@ def fit_table(calibration: Calibration, nominal: dict[str, float] | None = None)
              f"{o.samples_used} samples used, {o.samples_rejected} rejected as outliers",
              f"model {r.model}, set-ups: {setups}, wrench in {o.wrench_frame}",
              "",
-             f"{'joint':<10} {'k N*m/rad':>12} {'+- std':>10} {'rel %':>7} "
+             f"{'joint':<10} {'k N*m/rad':>12} {'+- std':>10} {'rel %':>7} {'+- type B':>10} "
              f"{'95 % interval':>27} {'nominal':>11}  note"]
     diagonal_k = r.k_theta if r.model == "diagonal" else np.diag(r.k_theta)
     diagonal_std = r.k_std if r.model == "diagonal" else np.diag(r.k_std)
     for i, name in enumerate(r.joint_names):
-        interval = _interval(*r.interval95[i])
+        interval = _interval(*combined_interval[i])
         reference = (nominal or {}).get(name)
         note = "from prior" if r.from_prior[i] else ("NOT IDENTIFIED" if name in r.reasons
                                                       else "")
@@ -40,7 +43,7 @@ def fit_table(calibration: Calibration, nominal: dict[str, float] | None = None)
         relative = 100 * r.relative_std[i]
         relative = f"{relative:7.2f}" if relative < 1000 else f"{'>1000':>7}"
         lines.append(f"{name:<10} {diagonal_k[i]:12.4e} {diagonal_std[i]:10.2e} "
-                     f"{relative} {interval:>27} "
+                     f"{relative} {type_b[i]:10.2e} {interval:>27} "
                      f"{'-' if reference is None else f'{reference:.4e}':>11}  {note}")
     for name, reason in r.reasons.items():
         lines.append(f"  {name}: {reason}")
@@ -49,11 +52,25 @@ def fit_table(calibration: Calibration, nominal: dict[str, float] | None = None)
         setup, unit = key.rsplit("_", 1)
         scale, label = _UNITS[unit]
         residuals.append(f"{setup} {scale * value:.3g} {label}")
-    lines += ["", f"residual RMS: {', '.join(residuals)}; degrees of freedom "
+    lines += ["", "+- std is statistical (from the data's scatter); type B: the equipment's "
+              "systematic errors, " + "; ".join(
+                  f"{name.replace('_', ' ')} "
+                  + ("not assessed" if calibration.budget.inputs[name] is None
+                     else f"up to {_largest_share(std, diagonal_k)}")
+                  for name, std in calibration.budget.k_std.items())
+              + "; the interval combines both",
+              f"residual RMS: {', '.join(residuals)}; degrees of freedom "
                   f"{r.degrees_of_freedom}; condition number {r.condition_number:.3g}",
               effort_summary(calibration.effort_check)]
     lines += [f"warning: {warning}" for warning in r.warnings()]
     return "\n".join(lines)
+
+
+def _largest_share(std: np.ndarray, k: np.ndarray) -> str:
+    """The largest relative standard deviation of a Type B term over the joints, as text."""
+    relative = std / k
+    relative = relative[np.isfinite(relative)]
+    return f"{100 * relative.max():.2g} %" if relative.size else "-"
 
 
 def recording_table(recording: Recording, segmentation: Segmentation) -> str:

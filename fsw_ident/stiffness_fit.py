@@ -78,6 +78,11 @@ class FitResult:
     degrees_of_freedom: int
     condition_number: float
     compliance: np.ndarray = field(repr=False)
+    #: ``(p, p)`` statistical covariance of the compliance parameters (those of
+    #: :func:`compliance_basis`), (rad/(N*m))^2
+    covariance: np.ndarray = field(repr=False, default=None)
+    #: each set-up's factor on its plateau covariance after the reweighting (the fit's weights)
+    noise_scale: dict[str, float] = field(default_factory=dict)
 
     def warnings(self) -> list[str]:
         """What a person should check before trusting the result."""
@@ -136,16 +141,21 @@ class _Rows:
     def used(self) -> np.ndarray:
         return np.concatenate(self.blocks) if self.blocks else np.zeros(0, dtype=int)
 
-    def whitened(self, scale: float) -> tuple[np.ndarray, np.ndarray]:
-        """Rows and targets with unit, uncorrelated errors (generalized least squares): each
-        block multiplied by the inverse Cholesky factor of its covariance (times ``scale^2``)."""
-        matrices, targets = [], []
+    def whiten(self, values: np.ndarray, scale: float) -> np.ndarray:
+        """``values`` (one row per row of the set-up, any columns) with unit, uncorrelated
+        errors (generalized least squares): each block multiplied by the inverse Cholesky factor
+        of its covariance (times ``scale^2``); the rows in block order (:attr:`used`)."""
+        parts = []
         for rows in self.blocks:
             covariance = np.diag(self.se_loaded[rows] ** 2) + self.se_reference[rows[0]] ** 2
             factor = np.linalg.cholesky(covariance) * scale
-            matrices.append(solve_triangular(factor, self.matrix[rows], lower=True))
-            targets.append(solve_triangular(factor, self.target[rows], lower=True))
-        return np.concatenate(matrices), np.concatenate(targets)
+            parts.append(solve_triangular(factor, values[rows], lower=True))
+        return np.concatenate(parts)
+
+    def whitened(self, scale: float) -> tuple[np.ndarray, np.ndarray]:
+        """Rows and targets whitened (:meth:`whiten`)."""
+        both = self.whiten(np.column_stack([self.matrix, self.target]), scale)
+        return both[:, :-1], both[:, -1]
 
 
 def design_rows(observations: Observations, basis: np.ndarray) -> list[_Rows]:
@@ -305,7 +315,8 @@ def fit_stiffness(observations: Observations, settings: FitSettings = FitSetting
         at_bound=[names[pairs[m][0]] for m in bound_params if pairs[m][0] == pairs[m][1]],
         residual_rms=residual_rms, scatter_ratio=scatter_ratio, equations=equations,
         degrees_of_freedom=dof,
-        condition_number=condition, compliance=compliance)
+        condition_number=condition, compliance=compliance, covariance=covariance,
+        noise_scale=dict(scales))
 
 
 def whitened_design(rows: list[_Rows],

@@ -40,7 +40,7 @@ from fsw_ident.can_bus import BusClock, PacedBus
 from fsw_ident.errors import InputError
 from fsw_ident.ft_acquisition import SensorClient, stream_wrench
 from fsw_ident.ft_calibration import SensorCalibration, read_calibration
-from fsw_ident.ft_sensor import SimulatedSensor
+from fsw_ident.ft_sensor import GaugeModel, SimulatedSensor
 from fsw_ident.load_test import LoadProtocol, MeasurementNoise, simulate_static_test
 from fsw_ident.mcap_log import TopicData
 from fsw_ident.netcan import GAUGE_READING_BITS
@@ -137,8 +137,9 @@ class RigRun:
 
 def run_virtual_rig(robot: RobotModel, rig: RigProtocol, k_theta: np.ndarray, seed: int,
                     noise: MeasurementNoise = MeasurementNoise(), start_s: float = 1.7e9,
-                    progress=None) -> RigRun:
-    """Run the protocol: robot-side topics from the physics, the wrench through the bus."""
+                    progress=None, gauges: GaugeModel = GaugeModel()) -> RigRun:
+    """Run the protocol: robot-side topics from the physics (``noise``), the wrench through
+    the bus from a sensor board whose gauges read as ``gauges`` says."""
     rng = np.random.default_rng(seed)
     protocol = rig.load
     topics = simulate_static_test(robot, protocol, k_theta, rng, rig.wrench_frame,
@@ -150,7 +151,7 @@ def run_virtual_rig(robot: RobotModel, rig: RigProtocol, k_theta: np.ndarray, se
     sensor_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     try:
         sensor = SimulatedSensor(PacedBus(sensor_bus, clock), rig.sensor, protocol.load_at, clock,
-                                 np.random.default_rng(seed + 1))
+                                 np.random.default_rng(seed + 1), gauges=gauges)
         client = SensorClient(PacedBus(host_bus, clock), on_wait=sensor.service)
         info = client.info()
         bias = client.tare()
