@@ -16,6 +16,8 @@ find which one a std leaves out:
 
     python benchmarks/uncertainty_study.py [--source rig|exact] [--recordings N] [--seed S]
         [--protocols sample,recalibration-short,static-full] [--effect all|none|drift|...]
+    python benchmarks/uncertainty_study.py --recalibration [--recordings 20]
+    python benchmarks/uncertainty_study.py --budget [--protocols static-full]
 
 Progress on stderr, the table on stdout. About 5 s per short recording and 40 s per
 static-full recording on one core.
@@ -34,12 +36,13 @@ from scipy import stats
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 from exact_statics import exact_statics_topics  # noqa: E402
-from fsw_ident.calibration import calibrate  # noqa: E402
+from fsw_ident.calibration import calibrate, equipment_uncertainty  # noqa: E402
 from fsw_ident.experiment_design import (candidate_poses, evaluate_design,  # noqa: E402
                                          expected_observations, sensor_noise, NoiseModel)
 from fsw_ident.ft_sensor import GaugeModel  # noqa: E402
-from fsw_ident.load_test import MeasurementNoise  # noqa: E402
+from fsw_ident.load_test import MeasurementNoise, simulate_static_test  # noqa: E402
 from fsw_ident.mcap_log import write_log  # noqa: E402
+from fsw_ident.recalibration import DRIFTED, compare_calibrations  # noqa: E402
 from fsw_ident.robot import load_robot  # noqa: E402
 from fsw_ident.shipped import DEFAULT_ROBOT, data_path  # noqa: E402
 from fsw_ident.virtual_rig import load_rig_protocol, run_virtual_rig  # noqa: E402
@@ -122,6 +125,82 @@ def table(rows: list[dict], names: tuple[str, ...]) -> str:
     return "\n".join(lines)
 
 
+def recalibration_study(args) -> str:
+    """The drift test on an unchanged robot: ``args.recordings`` recordings of the short
+    protocol, each compared with the one before (same sensor, ``--max-change 0``, z 3); then a
+    full-protocol calibration against one of the robot with joint_3 5 % softer."""
+    robot = load_robot(DEFAULT_ROBOT)
+    folder = Path(tempfile.mkdtemp(prefix="recalibration-study-"))
+    equipment = equipment_uncertainty(load_rig_protocol(
+        data_path("..", "protocols", "recalibration-short.toml"), robot).sensor)
+
+    def calibration(protocol, k_theta, seed, through_bus=True):
+        rig = load_rig_protocol(data_path("..", "protocols", f"{protocol}.toml"), robot)
+        topics = (run_virtual_rig(robot, rig, k_theta, seed).topics if through_bus else
+                  simulate_static_test(robot, rig.load, k_theta, np.random.default_rng(seed),
+                                       rig.wrench_frame, rig.target_frame))
+        path = write_log(folder / f"{protocol}-{seed}.mcap", topics)
+        return calibrate([path], robot, target_frame=rig.target_frame,
+                         equipment=equipment).stiffness()
+
+    start = time.perf_counter()
+    files = []
+    for seed in range(args.seed, args.seed + args.recordings):
+        files.append(calibration("recalibration-short", TRUE_K, seed))
+        print(f"recalibration study: {len(files)}/{args.recordings} "
+              f"({time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
+    z, alarms = [], 0
+    for previous, new in zip(files, files[1:]):
+        changes = compare_calibrations(previous, new, 3.0, 0.0)
+        z += [c.z for c in changes]
+        alarms += sum(c.status == DRIFTED for c in changes)
+    z = np.array(z)
+    lines = [f"recalibrate, unchanged robot, recalibration-short, {len(files) - 1} comparisons "
+             f"(same sensor, z threshold 3, --max-change 0): {alarms} alarm(s), RMS z "
+             f"{np.sqrt(np.mean(z ** 2)):.2f}, largest |z| {np.abs(z).max():.2f}"]
+    softer = TRUE_K.copy()
+    softer[2] *= 0.95
+    # 13 minutes of recording each: the robot-side physics with a white-noise wrench, not the bus
+    before = calibration("static-full", TRUE_K, args.seed + 1000, through_bus=False)
+    after = calibration("static-full", softer, args.seed + 1001, through_bus=False)
+    lines.append("static-full (without the bus), then the same robot with joint_3 5 % softer:")
+    for c in compare_calibrations(before, after, 3.0, 0.0):
+        lines.append(f"  {c.name}: change {100 * c.change:+.2f} %, z {c.z:+.1f}, {c.status}")
+    return "\n".join(lines)
+
+
+def budget_table(args) -> str:
+    """The uncertainty budget of one recording of the first of ``--protocols`` (shipped poses),
+    per set-up: each term's relative standard deviation, largest over the joints, and per
+    joint."""
+    robot = load_robot(DEFAULT_ROBOT)
+    rig = load_rig_protocol(data_path("..", "protocols", f"{args.protocols.split(',')[0]}.toml"),
+                            robot)
+    topics = simulate_static_test(robot, rig.load, TRUE_K, np.random.default_rng(args.seed),
+                                  rig.wrench_frame, rig.target_frame)
+    path = write_log(Path(tempfile.mkdtemp(prefix="budget-")) / "budget.mcap", topics)
+    lines = [f"uncertainty budget, protocol {rig.name} (shipped poses), one simulated recording "
+             f"(seed {args.seed}); relative standard deviation per joint 1..6, %; 'statistical' "
+             "as the design predicts it for the rig's sensor board, 'fit' as this fit reports:"]
+    noise = NoiseModel(sensor_noise(rig.sensor))
+    for setup in ("auto", "joint", "tracker"):
+        calibration = calibrate([path], robot, target_frame=rig.target_frame, setup=setup,
+                                equipment=equipment_uncertainty(rig.sensor))
+        r = calibration.result
+        design = evaluate_design(expected_observations(robot, rig.load, TRUE_K, noise,
+                                                       rig.wrench_frame, rig.target_frame,
+                                                       setup), TRUE_K, noise)
+        terms = {"statistical": design.k_std, "fit (statistical)": r.k_std,
+                 **calibration.budget.k_std,
+                 "Type B total": calibration.budget.total(r),
+                 "combined": calibration.combined()[0]}
+        lines.append(f"  set-up {setup}:")
+        for name, std in terms.items():
+            lines.append(f"    {name:<20}" + " ".join(f"{100 * v:8.3g}" if np.isfinite(v)
+                                                     else f"{'-':>8}" for v in std / r.k_theta))
+    return "\n".join(lines)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--source", choices=("rig", "exact"), default="rig")
@@ -130,7 +209,18 @@ def main():
     parser.add_argument("--protocols", default="sample,recalibration-short,static-full")
     parser.add_argument("--effect", choices=sorted(EFFECTS), default="all",
                         help="the rig's sensor effects (default: all on)")
+    parser.add_argument("--recalibration", action="store_true",
+                        help="the drift test instead: --recordings short recordings of the "
+                             "unchanged robot, then a 5 %% change on the full protocol")
+    parser.add_argument("--budget", action="store_true",
+                        help="the uncertainty budget of one recording of the first protocol")
     args = parser.parse_args()
+    if args.budget:
+        print(budget_table(args))
+        return
+    if args.recalibration:
+        print(recalibration_study(args))
+        return
     rows = study(args)
     print(f"{args.recordings} recordings ({args.source}"
           + (f", sensor effects: {args.effect}" if args.source == "rig" else "")

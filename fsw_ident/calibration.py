@@ -11,6 +11,7 @@ import numpy as np
 
 from fsw_ident import __version__
 from fsw_ident.effort_check import effort_consistency
+from fsw_ident.ft_calibration import SensorCalibration
 from fsw_ident.errors import InputError
 from fsw_ident.observations import (Observations, build_observations, gravity_sag,
                                     predicted_joint_deflection)
@@ -106,6 +107,41 @@ def json_numbers(values: np.ndarray) -> list:
 def file_sha256(path: Path) -> str:
     """The SHA-256 of a file's bytes (hex), as recorded for sources and compared files."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+#: What the fit assumes of the equipment unless told (docs/identification.md, the uncertainty
+#: budget): a laser tracker's 6 um/m, 26-bit link-side encoders, the gravity torque change of the
+#: robot model known to 20 %.
+EQUIPMENT_DEFAULTS = {"tracker_mpe_ppm": 6.0, "encoder_resolution_urad": 2e6 * np.pi / 2 ** 26,
+                      "gravity_uncertainty": 0.2}
+
+
+def equipment_uncertainty(sensor: SensorCalibration | None = None,
+                          ft_accuracy_percent: float | None = None,
+                          tracker_mpe_ppm: float = EQUIPMENT_DEFAULTS["tracker_mpe_ppm"],
+                          encoder_resolution_urad: float = EQUIPMENT_DEFAULTS[
+                              "encoder_resolution_urad"],
+                          gravity_uncertainty: float = EQUIPMENT_DEFAULTS["gravity_uncertainty"]
+                          ) -> Equipment:
+    """The standard uncertainties (GUM 4.3) from what the equipment's documents state: the F/T
+    calibration's expanded 95 % uncertainty in percent (default: the ``.cal`` file's
+    ``AccuracyPercent``; not assessed without either) counts half; the tracker's maximum
+    permissible error per metre (um/m) is a rectangular bound, ``a / sqrt 3``; the encoders'
+    resolution in urad; the gravity model's relative standard uncertainty. ``sensor`` also
+    identifies the F/T sensor (serial, file and its sha256) in the stiffness file's sources."""
+    accuracy = ft_accuracy_percent
+    identity = None
+    if sensor is not None:
+        if accuracy is None:
+            accuracy = sensor.accuracy_percent
+        if sensor.source is not None:
+            identity = {"kind": "sensor_calibration", "path": str(sensor.source),
+                        "sha256": file_sha256(sensor.source),
+                        "bytes": Path(sensor.source).stat().st_size, "serial": sensor.serial}
+    return Equipment(ft_scale=None if accuracy is None else accuracy / 200.0,
+                     tracker_scale=1e-6 * tracker_mpe_ppm / np.sqrt(3.0),
+                     encoder_resolution_rad=1e-6 * encoder_resolution_urad,
+                     gravity_model=gravity_uncertainty, sensor=identity)
 
 
 def select_setup(recording: Recording, setup: str, topics: TopicNames) -> Recording:

@@ -26,7 +26,8 @@ import numpy as np
 
 from fsw_ident import __version__, cdr
 from fsw_ident.atomic_write import write_text_atomic
-from fsw_ident.calibration import SETUPS, calibrate, file_sha256, json_numbers, select_setup
+from fsw_ident.calibration import (EQUIPMENT_DEFAULTS, SETUPS, calibrate, equipment_uncertainty,
+                                   file_sha256, json_numbers, select_setup)
 from fsw_ident.can_bus import BusClock, PacedBus
 from fsw_ident.cli_support import (Progress, non_negative_float, non_negative_int, positive_float,
                                   positive_int, run_command)
@@ -289,26 +290,11 @@ def _add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> No
                              "(default: %(default)g)")
 
 
-#: What the fit assumes of the equipment unless told (docs/identification.md, uncertainty budget).
-EQUIPMENT_DEFAULTS = {"tracker_mpe_ppm": 6.0, "encoder_resolution_urad": 2e6 * np.pi / 2 ** 26,
-                      "gravity_uncertainty": 0.2}
-
-
 def _equipment(args: argparse.Namespace) -> Equipment:
-    """The Type B inputs of fit and recalibrate from their options (GUM 4.3: an expanded 95 %
-    uncertainty counts half, a bound as rectangular, a / sqrt 3)."""
-    sensor, accuracy = None, args.ft_accuracy_percent
-    if args.sensor is not None:
-        calibration = read_calibration(args.sensor)
-        sensor = {"kind": "sensor_calibration", "path": str(args.sensor),
-                  "sha256": file_sha256(args.sensor), "bytes": args.sensor.stat().st_size,
-                  "serial": calibration.serial}
-        if accuracy is None:
-            accuracy = calibration.accuracy_percent
-    return Equipment(ft_scale=None if accuracy is None else accuracy / 200.0,
-                     tracker_scale=1e-6 * args.tracker_mpe_ppm / np.sqrt(3.0),
-                     encoder_resolution_rad=1e-6 * args.encoder_resolution_urad,
-                     gravity_model=args.gravity_uncertainty, sensor=sensor)
+    """The Type B inputs of fit and recalibrate from their options."""
+    calibration = read_calibration(args.sensor) if args.sensor is not None else None
+    return equipment_uncertainty(calibration, args.ft_accuracy_percent, args.tracker_mpe_ppm,
+                                 args.encoder_resolution_urad, args.gravity_uncertainty)
 
 
 def _topics(args: argparse.Namespace) -> TopicNames:

@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 from scipy import stats
-from scipy.linalg import solve_triangular
 
 from fsw_ident.errors import InputError
 from fsw_ident.observations import Observations, predicted_joint_deflection, predicted_point
@@ -149,7 +148,9 @@ class _Rows:
         for rows in self.blocks:
             covariance = np.diag(self.se_loaded[rows] ** 2) + self.se_reference[rows[0]] ** 2
             factor = np.linalg.cholesky(covariance) * scale
-            parts.append(solve_triangular(factor, values[rows], lower=True))
+            # numpy's solve, not scipy's solve_triangular: for these small blocks the latter's
+            # BLAS threads cost about 10 ms a call on a busy machine (the result is the same)
+            parts.append(np.linalg.solve(factor, values[rows]))
         return np.concatenate(parts)
 
     def whitened(self, scale: float) -> tuple[np.ndarray, np.ndarray]:

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from conftest import NOMINAL_K, REPEATED_SEEDS, ROOT
+from conftest import NOMINAL_K, ROOT
 from fsw_ident.cli import main
 from fsw_ident.experiment_design import (_score, candidate_poses, choose_poses, evaluate_design,
                                          expected_observations, information_matrix,
@@ -33,16 +33,26 @@ def _design(robot, setup, protocol=TINY, target_frame="tracker_target"):
 
 
 @pytest.mark.parametrize("setup", ["tracker", "joint"])
-def test_predicted_std_agrees_with_the_spread_of_repeated_fits(robot, repeated_fits, setup):
+def test_predicted_std_is_the_std_the_fit_reports(robot, repeated_fits, setup):
+    """The design's std is the fit's statistical std of the protocol's recordings: the same
+    design rows and weights, the noise the plateaus show. (That the fit's std is also the spread
+    of repeated fits is the coverage test's, tests/test_uncertainty.py, and over many
+    recordings benchmarks/uncertainty_study.py's.)"""
     design = _design(robot, setup)
-    k = np.array([c.result.k_theta for c in repeated_fits[setup]])
-    spread = np.sqrt(np.mean((k - TRUE_K) ** 2, axis=0))        # about the truth: N dof
-    ratio = design.k_std / spread
-    print(f"{setup}: design std / spread of {len(REPEATED_SEEDS)} fits:", np.round(ratio, 3))
-    assert np.all((ratio > 0.7) & (ratio < 1.3)), ratio
-    # and the fits' own reported std says the same
-    reported = np.mean([c.result.k_std for c in repeated_fits[setup]], axis=0)
+    fits = repeated_fits[setup]
+    reported = np.mean([c.result.k_std for c in fits], axis=0)
+    print(f"{setup}: design std / mean reported std of {len(fits)} fits:",
+          np.round(design.k_std / reported, 3))
     np.testing.assert_allclose(design.k_std, reported, rtol=0.1)
+    # the information the design computes from observations is the fit's own: from a fit's
+    # observations it gives the fit's covariance (the variance factor aside)
+    observations, result = fits[0].observations, fits[0].result
+    matrix, information = information_matrix(observations)
+    np.testing.assert_allclose(information, matrix.T @ matrix)
+    scale = result.noise_scale[next(iter(result.noise_scale))]
+    predicted = np.linalg.inv(information) * scale ** 2
+    np.testing.assert_allclose(np.sqrt(np.diag(result.covariance)),
+                               np.sqrt(np.diag(predicted)), rtol=0.1)
 
 
 def test_expected_plateaus_are_those_the_fit_finds(robot, repeated_fits):
