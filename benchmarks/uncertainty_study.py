@@ -6,8 +6,9 @@ the joint-side deflection alone and from the tracker alone, and counts, per set-
 * coverage: the share of estimates whose 95 % interval of the statistical std
   (``k +- t_0.975 * k_theta_std``) holds the truth (an honest std gives 95 %);
 * RMS z: ``z = (k - k_true) / k_theta_std`` (an honest std gives 1);
-* design ratio: ``fsw-ident design``'s predicted std over the RMS error of the estimates
-  about the truth (1 when the design predicts what the fits scatter by).
+* design ratio: ``fsw-ident design``'s predicted std over the error of the estimates about
+  the truth, as ``1 / RMS(error / design std)`` over the recordings (1 when the design predicts
+  what the fits scatter by).
 
 Sources: ``rig`` (the virtual rig: the sensor board on the simulated CAN bus, with its gauge
 noise, quantization and temperature drift), ``exact`` (the tests' exact-statics generator,
@@ -112,9 +113,9 @@ def table(rows: list[dict], names: tuple[str, ...]) -> str:
             quantile = np.array([stats.t.ppf(0.975, r["dof"]) for r in usable])
             z = error / std
             inside = np.abs(z) <= quantile
-            # the design's std against the scatter, as relative values (protocols differ)
-            ratio = np.sqrt(np.mean((np.array([r["design_std"][j] for r in usable])
-                                     / TRUE_K[j]) ** 2) / np.mean((error / TRUE_K[j]) ** 2))
+            # the design's std against the errors, recording by recording (poses differ)
+            design_z = error / np.array([r["design_std"][j] for r in usable])
+            ratio = 1.0 / np.sqrt(np.mean(design_z ** 2))
             all_z.append(z)
             all_inside.append(inside)
             lines.append(f"{setup:<8} {name:<8} {len(z):9d} {100 * inside.mean():10.1f} "

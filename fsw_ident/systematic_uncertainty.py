@@ -120,22 +120,20 @@ def systematic_budget(observations: Observations, result: FitResult,
         target = np.concatenate([w[:, -1] if k in tracker else np.zeros(len(w))
                                  for k, w in enumerate(whitened)])
         covariances["tracker_scale"] = outer(equipment.tracker_scale * (solve @ target))
-    joint = [k for k, r in enumerate(rows) if r.name == "joint_deflection"]
-    if equipment.encoder_resolution_rad is not None and joint:
+    if equipment.encoder_resolution_rad is not None and any(r.name == "joint_deflection"
+                                                            for r in rows):
         per_change = equipment.encoder_resolution_rad / np.sqrt(6.0)
-        blocks = [r.whiten(per_change * np.eye(len(r.target)), result.noise_scale[r.name])
-                  if k in joint else np.zeros((len(w), 0)) for k, (r, w) in
-                  enumerate(zip(rows, whitened))]
-        width = sum(b.shape[1] for b in blocks)
-        errors = np.zeros((design.shape[0], width))
-        row = column = 0
-        for b in blocks:
-            errors[row:row + b.shape[0], column:column + b.shape[1]] = b
-            row, column = row + b.shape[0], column + b.shape[1]
-        shifts = solve @ errors                                  # (p_free, raw rows)
-        full = np.zeros((len(pairs), width))
-        full[free] = shifts
-        covariances["encoder_resolution"] = full @ full.T
+        offsets = np.cumsum([0] + [len(w) for w in whitened])
+        covariance = np.zeros((len(pairs), len(pairs)))
+        for k, r in enumerate(rows):
+            if r.name != "joint_deflection":
+                continue
+            # each raw row's own error, whitened as the fit whitens the row
+            errors = r.whiten(per_change * np.eye(len(r.target)), result.noise_scale[r.name])
+            shifts = np.zeros((len(pairs), errors.shape[1]))
+            shifts[free] = solve[:, offsets[k]:offsets[k + 1]] @ errors
+            covariance += shifts @ shifts.T
+        covariances["encoder_resolution"] = covariance
     if equipment.gravity_model is not None and observations.gravity_change is not None:
         covariances["gravity_model"] = outer(
             equipment.gravity_model * from_torque(-observations.gravity_change))
