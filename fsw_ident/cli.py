@@ -172,8 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
                              help="the calibration to compare with (default: the history's "
                                   "latest; needed for the first)")
     _add_fit_options(recalibrate, "the previous calibration's target_frame")
-    recalibrate.add_argument("--max-change", type=positive_float, default=0.10,
-                             help="relative change of a k that matters (default: 0.10)")
+    recalibrate.add_argument("--max-change", type=non_negative_float, default=0.10,
+                             help="relative change of a k that matters (default: 0.10; 0: "
+                                  "every significant change is an alarm)")
     recalibrate.add_argument("--z-threshold", type=positive_float, default=3.0,
                              help="|z| beyond which a change is significant (default: 3)")
     recalibrate.add_argument("--lock-timeout", type=float, default=60.0, metavar="S",

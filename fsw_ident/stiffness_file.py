@@ -22,7 +22,8 @@ SYMMETRY_TOLERANCE = 1e-9
 
 #: Metadata lists with one value per joint, in the order of ``joint_names`` (for a full model
 #: ``k_theta_std`` etc. may be n x n; only per-joint lists of length n are reordered).
-PER_JOINT_KEYS = ("k_theta_std", "relative_std", "interval95", "identified", "from_prior")
+PER_JOINT_KEYS = ("k_theta_std", "k_theta_std_type_b", "k_theta_std_combined", "relative_std",
+                  "interval95", "interval95_statistical", "identified", "from_prior")
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,10 +71,18 @@ class JointStiffness:
         k = self.k_theta[order] if self.is_diagonal else self.k_theta[np.ix_(order, order)]
         metadata = dict(self.metadata)
         n = len(self.joint_names)
+        def per_joint(values):
+            return ([values[i] for i in order] if isinstance(values, list) and len(values) == n
+                    else values)
+
         for key in PER_JOINT_KEYS:
-            values = metadata.get(key)
-            if isinstance(values, list) and len(values) == n:
-                metadata[key] = [values[i] for i in order]
+            if key in metadata:
+                metadata[key] = per_joint(metadata[key])
+        if isinstance(metadata.get("type_b"), dict):          # each term's per-joint std
+            metadata["type_b"] = {
+                name: ({**term, "k_theta_std": per_joint(term.get("k_theta_std"))}
+                       if isinstance(term, dict) else term)
+                for name, term in metadata["type_b"].items()}
         return JointStiffness(names, k, metadata)
 
 

@@ -93,8 +93,14 @@ def test_reordering_takes_the_per_joint_metadata_along():
     names = ("a", "b", "c")
     stiffness = JointStiffness(names, np.array([1.0, 2.0, 3.0]),
                                {"k_theta_std": [0.1, 0.2, 0.3], "identified": [True, False, True],
-                                "interval95": [[0, 1], [1, 2], [2, 3]], "sources": [1, 2, 3]})
+                                "interval95": [[0, 1], [1, 2], [2, 3]], "sources": [1, 2, 3],
+                                "k_theta_std_type_b": [1, 2, 3],
+                                "type_b": {"ft_calibration": {"input": 0.005,
+                                                              "k_theta_std": [4, 5, 6]}}})
     turned = stiffness.reordered(np.array([2, 0, 1]))
+    assert turned.metadata["k_theta_std_type_b"] == [3, 1, 2]
+    assert turned.metadata["type_b"] == {"ft_calibration": {"input": 0.005,
+                                                            "k_theta_std": [6, 4, 5]}}
     assert turned.joint_names == ("c", "a", "b")
     assert list(turned.k_theta) == [3.0, 1.0, 2.0]
     assert turned.metadata["k_theta_std"] == [0.3, 0.1, 0.2]

@@ -170,3 +170,19 @@ def test_the_shipped_sample_is_within_its_stated_uncertainty(capsys, tmp_path):
                                         document["k_theta_std_type_b"]), combined, rtol=1e-9)
     sensor = [s for s in document["sources"] if s.get("kind") == "sensor_calibration"]
     assert sensor and sensor[0]["serial"] == "FT31020"
+
+
+def test_recalibrate_says_which_std_it_compares(capsys, tmp_path):
+    first = tmp_path / "first.json"
+    assert main(["fit", str(SAMPLE), "--target-frame", "tracker_target", "--sensor", str(OMEGA),
+                 "-o", str(first)]) == 0
+    capsys.readouterr()
+    for sensor, expected in ((["--sensor", str(OMEGA)], "statistical std: the same F/T sensor"),
+                             ([], "statistical and Type B std: not known to be the same")):
+        code = main(["recalibrate", str(SAMPLE), "--previous", str(first), "--history",
+                     str(tmp_path / f"history{len(sensor)}"), "--max-change", "0", *sensor])
+        out, err = capsys.readouterr()
+        assert code == 0, err
+        assert expected in out
+        entry = json.loads((tmp_path / f"history{len(sensor)}" / "index.json").read_text())
+        assert entry["calibrations"][0]["k_theta_std_type_b"] is not None
