@@ -110,9 +110,10 @@ def file_sha256(path: Path) -> str:
 
 
 #: What the fit assumes of the equipment unless told (docs/identification.md, the uncertainty
-#: budget): a laser tracker's 6 um/m, 26-bit link-side encoders, the gravity torque change of the
-#: robot model known to 20 %.
-EQUIPMENT_DEFAULTS = {"tracker_mpe_ppm": 6.0, "encoder_resolution_urad": 2e6 * np.pi / 2 ** 26,
+#: budget): an F/T calibration good to 1 % (95 %), a laser tracker's 6 um/m, 26-bit link-side
+#: encoders, the gravity torque change of the robot model known to 20 %.
+EQUIPMENT_DEFAULTS = {"ft_accuracy_percent": 1.0, "tracker_mpe_ppm": 6.0,
+                      "encoder_resolution_urad": 2e6 * np.pi / 2 ** 26,
                       "gravity_uncertainty": 0.2}
 
 
@@ -125,7 +126,7 @@ def equipment_uncertainty(sensor: SensorCalibration | None = None,
                           ) -> Equipment:
     """The standard uncertainties (GUM 4.3) from what the equipment's documents state: the F/T
     calibration's expanded 95 % uncertainty in percent (default: the ``.cal`` file's
-    ``AccuracyPercent``; not assessed without either) counts half; the tracker's maximum
+    ``AccuracyPercent``, else :data:`EQUIPMENT_DEFAULTS`) counts half; the tracker's maximum
     permissible error per metre (um/m) is a rectangular bound, ``a / sqrt 3``; the encoders'
     resolution in urad; the gravity model's relative standard uncertainty. ``sensor`` also
     identifies the F/T sensor (serial, file and its sha256) in the stiffness file's sources."""
@@ -138,7 +139,9 @@ def equipment_uncertainty(sensor: SensorCalibration | None = None,
             identity = {"kind": "sensor_calibration", "path": str(sensor.source),
                         "sha256": file_sha256(sensor.source),
                         "bytes": Path(sensor.source).stat().st_size, "serial": sensor.serial}
-    return Equipment(ft_scale=None if accuracy is None else accuracy / 200.0,
+    if accuracy is None:
+        accuracy = EQUIPMENT_DEFAULTS["ft_accuracy_percent"]
+    return Equipment(ft_scale=accuracy / 200.0,
                      tracker_scale=1e-6 * tracker_mpe_ppm / np.sqrt(3.0),
                      encoder_resolution_rad=1e-6 * encoder_resolution_urad,
                      gravity_model=gravity_uncertainty, sensor=identity)

@@ -275,8 +275,8 @@ def _add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> No
                              "uncertainty")
     parser.add_argument("--ft-accuracy-percent", type=non_negative_float, metavar="U95",
                         help="expanded (95 %%) relative uncertainty of the F/T calibration, "
-                             "percent (default: the --sensor file's AccuracyPercent; without "
-                             "either the term is not assessed)")
+                             "percent (default: the --sensor file's AccuracyPercent, else "
+                             f"{EQUIPMENT_DEFAULTS['ft_accuracy_percent']:g})")
     parser.add_argument("--tracker-mpe-ppm", type=non_negative_float,
                         default=EQUIPMENT_DEFAULTS["tracker_mpe_ppm"], metavar="PPM",
                         help="maximum permissible length error of the tracker per metre, um/m "

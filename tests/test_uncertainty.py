@@ -151,8 +151,7 @@ def test_the_drift_test_uses_the_statistical_std_only_for_the_same_sensor():
 
 def test_the_shipped_sample_is_within_its_stated_uncertainty(capsys, tmp_path):
     out = tmp_path / "sample.json"
-    code = main(["fit", str(SAMPLE), "--target-frame", "tracker_target", "--sensor",
-                 str(OMEGA), "-o", str(out)])
+    code = main(["fit", str(SAMPLE), "--target-frame", "tracker_target", "-o", str(out)])
     assert code == 0, capsys.readouterr().err
     document = json.loads(out.read_text())
     truth = np.array(json.loads((ROOT / "data" / "samples" / "truth.json").read_text())
@@ -165,11 +164,11 @@ def test_the_shipped_sample_is_within_its_stated_uncertainty(capsys, tmp_path):
     # the file keeps the statistical std and each term beside it
     assert set(document["type_b"]) == {"ft_calibration", "tracker_scale", "encoder_resolution",
                                        "gravity_model"}
-    assert document["type_b"]["ft_calibration"]["input"] == pytest.approx(0.005)
+    assert document["type_b"]["ft_calibration"]["input"] == pytest.approx(0.005)   # default
     np.testing.assert_allclose(np.hypot(document["k_theta_std"],
                                         document["k_theta_std_type_b"]), combined, rtol=1e-9)
-    sensor = [s for s in document["sources"] if s.get("kind") == "sensor_calibration"]
-    assert sensor and sensor[0]["serial"] == "FT31020"
+    # without --sensor the sensor is unknown: no entry in the sources
+    assert not [s for s in document["sources"] if s.get("kind") == "sensor_calibration"]
 
 
 def test_recalibrate_says_which_std_it_compares(capsys, tmp_path):
@@ -177,6 +176,9 @@ def test_recalibrate_says_which_std_it_compares(capsys, tmp_path):
     assert main(["fit", str(SAMPLE), "--target-frame", "tracker_target", "--sensor", str(OMEGA),
                  "-o", str(first)]) == 0
     capsys.readouterr()
+    sensor = [s for s in json.loads(first.read_text())["sources"]
+              if s.get("kind") == "sensor_calibration"]
+    assert len(sensor) == 1 and sensor[0]["serial"] == "FT31020"
     for sensor, expected in ((["--sensor", str(OMEGA)], "statistical std: the same F/T sensor"),
                              ([], "statistical and Type B std: not known to be the same")):
         code = main(["recalibrate", str(SAMPLE), "--previous", str(first), "--history",

@@ -153,7 +153,7 @@ def test_plateaus_without_a_finite_measurement_are_left_out_and_counted():
     (["design", "--tracker-noise-um", "0"], "--tracker-noise-um: must be a positive number"),
     (["design", "--poses", "0"], "--poses: must be a whole number >= 1"),
     (["recalibrate", "x.mcap", "--history", "h", "--max-change", "nan"],
-     "--max-change: must be a positive number"),
+     "--max-change: must be a number >= 0"),
 ])
 def test_bad_numbers_on_the_command_line_are_refused(capsys, tmp_path, monkeypatch, argv, message):
     from fsw_ident.cli import main
