@@ -9,11 +9,13 @@ same F/T sensor (the same serial, or the same calibration file, among the stiffn
 ``sources``): the sensor's calibration error and the other systematic (Type B) terms are then
 common to both and cancel in the difference. Otherwise each file's Type B term
 (``k_theta_std_type_b``) is added in quadrature to its statistical one. A previous value without
-a standard deviation (the nominal stiffness, or a joint that came from a prior) counts as exact. A joint **drifted** when both ``|z| > z_threshold`` (the change is beyond
-what the two fits' noise explains; 3 by default) and ``|change| > max_change`` (it matters; 10 %
-by default). With independent normal errors a joint of unchanged stiffness passes ``|z| > 3`` with
-probability 0.27 %, and the second condition makes a false alarm rarer still; a joint the new logs
-do not identify is reported as such, never as unchanged.
+a standard deviation (the nominal stiffness, or a joint that came from a prior) counts as exact.
+
+A joint **drifted** when both ``|z| > z_threshold`` (the change is beyond what the two fits' noise
+explains; 3 by default) and ``|change| > max_change`` (it matters; 10 % by default; 0 makes every
+significant change an alarm). With honest standard deviations a joint of unchanged stiffness
+passes ``|z| > 3`` with probability 0.27 %, and the second condition makes a false alarm rarer
+still; a joint the new logs do not identify is reported as such, never as unchanged.
 """
 
 from __future__ import annotations

@@ -52,13 +52,13 @@ def fit_table(calibration: Calibration, nominal: dict[str, float] | None = None)
         setup, unit = key.rsplit("_", 1)
         scale, label = _UNITS[unit]
         residuals.append(f"{setup} {scale * value:.3g} {label}")
-    lines += ["", "+- std is statistical (from the data's scatter); type B: the equipment's "
-              "systematic errors, " + "; ".join(
+    lines += ["", "+- std: statistical (the data's scatter); +- type B: the equipment's "
+              "systematic errors; the interval combines both",
+              "type B terms (largest relative std over the joints): " + ", ".join(
                   f"{name.replace('_', ' ')} "
                   + ("not assessed" if calibration.budget.inputs[name] is None
-                     else f"up to {_largest_share(std, diagonal_k)}")
-                  for name, std in calibration.budget.k_std.items())
-              + "; the interval combines both",
+                     else _largest_share(std, diagonal_k))
+                  for name, std in calibration.budget.k_std.items()),
               f"residual RMS: {', '.join(residuals)}; degrees of freedom "
                   f"{r.degrees_of_freedom}; condition number {r.condition_number:.3g}",
               effort_summary(calibration.effort_check)]
