@@ -210,7 +210,8 @@ def test_simulate_then_fit_recovers_the_truth(capsys, tmp_path):
                  str(tmp_path / "k.json")]) == 0
     fitted = json.loads((tmp_path / "k.json").read_text())
     error = np.array(fitted["k_theta"]) - truth["k_theta"]
-    assert np.all(np.abs(error) < 4.5 * np.array(fitted["k_theta_std"])), error
+    z = error / np.array(fitted["k_theta_std"])
+    assert np.all(np.abs(z) < 3), z
     # the simulated output is never overwritten
     capsys.readouterr()
     assert main(["simulate", "--protocol", str(PROTOCOL), "--out", str(out)]) == 2
