@@ -74,7 +74,9 @@ def _diagonal_std(result: FitResult, covariance: np.ndarray) -> np.ndarray:
     k_matrix = np.linalg.inv(result.compliance)
     k_std, _, _ = stiffness_uncertainty(result.model, _parameters(result, pairs), covariance,
                                         pairs, k_matrix, max(result.degrees_of_freedom, 1))
-    return np.diag(k_std).copy()
+    std = np.diag(k_std).copy()
+    std[result.from_prior] = np.nan            # taken from the prior: these data say nothing
+    return std
 
 
 def _parameters(result: FitResult, pairs) -> np.ndarray:
