@@ -52,13 +52,13 @@ TRUE_K = np.array([1.25e7, 9.8e6, 7.9e6, 8.1e6, 3.3e6, 2.6e6])      # data/sampl
 SETUPS = {"joint": "joint", "tracker": "tracker"}
 _QUIET = GaugeModel(noise_counts=2.0, drift_counts_per_kelvin=(0.0,) * 6)
 
-#: The sensor board's effects, each alone on a quiet board (white gauge noise, rounding).
+#: The sensor board's effects: all, none but white gauge noise and rounding, the temperature
+#: drift alone (warming 30 times faster than the board's, to make it visible).
 EFFECTS = {
     "all": GaugeModel(),
     "none": _QUIET,
     "drift": replace(_QUIET, drift_counts_per_kelvin=GaugeModel.drift_counts_per_kelvin,
                      warming_c_per_hour=30 * GaugeModel.warming_c_per_hour),
-    "coarse": replace(_QUIET, noise_counts=0.3),
 }
 
 
@@ -120,6 +120,9 @@ def table(rows: list[dict], names: tuple[str, ...]) -> str:
             all_inside.append(inside)
             lines.append(f"{setup:<8} {name:<8} {len(z):9d} {100 * inside.mean():10.1f} "
                          f"{np.sqrt(np.mean(z ** 2)):7.2f} {z.mean():7.2f} {ratio:14.2f}")
+        if not all_z:
+            lines.append(f"{setup:<8} no joint identified")
+            continue
         z, inside = np.concatenate(all_z), np.concatenate(all_inside)
         lines.append(f"{setup:<8} {'all':<8} {len(z):9d} {100 * inside.mean():10.1f} "
                      f"{np.sqrt(np.mean(z ** 2)):7.2f} {z.mean():7.2f}")
