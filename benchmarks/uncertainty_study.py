@@ -16,12 +16,14 @@ independent of the rig's physics). ``--effect`` switches the rig's sensor effect
 find which one a std leaves out:
 
     python benchmarks/uncertainty_study.py [--source rig|exact] [--recordings N] [--seed S]
-        [--protocols sample,recalibration-short,static-full] [--effect all|none|drift|...]
+        [--protocols sample,recalibration-short,static-full] [--effect all|none|drift]
     python benchmarks/uncertainty_study.py --recalibration [--recordings 20]
     python benchmarks/uncertainty_study.py --budget [--protocols static-full]
 
-Progress on stderr, the table on stdout. About 5 s per short recording and 40 s per
-static-full recording on one core.
+Progress on stderr, the table on stdout. On one idle core a rig recording of ``sample`` takes
+about 12 s, of ``recalibration-short`` about three times that (the bus is simulated message by
+message); exact statics are a few times faster. ``--recalibration`` takes 20 short rig
+recordings and two ``static-full`` ones without the bus; ``--budget`` one ``static-full``.
 """
 
 import argparse
