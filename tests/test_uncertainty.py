@@ -72,8 +72,7 @@ def test_the_statistical_std_covers_the_truth_of_exact_statics(exact_fits):
     assert inside.mean() >= 0.88
 
 
-def test_type_b_terms_match_refits_with_the_error_put_into_the_data(robot, exact_fits,
-                                                                     tmp_path):
+def test_type_b_terms_match_refits_with_the_error_put_into_the_data(robot, tmp_path):
     path = write_log(tmp_path / "one.mcap", exact_statics_topics(
         robot, TINY, TRUE_K, np.random.default_rng(7)))
     u = 0.01
