@@ -11,6 +11,7 @@ import numpy as np
 
 from fsw_ident import __version__
 from fsw_ident.effort_check import effort_consistency
+from fsw_ident.ft_calibration import SensorCalibration
 from fsw_ident.errors import InputError
 from fsw_ident.observations import (Observations, build_observations, gravity_sag,
                                     predicted_joint_deflection)
@@ -19,6 +20,8 @@ from fsw_ident.recording import Recording, TopicNames, read_recording
 from fsw_ident.robot import RobotModel
 from fsw_ident.stiffness_file import JointStiffness
 from fsw_ident.stiffness_fit import FitResult, FitSettings, fit_stiffness
+from fsw_ident.systematic_uncertainty import (Budget, Equipment, combined_uncertainty,
+                                              systematic_budget)
 
 SETUPS = ("auto", "joint", "tracker")
 
@@ -39,15 +42,31 @@ class Calibration:
     result: FitResult
     effort_check: dict | None
     prior_path: Path | None
+    equipment: Equipment
+    budget: Budget
+
+    def combined(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) combined (statistical and Type B) standard deviation of each k_ii and its
+        (n, 2) 95 % interval, N*m/rad."""
+        return combined_uncertainty(self.result, self.budget)
 
     def stiffness(self) -> JointStiffness:
         """The stiffness file contents (contract keys plus everything the fit knows)."""
         r, o = self.result, self.observations
+        combined_std, combined_interval = self.combined()
         metadata = {
             "model": r.model,
             "k_theta_std": json_numbers(r.k_std),
+            "k_theta_std_type_b": (json_numbers(self.budget.total(r))
+                                   if any(v is not None for v in self.budget.inputs.values())
+                                   else None),
+            "k_theta_std_combined": json_numbers(combined_std),
             "relative_std": json_numbers(r.relative_std),
-            "interval95": json_numbers(r.interval95),
+            "interval95": json_numbers(combined_interval),
+            "interval95_statistical": json_numbers(r.interval95),
+            "type_b": {name: {"input": self.budget.inputs[name],
+                              "k_theta_std": json_numbers(self.budget.k_std[name])}
+                       for name in self.budget.k_std},
             "identified": r.identified.tolist(),
             "from_prior": r.from_prior.tolist(),
             "not_identified": r.reasons,
@@ -70,7 +89,8 @@ class Calibration:
             "effort_check": self.effort_check,
             "prior": None if self.prior_path is None else str(self.prior_path),
             "sources": [{"path": str(s.path), "sha256": s.sha256, "bytes": s.size}
-                        for s in self.recording.sources],
+                        for s in self.recording.sources]
+            + ([] if self.equipment.sensor is None else [self.equipment.sensor]),
             "dropped_samples": self.recording.dropped,
             "tool": f"fsw-toolkit {__version__}",
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -87,6 +107,44 @@ def json_numbers(values: np.ndarray) -> list:
 def file_sha256(path: Path) -> str:
     """The SHA-256 of a file's bytes (hex), as recorded for sources and compared files."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+#: What the fit assumes of the equipment unless told (docs/identification.md, the uncertainty
+#: budget): an F/T calibration good to 1 % (95 %), a laser tracker's 6 um/m, 26-bit link-side
+#: encoders, the gravity torque change of the robot model known to 20 %.
+EQUIPMENT_DEFAULTS = {"ft_accuracy_percent": 1.0, "tracker_mpe_ppm": 6.0,
+                      "encoder_resolution_urad": 2e6 * np.pi / 2 ** 26,
+                      "gravity_uncertainty": 0.2}
+
+
+def equipment_uncertainty(sensor: SensorCalibration | None = None,
+                          ft_accuracy_percent: float | None = None,
+                          tracker_mpe_ppm: float = EQUIPMENT_DEFAULTS["tracker_mpe_ppm"],
+                          encoder_resolution_urad: float = EQUIPMENT_DEFAULTS[
+                              "encoder_resolution_urad"],
+                          gravity_uncertainty: float = EQUIPMENT_DEFAULTS["gravity_uncertainty"]
+                          ) -> Equipment:
+    """The standard uncertainties (GUM 4.3) from what the equipment's documents state: the F/T
+    calibration's expanded 95 % uncertainty in percent (default: the ``.cal`` file's
+    ``AccuracyPercent``, else :data:`EQUIPMENT_DEFAULTS`) counts half; the tracker's maximum
+    permissible error per metre (um/m) is a rectangular bound, ``a / sqrt 3``; the encoders'
+    resolution in urad; the gravity model's relative standard uncertainty. ``sensor`` also
+    identifies the F/T sensor (serial, file and its sha256) in the stiffness file's sources."""
+    accuracy = ft_accuracy_percent
+    identity = None
+    if sensor is not None:
+        if accuracy is None:
+            accuracy = sensor.accuracy_percent
+        if sensor.source is not None:
+            identity = {"kind": "sensor_calibration", "path": str(sensor.source),
+                        "sha256": file_sha256(sensor.source),
+                        "bytes": Path(sensor.source).stat().st_size, "serial": sensor.serial}
+    if accuracy is None:
+        accuracy = EQUIPMENT_DEFAULTS["ft_accuracy_percent"]
+    return Equipment(ft_scale=accuracy / 200.0,
+                     tracker_scale=1e-6 * tracker_mpe_ppm / np.sqrt(3.0),
+                     encoder_resolution_rad=1e-6 * encoder_resolution_urad,
+                     gravity_model=gravity_uncertainty, sensor=identity)
 
 
 def select_setup(recording: Recording, setup: str, topics: TopicNames) -> Recording:
@@ -107,9 +165,11 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
               target_frame: str | None = None, setup: str = "auto",
               fit_settings: FitSettings = FitSettings(),
               plateau_settings: PlateauSettings = PlateauSettings(),
-              prior: JointStiffness | None = None, prior_path: Path | None = None) -> Calibration:
+              prior: JointStiffness | None = None, prior_path: Path | None = None,
+              equipment: Equipment = Equipment()) -> Calibration:
     """Read the logs, find the plateaus and fit; with ``prior``, joints the data cannot
-    identify are taken from it (and marked so)."""
+    identify are taken from it (and marked so). ``equipment``: the systematic errors to assess
+    (Type B, :mod:`fsw_ident.systematic_uncertainty`)."""
     recording = select_setup(read_recording(paths, topics), setup, topics)
     observations = build_observations(recording, robot, target_frame, plateau_settings)
     if observations.count == 0:
@@ -127,7 +187,8 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
     deflected, result = relinearized_fit(observations, robot, fit_settings, result, prior_k,
                                          prior_joints)
     return Calibration(robot, recording, observations, deflected, result,
-                       effort_consistency(deflected.effort, deflected.torque), prior_path)
+                       effort_consistency(deflected.effort, deflected.torque), prior_path,
+                       equipment, systematic_budget(deflected, result, equipment))
 
 
 def relinearized_fit(observations: Observations, robot: RobotModel, settings: FitSettings,

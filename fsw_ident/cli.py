@@ -32,7 +32,7 @@ from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
 from fsw_ident.ft_calibration import SensorCalibration, read_calibration
 from fsw_ident.history import append_calibration, read_history
 from fsw_ident.recalibration import (DRIFTED, NOT_IDENTIFIED, change_table, compare_calibrations,
-                                     diagonal_values, identified_joints)
+                                     diagonal_values, identified_joints, same_sensor)
 from fsw_ident.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT, DEFAULT_SENSOR, data_path
 from fsw_ident.stiffness_file import (nominal_stiffness_path, read_stiffness,
                                       stiffness_document, write_stiffness)
@@ -43,6 +43,7 @@ if TYPE_CHECKING:                # the heavy modules are imported where a comman
     from fsw_ident.recording import Recording, TopicNames
     from fsw_ident.robot import RobotModel
     from fsw_ident.stiffness_fit import FitSettings
+    from fsw_ident.systematic_uncertainty import Equipment
 
 PROGRAM = "fsw-ident"
 
@@ -211,9 +212,9 @@ def _recalibrate_parser(commands) -> None:
                              help="the calibration to compare with (default: the history's "
                                   "latest; needed for the first)")
     _add_fit_options(recalibrate, "the previous calibration's target_frame")
-    recalibrate.add_argument("--max-change", type=number_in(float, 0.0, 100.0, low_open=True),
-                             default=0.10,
-                             help="relative change of a k that matters (default: 0.10)")
+    recalibrate.add_argument("--max-change", type=number_in(float, 0.0, 100.0), default=0.10,
+                             help="relative change of a k that matters (default: 0.10; 0: "
+                                  "every significant change is an alarm)")
     recalibrate.add_argument("--z-threshold", type=number_in(float, 0.0, 1e6, low_open=True),
                              default=3.0,
                              help="|z| beyond which a change is significant (default: 3)")
@@ -341,11 +342,40 @@ def _add_max_relative_std(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> None:
+    from fsw_ident.calibration import EQUIPMENT_DEFAULTS
     from fsw_ident.stiffness_fit import MODELS
     _add_setup_options(parser, target_default)
     parser.add_argument("--model", choices=MODELS, default="diagonal",
                         help="diagonal K_theta, or full (symmetric positive definite)")
     _add_max_relative_std(parser)
+    parser.add_argument("--sensor", type=Path, metavar="FILE.cal",
+                        help="the F/T sensor's calibration file: its serial and sha256 go into "
+                             "the stiffness file's sources, its AccuracyPercent into the Type B "
+                             "uncertainty")
+    parser.add_argument("--ft-accuracy-percent", type=number_in(float, 0.0, 1e6), metavar="U95",
+                        help="expanded (95 %%) relative uncertainty of the F/T calibration, "
+                             "percent (default: the --sensor file's AccuracyPercent, else "
+                             f"{EQUIPMENT_DEFAULTS['ft_accuracy_percent']:g})")
+    parser.add_argument("--tracker-mpe-ppm", type=number_in(float, 0.0, 1e6),
+                        default=EQUIPMENT_DEFAULTS["tracker_mpe_ppm"], metavar="PPM",
+                        help="maximum permissible length error of the tracker per metre, um/m "
+                             "(default: %(default)g)")
+    parser.add_argument("--encoder-resolution-urad", type=number_in(float, 0.0, 1e6),
+                        default=EQUIPMENT_DEFAULTS["encoder_resolution_urad"], metavar="URAD",
+                        help="resolution of the link-side encoders, urad (default: %(default)g, "
+                             "26 bit)")
+    parser.add_argument("--gravity-uncertainty", type=number_in(float, 0.0, 1e6),
+                        default=EQUIPMENT_DEFAULTS["gravity_uncertainty"], metavar="FRACTION",
+                        help="relative standard uncertainty of the robot model's gravity torque "
+                             "(default: %(default)g)")
+
+
+def _equipment(args: argparse.Namespace) -> Equipment:
+    """The Type B inputs of fit and recalibrate from their options."""
+    from fsw_ident.calibration import equipment_uncertainty
+    calibration = read_calibration(args.sensor) if args.sensor is not None else None
+    return equipment_uncertainty(calibration, args.ft_accuracy_percent, args.tracker_mpe_ppm,
+                                 args.encoder_resolution_urad, args.gravity_uncertainty)
 
 
 def _topics(args: argparse.Namespace) -> TopicNames:
@@ -393,7 +423,7 @@ def fit_command(args: argparse.Namespace) -> int:
     check_output_path(out, "-o")
     calibration = calibrate(args.logs, robot, _topics(args), args.target_frame, args.setup,
                             _fit_settings(args), PlateauSettings(min_hold_s=args.min_hold),
-                            prior, args.prior)
+                            prior, args.prior, _equipment(args))
     stiffness = calibration.stiffness()
     _warn(calibration.recording.warnings)
     cv = None
@@ -659,20 +689,23 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     target_frame = args.target_frame or previous.metadata.get("target_frame")
     calibration = calibrate(args.logs, robot, _topics(args), target_frame, args.setup,
                             _fit_settings(args), PlateauSettings(min_hold_s=args.min_hold),
-                            previous, previous_path)
+                            previous, previous_path, _equipment(args))
     _warn(calibration.recording.warnings)
     stiffness = calibration.stiffness()
     changes = compare_calibrations(previous, stiffness, args.z_threshold, args.max_change)
     print(fit_table(calibration, _nominal(robot)))
+    basis = ("statistical std: the same F/T sensor" if same_sensor(previous, stiffness)
+             else "statistical and Type B std: not known to be the same F/T sensor")
     print(f"\nagainst the previous calibration {previous_path} (drift: |z| > "
-          f"{args.z_threshold:g} and |change| > {100 * args.max_change:g} %):")
+          f"{args.z_threshold:g} and |change| > {100 * args.max_change:g} %; {basis}):")
     print(change_table(changes))
     drifted = [c.name for c in changes if c.status == DRIFTED]
     unidentified = [c.name for c in changes if c.status == NOT_IDENTIFIED]
     entry = {"created": stiffness.metadata["created"], "recorded": _recorded(calibration.recording),
              "k_theta": json_numbers(diagonal_values(stiffness, "k_theta")),
              "k_theta_std": json_numbers(diagonal_values(stiffness, "k_theta_std")),
-             "interval95": json_numbers(calibration.result.interval95),
+             "k_theta_std_type_b": stiffness.metadata["k_theta_std_type_b"],
+             "interval95": json_numbers(calibration.combined()[1]),
              "identified": identified_joints(stiffness).tolist(),
              "previous": (compared_with_latest if compared_with_latest is not None
                           else str(Path(previous_path).resolve())),
