@@ -135,8 +135,8 @@ def _validate_parser(commands) -> None:
     _add_setup_options(validate, "the file's target_frame, else the wrench frame")
     validate.add_argument("--plot", type=Path,
                           help="PNG of predicted against measured (default: "
-                               "STIFFNESS.validation.png beside the file); an existing file is "
-                               "never overwritten")
+                               "STIFFNESS.LOG.validation.png beside the stiffness file, LOG the "
+                               "first log's name); an existing file is never overwritten")
     validate.add_argument("--json", action="store_true", help="one JSON object on stdout")
     validate.set_defaults(handler=validate_command)
 
@@ -232,8 +232,10 @@ def _history_parser(commands) -> None:
                     "with its 95 % interval.", epilog=EXIT_CODES)
     history.add_argument("folder", type=Path, metavar="DIR", help="history folder")
     history.add_argument("--plot", type=Path,
-                         help="PNG to write (default: DIR/history.png); an existing file is "
-                              "never overwritten")
+                         help="PNG to write (default: DIR/history-N.png, N the latest "
+                              "calibration's number: a new calibration gets a new plot, a "
+                              "rerun finds its plot there); an existing file is never "
+                              "overwritten")
     history.set_defaults(handler=history_command)
 
 
@@ -402,12 +404,24 @@ def _warn(warnings: list[str]) -> None:
         print(f"fsw-ident: warning: {warning}", file=sys.stderr)
 
 
-def default_stiffness_name(log: Path) -> Path:
-    """The fit's default output, in the current folder: the first log's whole name without
-    ``.mcap``, then ``.stiffness.json`` (``run.2026-12.mcap`` -> ``run.2026-12.stiffness.json``)."""
+def _log_stem(log: Path) -> str:
+    """A log's whole name without ``.mcap`` (``run.2026-12.mcap`` -> ``run.2026-12``)."""
     name = log.name
-    return Path(f"{name[:-len('.mcap')] if name.lower().endswith('.mcap') else name}"
-                ".stiffness.json")
+    return name[:-len(".mcap")] if name.lower().endswith(".mcap") else name
+
+
+def default_stiffness_name(log: Path) -> Path:
+    """The fit's default output, in the current folder: the first log's whole stem, then
+    ``.stiffness.json`` (``run.2026-12.mcap`` -> ``run.2026-12.stiffness.json``)."""
+    return Path(f"{_log_stem(log)}.stiffness.json")
+
+
+def default_validation_plot(stiffness: Path, log: Path) -> Path:
+    """validate's default plot, beside the stiffness file, named by the stiffness file and the
+    first held-out log, so that one stiffness validated on several logs gets a plot per log
+    (``k.json``, ``held.mcap`` -> ``k.held.validation.png``)."""
+    return stiffness.with_name(f"{stiffness.name.removesuffix('.json')}.{_log_stem(log)}"
+                               ".validation.png")
 
 
 def fit_command(args: argparse.Namespace) -> int:
@@ -470,8 +484,7 @@ def validate_command(args: argparse.Namespace) -> int:
     stiffness = read_stiffness(args.stiffness).for_robot(robot, f"stiffness file {args.stiffness}")
     topics = _topics(args)
     check_readable(args.logs, "log")
-    plot = args.plot or args.stiffness.with_name(
-        f"{args.stiffness.name.removesuffix('.json')}.validation.png")
+    plot = args.plot or default_validation_plot(args.stiffness, args.logs[0])
     check_output_path(plot, "--plot")
     recording = select_setup(read_recording(args.logs, topics), args.setup, topics)
     _warn(recording.warnings)
@@ -742,9 +755,15 @@ def history_command(args: argparse.Namespace) -> int:
     _warn([f"history {args.folder}: {name} is not in the index (an interrupted "
            "recalibration?)" for name in history.orphans()])
     n = len(history.joint_names)
-    plot = args.plot or args.folder / "history.png"
-    check_output_path(plot, "--plot")
+    latest = history.entries[-1]["number"]
     print(history_table(history))
+    plot = args.plot or args.folder / f"history-{latest}.png"
+    if args.plot is None and plot.is_file() and not plot.is_symlink():
+        # the default plot of calibrations 1..latest: the index only ever appends, so it is
+        # the same picture; a new calibration gets a new file
+        print(f"{plot} (calibrations 1..{latest}) is there already")
+        return 0
+    check_output_path(plot, "--plot")
     intervals = np.array([[[np.nan, np.nan] if v is None else
                            [np.nan if x is None else x for x in v] for v in e["interval95"]]
                           for e in history.entries], dtype=float).reshape(-1, n, 2)

@@ -159,7 +159,8 @@ def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
              *ident, ["fit", f"ident/{name}.mcap", "--target-frame", TARGET_FRAME, "-o",
                       "stiffness.json"], "fit.txt"),
         Step("validate: stiffness.json against the held-out log",
-             *ident, ["validate", "stiffness.json", f"held-out/{held_out_name}.mcap", "--json"],
+             *ident, ["validate", "stiffness.json", f"held-out/{held_out_name}.mcap", "--json",
+                      "--plot", "stiffness.validation.png"],
              "validation.json"),
     ] + [Step(f"plan: the shipped seam with the fitted stiffness, {objective} "
               f"(GA {settings.population} x {settings.generations})",

@@ -2,6 +2,7 @@
 as one line with nothing half-written; stale temporaries of dead writers removed."""
 
 import errno
+import json
 import os
 import subprocess
 import sys
@@ -144,9 +145,14 @@ def test_validate_and_history_plots_never_overwrite(tmp_path, capsys):
     assert "index.json exists already" in capsys.readouterr().err
     assert (history / "index.json").read_bytes() == index
     assert ident(["history", str(history)]) == 0
-    assert (history / "history.png").read_bytes()[:4] == b"\x89PNG"
-    assert ident(["history", str(history)]) == 2               # not replaced either
-    assert "history.png exists already" in capsys.readouterr().err
+    count = len(json.loads(index)["calibrations"])
+    plot = history / f"history-{count}.png"
+    png = plot.read_bytes()
+    assert png[:4] == b"\x89PNG"
+    capsys.readouterr()
+    assert ident(["history", str(history)]) == 0               # a rerun finds its plot there
+    assert f"{plot} (calibrations 1..{count}) is there already" in capsys.readouterr().out
+    assert plot.read_bytes() == png
 
 
 def test_a_dangling_lock_link_in_a_history_is_refused(tmp_path):

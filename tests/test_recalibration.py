@@ -104,7 +104,7 @@ def test_recalibrate_end_to_end_flags_a_15_percent_drift(capsys, tmp_path, drift
     code, out, err = run(capsys, "history", history)
     assert code == 0, err
     assert "2 calibration(s)" in out and "calibration-0002.json" in out and "joint_3" in out
-    assert (history / "history.png").read_bytes()[:4] == b"\x89PNG"
+    assert (history / "history-2.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_a_joint_the_new_logs_cannot_identify_is_never_unchanged(capsys, tmp_path, drift_logs):

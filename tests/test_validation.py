@@ -56,7 +56,7 @@ def test_a_right_stiffness_predicts_held_out_logs_at_the_noise_level(capsys, fit
         # the nominal stiffness (Table 1) is not this robot's: far worse than the noise
         nominal = result["errors"]["nominal"][setup]["overall"]
         assert nominal["rms"] > 10 * overall["rms"]
-    png = fitted.with_name("k.validation.png")
+    png = fitted.with_name(f"k.{logs['held_out'].name.removesuffix('.mcap')}.validation.png")
     assert result["plot"] == str(png) and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
