@@ -9,8 +9,13 @@ Prints, in one run:
 - generations the GAs need to reach 99 % of the reference (the paper claims 40 % less
   computation for the improved GA);
 - batched evaluation of a population against one candidate at a time (the baseline);
-- the whole plan (path, defaults): V_f and predicted tool deviation of planned against default
-  poses, for the V_f objective and for the deflection objective.
+- the whole plan (path, defaults) for each objective: the paper's V_f (the baseline of the
+  time: the planner's default objective before the deflection objective), V_f with lambda_t1
+  along the travel direction, and the deflection objective with several weights (the default
+  among them): the predicted tool deviation across the seam, along it and in total against the
+  default poses (one smooth path), the largest joint step, and the time against the baseline's;
+- ``fsw-plan verify``'s simulated weld of the default plan: time, error with and without
+  compensation, and the first-order check.
 
 Usage: python benchmarks/bench_planner.py [--seeds 3] [--every 1] [--cell CELL.toml]
                                           [--seam SEAM.csv]
@@ -27,9 +32,11 @@ from fsw_ident.shipped import data_path
 from fsw_ident.stiffness_file import read_stiffness
 from fsw_plan.cell import load_cell
 from fsw_plan.planning import PlanSettings, plan_seam
+from fsw_plan.plan_output import plan_table
 from fsw_plan.seam import read_seam
 from fsw_plan.solvers import GaSettings, differential_evolution, genetic, grid_search
-from fsw_plan.weld_problem import ProblemSettings, WeldProblem
+from fsw_plan.verify import error_stats, verify_plan
+from fsw_plan.weld_problem import DEFAULT_WEIGHTS, ProblemSettings, WeldProblem
 
 
 def reference_optimum(problem: WeldProblem) -> np.ndarray:
@@ -130,23 +137,48 @@ def main() -> None:
     print(f"\nevaluation of {len(rows)} x 50 candidates: batched {1e3 * batched:.1f} ms, one at a "
           f"time {1e3 * one_by_one:.0f} ms: {one_by_one / batched:.0f}x")
 
-    print("\nwhole plan (ga-improved, path, defaults at the cell's default positioner angles):")
-    for objective in ("vf", "deflection"):
-        objective_problem = WeldProblem(cell, stiffness, problem.seam,
-                                        ProblemSettings(objective=objective))
+    print("\nwhole plan (ga-improved, path, defaults at the cell's default positioner angles "
+          "as one smooth path); deviation means in mm, planned vs default:")
+    objectives = [("vf", "paper", (1.0, 1.0, 1.0)), ("vf", "travel", (1.0, 1.0, 1.0))] + [
+        ("deflection", "paper", weights) for weights in
+        ((1.0, 1.0, 1.0), DEFAULT_WEIGHTS, (0.25, 1.0, 1.0), (0.0, 1.0, 1.0))]
+    baseline, default_plan = None, None
+    print(f"  {'objective':<28} {'across':>13} {'along':>13} {'total':>13} {'max total':>10} "
+          f"{'step':>6} {'time':>6} {'vs V_f':>7}")
+    for objective, variant, weights in objectives:
+        objective_problem = WeldProblem(cell, stiffness, problem.seam, ProblemSettings(
+            objective=objective, vf_variant=variant, weights=weights))
         started = time.perf_counter()
         plan = plan_seam(objective_problem, PlanSettings(skip_unreachable=True))
         seconds = time.perf_counter() - started
-        planned_dev = 1e3 * np.linalg.norm(plan.planned.deviation, axis=1)
-        default_dev = 1e3 * np.linalg.norm(plan.default.deviation, axis=1)
-        both = plan.default_rows
-        print(f"  objective {objective:<10} {seconds:5.1f} s; V_f mean planned "
-              f"{plan.planned.vf.mean():7.1f} vs default {plan.default.vf.mean():7.1f} N/mm; "
-              f"deviation mean {planned_dev.mean():.2f} (max {planned_dev.max():.2f}) vs default "
-              f"{default_dev.mean():.2f} (max {default_dev.max():.2f}) mm; where both reach: "
-              f"{planned_dev[both].mean():.2f} vs {default_dev.mean():.2f} mm; default misses "
-              f"{len(plan.rows) - len(both)} points; largest joint step "
-              f"{np.degrees(plan.planned.steps).max():.2f} deg")
+        baseline = seconds if baseline is None else baseline
+        planned, default = 1e3 * plan.planned.deviation, 1e3 * plan.default.deviation
+        parts = [(np.hypot(d[:, 1], d[:, 2]), np.abs(d[:, 0]), np.linalg.norm(d, axis=1))
+                 for d in (planned, default)]
+        label = (f"vf {variant}" if objective == "vf"
+                 else "deflection " + ",".join(f"{w:g}" for w in weights))
+        if objective == "deflection" and weights == DEFAULT_WEIGHTS:
+            label += " (default)"
+            default_plan = plan
+        print(f"  {label:<28} " + " ".join(f"{p.mean():5.2f} / {d.mean():5.2f}"
+                                            for p, d in zip(*parts))
+              + f" {parts[0][2].max():10.2f} {np.degrees(plan.planned.steps).max():6.1f} "
+                f"{seconds:5.1f}s {seconds / baseline:6.2f}x")
+    print("  (across: lateral and normal; along: travel; step: largest joint step, deg; the "
+          "default poses leave the planner's margins at "
+          f"{len(default_plan.default_outside_margins)} points to stay on one branch)")
+
+    table = plan_table(default_plan)
+    started = time.perf_counter()
+    welds, agreement = verify_plan(cell, table, None, stiffness, stiffness)
+    seconds = time.perf_counter() - started
+    print(f"\nverify of the default plan ({len(table)} points, the plan's stiffness as the truth): "
+          f"{seconds:.2f} s; first order vs exact: at most "
+          f"{100 * agreement['plan_prediction']['max_relative_difference']:.2f} % apart")
+    for weld in welds:
+        errors = error_stats(weld.error)
+        print(f"  {weld.name:<20} across max {errors['across_seam']['max']:.3g} mm, total max "
+              f"{errors['total']['max']:.3g} mm, RMS {errors['total']['rms']:.3g} mm")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """``fsw-plan``: plan robot and positioner poses along a weld seam for the stiffness index.
 
 ``fsw-plan --cell CELL.toml --stiffness FILE --seam SEAM.csv --out DIR`` plans a seam;
+``fsw-plan verify PLAN_DIR --stiffness TRUE.json`` welds a plan on the simulated robot;
 ``fsw-plan evaluate`` evaluates the stiffness chain at one robot pose.
 """
 
@@ -27,11 +28,13 @@ from fsw_plan.cell import load_cell
 from fsw_plan.ellipsoid import ellipsoid_axes
 from fsw_plan.evaluate import pose_stiffness
 from fsw_plan.plan_output import write_plan
-from fsw_plan.planning import PlanSettings, plan_seam
+from fsw_plan.planning import SMOOTH_STEP_DEG, PlanSettings, plan_seam
 from fsw_plan.seam import read_seam
 from fsw_plan.solvers import SOLVERS, GaSettings
 from fsw_plan.stiffness_index import FORWARD_TO_NORMAL_RATIO, VF_VARIANTS
-from fsw_plan.weld_problem import OBJECTIVES, ProblemSettings, WeldProblem
+from fsw_plan.verify import read_plan_folder, verify_plan, write_verification
+from fsw_plan.weld_problem import DEFAULT_WEIGHTS, OBJECTIVES, ProblemSettings, WeldProblem
+from fsw_plan.weld_simulation import ForceProfile
 
 PROGRAM = "fsw-plan"
 
@@ -59,11 +62,15 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--deg", action="store_true", help="joint angles are in degrees")
     evaluate.add_argument("--normal", required=True, metavar="NX,NY,NZ",
                           help="weld surface normal in the robot's base frame")
+    evaluate.add_argument("--travel", metavar="TX,TY,TZ",
+                          help="travel direction in the robot's base frame (needed by --vf "
+                               "travel; its part in the tangent plane is used)")
     evaluate.add_argument("--frame", help="frame of the tool point (default: the robot's TCP)")
     evaluate.add_argument("--kfd", choices=KFD_READINGS, default="block",
                           help="reading of the force-displacement block (default: block)")
     evaluate.add_argument("--vf", choices=VF_VARIANTS, default="paper",
-                          help="form of the stiffness index (default: paper)")
+                          help="form of the stiffness index (default: paper; travel, ours: "
+                               "lambda_t1 along --travel)")
     evaluate.add_argument("--ratio", type=float, default=FORWARD_TO_NORMAL_RATIO,
                           help="forward over normal force in V_f (default: 0.75)")
     evaluate.add_argument("--wrench", metavar="FX,FY,FZ,MX,MY,MZ",
@@ -71,6 +78,31 @@ def build_parser() -> argparse.ArgumentParser:
                                "adds the complementary (CCT) stiffness of this load")
     evaluate.add_argument("--json", action="store_true", help="one JSON object on stdout")
     evaluate.set_defaults(handler=evaluate_command)
+    verify = commands.add_parser(
+        "verify", help="weld a plan on the simulated robot: the tool's error against the seam",
+        description="A simulated weld of a plan folder: at each seam point the arm under the "
+                    "process force profile (plunge, dwell, traverse with the forging force "
+                    "fluctuating at the spindle frequency, exit) reaches its exact static "
+                    "equilibrium with the true stiffness, from the planned joint commands and "
+                    "from the compensated ones, for the plan and the default poses.",
+        epilog="exit codes: 0 done, 2 bad input (one line on stderr, nothing written)")
+    verify.add_argument("plan_dir", type=Path, metavar="PLAN_DIR",
+                        help="a folder written by fsw-plan --out")
+    verify.add_argument("--stiffness", type=Path, required=True, metavar="TRUE.json",
+                        help="the robot's true stiffness (what the simulated robot deflects by)")
+    verify.add_argument("--compensate", type=Path, metavar="MODEL.json",
+                        help="the stiffness the compensation believes (e.g. a fitted one; "
+                             "default: the true stiffness)")
+    verify.add_argument("--cell", type=Path, default=DEFAULT_CELL,
+                        help="the cell the plan was made for (default: the shipped cell)")
+    verify.add_argument("--out", type=Path,
+                        help="new folder for the results (default: PLAN_DIR/verify)")
+    verify.add_argument("--fluctuation", type=float, default=ForceProfile.fluctuation,
+                        help="relative amplitude of the forging force's oscillation "
+                             "(default: %(default)g)")
+    verify.add_argument("--spindle-rpm", type=float, default=60 * ForceProfile.spindle_hz,
+                        help="spindle speed, the oscillation's frequency (default: %(default)g)")
+    verify.set_defaults(handler=verify_command)
     return parser
 
 
@@ -88,8 +120,13 @@ def _add_plan_options(parser: argparse.ArgumentParser) -> None:
                       help="per-point optimiser (default: ga-improved, the paper's)")
     plan.add_argument("--seed", type=non_negative_int, default=0,
                       help="random seed (default: 0)")
-    plan.add_argument("--objective", choices=OBJECTIVES, default="vf",
-                      help="maximise V_f (the paper) or minimise the predicted tool deviation")
+    plan.add_argument("--objective", choices=OBJECTIVES, default="deflection",
+                      help="minimise the weighted predicted tool deviation under the process "
+                           "forces (default) or maximise V_f (the paper's index)")
+    plan.add_argument("--weights", default=",".join(f"{w:g}" for w in DEFAULT_WEIGHTS),
+                      metavar="TRAVEL,LATERAL,NORMAL",
+                      help="weights of the deviation along the seam axes in the deflection "
+                           "objective (default: %(default)s; 0 leaves an axis free)")
     plan.add_argument("--spindle-range", type=float, default=0.0, metavar="DEG",
                       help="also optimise the tool's rotation about its axis within +-DEG "
                            "(default 0: tool x along the travel direction, as the paper)")
@@ -97,7 +134,8 @@ def _add_plan_options(parser: argparse.ArgumentParser) -> None:
                       help="K_fd reading for V_f (default: compliance, what the tool sees; "
                            "block rewards wrist singularities, docs/planner.md)")
     plan.add_argument("--vf", dest="plan_vf", choices=VF_VARIANTS, default="paper",
-                      help="form of the stiffness index (default: paper)")
+                      help="form of the stiffness index with --objective vf (default: paper; "
+                           "travel, ours: lambda_t1 along the travel direction)")
     plan.add_argument("--min-wrist", type=float, default=10.0, metavar="DEG",
                       help="smallest |joint 5| allowed, away from the wrist singularity "
                            "(default 10)")
@@ -112,8 +150,6 @@ def _add_plan_options(parser: argparse.ArgumentParser) -> None:
 
 
 DEFAULT_CELL = data_path("cells/zk3000_500_positioner.toml")
-#: A joint step (deg) between neighbouring seam points beyond which fsw-plan warns.
-LARGE_STEP_DEG = 10.0
 DEFAULT_SEAM = data_path("seams/saddle_s_curve.csv")
 
 
@@ -140,11 +176,16 @@ def plan_command(args: argparse.Namespace) -> int:
                                      ("--limit-margin", args.limit_margin, 0.0, 45.0)):
         if not low <= value <= high:            # also refuses NaN
             raise InputError(f"{option} must be in {low:g} .. {high:g} deg, got {value:g}")
+    weights = parse_numbers(args.weights, 3, "--weights")
+    if np.any(weights < 0) or not np.any(weights > 0):
+        raise InputError(f"--weights: expected 3 non-negative weights (travel, lateral, normal), "
+                         f"not all zero, got {args.weights}")
     cell = load_cell(args.cell)
     stiffness, stiffness_path = load_stiffness_for(cell.robot, args.stiffness)
     seam = read_seam(args.seam)
     problem = WeldProblem(cell, stiffness, seam, ProblemSettings(
-        objective=args.objective, kfd=args.plan_kfd, vf_variant=args.plan_vf,
+        objective=args.objective, weights=tuple(weights.tolist()), kfd=args.plan_kfd,
+        vf_variant=args.plan_vf,
         spindle_range=np.radians(args.spindle_range), min_wrist_angle=np.radians(args.min_wrist),
         limit_margin=np.radians(args.limit_margin)))
     settings = PlanSettings(solver=args.solver, seed=args.seed,
@@ -158,12 +199,13 @@ def plan_command(args: argparse.Namespace) -> int:
           f"({settings.ga.budget} evaluations per point)", file=sys.stderr)
     plan = plan_seam(problem, settings, Progress(f"{PROGRAM}: planning", every_s=2.0))
     summary = write_plan(args.out, plan, {
-        "cell_file": str(cell.source), "seam_file": str(seam.source),
+        "cell_file": str(cell.source), "cell_sha256": file_sha256(cell.source),
+        "seam_file": str(seam.source),
         "stiffness_file": str(stiffness_path), "stiffness_sha256": file_sha256(stiffness_path),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
     print(format_summary(summary, args.out))
     step = summary["largest_joint_step_deg"]
-    if step["value"] > LARGE_STEP_DEG:
+    if step["value"] > SMOOTH_STEP_DEG:
         print(f"{PROGRAM}: warning: {step['joint']} moves {step['value']:.1f} deg between seam "
               f"points {step['between_indices'][0]} and {step['between_indices'][1]}: no smooth "
               "path was found there (look at joints.png; a larger --generations, --spindle-range "
@@ -182,21 +224,104 @@ def format_summary(summary: dict, out: Path) -> str:
         return (f"  {label:<16} mean {stats['mean']:8.1f}  min {stats['min']:8.1f}  "
                 f"max {stats['max']:8.1f} {unit}")
 
+    def deviation_row(label, stats):
+        planned, default = stats["planned"], stats["default"]
+        text = f"  {label:<16} planned mean {planned['mean']:5.2f}  max {planned['max']:5.2f}"
+        if default is None:
+            return text + "   (no default pose reaches the seam)"
+        return text + f"   default mean {default['mean']:5.2f}  max {default['max']:5.2f}" + (
+            f"   ({100 * planned['mean'] / default['mean']:.0f} % of the default's mean)"
+            if default["mean"] > 0 else "")
+
+    objective = summary["objective"]
+    if objective == "deflection":
+        weights = summary["weights"]
+        objective += " (weights " + ", ".join(f"{a} {w:g}" for a, w in weights.items()) + ")"
+    else:
+        objective += f" ({summary['vf_variant']}, K_fd {summary['kfd']})"
     lines = [f"planned {summary['planned']} of {summary['points']} seam points "
-             f"({summary['solver']}, objective {summary['objective']}, K_fd {summary['kfd']}) "
-             f"in {summary['seconds']:.1f} s"]
+             f"({summary['solver']}, objective {objective}) in {summary['seconds']:.1f} s"]
     if summary["unreachable"]:
         lines.append(f"  skipped {len(summary['unreachable'])} unreachable points")
     if summary["default_unreachable"]:
         lines.append(f"  the default poses cannot reach {summary['default_unreachable']} of them")
-    lines += ["V_f (N/mm):", row("planned", vf["planned"], ""), row("default", vf["default"], "")]
+    outside = summary["default_outside_margins"]
+    if outside["points"]:
+        lines.append(
+            f"  the default poses cannot stay on one IK branch within the planner's margins "
+            f"(a step of {outside['largest_joint_step_within_margins_deg']:.1f} deg): they "
+            f"use the joints' full range at {outside['points']} points (indices "
+            f"{outside['indices'][0]} .. {outside['indices'][-1]})")
+    lines += ["tool deviation under the process forces (mm):",
+              deviation_row("across the seam", dev["across_seam"]),
+              deviation_row("along the seam", dev["along_seam"]),
+              deviation_row("total", {"planned": dev["planned"], "default": dev["default"]}),
+              "V_f (N/mm):", row("planned", vf["planned"], ""), row("default", vf["default"], "")]
     if vf["mean_gain_where_both"] is not None:
         lines.append(f"  mean gain where both reach: {100 * vf['mean_gain_where_both']:+.1f} %")
-    lines += ["tool deviation under the process forces (mm):",
-              row("planned", dev["planned"], "mm"), row("default", dev["default"], "mm"),
-              f"largest joint step between neighbouring points: {step['value']:.2f} deg "
-              f"({step['joint']})",
+    lines += [f"largest joint step between neighbouring points: {step['value']:.2f} deg "
+              f"({step['joint']}; default poses {summary['default_largest_joint_step_deg']:.2f}"
+              " deg)",
               f"wrote {out}/: plan.csv plan.mcap vf.png deviation.png joints.png summary.json"]
+    return "\n".join(lines)
+
+
+def verify_command(args: argparse.Namespace) -> int:
+    """Simulate the welds of a plan folder and write the results; a summary on stdout."""
+    folder = args.plan_dir
+    out = args.out if args.out is not None else folder / "verify"
+    if not 0.0 <= args.fluctuation < 1.0:
+        raise InputError(f"--fluctuation must be in 0 .. 1, got {args.fluctuation:g}")
+    if not 0.0 <= args.spindle_rpm < 1e5:
+        raise InputError(f"--spindle-rpm must be in 0 .. 1e5, got {args.spindle_rpm:g}")
+    cell = load_cell(args.cell)
+    table, summary = read_plan_folder(folder)
+    if summary.get("cell") != cell.name:
+        raise InputError(f"plan folder {folder} was planned in cell {summary.get('cell')!r}, "
+                         f"not in {cell.name!r} ({cell.source}): give its cell file with --cell")
+    truth, truth_path = load_stiffness_for(cell.robot, args.stiffness)
+    model, model_path = ((truth, truth_path) if args.compensate is None
+                         else load_stiffness_for(cell.robot, args.compensate))
+    check_new_folder(out)
+    profile = ForceProfile(fluctuation=args.fluctuation, spindle_hz=args.spindle_rpm / 60)
+    started = time.perf_counter()
+    welds, agreement = verify_plan(cell, table, folder, truth, model, profile,
+                                   Progress(f"{PROGRAM} verify: welding", every_s=2.0))
+    sources = {"plan_folder": str(folder), "cell_file": str(cell.source),
+               "stiffness_file": str(truth_path), "stiffness_sha256": file_sha256(truth_path),
+               "compensation_stiffness_file": str(model_path),
+               "compensation_stiffness_sha256": file_sha256(model_path),
+               "seconds": time.perf_counter() - started,
+               "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    result = write_verification(out, welds, agreement, table, sources, profile)
+    print(format_verification(result, out))
+    return 0
+
+
+def format_verification(summary: dict, out: Path) -> str:
+    """The short report ``fsw-plan verify`` prints."""
+    compensation = ("the true stiffness" if summary["compensation_stiffness_sha256"]
+                    == summary["stiffness_sha256"] else summary["compensation_stiffness_file"])
+    profile = summary["profile"]
+    lines = [f"simulated weld of {summary['plan_folder']} on a robot of stiffness "
+             f"{summary['stiffness_file']} (forging force +-{100 * profile['fluctuation']:g} % "
+             f"at {60 * profile['spindle_hz']:g} rpm); compensation with {compensation}; "
+             f"{summary['seconds']:.1f} s",
+             "error of the tool tip against the seam over the weld (mm):",
+             f"  {'weld':<20} {'across the seam':>17} {'along the seam':>17} {'total':>17}",
+             f"  {'':<20} {'max':>8} {'RMS':>8} {'max':>8} {'RMS':>8} {'max':>8} {'RMS':>8}"]
+    for name, weld in summary["welds"].items():
+        error = weld["error_mm"]
+        lines.append(f"  {name:<20} " + " ".join(
+            f"{error[part]['max']:8.3g} {error[part]['rms']:8.3g}"
+            for part in ("across_seam", "travel", "total")))
+    nominal = summary["nominal_forces"]
+    lines += [f"at the nominal forces the exact equilibrium's deviation (mean "
+              f"{nominal['exact_mean_deviation_mm']:.3f} mm) differs from the first-order one by "
+              f"at most {100 * nominal['first_order']['max_relative_difference']:.2f} %, from "
+              f"the plan's prediction by at most "
+              f"{100 * nominal['plan_prediction']['max_relative_difference']:.2f} %",
+              f"wrote {out}/: weld.csv weld.mcap weld.png verify.json"]
     return "\n".join(lines)
 
 
@@ -230,6 +355,15 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if np.linalg.norm(normal) == 0.0:
         raise InputError("--normal: the surface normal must not be zero")
     normal = normal / np.linalg.norm(normal)
+    travel = None
+    if args.travel is not None:
+        travel = parse_numbers(args.travel, 3, "--travel")
+        travel = travel - (travel @ normal) * normal
+        if np.linalg.norm(travel) < 1e-9:
+            raise InputError("--travel: the travel direction must not be along the normal")
+        travel = travel / np.linalg.norm(travel)
+    elif args.vf == "travel":
+        raise InputError("--vf travel needs the travel direction: give --travel TX,TY,TZ")
     frame = robot.frame(args.frame).name
     jacobian = robot.jacobian(q, frame)
     condition = float(np.linalg.cond(jacobian))
@@ -245,13 +379,15 @@ def evaluate_command(args: argparse.Namespace) -> int:
             raise InputError("--wrench: under this load the arm is unstable at this pose (the "
                              "joint stiffness minus the load's complementary stiffness is not "
                              "positive definite)")
-    result = pose_stiffness(jacobian, joint_stiffness, normal, args.kfd, args.vf, args.ratio)
+    result = pose_stiffness(jacobian, joint_stiffness, normal, args.kfd, args.vf, args.ratio,
+                            travel=travel)
     semi_axes, directions = ellipsoid_axes(result.k_fd)
     _, position = robot.frame_pose(q, frame)
     report = {
         "robot": robot.name, "robot_file": str(robot.source),
         "stiffness_file": str(stiffness_path), "frame": frame,
         "q_rad": q.tolist(), "normal": normal.tolist(), "position_m": position.tolist(),
+        "travel": None if travel is None else travel.tolist(),
         "kfd": args.kfd, "vf_variant": args.vf, "ratio": args.ratio,
         "wrench": None if wrench is None else wrench.tolist(),
         "jacobian_condition": condition,

@@ -5,9 +5,11 @@ protocol (and the Nano17 counter-example), ``fsw-ident simulate`` of the protoco
 rig (the shipped robot with a true stiffness that is not the nominal one, the F/T sensor over the
 simulated CAN bus), a second simulated recording with another seed held out for validation,
 ``fsw-ident fit``, ``fsw-ident validate`` on the held-out log, and ``fsw-plan`` of the shipped seam
-with the fitted stiffness, once maximising V_f (the paper) and once minimising the predicted tool
-deviation. Everything goes into one new folder with a self-contained
-``report.html``; progress on stderr, a short summary on stdout.
+with the fitted stiffness and, for the comparison, with the nominal (Table 1) stiffness, and
+``fsw-plan verify`` of both plans on the simulated robot's truth: the weld's error with and
+without compensation (each plan compensated with the stiffness it was made with). Everything goes
+into one new folder with a self-contained ``report.html``; progress on stderr, a short summary on
+stdout.
 """
 
 from __future__ import annotations
@@ -31,35 +33,41 @@ from fsw_ident.cli_support import non_negative_int, run_command
 from fsw_ident.errors import UserError
 from fsw_ident.shipped import data_path, protocol_path
 from fsw_plan import cli as plan_cli
-from fsw_plan.demo_results import (AGREEMENT_STD, PLANS, DemoResults, design_verdict, get,
-                                   joint_results, plan_comparison, read_results,
-                                   validation_rows)
+from fsw_plan.demo_results import (AGREEMENT_STD, PLANS, WELDS, DemoResults, design_verdict,
+                                   get, joint_results, plan_comparison, read_results,
+                                   validation_rows, weld_rows)
 from fsw_plan.report import write_report
 from fsw_plan.solvers import GaSettings
 
 PROGRAM = "fsw-demo"
 DEFAULT_OUT = Path("demo")
 TRUTH = data_path("samples", "truth.json")
+NOMINAL = data_path("robots", "zk3000_500.stiffness.json")
+SEAM = data_path("seams", "saddle_s_curve.csv")
+QUICK_SEAM = "seam-quick.csv"
 NANO17 = data_path("sensors", "nano17_si-25-0.25.cal")
 TARGET_FRAME = "tracker_target"
 
 
 @dataclass(frozen=True)
 class DemoSettings:
-    """What the demo runs: protocol files (shipped names) and the GA's size."""
+    """What the demo runs: protocol files (shipped names), the GA's size and which seam points
+    are planned (every ``seam_every``-th of the shipped seam)."""
 
     protocol: str
     held_out_protocol: str
     generations: int
     population: int
+    seam_every: int = 1
 
 
 #: The full demo: the shipped static identification protocol (8 poses, about 13 min of simulated
 #: recording), the short recalibration protocol held out, the paper's GA size.
 FULL = DemoSettings("static-full.toml", "recalibration-short.toml", GaSettings.generations,
                     GaSettings.population)
-#: ``--quick``: the short protocol for the fit, the sample protocol held out, a small GA.
-QUICK = DemoSettings("recalibration-short.toml", "sample.toml", 20, 20)
+#: ``--quick``: the short protocol for the fit, the sample protocol held out, a small GA, every
+#: third seam point.
+QUICK = DemoSettings("recalibration-short.toml", "sample.toml", 20, 20, 3)
 
 
 class StepFailed(UserError):
@@ -99,7 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="seed of the recording and the GA; the held-out recording uses "
                              "seed + 1 (default: 0)")
     parser.add_argument("--quick", action="store_true",
-                        help="short protocol, small GA (about 30 s instead of under 2 minutes)")
+                        help="short protocol, small GA, every third seam point (about 30 s "
+                             "instead of under 2 minutes)")
     return parser
 
 
@@ -135,6 +144,7 @@ def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
     name = _protocol_name(settings.protocol)
     held_out_name = _protocol_name(settings.held_out_protocol)
     ident, plan = ("fsw-ident", ident_cli.main), ("fsw-plan", plan_cli.main)
+    seam = ["--seam", QUICK_SEAM] if settings.seam_every > 1 else []
     return [
         Step(f"design: predicted uncertainty of {name} (its sensor, encoders and tracker)",
              *ident, ["design", "--protocol", protocol, "--json"], "design.json"),
@@ -153,13 +163,19 @@ def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
         Step("validate: stiffness.json against the held-out log",
              *ident, ["validate", "stiffness.json", f"held-out/{held_out_name}.mcap", "--json"],
              "validation.json"),
-    ] + [Step(f"plan: the shipped seam with the fitted stiffness, {objective} "
-              f"(GA {settings.population} x {settings.generations})",
-              *plan, ["--stiffness", "stiffness.json", "--out", folder, "--seed", str(seed),
-                      "--objective", "vf" if folder == "plan" else "deflection",
+    ] + [Step(f"plan: the shipped seam {label} (GA {settings.population} x "
+              f"{settings.generations})",
+              *plan, ["--stiffness", "stiffness.json" if folder == "plan" else str(NOMINAL),
+                      *seam, "--out", folder, "--seed", str(seed),
                       "--generations", str(settings.generations),
                       "--population", str(settings.population)], f"{folder}.txt")
-         for folder, objective in PLANS.items()]
+         for folder, label in PLANS.items()
+         ] + [Step(f"verify: {plan_folder}/ welded on the simulated robot (truth.json), "
+                   f"compensated with the {label} stiffness",
+                   *plan, ["verify", plan_folder, "--stiffness", "truth.json", "--compensate",
+                           "stiffness.json" if plan_folder == "plan" else str(NOMINAL),
+                           "--out", folder], f"{folder}.txt")
+              for folder, (plan_folder, label) in WELDS.items()]
 
 
 def run_demo(folder: Path, steps: list[Step], settings: DemoSettings, args: argparse.Namespace,
@@ -173,6 +189,9 @@ def run_demo(folder: Path, steps: list[Step], settings: DemoSettings, args: argp
 def _run_steps(steps: list[Step], settings: DemoSettings, args: argparse.Namespace,
                start: float) -> None:
     shutil.copyfile(TRUTH, "truth.json")
+    if settings.seam_every > 1:
+        lines = SEAM.read_text().splitlines()
+        Path(QUICK_SEAM).write_text("\n".join(lines[:1] + lines[1::settings.seam_every]) + "\n")
     records = []
     for number, step in enumerate(steps, 1):
         print(f"[{number}/{len(steps)}] {step.title}", file=sys.stderr, flush=True)
@@ -182,6 +201,7 @@ def _run_steps(steps: list[Step], settings: DemoSettings, args: argparse.Namespa
             "held_out_seed": args.seed + 1, "truth_file": str(TRUTH),
             "target_frame": TARGET_FRAME, "ga": {"population": settings.population,
                                                  "generations": settings.generations},
+            "seam": str(SEAM), "seam_every": settings.seam_every,
             "steps": records, "seconds": time.monotonic() - start,
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     Path("demo.json").write_text(json.dumps(demo, indent=2) + "\n")
@@ -213,7 +233,7 @@ def format_summary(results: DemoResults, out: Path) -> str:
     lines += _validation_lines(results) + [""] + _plan_lines(results) + [""]
     lines += [f"report: {out / 'report.html'} (self-contained, opens offline)",
               f"files:  {out}/ (the fitted stiffness {out / 'stiffness.json'}, "
-              f"the plan {out / 'plan'}/)"]
+              f"the plan {out / 'plan'}/, its weld {out / 'weld'}/)"]
     return "\n".join(lines)
 
 
@@ -259,19 +279,31 @@ def _validation_lines(results: DemoResults) -> list[str]:
 
 def _plan_lines(results: DemoResults) -> list[str]:
     lines = []
-    for (folder, objective), summary, table in zip(
-            PLANS.items(), (results.plan_summary, results.deflection_plan_summary),
-            (results.plan_table, results.deflection_plan_table)):
-        c = plan_comparison(table, get(summary, "points"))
+    for folder, label in PLANS.items():
+        summary = results.plan_summaries.get(folder)
+        c = plan_comparison(results.plan_tables.get(folder), get(summary, "points"))
         if c is None:
             lines.append(f"{folder}: no seam point reached by both the planned and the default "
                          "poses")
             continue
-        lines += [f"{folder}/, {objective}: {c.planned_points} of {c.points} points; against "
-                  f"the default poses on the {c.both} points they reach:",
-                  f"  V_f (N/mm)                 planned mean {c.vf_planned:7.0f}, default mean "
-                  f"{c.vf_default:7.0f} ({100 * c.vf_gain:+.0f} %)",
-                  f"  predicted tool deviation   planned mean {c.deviation_planned_mean:.2f} mm "
-                  f"(max {c.deviation_planned_max:.2f}), default mean "
+        lines += [f"{folder}/, {label}: {c.planned_points} of {c.points} points; predicted tool "
+                  f"deviation against the default poses on the {c.both} points both reach:",
+                  f"  across the seam  planned mean {_g(c.across_planned_mean, '4.2f')} mm, "
+                  f"default mean {_g(c.across_default_mean, '4.2f')} mm",
+                  f"  total            planned mean {c.deviation_planned_mean:.2f} mm (max "
+                  f"{c.deviation_planned_max:.2f}), default mean "
                   f"{c.deviation_default_mean:.2f} mm (max {c.deviation_default_max:.2f})"]
+    rows = weld_rows(results)
+    if rows:
+        lines += ["", "the welds on the simulated robot (fsw-plan verify with the truth): error "
+                  "of the tool tip against the seam, mm (max / RMS):",
+                  f"  {'plan and compensation with':<30} {'weld':<12} {'across the seam':>17} "
+                  f"{'total':>17}"]
+        for row in rows:
+            for weld, shown in (("plan", "uncompensated"), ("plan compensated", "compensated")):
+                errors = row.errors.get(weld, {})
+                lines.append(f"  {row.stiffness + ' stiffness':<30} {shown:<12} "
+                             + " ".join(f"{_g(get(errors, part, 'max'), '8.3g')} /"
+                                        f"{_g(get(errors, part, 'rms'), '7.3g')}"
+                                        for part in ("across_seam", "total")))
     return lines

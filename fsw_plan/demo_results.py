@@ -39,9 +39,12 @@ FILES = {
     "stiffness.validation.png": "fsw-ident validate: predicted against measured deflections",
 }
 
-#: The demo's two plans: folder -> what it optimises.
-PLANS = {"plan": "maximising V_f, the paper's objective",
-         "plan-deflection": "minimising the predicted tool deviation"}
+#: The demo's two plans (the default objective): folder -> the stiffness they are made with.
+PLANS = {"plan": "with the fitted stiffness",
+         "plan-nominal": "with the nominal (Table 1) stiffness"}
+#: The simulated welds of the plans on the robot's truth: folder -> (plan folder, label of the
+#: stiffness the plan and its compensation use).
+WELDS = {"weld": ("plan", "fitted"), "weld-nominal": ("plan-nominal", "nominal (Table 1)")}
 
 
 def _plan_files(folder: str, objective: str) -> dict[str, str]:
@@ -56,8 +59,20 @@ def _plan_files(folder: str, objective: str) -> dict[str, str]:
             f"{folder}/joints.png": "the planned joint trajectory"}
 
 
+def _weld_files(folder: str, plan: str) -> dict[str, str]:
+    return {f"{folder}.txt": f"fsw-plan verify: the summary it printed ({plan}/)",
+            f"{folder}/weld.csv": f"the simulated welds of {plan}/ on the true robot: every "
+                                  "sample, tool tip, error in seam axes",
+            f"{folder}/weld.mcap": "the seam, the tool tips and the process force for Foxglove",
+            f"{folder}/weld.png": "the tool tip's error against the seam over the welds",
+            f"{folder}/verify.json": "the welds' errors, max and RMS"}
+
+
 for _folder, _objective in PLANS.items():
     FILES.update(_plan_files(_folder, _objective))
+for _folder, (_plan, _label) in WELDS.items():
+    FILES.update(_weld_files(_folder, _plan))
+FILES["seam-quick.csv"] = "--quick: every third point of the shipped seam, what the plans use"
 
 #: Per deflection set-up of ``validate``: the name shown, the factor from SI and the unit.
 SETUP_UNITS = {"joint_deflection": ("joint deflection", 1e6, "urad"),
@@ -94,7 +109,8 @@ class JointResult:
 
 @dataclass(frozen=True)
 class PlanComparison:
-    """Planned against default poses on the seam points both reach: V_f in N/mm, deviation mm."""
+    """Planned against default poses on the seam points both reach: V_f in N/mm, deviation mm
+    (total and across the seam)."""
 
     points: int
     planned_points: int
@@ -105,6 +121,8 @@ class PlanComparison:
     deviation_default_mean: float
     deviation_planned_max: float
     deviation_default_max: float
+    across_planned_mean: float | None = None
+    across_default_mean: float | None = None
 
     @property
     def vf_gain(self) -> float:
@@ -123,10 +141,9 @@ class DemoResults:
     validation: dict | None
     design: dict | None
     nano17: dict | None
-    plan_summary: dict | None
-    plan_table: pd.DataFrame | None
-    deflection_plan_summary: dict | None
-    deflection_plan_table: pd.DataFrame | None
+    plan_summaries: dict[str, dict | None]          # by plan folder (:data:`PLANS`)
+    plan_tables: dict[str, pd.DataFrame | None]
+    welds: dict[str, dict | None]                   # verify.json by weld folder (:data:`WELDS`)
 
 
 def describe(relative: str) -> str:
@@ -141,12 +158,12 @@ def read_results(folder: Path) -> DemoResults:
     folder = Path(folder)
     if not folder.is_dir():
         raise InputError(f"{folder} is not a folder")
-    plans = [(_json(folder / name / "summary.json"), _csv(folder / name / "plan.csv"))
-             for name in PLANS]
     return DemoResults(folder, _json(folder / "demo.json"), _json(folder / "stiffness.json"),
                        _json(folder / "truth.json"), _json(folder / "validation.json"),
                        _json(folder / "design.json"), _json(folder / "design-nano17.json"),
-                       *plans[0], *plans[1])
+                       {name: _json(folder / name / "summary.json") for name in PLANS},
+                       {name: _csv(folder / name / "plan.csv") for name in PLANS},
+                       {name: _json(folder / name / "verify.json") for name in WELDS})
 
 
 def _csv(path: Path) -> pd.DataFrame | None:
@@ -209,10 +226,35 @@ def plan_comparison(table: pd.DataFrame | None, points: int | None = None) -> Pl
     both = table[np.isfinite(table["vf_default"]) & np.isfinite(table["vf"])]
     if both.empty:
         return None
+    across = {"dev_across_mm", "dev_default_across_mm"} <= set(table)
     return PlanComparison(points if points is not None else len(table), len(table), len(both),
                           float(both["vf"].mean()), float(both["vf_default"].mean()),
                           float(both["dev_mm"].mean()), float(both["dev_default_mm"].mean()),
-                          float(both["dev_mm"].max()), float(both["dev_default_mm"].max()))
+                          float(both["dev_mm"].max()), float(both["dev_default_mm"].max()),
+                          float(both["dev_across_mm"].mean()) if across else None,
+                          float(both["dev_default_across_mm"].mean()) if across else None)
+
+
+@dataclass(frozen=True)
+class WeldRow:
+    """One plan's simulated welds on the true robot: the stiffness it used, and per weld
+    (``plan``, ``plan compensated``, ``default``, ``default compensated``) the errors (mm) of
+    ``verify.json``: ``{"across_seam" | "travel" | "total": {"max", "rms"}}``."""
+
+    folder: str
+    stiffness: str
+    errors: dict[str, dict]
+
+
+def weld_rows(results: DemoResults) -> list[WeldRow]:
+    """The welds of each plan of :data:`WELDS` that the folder holds."""
+    rows = []
+    for folder, (_, label) in WELDS.items():
+        welds = get(results.welds.get(folder), "welds")
+        if welds:
+            rows.append(WeldRow(folder, label, {name: weld.get("error_mm", {})
+                                                for name, weld in welds.items()}))
+    return rows
 
 
 def fitted_label(validation: dict | None) -> str | None:

@@ -58,6 +58,13 @@ def tangent_plane_basis(normal: np.ndarray) -> np.ndarray:
     return np.stack([first, np.cross(normal, first)], axis=-1)
 
 
+def radius_of_compliance(c_fd: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """Radius (N/m) of the stiffness ellipsoid along the unit vectors ``direction (..., 3)``,
+    from the compliance ``c_fd = K_fd^-1``: ``1/sqrt(u^T M u) = 1/|c_fd^T u|``."""
+    mapped = np.swapaxes(c_fd, -1, -2) @ direction[..., None]
+    return 1.0 / np.linalg.norm(mapped, axis=(-2, -1))
+
+
 def tangent_section(k_fd: np.ndarray, normal: np.ndarray) -> TangentSection:
     """Section of the stiffness ellipsoid of ``k_fd`` (N/m) by the plane normal to ``normal``."""
     return tangent_section_of_compliance(np.linalg.inv(k_fd), normal)
@@ -79,6 +86,6 @@ def tangent_section_of_compliance(c_fd: np.ndarray, normal: np.ndarray) -> Tange
     return TangentSection(
         lambda_t1=1.0 / np.sqrt(smaller),
         lambda_t2=1.0 / np.sqrt(larger),
-        lambda_t3=1.0 / np.linalg.norm(compliance_t @ normal[..., None], axis=(-2, -1)),
+        lambda_t3=radius_of_compliance(c_fd, normal),
         direction_t1=direction_t1[..., 0],
         direction_t2=direction_t2[..., 0])

@@ -8,8 +8,10 @@ import numpy as np
 
 from fsw_plan.cartesian import (cartesian_compliance, complementary_stiffness,
                                 force_displacement_compliance)
-from fsw_plan.ellipsoid import TangentSection, tangent_section_of_compliance
-from fsw_plan.stiffness_index import FORWARD_TO_NORMAL_RATIO, stiffness_index
+from fsw_plan.ellipsoid import (TangentSection, radius_of_compliance,
+                                tangent_section_of_compliance)
+from fsw_plan.stiffness_index import (ALONG_TRAVEL_VARIANTS, FORWARD_TO_NORMAL_RATIO,
+                                      stiffness_index)
 
 
 @dataclass(frozen=True)
@@ -27,7 +29,8 @@ class PoseStiffness:
 def pose_stiffness(jacobian: np.ndarray, joint_stiffness: np.ndarray, normal: np.ndarray,
                    reading: str = "block", variant: str = "paper",
                    ratio: float = FORWARD_TO_NORMAL_RATIO, hessian: np.ndarray | None = None,
-                   wrench: np.ndarray | None = None) -> PoseStiffness:
+                   wrench: np.ndarray | None = None,
+                   travel: np.ndarray | None = None) -> PoseStiffness:
     """Evaluate the chain for ``(..., 6, 6)`` Jacobians and ``(..., 3)`` unit surface normals.
 
     Args:
@@ -36,6 +39,8 @@ def pose_stiffness(jacobian: np.ndarray, joint_stiffness: np.ndarray, normal: np
         variant: V_f form, see :data:`fsw_plan.stiffness_index.VF_VARIANTS`.
         hessian, wrench: both or neither; with them the complementary stiffness of the wrench
             (:func:`fsw_plan.cartesian.complementary_stiffness`) is subtracted from K_theta.
+        travel: ``(..., 3)`` travel directions in the tangent plane; needed by the ``travel``
+            variant of V_f only.
     """
     if (hessian is None) != (wrench is None):
         raise ValueError("give both hessian and wrench for the complementary stiffness, or neither")
@@ -45,15 +50,22 @@ def pose_stiffness(jacobian: np.ndarray, joint_stiffness: np.ndarray, normal: np
         joint_compliance = np.linalg.inv(joint_stiffness
                                          - complementary_stiffness(hessian, wrench))
     return stiffness_of_compliance(cartesian_compliance(jacobian, joint_compliance), normal,
-                                   reading, variant, ratio)
+                                   reading, variant, ratio, travel)
 
 
 def stiffness_of_compliance(compliance: np.ndarray, normal: np.ndarray, reading: str = "block",
-                            variant: str = "paper",
-                            ratio: float = FORWARD_TO_NORMAL_RATIO) -> PoseStiffness:
+                            variant: str = "paper", ratio: float = FORWARD_TO_NORMAL_RATIO,
+                            travel: np.ndarray | None = None) -> PoseStiffness:
     """The chain from a ``(..., 6, 6)`` Cartesian compliance ``J C J^T`` (see :func:`pose_stiffness`)."""
     c_fd = force_displacement_compliance(compliance, reading)
     k_fd = np.linalg.inv(c_fd)
     section = tangent_section_of_compliance(c_fd, normal)
-    vf = stiffness_index(section.lambda_t1, section.lambda_t3, variant, ratio)
+    lambda_t1 = section.lambda_t1
+    if variant in ALONG_TRAVEL_VARIANTS:
+        if travel is None:
+            raise ValueError(f"the {variant!r} variant of V_f needs the travel direction")
+        travel = np.asarray(travel, dtype=float)
+        lambda_t1 = radius_of_compliance(c_fd, travel / np.linalg.norm(travel, axis=-1,
+                                                                        keepdims=True))
+    vf = stiffness_index(lambda_t1, section.lambda_t3, variant, ratio)
     return PoseStiffness(k_fd, section, vf)

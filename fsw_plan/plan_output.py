@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from fsw_ident import cdr
 from fsw_ident.atomic_write import build_folder_atomic
@@ -36,6 +37,10 @@ def plan_table(plan: Plan) -> pd.DataFrame:
              "time_s": (arc - arc[0]) / problem.cell.process.travel_speed}
     for axis, name in enumerate(("x_mm", "y_mm", "z_mm")):
         table[name] = 1e3 * seam.points[rows, axis]
+    for axis, name in enumerate(("nx", "ny", "nz")):
+        table[name] = seam.normals[rows, axis]
+    for axis, name in enumerate(("tx", "ty", "tz")):
+        table[name] = seam.tangents[rows, axis]
     table["theta_p1_deg"], table["theta_p2_deg"] = np.degrees(planned.positioner).T
     if problem.dimension == 3:
         table["spindle_deg"] = np.degrees(planned.x[:, 2])
@@ -51,6 +56,9 @@ def plan_table(plan: Plan) -> pd.DataFrame:
     for axis, name in enumerate(AXES):
         table[f"dev_default_{name}_mm"] = 1e3 * _on_rows(default.deviation[:, axis],
                                                          plan.default_rows, len(rows))
+    table["dev_across_mm"] = np.hypot(table["dev_lateral_mm"], table["dev_normal_mm"])
+    table["dev_default_across_mm"] = np.hypot(table["dev_default_lateral_mm"],
+                                              table["dev_default_normal_mm"])
     offset = -(planned.deviation[:, None, :] @ seam_axes(seam.normals[rows],
                                                          seam.tangents[rows]))[:, 0]
     for axis, name in enumerate(("cmd_x_mm", "cmd_y_mm", "cmd_z_mm")):
@@ -59,6 +67,14 @@ def plan_table(plan: Plan) -> pd.DataFrame:
         table[f"default_theta_{joint + 1}_deg"] = np.degrees(
             _on_rows(default.q[:, joint], plan.default_rows, len(rows)))
     return pd.DataFrame(table)
+
+
+def value_stats(values) -> dict | None:
+    """Mean, min and max of the finite ``values`` (None if there are none)."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    return {"mean": float(values.mean()), "min": float(values.min()),
+            "max": float(values.max())} if values.size else None
 
 
 def _on_rows(values: np.ndarray, where: np.ndarray, count: int) -> np.ndarray:
@@ -77,17 +93,16 @@ def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
     both = table["vf_default"].notna()
 
     def stats(column):
-        values = table[column].to_numpy()
-        values = values[np.isfinite(values)]
-        return {"mean": float(values.mean()), "min": float(values.min()),
-                "max": float(values.max())} if values.size else None
+        return value_stats(table[column].to_numpy())
 
     settings = plan.settings
     return {
         **sources,
         "cell": problem.cell.name, "robot": problem.cell.robot.name,
         "solver": settings.solver, "seed": settings.seed,
-        "objective": problem.settings.objective, "kfd": problem.settings.kfd,
+        "objective": problem.settings.objective,
+        "weights": dict(zip(AXES, map(float, problem.settings.weights))),
+        "kfd": problem.settings.kfd,
         "vf_variant": problem.settings.vf_variant,
         "vf_ratio": problem.cell.process.forward_to_normal,
         "spindle_range_deg": float(np.degrees(problem.settings.spindle_range)),
@@ -103,12 +118,23 @@ def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
                                                       / table["vf_default"][both].mean() - 1)
                         if both.any() else None},
         "deviation_mm": {"planned": stats("dev_mm"), "default": stats("dev_default_mm"),
+                         "across_seam": {"planned": stats("dev_across_mm"),
+                                         "default": stats("dev_default_across_mm")},
+                         "along_seam": {"planned": value_stats(table["dev_travel_mm"].abs()),
+                                        "default": value_stats(
+                                            table["dev_default_travel_mm"].abs())},
                          **{f"planned_{a}_max_abs": float(table[f"dev_{a}_mm"].abs().max())
                             for a in AXES}},
         "largest_joint_step_deg": {"value": float(steps[worst]), "joint": names[worst[1]],
                                    "between_indices": [int(plan.rows[worst[0]]),
                                                        int(plan.rows[worst[0] + 1])]},
         "default_largest_joint_step_deg": float(default_steps.max()),
+        "default_outside_margins": {
+            "points": int(len(plan.default_outside_margins)),
+            "indices": [int(i) for i in plan.default_outside_margins],
+            "largest_joint_step_within_margins_deg":
+                None if plan.default_step_within_margins is None
+                else float(np.degrees(plan.default_step_within_margins))},
         "path_fitness_share_min": float(np.min(planned.fitness / planned.best_fitness)),
         "evaluations_per_point": int(plan.solver.evaluations),
         "seconds": plan.seconds,
@@ -158,36 +184,100 @@ def _plot_vf(path: Path, table: pd.DataFrame) -> None:
     figure.savefig(path, dpi=110)
 
 
+#: What a positive deviation along each seam axis means (the tool point's displacement).
+SIGN_CONVENTION = {
+    "travel": "+ = ahead, along the travel direction",
+    "lateral": "+ = along normal x travel",
+    "normal": "+ = out of the material (shallower plunge)",
+}
+
+
 def _plot_deviation(path: Path, table: pd.DataFrame) -> None:
-    figure = Figure(figsize=(8, 7), layout="constrained")
-    panels = figure.subplots(3, 1, sharex=True)
-    for axes, name in zip(panels, AXES):
-        axes.plot(table["s_mm"], table[f"dev_default_{name}_mm"], color="tab:gray",
-                  label="default poses")
-        axes.plot(table["s_mm"], table[f"dev_{name}_mm"], color="tab:blue",
-                  label="planned poses")
+    figure = Figure(figsize=(8, 9), layout="constrained")
+    panels = figure.subplots(4, 1, sharex=True)
+    s = table["s_mm"]
+    first = panels[0]
+    first.plot(s, table["dev_default_mm"], color="tab:gray", label="default poses, total")
+    first.plot(s, table["dev_default_across_mm"], color="tab:gray", linestyle="--",
+               label="default poses, across the seam")
+    first.plot(s, table["dev_mm"], color="tab:blue", label="planned poses, total")
+    first.plot(s, table["dev_across_mm"], color="tab:blue", linestyle="--",
+               label="planned poses, across the seam")
+    first.set_ylabel("length (mm)")
+    first.set_ylim(bottom=0)
+    for axes, name in zip(panels[1:], AXES):
+        axes.plot(s, table[f"dev_default_{name}_mm"], color="tab:gray")
+        axes.plot(s, table[f"dev_{name}_mm"], color="tab:blue")
+        axes.axhline(0.0, color="black", linewidth=0.6)
         axes.set_ylabel(f"{name} (mm)")
+        axes.set_title(f"{name}: {SIGN_CONVENTION[name]}", fontsize="small", loc="left")
+    for axes in panels:
         axes.grid(alpha=0.3)
-    panels[0].set_title("Predicted tool deviation under the process forces (seam axes)")
-    panels[0].legend()
+    first.set_title("Predicted tool tip displacement under the process forces (across the "
+                    "seam: lateral and normal)", fontsize="medium")
+    figure.legend(*first.get_legend_handles_labels(), loc="outside lower center", ncol=2,
+                  fontsize="small")
     panels[-1].set_xlabel("distance along the seam (mm)")
     figure.savefig(path, dpi=110)
 
 
+#: Names of the positioner's two axes in plots, in joint order.
+POSITIONER_AXES = ("tilt", "rotate")
+
+
 def _plot_joints(path: Path, plan: Plan, table: pd.DataFrame) -> None:
-    figure = Figure(figsize=(8, 6), layout="constrained")
-    top, bottom = figure.subplots(2, 1, sharex=True)
-    for name in ("theta_p1_deg", "theta_p2_deg"):
-        top.plot(table["s_mm"], table[name], label=name)
-    top.set_ylabel("positioner (deg)")
-    top.legend(fontsize="small")
-    for joint in range(6):
-        bottom.plot(table["s_mm"], table[f"theta_{joint + 1}_deg"],
-                    label=plan.problem.cell.robot.joint_names[joint])
-    bottom.set_ylabel("robot (deg)")
-    bottom.set_xlabel("distance along the seam (mm)")
-    bottom.legend(fontsize="small", ncol=3)
-    for axes in (top, bottom):
+    """One panel per joint: planned and default angles, the joint limits and the margin."""
+    cell = plan.problem.cell
+    names = [f"positioner {axis}" for axis in POSITIONER_AXES] + list(cell.robot.joint_names)
+    planned = np.column_stack([table["theta_p1_deg"], table["theta_p2_deg"]]
+                              + [table[f"theta_{j + 1}_deg"] for j in range(6)])
+    default_positioner = np.degrees(cell.positioner.default)
+    default = np.column_stack(
+        [np.where(table["default_theta_1_deg"].notna(), angle, np.nan)
+         for angle in default_positioner] + [table[f"default_theta_{j + 1}_deg"]
+                                             for j in range(6)])
+    lower = np.degrees(np.concatenate([cell.positioner.model.lower_limits,
+                                       cell.robot.lower_limits]))
+    upper = np.degrees(np.concatenate([cell.positioner.model.upper_limits,
+                                       cell.robot.upper_limits]))
+    margin = np.degrees(plan.problem.settings.limit_margin)
+    wrist = np.degrees(plan.problem.settings.min_wrist_angle)
+    figure = Figure(figsize=(10, 10), layout="constrained")
+    panels = figure.subplots(4, 2, sharex=True).ravel()
+    s = table["s_mm"]
+    for k, axes in enumerate(panels):
+        axes.plot(s, default[:, k], color="tab:gray", label="default poses")
+        axes.plot(s, planned[:, k], color="tab:blue", label="planned poses")
+        values = np.concatenate([planned[:, k], default[:, k]])
+        values = values[np.isfinite(values)]
+        low, high = values.min(), values.max()
+        pad = max(5.0, 0.1 * (high - low))
+        view = (low - pad, high + pad)
+        for limit, sign in ((lower[k], 1), (upper[k], -1)):
+            axes.axhline(limit, color="tab:red", linewidth=1.2)
+            if k >= 2 and margin > 0:
+                axes.axhline(limit + sign * margin, color="tab:red", linestyle=":",
+                             linewidth=1.0)
+        if k == 6:                               # joint 5: the wrist guard
+            for sign in (1, -1):
+                axes.axhline(sign * wrist, color="tab:orange", linestyle="-.", linewidth=1.0)
+        axes.set_ylim(min(view[0], lower[k] - 2) if lower[k] > view[0] - 30 else view[0],
+                      max(view[1], upper[k] + 2) if upper[k] < view[1] + 30 else view[1])
+        axes.set_title(f"{names[k]} (limits {lower[k]:.0f} .. {upper[k]:.0f} deg)",
+                       fontsize="small", loc="left")
+        axes.set_ylabel("deg")
         axes.grid(alpha=0.3)
-    top.set_title("Planned joint trajectory")
+    for axes in panels[-2:]:
+        axes.set_xlabel("distance along the seam (mm)")
+    handles, labels = panels[0].get_legend_handles_labels()
+    handles.append(Line2D([], [], color="tab:red"))
+    labels.append("joint limit")
+    if margin > 0:
+        handles.append(Line2D([], [], color="tab:red", linestyle=":"))
+        labels.append(f"planner's margin ({margin:g} deg)")
+    handles.append(Line2D([], [], color="tab:orange", linestyle="-."))
+    labels.append(f"wrist guard (|joint 5| >= {wrist:g} deg)")
+    figure.legend(handles, labels, loc="outside lower center", ncol=len(labels),
+                  fontsize="small")
+    figure.suptitle("Joint trajectory along the seam (limits drawn where they are near)")
     figure.savefig(path, dpi=110)

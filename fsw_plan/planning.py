@@ -9,7 +9,7 @@ positioner angles for the comparison.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -24,6 +24,8 @@ BATCH_POINTS = 64
 #: Grid of the reachability check (per axis of the positioner angles), and spindle angles.
 REACH_GRID = (19, 37)
 REACH_SPINDLE = 5
+#: A joint step (deg) between neighbouring seam points beyond which a path is not smooth.
+SMOOTH_STEP_DEG = 10.0
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,10 @@ class Plan:
 
     ``planned`` is the path over ``rows``; ``default`` the path at the default positioner angles
     over ``rows[default_rows]`` (points the default cannot reach are left out).
+    ``default_outside_margins`` are the seam indices where the default path uses the joints'
+    range beyond the planner's margins, because within them it cannot stay smooth
+    (:func:`default_path`); ``default_step_within_margins`` is then the largest joint step
+    (rad) the default path would have within the margins.
     """
 
     problem: WeldProblem
@@ -65,6 +71,8 @@ class Plan:
     default: SeamPath
     default_rows: np.ndarray
     seconds: float
+    default_outside_margins: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    default_step_within_margins: float | None = None
 
 
 def reachable_points(problem: WeldProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -118,12 +126,41 @@ def plan_seam(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
     planned, _ = plan_path(planned_problem, positions, start, settings.floor,
                            settings.loss_weight)
     progress(0.95)
-    default_positions = np.broadcast_to(problem.default_candidate(), (rows.size, 1,
-                                                                      problem.dimension))
-    default, default_rows = plan_path(planned_problem, default_positions, start, None)
+    default, default_rows, outside, step_within = default_path(planned_problem, start)
     progress(1.0)
     return Plan(problem, settings, rows, unreachable, planned, result, default,
-                np.flatnonzero(default_rows), time.perf_counter() - started)
+                np.flatnonzero(default_rows), time.perf_counter() - started,
+                rows[np.flatnonzero(default_rows)[outside]], step_within)
+
+
+def largest_step(path: SeamPath) -> float:
+    """The largest joint step (rad) between neighbouring points of ``path`` (0 for one point)."""
+    return float(path.steps.max()) if len(path.q) > 1 else 0.0
+
+
+def default_path(problem: WeldProblem, start: np.ndarray):
+    """The cell's default positioner angles at every point, as one smooth path from ``start``.
+
+    That is what a programmer would run without the planner: the same branch and turn
+    continuity as a plan (:func:`fsw_plan.seam_path.plan_path`). Where no path within the
+    planner's joint-limit margins is smooth (a step above :data:`SMOOTH_STEP_DEG`, e.g. a
+    change of IK branch because one branch runs into a margin), the path may use the joints'
+    full range instead, if that is smoother. Returns the path, the mask of the points it
+    reaches, the indices into the path where it leaves the margins, and the largest step (rad)
+    within the margins when those were left (else None).
+    """
+    positions = np.broadcast_to(problem.default_candidate(),
+                                (problem.seam.count, 1, problem.dimension))
+    path, reached = plan_path(problem, positions, start, None)
+    if largest_step(path) <= np.radians(SMOOTH_STEP_DEG):
+        return path, reached, np.zeros(0, int), None
+    full_range = replace(problem, settings=replace(problem.settings, limit_margin=0.0))
+    relaxed, relaxed_reached = plan_path(full_range, positions, start, None)
+    if largest_step(relaxed) >= largest_step(path):
+        return path, reached, np.zeros(0, int), None
+    lower, upper = problem.joint_limits()
+    outside = np.flatnonzero(np.any((relaxed.q < lower) | (relaxed.q > upper), axis=1))
+    return relaxed, relaxed_reached, outside, largest_step(path)
 
 
 def solve(problem: WeldProblem, settings: PlanSettings, rng: np.random.Generator,

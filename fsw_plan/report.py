@@ -16,8 +16,9 @@ from pathlib import Path
 import pandas as pd
 
 from fsw_ident.atomic_write import write_text_atomic
-from fsw_plan.demo_results import (AGREEMENT_STD, PLANS, DemoResults, describe, design_verdict, get,
-                                   joint_results, plan_comparison, read_results, validation_rows)
+from fsw_plan.demo_results import (AGREEMENT_STD, PLANS, WELDS, DemoResults, describe,
+                                   design_verdict, get, joint_results, plan_comparison,
+                                   read_results, validation_rows, weld_rows)
 
 STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 60rem; margin: 2rem auto; padding: 0 1rem;
@@ -45,9 +46,9 @@ def render_report(results: DemoResults) -> str:
     """The report as one HTML document (str)."""
     body = ["<h1>fsw-toolkit: from the virtual rig to a welding plan</h1>", _intro(results),
             _identification(results), _validation(results), _design(results),
-            _plan(results, "plan", results.plan_summary, results.plan_table),
-            _plan(results, "plan-deflection", results.deflection_plan_summary,
-                  results.deflection_plan_table),
+            _welds(results),
+            *[_plan(results, name, results.plan_summaries.get(name),
+                    results.plan_tables.get(name)) for name in PLANS],
             _steps(results), _files(results)]
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             "<title>fsw-toolkit report</title>\n"
@@ -103,7 +104,8 @@ def _intro(results: DemoResults) -> str:
         "virtual rig (the robot deflects by a true stiffness that is not the nominal one; the "
         "F/T sensor answers over a simulated CAN bus), its joint stiffness was fitted, checked "
         f"on a held-out recording ({held}, seed {get(demo, 'held_out_seed')}) the fit never "
-        "saw, and the shipped seam was planned with the fitted stiffness.")
+        "saw, the shipped seam was planned with the fitted stiffness and with the nominal one, "
+        "and both plans were welded on the simulated robot, with and without compensation.")
 
 
 def _identification(results: DemoResults) -> str:
@@ -183,43 +185,76 @@ def _relative(design: dict, index: int) -> str:
     return shown + (" (not identifiable)" if reason else "")
 
 
+def _welds(results: DemoResults) -> str:
+    title = "The weld on the simulated robot: nominal against fitted stiffness"
+    rows = weld_rows(results)
+    if not rows:
+        return _section(title, _missing("weld/verify.json"))
+    cells = []
+    for row in rows:
+        for weld, shown in (("plan", "no"), ("plan compensated", "yes"),
+                            ("default", "no (default poses)"),
+                            ("default compensated", "yes (default poses)")):
+            errors = row.errors.get(weld)
+            if errors is None:
+                continue
+            cells.append([row.stiffness, shown] + [
+                _number(get(errors, part, stat), ".3f")
+                for part in ("across_seam", "travel", "total") for stat in ("max", "rms")])
+    text = _paragraph(
+        "fsw-plan verify: each plan's joint commands welded on the simulated robot (the truth "
+        "of this demo) under the process force profile (plunge, dwell, traverse with the "
+        "forging force fluctuating, exit), each sample at its exact static equilibrium; "
+        "compensated: the commands corrected, to convergence, with the stiffness the plan was "
+        "made with. With the fitted stiffness the compensated weld is off by what the "
+        "identification error costs; with the nominal (Table 1) stiffness by what using "
+        "Table 1 costs. Errors in mm: across the seam (lateral and normal), along it, total.")
+    headers = ["plan and compensation with", "compensated", "across max", "across RMS",
+               "along max", "along RMS", "total max", "total RMS"]
+    images = [image(results.folder, f"{folder}/weld.png",
+                    f"tool tip against the seam, {label} stiffness")
+              for folder, (_, label) in WELDS.items()]
+    return _section(title, text, table(headers, cells, (0, 1)), *images)
+
+
 def _plan(results: DemoResults, folder_name: str, summary: dict | None,
           plan_table: pd.DataFrame | None) -> str:
-    title = f"The plan of the seam, {PLANS[folder_name]} ({folder_name}/)"
+    title = f"The plan of the seam {PLANS[folder_name]} ({folder_name}/)"
     if summary is None:
         return _section(title, _missing(f"{folder_name}/summary.json"))
     comparison = plan_comparison(plan_table, get(summary, "points"))
     step = get(summary, "largest_joint_step_deg", default={})
+    outside = get(summary, "default_outside_margins", "points")
     rows = [["seam points", get(summary, "points")], ["planned", get(summary, "planned")],
             ["default poses cannot reach", get(summary, "default_unreachable")],
-            ["solver, objective, K_fd", f"{get(summary, 'solver')}, {get(summary, 'objective')}, "
-                                        f"{get(summary, 'kfd')}"],
+            ["solver, objective", f"{get(summary, 'solver')}, {get(summary, 'objective')}"],
             ["largest joint step between neighbours",
              f"{_number(step.get('value'), '.2f')} deg ({step.get('joint', '-')})"],
             ["planning time", f"{_number(get(summary, 'seconds'), '.1f')} s"]]
+    if outside:
+        rows.append(["default poses beyond the planner's joint margins (no smooth path "
+                     "within them)", f"{outside} points"])
     if comparison is not None:
         c = comparison
-        rows += [[f"mean V_f where both reach ({c.both} points), N/mm",
-                  f"planned {c.vf_planned:.0f}, default {c.vf_default:.0f} "
-                  f"({100 * c.vf_gain:+.1f} %)"],
-                 ["predicted tool deviation where both reach, mm",
+        rows += [["predicted deviation across the seam where both reach, mean mm",
+                  f"planned {_number(c.across_planned_mean, '.2f')}, default "
+                  f"{_number(c.across_default_mean, '.2f')}"],
+                 [f"predicted tool deviation where both reach ({c.both} points), mm",
                   f"planned mean {c.deviation_planned_mean:.2f} (max "
                   f"{c.deviation_planned_max:.2f}), default mean "
-                  f"{c.deviation_default_mean:.2f} (max {c.deviation_default_max:.2f})"]]
+                  f"{c.deviation_default_mean:.2f} (max {c.deviation_default_max:.2f})"],
+                 ["mean V_f where both reach, N/mm",
+                  f"planned {c.vf_planned:.0f}, default {c.vf_default:.0f} "
+                  f"({100 * c.vf_gain:+.1f} %)"]]
     notes = ("Default poses: the cell's default positioner angles, as a programmer would set "
-             "them without the planner. Deviation: the tool tip's predicted displacement under "
-             "the process forces.")
-    if comparison is not None and comparison.deviation_planned_mean > \
-            comparison.deviation_default_mean:
-        notes += (" Maximising V_f does not lower the predicted deviation here: the stiffest "
-                  "section of the ellipsoid is not where the process forces move the tool least;"
-                  " the plan minimising the deviation asks that question directly.")
+             "them without the planner, as one smooth path. Deviation: the tool tip's predicted "
+             "displacement under the process forces (first order).")
     folder = results.folder
     return _section(title, table(["", "value"], rows, (0, 1)), _paragraph(notes),
-                    image(folder, f"{folder_name}/vf.png", "V_f along the seam"),
                     image(folder, f"{folder_name}/deviation.png",
                           "predicted tool deviation along the seam"),
-                    image(folder, f"{folder_name}/joints.png", "planned joint trajectory"))
+                    image(folder, f"{folder_name}/joints.png", "planned joint trajectory"),
+                    image(folder, f"{folder_name}/vf.png", "V_f along the seam"))
 
 
 def _steps(results: DemoResults) -> str:

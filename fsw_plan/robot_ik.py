@@ -71,14 +71,14 @@ class RobotIk:
         for _ in range(60):
             current_r, current_p = self.robot.frame_pose(q, self.frame)
             error = np.concatenate([target_p - current_p,
-                                    _rotation_error(current_r, target_r)], -1)
+                                    rotation_error(current_r, target_r)], -1)
             jac = self.robot.jacobian(q, self.frame)
             damping = 1e-6 * np.eye(6)
             step = np.linalg.solve(jac @ np.swapaxes(jac, -1, -2) + damping, error[..., None])
             q = q + (np.swapaxes(jac, -1, -2) @ step)[..., 0]
         current_r, current_p = self.robot.frame_pose(q, self.frame)
         residual = (np.linalg.norm(target_p - current_p, axis=-1)
-                    + np.linalg.norm(_rotation_error(current_r, target_r), axis=-1))
+                    + np.linalg.norm(rotation_error(current_r, target_r), axis=-1))
         q = np.angle(np.exp(1j * q))
         return q, residual < 1e-9
 
@@ -90,7 +90,7 @@ def _starting_configurations(robot: RobotModel) -> np.ndarray:
     return robot.lower_limits + fractions * (robot.upper_limits - robot.lower_limits)
 
 
-def _rotation_error(current: np.ndarray, target: np.ndarray) -> np.ndarray:
+def rotation_error(current: np.ndarray, target: np.ndarray) -> np.ndarray:
     """Small-angle rotation vector (rad, base axes) from ``current`` to ``target``."""
     delta = target @ np.swapaxes(current, -1, -2)
     return 0.5 * np.stack([delta[..., 2, 1] - delta[..., 1, 2], delta[..., 0, 2] - delta[..., 2, 0],
@@ -127,13 +127,13 @@ def build_ik(robot: RobotModel, frame: str, opw: OpwParameters | None, where: st
     tool_p = flange_r[0].T @ (model_p[0] - flange_p[0])
     predicted_p = flange_p + flange_r @ tool_p
     position_error = np.linalg.norm(predicted_p - model_p, axis=-1)
-    rotation_error = np.linalg.norm(_rotation_error(flange_r @ tool_r, model_r), axis=-1)
-    worst = int(np.argmax(position_error + rotation_error))
+    attitude_error = np.linalg.norm(rotation_error(flange_r @ tool_r, model_r), axis=-1)
+    worst = int(np.argmax(position_error + attitude_error))
     if not (position_error[worst] <= MODEL_CHECK_TOLERANCE
-            and rotation_error[worst] <= MODEL_CHECK_TOLERANCE):
+            and attitude_error[worst] <= MODEL_CHECK_TOLERANCE):
         raise InputError(
             f"{where}: the OPW parameters do not describe robot {robot.source}: at q = "
             f"{np.round(np.degrees(q[worst]), 1).tolist()} deg their {frame} is "
-            f"{1e3 * position_error[worst]:.1f} mm and {np.degrees(rotation_error[worst]):.2f} deg "
+            f"{1e3 * position_error[worst]:.1f} mm and {np.degrees(attitude_error[worst]):.2f} deg "
             "from the model's")
     return RobotIk(robot, frame, opw, tool_r, tool_p)

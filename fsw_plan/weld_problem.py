@@ -5,8 +5,11 @@ Decision variables per point, rad: the positioner's tilt and rotation, and (opti
 free. For a candidate the positioner carries the seam point and the tool is set on it: axis
 along the normal, tilted back by the process's travel angle (the top of the tool behind its tip,
 so the heel of the shoulder trails lower), x along the travel direction turned by the spindle
-angle. Every IK branch of the robot is solved and the fitness is the best branch's: V_f (N/mm)
-or, with ``objective="deflection"``, 1 / (tool deviation in mm) under the process forces.
+angle. Every IK branch of the robot is solved and the fitness is the best branch's: with
+``objective="deflection"`` (the default) ``1 / (weighted deviation in mm + 1 um)``, the weighted
+deviation being ``sqrt(sum_i (w_i d_i)^2)`` of the tool's predicted deviation ``d`` under the
+process forces in seam axes (travel, lateral, normal) with the weights ``w``; with
+``objective="vf"`` the paper's index V_f (N/mm).
 Infeasible candidates (no branch inside the joint limits less a margin, or too close to a wrist
 singularity) have fitness 0. :meth:`WeldProblem.evaluate` takes ``(M, P, d)`` candidates for
 the problem's ``M`` points at once.
@@ -26,14 +29,27 @@ from fsw_plan.evaluate import stiffness_of_compliance
 from fsw_plan.seam import Seam
 from fsw_plan.stiffness_index import VF_VARIANTS
 
-OBJECTIVES = ("vf", "deflection")
+OBJECTIVES = ("deflection", "vf")
+#: Default weights of the deviation along travel, lateral and normal (docs/planner.md): a lag
+#: along the seam moves the weld along its own line, an offset across it or a change of the
+#: plunge depth moves it off the joint, so travel counts less.
+DEFAULT_WEIGHTS = (0.5, 1.0, 1.0)
+#: Added to the weighted deviation (mm) in the fitness, so that a zero deviation is finite.
+DEVIATION_FLOOR_MM = 1e-3
+
+
+def weighted_deviation(deviation: np.ndarray, weights) -> np.ndarray:
+    """``(...)`` weighted length ``sqrt(sum_i (w_i d_i)^2)`` of ``(..., 3)`` deviations in seam
+    axes (travel, lateral, normal), in the units of ``deviation``."""
+    return np.linalg.norm(deviation * np.asarray(weights, dtype=float), axis=-1)
 
 
 @dataclass(frozen=True)
 class ProblemSettings:
     """What is optimised and how V_f is read (docs/paper-readings.md)."""
 
-    objective: str = "vf"
+    objective: str = "deflection"
+    weights: tuple[float, float, float] = DEFAULT_WEIGHTS   # travel, lateral, normal
     kfd: str = "compliance"
     vf_variant: str = "paper"
     spindle_range: float = 0.0     # rad, half-width of the free spindle rotation; 0: tied to travel
@@ -46,6 +62,11 @@ class ProblemSettings:
                                      (self.vf_variant, VF_VARIANTS, "V_f variant")):
             if value not in choices:
                 raise ValueError(f"unknown {what} {value!r} (choose from {', '.join(choices)})")
+        weights = np.asarray(self.weights, dtype=float)
+        if weights.shape != (3,) or not np.all(np.isfinite(weights)) or np.any(weights < 0) \
+                or not np.any(weights > 0):
+            raise ValueError("the deviation weights must be 3 non-negative finite numbers "
+                             f"(travel, lateral, normal), not all zero; got {self.weights}")
 
 
 @dataclass(frozen=True)
@@ -169,7 +190,8 @@ class WeldProblem:
             at = chosen[:-1]
             stiffness = stiffness_of_compliance(compliance, normal[at], self.settings.kfd,
                                                 self.settings.vf_variant,
-                                                self.cell.process.forward_to_normal)
+                                                self.cell.process.forward_to_normal,
+                                                travel=tangent[at])
             vf[chosen] = stiffness.vf
             force = process_force(normal[at], tangent[at], self.cell.process)
             deviation[chosen] = in_seam_axes(tool_deflection(compliance, force), normal[at],
@@ -180,7 +202,8 @@ class WeldProblem:
         if self.settings.objective == "vf":
             fitness = np.where(valid, vf, 0.0)
         else:
-            fitness = np.where(valid, 1.0 / (1e3 * np.linalg.norm(deviation, axis=-1)), 0.0)
+            weighted_mm = 1e3 * weighted_deviation(deviation, self.settings.weights)
+            fitness = np.where(valid, 1.0 / (weighted_mm + DEVIATION_FLOOR_MM), 0.0)
         return Evaluation(x, q, valid, vf, deviation, np.nan_to_num(fitness))
 
     def attitude_jacobian(self, x: np.ndarray) -> np.ndarray:

@@ -57,6 +57,15 @@ def test_options_change_what_they_should(capsys, tmp_path):
     np.testing.assert_allclose(doubled["K_fd"], 2 * np.array(base["K_fd"]), rtol=1e-12)
     table = json.loads(evaluate(capsys, "--json", "--robot", str(ROBOT_MDH))[1])
     assert table["vf"] == pytest.approx(base["vf"], rel=1e-12)
+    # lambda_t1 along the travel direction: along the section's major axis it is the paper's
+    along = ",".join(map(str, base["direction_t1"]))
+    travel = json.loads(evaluate(capsys, "--json", "--vf", "travel", f"--travel={along}")[1])
+    assert travel["vf"] == pytest.approx(base["vf"], rel=1e-9)
+    across = ",".join(map(str, base["direction_t2"]))
+    minor = json.loads(evaluate(capsys, "--json", "--vf", "travel", f"--travel={across}")[1])
+    ratio = base["lambda_t2"] / base["lambda_t3"]
+    assert minor["vf"] == pytest.approx(np.hypot(base["lambda_t2"], base["lambda_t3"])
+                                        * np.exp(-abs(ratio - 0.75)), rel=1e-9)
 
 
 def test_table_output(capsys):
@@ -94,12 +103,15 @@ def bad_inputs(tmp_path):
             "d.json: full 'k_theta' is not positive definite"),
         "no robot": (["--robot", str(tmp_path / "none.urdf")], "none.urdf: no such file"),
         "unstable load": (["--wrench", "0,0,-1e8,0,0,0"], "under this load the arm is unstable"),
+        "travel variant without travel": (["--vf", "travel"], "--vf travel needs the travel"),
+        "travel along the normal": (["--vf", "travel", "--travel", "0,0,2"],
+                                    "must not be along the normal"),
     }
 
 
 BAD_INPUTS = ["unknown frame", "wrong count", "outside limits", "singular", "zero normal",
               "not numbers", "missing key", "other joints", "non-positive", "not spd", "no robot",
-              "unstable load"]
+              "unstable load", "travel variant without travel", "travel along the normal"]
 
 
 @pytest.mark.parametrize("case", BAD_INPUTS)

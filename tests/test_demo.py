@@ -47,8 +47,8 @@ def test_every_output_exists_and_the_folder_is_complete(quick_demo):
     assert (folder / "ident" / "recalibration-short.mcap").is_file()
     assert (folder / "held-out" / "sample.mcap").is_file()
     assert [p.name for p in folder.parent.iterdir()] == ["demo"]     # no temporary left over
-    for number in range(1, 9):
-        assert f"[{number}/8]" in err
+    for number in range(1, 11):
+        assert f"[{number}/10]" in err
     assert str(folder / "report.html") in out
 
 
@@ -85,28 +85,48 @@ def test_design_verdicts(quick_demo):
     assert design["not_identifiable"] == {}
     assert "joint_6" in nano17["not_identifiable"]
     steps = json.loads((folder / "demo.json").read_text())["steps"]
-    assert [s["exit_code"] for s in steps] == [0, 3, 0, 0, 0, 0, 0, 0]
+    assert [s["exit_code"] for s in steps] == [0, 3, 0, 0, 0, 0, 0, 0, 0, 0]
 
 
-def test_plan_is_not_worse_than_the_default_poses(quick_demo):
+def test_the_plans_lower_the_predicted_deviation_across_the_seam(quick_demo):
     folder = quick_demo[0]
-    table = pd.read_csv(folder / "plan" / "plan.csv")
-    both = table["vf_default"].notna()
-    assert both.sum() > 0.5 * len(table)
-    assert table["vf"][both].mean() >= table["vf_default"][both].mean()
+    seam = pd.read_csv(folder / "seam-quick.csv")
+    shipped = pd.read_csv(demo.SEAM)
+    assert np.allclose(seam.to_numpy(), shipped.to_numpy()[::3])
+    for name in ("plan", "plan-nominal"):
+        table = pd.read_csv(folder / name / "plan.csv")
+        summary = json.loads((folder / name / "summary.json").read_text())
+        assert summary["objective"] == "deflection"
+        assert summary["planned"] == summary["points"] == len(table) == len(seam)
+        both = table["dev_default_mm"].notna()
+        assert both.sum() > 0.5 * len(table)
+        assert table["dev_across_mm"][both].mean() < 0.5 * table["dev_default_across_mm"][
+            both].mean()
+        assert table["dev_mm"][both].mean() < table["dev_default_mm"][both].mean()
     summary = json.loads((folder / "plan" / "summary.json").read_text())
-    assert summary["planned"] == summary["points"] == len(table)
     assert summary["stiffness_file"] == "stiffness.json"       # valid inside the demo folder
+    assert "plan/, with the fitted stiffness" in quick_demo[2]
 
 
-def test_the_deflection_plan_lowers_the_predicted_deviation(quick_demo):
-    folder = quick_demo[0]
-    table = pd.read_csv(folder / "plan-deflection" / "plan.csv")
-    summary = json.loads((folder / "plan-deflection" / "summary.json").read_text())
-    assert summary["objective"] == "deflection"
-    both = table["dev_default_mm"].notna()
-    assert table["dev_mm"][both].mean() < table["dev_default_mm"][both].mean()
-    assert "plan-deflection/, minimising the predicted tool deviation" in quick_demo[2]
+def test_the_welds_show_nominal_against_fitted_with_and_without_compensation(quick_demo):
+    folder, _, out, _ = quick_demo
+    fitted = json.loads((folder / "weld" / "verify.json").read_text())
+    nominal = json.loads((folder / "weld-nominal" / "verify.json").read_text())
+    assert fitted["stiffness_file"] == nominal["stiffness_file"] == "truth.json"
+    assert fitted["compensation_stiffness_file"] == "stiffness.json"
+    assert nominal["compensation_stiffness_file"].endswith("zk3000_500.stiffness.json")
+    fitted_error = fitted["welds"]["plan compensated"]["error_mm"]["total"]["max"]
+    nominal_error = nominal["welds"]["plan compensated"]["error_mm"]["total"]["max"]
+    uncompensated = fitted["welds"]["plan"]["error_mm"]["total"]["max"]
+    # compensation with the fitted stiffness removes nearly all of the deviation; with the
+    # nominal one, the stiffness error (several % per joint) is left
+    assert fitted_error < 0.01 < nominal_error < 0.5 * uncompensated
+    lines = out.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("the welds on the"))
+    table = "\n".join(lines[start:start + 6])
+    for label in ("fitted stiffness", "nominal (Table 1) stiffness", "uncompensated",
+                  "compensated"):
+        assert label in table
 
 
 def test_report_embeds_the_plots_and_tables(quick_demo):
@@ -114,10 +134,11 @@ def test_report_embeds_the_plots_and_tables(quick_demo):
     html = (folder / "report.html").read_text()
     elements = Elements()
     elements.feed(html)
-    assert elements.tags.count("img") == 7
+    assert elements.tags.count("img") == 9
     assert all(source.startswith("data:image/png;base64,") for source in elements.sources)
     assert elements.tags.count("table") >= 6
     for heading in ("Identification", "Validation", "Experiment design", "The plan",
+                    "The weld on the simulated robot: nominal against fitted stiffness",
                     "The files of this folder"):
         assert heading in html
     assert "joint_6" in html and "is not in this folder" not in html

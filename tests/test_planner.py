@@ -18,7 +18,7 @@ from fsw_plan import cli
 from fsw_plan.cartesian import cartesian_stiffness
 from fsw_plan.evaluate import pose_stiffness
 from fsw_plan.cell import Cell, Positioner, load_cell, rotation_rpy
-from fsw_plan.planning import PlanSettings, plan_seam
+from fsw_plan.planning import PlanSettings, default_path, plan_seam
 from fsw_plan.plan_output import write_plan
 from fsw_plan.seam import COLUMNS, Seam, read_seam
 from fsw_plan.seam_path import _dynamic_programme
@@ -423,3 +423,62 @@ def test_a_default_that_reaches_nothing_still_gives_a_plan(tmp_path, cell, probl
     assert summary["default_unreachable"] == sub.seam.count
     assert summary["vf_n_per_mm"]["default"] is None
     assert "no default pose reaches" in cli.format_summary(summary, tmp_path / "plan")
+
+
+# --- the deflection objective's weights and the default path --------------------------------
+
+def test_the_fitness_is_the_inverse_weighted_deviation_and_a_zero_weight_frees_its_axis(problem):
+    sub = problem.at_points([0, 100, 200])
+    rng = np.random.default_rng(4)
+    x = rng.uniform(sub.lower, sub.upper, (3, 60, 2))
+    for weights in ((0.0, 1.0, 1.0), (1.0, 0.0, 0.0), (0.5, 1.0, 2.0)):
+        weighted = dataclasses.replace(sub, settings=dataclasses.replace(sub.settings,
+                                                                         weights=weights))
+        evaluation = weighted.evaluate(x)
+        assert evaluation.valid.any()
+        deviation_mm = 1e3 * np.nan_to_num(evaluation.deviation)
+        expected = 1.0 / (np.sqrt(np.sum((np.array(weights) * deviation_mm) ** 2, -1)) + 1e-3)
+        assert np.allclose(evaluation.fitness_by_branch,
+                           np.where(evaluation.valid, expected, 0.0), rtol=1e-12)
+        free = np.array(weights) == 0
+        if free.any():                 # the free axis does not enter: zero it, same fitness
+            deviation_mm[..., free] = 0.0
+            same = 1.0 / (np.sqrt(np.sum((np.array(weights) * deviation_mm) ** 2, -1)) + 1e-3)
+            assert np.allclose(evaluation.fitness_by_branch,
+                               np.where(evaluation.valid, same, 0.0), rtol=1e-12)
+    # optimised: freeing the travel axis buys a smaller deviation across the seam
+    best = {}
+    for weights in ((1.0, 1.0, 1.0), (0.0, 1.0, 1.0)):
+        weighted = dataclasses.replace(sub, settings=dataclasses.replace(sub.settings,
+                                                                         weights=weights))
+        result = grid_search(weighted, 900, archive=False)
+        evaluation = weighted.evaluate(result.x[:, None, :])
+        branch = evaluation.best_branch[:, 0]
+        best[weights[0]] = evaluation.deviation[np.arange(3), 0, branch]
+    assert np.all(np.hypot(best[0.0][:, 1], best[0.0][:, 2])
+                  <= np.hypot(best[1.0][:, 1], best[1.0][:, 2]) + 1e-12)
+    assert np.all(np.linalg.norm(best[1.0], axis=1) <= np.linalg.norm(best[0.0], axis=1) + 1e-12)
+    with pytest.raises(ValueError, match="not all zero"):
+        ProblemSettings(weights=(0.0, 0.0, 0.0))
+
+
+def test_the_default_poses_are_one_smooth_path_and_say_where_they_leave_the_margins(cell,
+                                                                                      problem):
+    """On the shipped seam the default poses' elbow passes the planner's margin at about
+    indices 72..106: within the margins only a flip to the back-bent arm would do."""
+    rows = np.arange(30, 130, 4)
+    sub = problem.at_points(rows)
+    start = np.concatenate([cell.positioner.default, cell.home])
+    path, reached, outside, step_within = default_path(sub, start)
+    assert reached.all()
+    assert np.degrees(path.steps).max() < 10.0
+    assert np.degrees(step_within) > 90.0                 # within the margins: a branch flip
+    assert 0 < len(outside) < len(rows)
+    lower, upper = sub.joint_limits()
+    beyond = np.any((path.q < lower) | (path.q > upper), axis=1)
+    assert np.array_equal(np.flatnonzero(beyond), outside)
+    assert np.all((rows[outside] >= 70) & (rows[outside] <= 110))
+    # where the margins allow a smooth path, they are kept
+    inside = problem.at_points(np.arange(0, 40, 4))
+    path, _, outside, step_within = default_path(inside, start)
+    assert len(outside) == 0 and step_within is None

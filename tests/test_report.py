@@ -75,7 +75,7 @@ def test_joint_results_against_the_truth(folder):
 
 
 def test_plan_comparison_only_where_both_reach(folder):
-    comparison = plan_comparison(read_results(folder).plan_table, 4)
+    comparison = plan_comparison(read_results(folder).plan_tables["plan"], 4)
     assert (comparison.points, comparison.planned_points, comparison.both) == (4, 3, 2)
     assert comparison.vf_planned == pytest.approx(3100.0)
     assert comparison.vf_default == pytest.approx(2200.0)
