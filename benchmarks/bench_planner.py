@@ -70,7 +70,8 @@ def main() -> None:
     cell = load_cell(args.cell)
     seam = read_seam(args.seam)
     stiffness = read_stiffness(data_path("robots/zk3000_500.stiffness.json"))
-    problem = WeldProblem(cell, stiffness, seam).at_points(np.arange(0, seam.count, args.every))
+    problem = WeldProblem(cell, stiffness, seam, ProblemSettings(objective="vf")).at_points(
+        np.arange(0, seam.count, args.every))
     count = problem.seam.count
     print(f"seam {seam.source.name}: {count} points; cell {cell.name}; K_fd compliance, "
           f"V_f paper; budget {GaSettings().budget} evaluations per point")

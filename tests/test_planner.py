@@ -334,6 +334,23 @@ def test_plan_command_writes_a_complete_folder(tmp_path, capsys, seam):
     assert set(required) <= set(table.columns) and len(table) == 31
     summary = json.loads((out / "summary.json").read_text())
     assert summary["planned"] == 31 and summary["vf_n_per_mm"]["planned"]["mean"] > 0
+    # the deviation across the seam (lateral, normal), along it (travel) and in total
+    assert summary["objective"] == "deflection"
+    assert summary["weights"] == {"travel": 0.5, "lateral": 1.0, "normal": 1.0}
+    assert np.allclose(table["dev_across_mm"], np.hypot(table["dev_lateral_mm"],
+                                                        table["dev_normal_mm"]))
+    deviation = summary["deviation_mm"]
+    assert deviation["across_seam"]["planned"]["mean"] == pytest.approx(
+        table["dev_across_mm"].mean())
+    assert deviation["along_seam"]["default"]["max"] == pytest.approx(
+        table["dev_default_travel_mm"].abs().max())
+    assert deviation["across_seam"]["planned"]["mean"] < deviation["across_seam"]["default"][
+        "mean"]
+    for text in ("across the seam", "along the seam", "total", "largest joint step"):
+        assert text in captured.out
+    assert np.allclose(table[["nx", "ny", "nz", "tx", "ty", "tz"]].to_numpy(),
+                       np.column_stack([read_seam(seam_file).normals,
+                                        read_seam(seam_file).tangents]), atol=1e-9)
     assert np.isclose(summary["largest_joint_step_deg"]["value"],
                       table[[c for c in table.columns if c.startswith("theta_")]].diff().abs()
                       .max().max(), rtol=1e-4)
