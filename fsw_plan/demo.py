@@ -290,6 +290,8 @@ def _plan_lines(results: DemoResults) -> list[str]:
                   f"deviation against the default poses on the {c.both} points both reach:",
                   f"  across the seam  planned mean {_g(c.across_planned_mean, '4.2f')} mm, "
                   f"default mean {_g(c.across_default_mean, '4.2f')} mm",
+                  f"  along the seam   planned mean {_g(c.along_planned_mean, '4.2f')} mm, "
+                  f"default mean {_g(c.along_default_mean, '4.2f')} mm",
                   f"  total            planned mean {c.deviation_planned_mean:.2f} mm (max "
                   f"{c.deviation_planned_max:.2f}), default mean "
                   f"{c.deviation_default_mean:.2f} mm (max {c.deviation_default_max:.2f})"]
@@ -297,13 +299,13 @@ def _plan_lines(results: DemoResults) -> list[str]:
     if rows:
         lines += ["", "the welds on the simulated robot (fsw-plan verify with the truth): error "
                   "of the tool tip against the seam, mm (max / RMS):",
-                  f"  {'plan and compensation with':<30} {'weld':<12} {'across the seam':>17} "
-                  f"{'total':>17}"]
+                  f"  {'plan and compensation with':<30} {'weld':<13} {'across the seam':>17} "
+                  f"{'along the seam':>17} {'total':>17}"]
         for row in rows:
             for weld, shown in (("plan", "uncompensated"), ("plan compensated", "compensated")):
                 errors = row.errors.get(weld, {})
-                lines.append(f"  {row.stiffness + ' stiffness':<30} {shown:<12} "
-                             + " ".join(f"{_g(get(errors, part, 'max'), '8.3g')} /"
-                                        f"{_g(get(errors, part, 'rms'), '7.3g')}"
-                                        for part in ("across_seam", "total")))
+                lines.append(f"  {row.stiffness + ' stiffness':<30} {shown:<13} "
+                             + " ".join(f"{_g(get(errors, part, 'max'), '8.4f')} /"
+                                        f"{_g(get(errors, part, 'rms'), '7.4f')}"
+                                        for part in ("across_seam", "travel", "total")))
     return lines

@@ -123,6 +123,8 @@ class PlanComparison:
     deviation_default_max: float
     across_planned_mean: float | None = None
     across_default_mean: float | None = None
+    along_planned_mean: float | None = None
+    along_default_mean: float | None = None
 
     @property
     def vf_gain(self) -> float:
@@ -227,12 +229,15 @@ def plan_comparison(table: pd.DataFrame | None, points: int | None = None) -> Pl
     if both.empty:
         return None
     across = {"dev_across_mm", "dev_default_across_mm"} <= set(table)
+    along = {"dev_travel_mm", "dev_default_travel_mm"} <= set(table)
     return PlanComparison(points if points is not None else len(table), len(table), len(both),
                           float(both["vf"].mean()), float(both["vf_default"].mean()),
                           float(both["dev_mm"].mean()), float(both["dev_default_mm"].mean()),
                           float(both["dev_mm"].max()), float(both["dev_default_mm"].max()),
                           float(both["dev_across_mm"].mean()) if across else None,
-                          float(both["dev_default_across_mm"].mean()) if across else None)
+                          float(both["dev_default_across_mm"].mean()) if across else None,
+                          float(both["dev_travel_mm"].abs().mean()) if along else None,
+                          float(both["dev_default_travel_mm"].abs().mean()) if along else None)
 
 
 @dataclass(frozen=True)

@@ -239,6 +239,9 @@ def _plan(results: DemoResults, folder_name: str, summary: dict | None,
         rows += [["predicted deviation across the seam where both reach, mean mm",
                   f"planned {_number(c.across_planned_mean, '.2f')}, default "
                   f"{_number(c.across_default_mean, '.2f')}"],
+                 ["predicted deviation along the seam (travel) where both reach, mean mm",
+                  f"planned {_number(c.along_planned_mean, '.2f')}, default "
+                  f"{_number(c.along_default_mean, '.2f')}"],
                  [f"predicted tool deviation where both reach ({c.both} points), mm",
                   f"planned mean {c.deviation_planned_mean:.2f} (max "
                   f"{c.deviation_planned_max:.2f}), default mean "
