@@ -18,7 +18,11 @@ Prints, in one run:
   compensation, and the first-order check.
 
 Usage: python benchmarks/bench_planner.py [--seeds 3] [--every 1] [--cell CELL.toml]
-                                          [--seam SEAM.csv]
+                                          [--seam SEAM.csv] [--plans-only] [--repeats 3]
+
+``--plans-only`` skips the solver comparison; ``--repeats`` times the default objective against
+the V_f objective that many times, interleaved, and prints the median of each (the machine's
+load changes during a run; a single pair of times can mislead).
 """
 
 from __future__ import annotations
@@ -66,6 +70,10 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=1, help="use every n-th seam point")
     parser.add_argument("--cell", default=data_path("cells/zk3000_500_positioner.toml"))
     parser.add_argument("--seam", default=data_path("seams/saddle_s_curve.csv"))
+    parser.add_argument("--plans-only", action="store_true",
+                        help="skip the solver comparison")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="interleaved timings of the default objective against V_f")
     args = parser.parse_args()
     cell = load_cell(args.cell)
     seam = read_seam(args.seam)
@@ -76,6 +84,14 @@ def main() -> None:
     print(f"seam {seam.source.name}: {count} points; cell {cell.name}; K_fd compliance, "
           f"V_f paper; budget {GaSettings().budget} evaluations per point")
 
+    if not args.plans_only:
+        compare_solvers(problem, args.seeds)
+    compare_objectives(cell, stiffness, problem.seam, args.repeats)
+
+
+def compare_solvers(problem: WeldProblem, seeds: int) -> None:
+    """The solvers against the reference optimum, convergence, batched evaluation."""
+    count = problem.seam.count
     started = time.perf_counter()
     reference = reference_optimum(problem)
     feasible = reference > 0
@@ -84,11 +100,11 @@ def main() -> None:
     ref = reference[feasible]
 
     print(f"\n{'solver':<12} {'>=99% of ref':>13} {'median ratio':>13} {'worst ratio':>12} "
-          f"{'ms/point':>9}   (median over {args.seeds} seeds; time: median run)")
+          f"{'ms/point':>9}   (median over {seeds} seeds; time: median run)")
     histories = {}
     for name in ("ga", "ga-improved", "de", "grid"):
         shares, medians, worst, times = [], [], [], []
-        for seed in range(args.seeds if name != "grid" else 1):
+        for seed in range(seeds if name != "grid" else 1):
             rng = np.random.default_rng(seed)
             started = time.perf_counter()
             if name in ("ga", "ga-improved"):
@@ -138,6 +154,10 @@ def main() -> None:
     print(f"\nevaluation of {len(rows)} x 50 candidates: batched {1e3 * batched:.1f} ms, one at a "
           f"time {1e3 * one_by_one:.0f} ms: {one_by_one / batched:.0f}x")
 
+
+
+def compare_objectives(cell, stiffness, seam, repeats: int) -> None:
+    """The whole plan for each objective, the interleaved timings and verify."""
     print("\nwhole plan (ga-improved, path, defaults at the cell's default positioner angles "
           "as one smooth path); deviation means in mm, planned vs default:")
     objectives = [("vf", "paper", (1.0, 1.0, 1.0)), ("vf", "travel", (1.0, 1.0, 1.0))] + [
@@ -147,7 +167,7 @@ def main() -> None:
     print(f"  {'objective':<28} {'across':>13} {'along':>13} {'total':>13} {'max total':>10} "
           f"{'step':>6} {'time':>6} {'vs V_f':>7}")
     for objective, variant, weights in objectives:
-        objective_problem = WeldProblem(cell, stiffness, problem.seam, ProblemSettings(
+        objective_problem = WeldProblem(cell, stiffness, seam, ProblemSettings(
             objective=objective, vf_variant=variant, weights=weights))
         started = time.perf_counter()
         plan = plan_seam(objective_problem, PlanSettings(skip_unreachable=True))
@@ -168,6 +188,20 @@ def main() -> None:
     print("  (across: lateral and normal; along: travel; step: largest joint step, deg; the "
           "default poses leave the planner's margins at "
           f"{len(default_plan.default_outside_margins)} points to stay on one branch)")
+
+    times = {"vf": [], "deflection": []}
+    for _ in range(repeats):
+        for objective in times:
+            timed = WeldProblem(cell, stiffness, seam, ProblemSettings(objective=objective))
+            started = time.perf_counter()
+            plan_seam(timed, PlanSettings(skip_unreachable=True))
+            times[objective].append(time.perf_counter() - started)
+    if repeats:
+        vf, deflection = np.median(times["vf"]), np.median(times["deflection"])
+        print(f"\ntime of the whole plan, median of {repeats} interleaved runs: default objective "
+              f"{deflection:.1f} s, V_f {vf:.1f} s: {deflection / vf:.2f}x (all: "
+              + ", ".join(f"{k} " + " ".join(f"{t:.1f}" for t in v) for k, v in times.items())
+              + ")")
 
     table = plan_table(default_plan)
     started = time.perf_counter()
