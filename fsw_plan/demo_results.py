@@ -47,31 +47,28 @@ PLANS = {"plan": "with the fitted stiffness",
 WELDS = {"weld": ("plan", "fitted"), "weld-nominal": ("plan-nominal", "nominal (Table 1)")}
 
 
-def _plan_files(folder: str, objective: str) -> dict[str, str]:
-    return {f"{folder}.txt": f"fsw-plan: the summary it printed ({objective})",
-            f"{folder}/plan.csv": f"the plan {objective}: one row per seam point, planned and "
-                                  "default poses, V_f, deviation",
-            f"{folder}/plan.mcap": "its joint trajectory (/joint_states) for a ROS 2 viewer",
-            f"{folder}/summary.json": "its summary numbers",
-            f"{folder}/vf.png": "V_f along the seam, planned and default poses",
-            f"{folder}/deviation.png": "predicted tool deviation along the seam, planned and "
-                                       "default poses",
-            f"{folder}/joints.png": "the planned joint trajectory"}
+#: The files of a plan folder and of a weld folder: suffix -> description, with ``{what}`` the
+#: plan's stiffness (plans) or the plan folder (welds).
+PLAN_FILES = {
+    ".txt": "fsw-plan: the summary it printed ({what})",
+    "/plan.csv": "the plan {what}: one row per seam point, planned and default poses, V_f, "
+                 "deviation",
+    "/plan.mcap": "its joint trajectory (/joint_states) for a ROS 2 viewer",
+    "/summary.json": "its summary numbers",
+    "/vf.png": "V_f along the seam, planned and default poses",
+    "/deviation.png": "predicted tool deviation along the seam, planned and default poses",
+    "/joints.png": "the planned joint trajectory"}
+WELD_FILES = {
+    ".txt": "fsw-plan verify: the summary it printed ({what}/)",
+    "/weld.csv": "the simulated welds of {what}/ on the true robot: every sample, tool tip, "
+                 "error in seam axes",
+    "/weld.mcap": "the seam, the tool tips and the process force for Foxglove",
+    "/weld.png": "the tool tip's error against the seam over the welds",
+    "/verify.json": "the welds' errors, max and RMS"}
 
-
-def _weld_files(folder: str, plan: str) -> dict[str, str]:
-    return {f"{folder}.txt": f"fsw-plan verify: the summary it printed ({plan}/)",
-            f"{folder}/weld.csv": f"the simulated welds of {plan}/ on the true robot: every "
-                                  "sample, tool tip, error in seam axes",
-            f"{folder}/weld.mcap": "the seam, the tool tips and the process force for Foxglove",
-            f"{folder}/weld.png": "the tool tip's error against the seam over the welds",
-            f"{folder}/verify.json": "the welds' errors, max and RMS"}
-
-
-for _folder, _objective in PLANS.items():
-    FILES.update(_plan_files(_folder, _objective))
-for _folder, (_plan, _label) in WELDS.items():
-    FILES.update(_weld_files(_folder, _plan))
+for _folder, _what, _files in ([(f, w, PLAN_FILES) for f, w in PLANS.items()]
+                               + [(f, p, WELD_FILES) for f, (p, _) in WELDS.items()]):
+    FILES.update({_folder + suffix: text.format(what=_what) for suffix, text in _files.items()})
 FILES["seam-quick.csv"] = "--quick: every third point of the shipped seam, what the plans use"
 
 #: Per deflection set-up of ``validate``: the name shown, the factor from SI and the unit.
