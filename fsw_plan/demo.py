@@ -108,7 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "seed + 1 (default: 0)")
     parser.add_argument("--quick", action="store_true",
                         help="short protocol, small GA, every third seam point (about 30 s "
-                             "instead of under 2 minutes)")
+                             "instead of 2-3 minutes)")
     return parser
 
 
