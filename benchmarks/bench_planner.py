@@ -9,11 +9,20 @@ Prints, in one run:
 - generations the GAs need to reach 99 % of the reference (the paper claims 40 % less
   computation for the improved GA);
 - batched evaluation of a population against one candidate at a time (the baseline);
-- the whole plan (path, defaults): V_f and predicted tool deviation of planned against default
-  poses, for the V_f objective and for the deflection objective.
+- the whole plan (path, defaults) for each objective: the paper's V_f (the baseline of the
+  time: the planner's default objective before the deflection objective), V_f with lambda_t1
+  along the travel direction, and the deflection objective with several weights (the default
+  among them): the predicted tool deviation across the seam, along it and in total against the
+  default poses (one smooth path), the largest joint step, and the time against the baseline's;
+- ``fsw-plan verify``'s simulated weld of the default plan: time, error with and without
+  compensation, and the first-order check.
 
 Usage: python benchmarks/bench_planner.py [--seeds 3] [--every 1] [--cell CELL.toml]
-                                          [--seam SEAM.csv]
+                                          [--seam SEAM.csv] [--plans-only] [--repeats 3]
+
+``--plans-only`` skips the solver comparison; ``--repeats`` times the default objective against
+the V_f objective that many times, interleaved, and prints the median of each (the machine's
+load changes during a run; a single pair of times can mislead).
 """
 
 from __future__ import annotations
@@ -27,9 +36,11 @@ from fsw_ident.shipped import data_path
 from fsw_ident.stiffness_file import read_stiffness
 from fsw_plan.cell import load_cell
 from fsw_plan.planning import PlanSettings, plan_seam
+from fsw_plan.plan_output import plan_table
 from fsw_plan.seam import read_seam
 from fsw_plan.solvers import GaSettings, differential_evolution, genetic, grid_search
-from fsw_plan.weld_problem import ProblemSettings, WeldProblem
+from fsw_plan.verify import error_stats, verify_plan
+from fsw_plan.weld_problem import DEFAULT_WEIGHTS, ProblemSettings, WeldProblem
 
 
 def reference_optimum(problem: WeldProblem) -> np.ndarray:
@@ -59,15 +70,28 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=1, help="use every n-th seam point")
     parser.add_argument("--cell", default=data_path("cells/zk3000_500_positioner.toml"))
     parser.add_argument("--seam", default=data_path("seams/saddle_s_curve.csv"))
+    parser.add_argument("--plans-only", action="store_true",
+                        help="skip the solver comparison")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="interleaved timings of the default objective against V_f")
     args = parser.parse_args()
     cell = load_cell(args.cell)
     seam = read_seam(args.seam)
     stiffness = read_stiffness(data_path("robots/zk3000_500.stiffness.json"))
-    problem = WeldProblem(cell, stiffness, seam).at_points(np.arange(0, seam.count, args.every))
+    problem = WeldProblem(cell, stiffness, seam, ProblemSettings(objective="vf")).at_points(
+        np.arange(0, seam.count, args.every))
     count = problem.seam.count
     print(f"seam {seam.source.name}: {count} points; cell {cell.name}; K_fd compliance, "
           f"V_f paper; budget {GaSettings().budget} evaluations per point")
 
+    if not args.plans_only:
+        compare_solvers(problem, args.seeds)
+    compare_objectives(cell, stiffness, problem.seam, args.repeats)
+
+
+def compare_solvers(problem: WeldProblem, seeds: int) -> None:
+    """The solvers against the reference optimum, convergence, batched evaluation."""
+    count = problem.seam.count
     started = time.perf_counter()
     reference = reference_optimum(problem)
     feasible = reference > 0
@@ -76,11 +100,11 @@ def main() -> None:
     ref = reference[feasible]
 
     print(f"\n{'solver':<12} {'>=99% of ref':>13} {'median ratio':>13} {'worst ratio':>12} "
-          f"{'ms/point':>9}   (median over {args.seeds} seeds; time: median run)")
+          f"{'ms/point':>9}   (median over {seeds} seeds; time: median run)")
     histories = {}
     for name in ("ga", "ga-improved", "de", "grid"):
         shares, medians, worst, times = [], [], [], []
-        for seed in range(args.seeds if name != "grid" else 1):
+        for seed in range(seeds if name != "grid" else 1):
             rng = np.random.default_rng(seed)
             started = time.perf_counter()
             if name in ("ga", "ga-improved"):
@@ -130,23 +154,66 @@ def main() -> None:
     print(f"\nevaluation of {len(rows)} x 50 candidates: batched {1e3 * batched:.1f} ms, one at a "
           f"time {1e3 * one_by_one:.0f} ms: {one_by_one / batched:.0f}x")
 
-    print("\nwhole plan (ga-improved, path, defaults at the cell's default positioner angles):")
-    for objective in ("vf", "deflection"):
-        objective_problem = WeldProblem(cell, stiffness, problem.seam,
-                                        ProblemSettings(objective=objective))
+
+
+def compare_objectives(cell, stiffness, seam, repeats: int) -> None:
+    """The whole plan for each objective, the interleaved timings and verify."""
+    print("\nwhole plan (ga-improved, path, defaults at the cell's default positioner angles "
+          "as one smooth path); deviation means in mm, planned vs default:")
+    objectives = [("vf", "paper", (1.0, 1.0, 1.0)), ("vf", "travel", (1.0, 1.0, 1.0))] + [
+        ("deflection", "paper", weights) for weights in
+        ((1.0, 1.0, 1.0), DEFAULT_WEIGHTS, (0.25, 1.0, 1.0), (0.0, 1.0, 1.0))]
+    baseline, default_plan = None, None
+    print(f"  {'objective':<28} {'across':>13} {'along':>13} {'total':>13} {'max total':>10} "
+          f"{'step':>6} {'time':>6} {'vs V_f':>7}")
+    for objective, variant, weights in objectives:
+        objective_problem = WeldProblem(cell, stiffness, seam, ProblemSettings(
+            objective=objective, vf_variant=variant, weights=weights))
         started = time.perf_counter()
         plan = plan_seam(objective_problem, PlanSettings(skip_unreachable=True))
         seconds = time.perf_counter() - started
-        planned_dev = 1e3 * np.linalg.norm(plan.planned.deviation, axis=1)
-        default_dev = 1e3 * np.linalg.norm(plan.default.deviation, axis=1)
-        both = plan.default_rows
-        print(f"  objective {objective:<10} {seconds:5.1f} s; V_f mean planned "
-              f"{plan.planned.vf.mean():7.1f} vs default {plan.default.vf.mean():7.1f} N/mm; "
-              f"deviation mean {planned_dev.mean():.2f} (max {planned_dev.max():.2f}) vs default "
-              f"{default_dev.mean():.2f} (max {default_dev.max():.2f}) mm; where both reach: "
-              f"{planned_dev[both].mean():.2f} vs {default_dev.mean():.2f} mm; default misses "
-              f"{len(plan.rows) - len(both)} points; largest joint step "
-              f"{np.degrees(plan.planned.steps).max():.2f} deg")
+        baseline = seconds if baseline is None else baseline
+        planned, default = 1e3 * plan.planned.deviation, 1e3 * plan.default.deviation
+        parts = [(np.hypot(d[:, 1], d[:, 2]), np.abs(d[:, 0]), np.linalg.norm(d, axis=1))
+                 for d in (planned, default)]
+        label = (f"vf {variant}" if objective == "vf"
+                 else "deflection " + ",".join(f"{w:g}" for w in weights))
+        if objective == "deflection" and weights == DEFAULT_WEIGHTS:
+            label += " (default)"
+            default_plan = plan
+        print(f"  {label:<28} " + " ".join(f"{p.mean():5.2f} / {d.mean():5.2f}"
+                                            for p, d in zip(*parts))
+              + f" {parts[0][2].max():10.2f} {np.degrees(plan.planned.steps).max():6.1f} "
+                f"{seconds:5.1f}s {seconds / baseline:6.2f}x")
+    print("  (across: lateral and normal; along: travel; step: largest joint step, deg; the "
+          "default poses leave the planner's margins at "
+          f"{len(default_plan.default_outside_margins)} points to stay on one branch)")
+
+    times = {"vf": [], "deflection": []}
+    for _ in range(repeats):
+        for objective in times:
+            timed = WeldProblem(cell, stiffness, seam, ProblemSettings(objective=objective))
+            started = time.perf_counter()
+            plan_seam(timed, PlanSettings(skip_unreachable=True))
+            times[objective].append(time.perf_counter() - started)
+    if repeats:
+        vf, deflection = np.median(times["vf"]), np.median(times["deflection"])
+        print(f"\ntime of the whole plan, median of {repeats} interleaved runs: default objective "
+              f"{deflection:.1f} s, V_f {vf:.1f} s: {deflection / vf:.2f}x (all: "
+              + ", ".join(f"{k} " + " ".join(f"{t:.1f}" for t in v) for k, v in times.items())
+              + ")")
+
+    table = plan_table(default_plan)
+    started = time.perf_counter()
+    welds, agreement = verify_plan(cell, table, None, stiffness, stiffness)
+    seconds = time.perf_counter() - started
+    print(f"\nverify of the default plan ({len(table)} points, the plan's stiffness as the truth): "
+          f"{seconds:.2f} s; first order vs exact: at most "
+          f"{100 * agreement['plan_prediction']['max_relative_difference']:.2f} % apart")
+    for weld in welds:
+        errors = error_stats(weld.error)
+        print(f"  {weld.name:<20} across max {errors['across_seam']['max']:.3g} mm, total max "
+              f"{errors['total']['max']:.3g} mm, RMS {errors['total']['rms']:.3g} mm")
 
 
 if __name__ == "__main__":
