@@ -11,14 +11,15 @@ import numpy as np
 
 from fsw_ident import __version__
 from fsw_ident.effort_check import effort_consistency
-from fsw_ident.errors import InputError
+from fsw_ident.errors import CheckFailed, InputError
+from fsw_ident.frames import recording_frames
 from fsw_ident.observations import (Observations, build_observations, gravity_sag,
                                     predicted_joint_deflection)
 from fsw_ident.plateaus import PlateauSettings
 from fsw_ident.recording import Recording, TopicNames, read_recording
 from fsw_ident.robot import RobotModel
 from fsw_ident.stiffness_file import JointStiffness
-from fsw_ident.stiffness_fit import FitResult, FitSettings, fit_stiffness
+from fsw_ident.stiffness_fit import SCATTER_WARNING, FitResult, FitSettings, fit_stiffness
 
 SETUPS = ("auto", "joint", "tracker")
 
@@ -39,6 +40,14 @@ class Calibration:
     result: FitResult
     effort_check: dict | None
     prior_path: Path | None
+    frame_notes: list[str]
+
+    @property
+    def warnings(self) -> list[str]:
+        """What bears on the result: the recording's, the frames', the segmentation's and the
+        fit's warnings (stderr and the stiffness file carry them)."""
+        return (self.recording.warnings + self.frame_notes + self.observations.notes
+                + self.result.warnings())
 
     def stiffness(self) -> JointStiffness:
         """The stiffness file contents (contract keys plus everything the fit knows)."""
@@ -72,6 +81,8 @@ class Calibration:
             "sources": [{"path": str(s.path), "sha256": s.sha256, "bytes": s.size}
                         for s in self.recording.sources],
             "dropped_samples": self.recording.dropped,
+            "time_source": self.recording.time_source,
+            "warnings": self.warnings,
             "tool": f"fsw-toolkit {__version__}",
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         }
@@ -107,14 +118,40 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
               target_frame: str | None = None, setup: str = "auto",
               fit_settings: FitSettings = FitSettings(),
               plateau_settings: PlateauSettings = PlateauSettings(),
-              prior: JointStiffness | None = None, prior_path: Path | None = None) -> Calibration:
+              prior: JointStiffness | None = None, prior_path: Path | None = None,
+              time_source: str = "auto", accept_residuals: bool = False) -> Calibration:
     """Read the logs, find the plateaus and fit; with ``prior``, joints the data cannot
-    identify are taken from it (and marked so)."""
-    recording = select_setup(read_recording(paths, topics), setup, topics)
+    identify are taken from it (and marked so).
+
+    Refuses (:class:`CheckFailed`) a fit whose residuals are many times the plateaus' own
+    scatter (a frame, clock or model error), unless ``accept_residuals``: then the warning goes
+    into the result.
+    """
+    recording = select_setup(read_recording(paths, topics, time_source=time_source), setup,
+                             topics)
+    return calibrate_recording(recording, robot, target_frame, fit_settings, plateau_settings,
+                               prior, prior_path, accept_residuals)
+
+
+def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: str | None = None,
+                        fit_settings: FitSettings = FitSettings(),
+                        plateau_settings: PlateauSettings = PlateauSettings(),
+                        prior: JointStiffness | None = None, prior_path: Path | None = None,
+                        accept_residuals: bool = False) -> Calibration:
+    """:func:`calibrate` of a recording read already."""
+    robot, frame_notes = recording_frames(robot, recording, target_frame)
     observations = build_observations(recording, robot, target_frame, plateau_settings)
     if observations.count == 0:
-        raise InputError(f"found {len(observations.segmentation.poses)} pose(s) but no loaded "
-                         "plateau: each pose needs an unloaded hold and at least one loaded one")
+        segmentation = observations.segmentation
+        raise InputError(f"found {len(segmentation.poses)} pose(s) but no loaded plateau of at "
+                         f"least {segmentation.min_hold_s:.2f} s (--min-hold): each pose needs "
+                         "an unloaded hold and at least one loaded one; steady segments seen: "
+                         + segmentation.steady_summary())
+    if observations.registered and observations.joint_deflection is None:
+        # register again with the gravity sag the first fit predicts at each pose
+        first = fit_stiffness(observations, fit_settings)
+        observations = build_observations(recording, robot, target_frame, plateau_settings,
+                                          first.supported_compliance)
     result = fit_stiffness(observations, fit_settings)
     prior_k, prior_joints = None, frozenset()
     if result.reasons and prior is not None:
@@ -126,8 +163,43 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
         result = fit_stiffness(observations, fit_settings, prior_k, prior_joints)
     deflected, result = relinearized_fit(observations, robot, fit_settings, result, prior_k,
                                          prior_joints)
-    return Calibration(robot, recording, observations, deflected, result,
-                       effort_consistency(deflected.effort, deflected.torque), prior_path)
+    calibration = Calibration(robot, recording, observations, deflected, result,
+                              effort_consistency(deflected.effort, deflected.torque), prior_path,
+                              frame_notes)
+    if not accept_residuals:
+        check_residuals(calibration)
+    return calibration
+
+
+def check_residuals(calibration: Calibration) -> None:
+    """Refuse a fit whose residuals are more than :data:`SCATTER_WARNING` times the plateaus'
+    scatter, naming the likeliest cause."""
+    ratios = {setup: ratio for setup, ratio in calibration.result.scatter_ratio.items()
+              if ratio > SCATTER_WARNING}
+    if not ratios:
+        return
+    found = ", ".join(f"{setup} {ratio:.0f} times" for setup, ratio in ratios.items())
+    raise CheckFailed(f"the residuals are many times the plateaus' own scatter ({found}): "
+                      f"{residual_cause(calibration, ratios)}; no stiffness file written "
+                      "(--accept-residuals writes it with this warning inside)")
+
+
+def residual_cause(calibration: Calibration, ratios: dict[str, float]) -> str:
+    """The likeliest cause of residuals far beyond the scatter, from what else was seen."""
+    clocks = [w for w in calibration.recording.warnings if "clocks disagree" in w]
+    if clocks:
+        return f"the topics' time stamps disagree ({clocks[0]})"
+    o, check = calibration.observations, calibration.effort_check
+    if check is not None and not check["consistent"]:
+        return (f"the wrench frame '{o.wrench_frame}' (the logged efforts do not match the "
+                f"wrench: {100 * check['relative_rms']:.0f} % RMS) or the robot model")
+    if "tracker" in ratios and "joint_deflection" in calibration.result.scatter_ratio \
+            and "joint_deflection" not in ratios:
+        return (f"the tracker's frames: --target-frame '{o.target_frame}' or the tracker frame "
+                "(the joint-side deflections fit)")
+    return (f"a frame (the wrench frame '{o.wrench_frame}'"
+            + (f", --target-frame '{o.target_frame}'" if o.target_frame else "")
+            + "), the robot model or the time stamps")
 
 
 def relinearized_fit(observations: Observations, robot: RobotModel, settings: FitSettings,

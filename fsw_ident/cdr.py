@@ -1,7 +1,7 @@
 """ROS 2 CDR (XCDR1, as rmw writes it) for the message types of the log contract, in bulk.
 
-Supported types: ``sensor_msgs/msg/JointState``, ``geometry_msgs/msg/WrenchStamped`` and
-``geometry_msgs/msg/PointStamped``. A message is a 4-byte encapsulation header (byte 1: 0 big-,
+Supported types: ``sensor_msgs/msg/JointState``, ``geometry_msgs/msg/WrenchStamped``,
+``geometry_msgs/msg/PointStamped`` and ``tf2_msgs/msg/TFMessage``. A message is a 4-byte encapsulation header (byte 1: 0 big-,
 1 little-endian) and the fields in order, each primitive aligned to its size counted from the end
 of the header; strings are a uint32 length (with the NUL) and the bytes.
 
@@ -9,7 +9,13 @@ Bulk decoding: messages of one topic almost always share one byte layout (same f
 joint names). :func:`decode_messages` parses the first message of each layout in Python, checks
 every other message's structural bytes (lengths, names, padding) against it with one numpy
 comparison and reads the stamps and float64 payloads of all matching messages as array views.
-Messages with another layout get their own; no Python work is done per message.
+Messages with another layout get their own; no Python work is done per message. A topic whose
+messages keep changing layout (a publisher that orders its joint names differently every time)
+is decoded message by message beyond :data:`MAX_LAYOUTS` layouts: slower, still correct.
+
+A ``TFMessage`` is a sequence of ``geometry_msgs/TransformStamped`` (header, child frame id,
+translation x y z in m, rotation quaternion x y z w); its layout names the ``(parent, child)``
+pairs and its payload ``transform_K`` holds the seven numbers of the K-th transform.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import numpy as np
 JOINT_STATE = "sensor_msgs/msg/JointState"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 POINT_STAMPED = "geometry_msgs/msg/PointStamped"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 
 #: float64 payloads of each type: (name, count) in message order; ``None`` = a sequence.
 PAYLOADS = {
@@ -30,7 +37,7 @@ PAYLOADS = {
     POINT_STAMPED: (("point", 3),),
 }
 
-#: The most distinct layouts one topic may have before decoding gives up on it.
+#: Distinct layouts found by bulk comparison; messages beyond are decoded one by one.
 MAX_LAYOUTS = 64
 
 
@@ -48,6 +55,13 @@ class Layout:
     names: tuple[str, ...] | None
     slots: dict[str, tuple[int, int]]      # payload name -> (byte offset, count of float64)
     structural: np.ndarray = field(repr=False)  # bool mask over the bytes: not stamp, not payload
+    transforms: tuple[tuple[str, str], ...] = ()   # TFMessage: (parent, child) of each transform
+    stamp_offset: int | None = 4           # the (first) header stamp; None: the message has none
+
+    def key(self) -> tuple:
+        """What tells one layout from another (messages with equal keys decode alike)."""
+        return (self.length, self.little_endian, self.frame_id, self.names, self.transforms,
+                tuple(self.slots.items()))
 
 
 @dataclass
@@ -58,6 +72,7 @@ class DecodedGroup:
     index: np.ndarray      # positions of these messages in the input
     stamp: np.ndarray
     arrays: dict[str, np.ndarray]
+    log_time: np.ndarray | None = None   # (N,) s, the recorder's receive time (set by the reader)
 
 
 class _Cursor:
@@ -99,26 +114,43 @@ class _Cursor:
 
 
 def parse_layout(message_type: str, data: bytes) -> Layout:
-    """The layout of one message of ``message_type`` (one of :data:`PAYLOADS`)."""
+    """The layout of one message of ``message_type`` (one of :data:`PAYLOADS` or
+    :data:`TF_MESSAGE`)."""
     cursor = _Cursor(data)
-    cursor.unpack("i", 4)       # header.stamp.sec
-    cursor.unpack("I", 4)       # header.stamp.nanosec
-    frame_id = cursor.string()
-    names = None
-    if message_type == JOINT_STATE:
-        names = tuple(cursor.string() for _ in range(cursor.unpack("I", 4)))
+    stamps = []
+    transforms = []
     slots = {}
-    for name, count in PAYLOADS[message_type]:
-        if count is None:
-            count = cursor.unpack("I", 4)
-        slots[name] = cursor.float64s(count)
+    if message_type == TF_MESSAGE:
+        frame_id, names = "", None
+        for k in range(cursor.unpack("I", 4)):
+            cursor.align(4)
+            stamps.append(cursor.offset)
+            cursor.unpack("i", 4)
+            cursor.unpack("I", 4)
+            parent = cursor.string()
+            transforms.append((parent, cursor.string()))
+            slots[f"transform_{k}"] = cursor.float64s(7)
+    else:
+        stamps.append(cursor.offset)
+        cursor.unpack("i", 4)       # header.stamp.sec
+        cursor.unpack("I", 4)       # header.stamp.nanosec
+        frame_id = cursor.string()
+        names = None
+        if message_type == JOINT_STATE:
+            names = tuple(cursor.string() for _ in range(cursor.unpack("I", 4)))
+        for name, count in PAYLOADS[message_type]:
+            if count is None:
+                count = cursor.unpack("I", 4)
+            slots[name] = cursor.float64s(count)
     if cursor.offset != len(data):
         raise CdrError(f"{len(data) - cursor.offset} bytes left after the last field")
     structural = np.ones(len(data), dtype=bool)
-    structural[4:12] = False
+    for start in stamps:
+        structural[start:start + 8] = False
     for start, count in slots.values():
         structural[start:start + 8 * count] = False
-    return Layout(len(data), cursor.order == "<", frame_id, names, slots, structural)
+    return Layout(len(data), cursor.order == "<", frame_id, names, slots, structural,
+                  tuple(transforms), stamps[0] if stamps else None)
 
 
 def decode_messages(message_type: str, rows: np.ndarray) -> list[DecodedGroup]:
@@ -132,7 +164,7 @@ def decode_messages(message_type: str, rows: np.ndarray) -> list[DecodedGroup]:
     candidates = rows
     while remaining.size:
         if len(groups) == MAX_LAYOUTS:
-            raise CdrError(f"more than {MAX_LAYOUTS} different layouts (frame ids or names)")
+            return groups + _decode_one_by_one(message_type, remaining, candidates)
         first = candidates[0]
         layout = parse_layout(message_type, first.tobytes())
         records = candidates.view(_record_dtype(layout))[:, 0]
@@ -145,11 +177,25 @@ def decode_messages(message_type: str, rows: np.ndarray) -> list[DecodedGroup]:
     return groups
 
 
+def _decode_one_by_one(message_type: str, index: np.ndarray, rows: np.ndarray
+                       ) -> list[DecodedGroup]:
+    """Parse every message's layout, then decode the messages of each distinct layout."""
+    members: dict[tuple, tuple[Layout, list[int]]] = {}
+    for row, message in enumerate(rows):
+        layout = parse_layout(message_type, message.tobytes())
+        members.setdefault(layout.key(), (layout, []))[1].append(row)
+    return [_decode_group(layout, index[rows_of], rows[rows_of])
+            for layout, rows_of in members.values()]
+
+
 def _record_dtype(layout: Layout) -> np.dtype:
     """A structured dtype over one message's bytes: stamp fields, payloads and the runs of
     structural bytes, so that fields are read and compared without copying the messages."""
     order = "<" if layout.little_endian else ">"
-    names, formats, offsets = ["sec", "nanosec"], [order + "i4", order + "u4"], [4, 8]
+    names, formats, offsets = [], [], []
+    if layout.stamp_offset is not None:
+        names, formats = ["sec", "nanosec"], [order + "i4", order + "u4"]
+        offsets = [layout.stamp_offset, layout.stamp_offset + 4]
     for name, (start, count) in layout.slots.items():
         if count:
             names.append(name)
@@ -175,7 +221,10 @@ def _same_structure(records: np.ndarray, first, layout: Layout) -> np.ndarray:
 
 def _decode_group(layout: Layout, index: np.ndarray, rows: np.ndarray) -> DecodedGroup:
     records = rows.view(_record_dtype(layout))[:, 0]
-    stamp = records["sec"].astype(np.float64) + records["nanosec"].astype(np.float64) * 1e-9
+    if layout.stamp_offset is None:
+        stamp = np.zeros(len(rows))
+    else:
+        stamp = records["sec"].astype(np.float64) + records["nanosec"].astype(np.float64) * 1e-9
     arrays = {}
     for name, (_, count) in layout.slots.items():
         arrays[name] = (records[name].astype(np.float64) if count
@@ -207,35 +256,58 @@ def encode_messages(message_type: str, stamp_ns: np.ndarray, frame_id: str,
     return rows
 
 
-def _encode_template(message_type, frame_id, names, counts) -> bytes:
-    out = bytearray(b"\x00\x01\x00\x00")
+class _Builder:
+    """Appends little-endian CDR fields to a message, aligned as rmw aligns them."""
 
-    def align(size):
-        out.extend(b"\0" * ((-(len(out) - 4)) % size))
+    def __init__(self):
+        self.out = bytearray(b"\x00\x01\x00\x00")
 
-    def put(code, size, value):
-        align(size)
-        out.extend(struct.pack("<" + code, value))
+    def align(self, size: int) -> None:
+        self.out.extend(b"\0" * ((-(len(self.out) - 4)) % size))
 
-    def put_string(text):
+    def put(self, code: str, size: int, value) -> None:
+        self.align(size)
+        self.out.extend(struct.pack("<" + code, value))
+
+    def string(self, text: str) -> None:
         raw = text.encode("utf-8") + b"\0"
-        put("I", 4, len(raw))
-        out.extend(raw)
+        self.put("I", 4, len(raw))
+        self.out.extend(raw)
 
-    put("i", 4, 0)
-    put("I", 4, 0)
-    put_string(frame_id)
+
+def _encode_template(message_type, frame_id, names, counts) -> bytes:
+    message = _Builder()
+    message.put("i", 4, 0)
+    message.put("I", 4, 0)
+    message.string(frame_id)
     if message_type == JOINT_STATE:
-        put("I", 4, len(names))
+        message.put("I", 4, len(names))
         for name in names:
-            put_string(name)
+            message.string(name)
     for name, fixed in PAYLOADS[message_type]:
         count = counts[name]
         if fixed is None:
-            put("I", 4, count)
+            message.put("I", 4, count)
         elif count != fixed:
             raise ValueError(f"{message_type}.{name} needs {fixed} values, got {count}")
         if count:
-            align(8)
-            out.extend(b"\0" * (8 * count))
-    return bytes(out)
+            message.align(8)
+            message.out.extend(b"\0" * (8 * count))
+    return bytes(message.out)
+
+
+def encode_tf_message(stamp_ns: int, transforms: list[tuple[str, str, np.ndarray, np.ndarray]]
+                      ) -> bytes:
+    """One ``TFMessage`` (little-endian): ``transforms`` of ``(parent, child, translation (3,)
+    m, rotation quaternion (4,) x y z w)``, all stamped ``stamp_ns`` (int nanoseconds)."""
+    message = _Builder()
+    seconds, nanoseconds = divmod(int(stamp_ns), 1_000_000_000)
+    message.put("I", 4, len(transforms))
+    for parent, child, translation, rotation in transforms:
+        message.put("i", 4, seconds)
+        message.put("I", 4, nanoseconds)
+        message.string(parent)
+        message.string(child)
+        for value in (*np.asarray(translation, dtype=float), *np.asarray(rotation, dtype=float)):
+            message.put("d", 8, float(value))
+    return bytes(message.out)

@@ -26,10 +26,12 @@ import numpy as np
 
 from fsw_ident import __version__, cdr
 from fsw_ident.atomic_write import write_text_atomic
-from fsw_ident.calibration import SETUPS, calibrate, file_sha256, json_numbers, select_setup
+from fsw_ident.calibration import (SETUPS, calibrate, calibrate_recording, check_residuals,
+                                   file_sha256, json_numbers, select_setup)
 from fsw_ident.can_bus import BusClock, PacedBus
 from fsw_ident.cli_support import (Progress, non_negative_float, non_negative_int, positive_float,
                                   positive_int, run_command)
+from fsw_ident.effort_check import effort_summary
 from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
 from fsw_ident.experiment_design import (CRITERIA, Design, NoiseModel, candidate_poses,
                                          choose_poses, evaluate_design, expected_observations,
@@ -45,7 +47,8 @@ from fsw_ident.plateaus import PlateauSettings, segment
 from fsw_ident.plots import history_plot, validation_plot
 from fsw_ident.recalibration import (DRIFTED, NOT_IDENTIFIED, change_table, compare_calibrations,
                                      diagonal_values, identified_joints)
-from fsw_ident.recording import Recording, TopicNames, read_recording
+from fsw_ident.frames import recording_frames
+from fsw_ident.recording import TIME_SOURCES, Recording, TopicNames, read_recording
 from fsw_ident.reports import (cross_validation_table, design_table, fit_table, history_table,
                                recording_table, validation_table)
 from fsw_ident.robot import RobotModel, load_robot
@@ -192,6 +195,9 @@ def build_parser() -> argparse.ArgumentParser:
                                   description="Show what a recording holds: topics, rates, "
                                               "frames, and the poses and load plateaus found.")
     _add_log_options(inspect)
+    inspect.add_argument("--target-frame",
+                         help="frame whose origin the tracker target is (default: the wrench "
+                              "frame); with it the frame and residual checks of fit run")
     inspect.add_argument("--json", action="store_true", help="one JSON object on stdout")
     inspect.set_defaults(handler=inspect_command)
 
@@ -244,8 +250,12 @@ def _add_log_options(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(f"--{name.replace('_', '-')}-topic", dest=f"{name}_topic",
                             default=getattr(defaults, name), metavar="TOPIC",
                             help=f"(default: {getattr(defaults, name)})")
-    parser.add_argument("--min-hold", type=float, default=PlateauSettings.min_hold_s,
-                        metavar="S", help="shortest load plateau, s (default: 1)")
+    parser.add_argument("--min-hold", type=positive_float, metavar="S",
+                        help="shortest load plateau, s (default: 1, or shorter when every hold "
+                             "of the recording is)")
+    parser.add_argument("--time", choices=TIME_SOURCES, default="auto",
+                        help="the messages' time: header stamps, the recorder's log time, or "
+                             "auto (header stamps unless zero or on another clock; default)")
 
 
 def _add_setup_options(parser: argparse.ArgumentParser, target_default: str) -> None:
@@ -263,6 +273,9 @@ def _add_max_relative_std(parser: argparse.ArgumentParser) -> None:
 
 def _add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> None:
     _add_setup_options(parser, target_default)
+    parser.add_argument("--accept-residuals", action="store_true",
+                        help="write the stiffness even when the residuals are many times the "
+                             "plateaus' scatter (the warning goes into the file)")
     parser.add_argument("--model", choices=MODELS, default="diagonal",
                         help="diagonal K_theta, or full (symmetric positive definite)")
     _add_max_relative_std(parser)
@@ -279,6 +292,16 @@ def _nominal(robot: RobotModel) -> dict[str, float]:
         return {}
     nominal = read_stiffness(path)
     return dict(zip(nominal.joint_names, nominal.k_theta.tolist())) if nominal.is_diagonal else {}
+
+
+def _plateau_settings(args: argparse.Namespace) -> PlateauSettings:
+    if args.min_hold is None:
+        return PlateauSettings()
+    return PlateauSettings(min_hold_s=args.min_hold, adapt_hold=False)
+
+
+def _read(args: argparse.Namespace, **requirements) -> Recording:
+    return read_recording(args.logs, _topics(args), time_source=args.time, **requirements)
 
 
 def _fit_settings(args: argparse.Namespace) -> FitSettings:
@@ -298,10 +321,10 @@ def fit_command(args: argparse.Namespace) -> int:
         raise InputError(f"{out} exists already; it is never overwritten, choose another name "
                          "with -o")
     calibration = calibrate(args.logs, robot, _topics(args), args.target_frame, args.setup,
-                            _fit_settings(args), PlateauSettings(min_hold_s=args.min_hold),
-                            prior, args.prior)
+                            _fit_settings(args), _plateau_settings(args), prior, args.prior,
+                            args.time, args.accept_residuals)
     stiffness = calibration.stiffness()
-    _warn(calibration.recording.warnings)
+    _warn(calibration.warnings)
     cv = None
     if args.cv is not None:
         print(f"fsw-ident fit: {args.cv}-fold cross-validation by pose", file=sys.stderr)
@@ -336,7 +359,7 @@ def validate_command(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     stiffness = read_stiffness(args.stiffness).for_robot(robot, f"stiffness file {args.stiffness}")
     topics = _topics(args)
-    recording = select_setup(read_recording(args.logs, topics), args.setup, topics)
+    recording = select_setup(_read(args), args.setup, topics)
     _warn(recording.warnings)
     fitted = {source.get("sha256") for source in stiffness.metadata.get("sources", [])
               if isinstance(source, dict)}
@@ -345,8 +368,9 @@ def validate_command(args: argparse.Namespace) -> int:
         _warn([f"{', '.join(reused)} was used by the fit that made {args.stiffness}: this is "
                "not a held-out validation"])
     target_frame = args.target_frame or stiffness.metadata.get("target_frame")
-    observations = build_observations(recording, robot, target_frame,
-                                      PlateauSettings(min_hold_s=args.min_hold))
+    robot, frame_notes = recording_frames(robot, recording, target_frame)
+    observations = build_observations(recording, robot, target_frame, _plateau_settings(args))
+    _warn(frame_notes + observations.notes)
     if observations.loaded == 0:
         raise InputError(f"{args.logs[0]}: no loaded plateau to validate against")
     models = {f"{args.stiffness.name}": stiffness.compliance()}
@@ -540,9 +564,9 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     previous = previous.for_robot(robot, f"previous calibration {previous_path}")
     target_frame = args.target_frame or previous.metadata.get("target_frame")
     calibration = calibrate(args.logs, robot, _topics(args), target_frame, args.setup,
-                            _fit_settings(args), PlateauSettings(min_hold_s=args.min_hold),
-                            previous, previous_path)
-    _warn(calibration.recording.warnings)
+                            _fit_settings(args), _plateau_settings(args), previous,
+                            previous_path, args.time, args.accept_residuals)
+    _warn(calibration.warnings)
     stiffness = calibration.stiffness()
     changes = compare_calibrations(previous, stiffness, args.z_threshold, args.max_change)
     print(fit_table(calibration, _nominal(robot)))
@@ -605,24 +629,75 @@ def history_command(args: argparse.Namespace) -> int:
 
 
 def inspect_command(args: argparse.Namespace) -> int:
-    recording = read_recording(args.logs, _topics(args), require_deflection=False)
-    settings = PlateauSettings(min_hold_s=args.min_hold)
-    segmentation = segment(recording.joint_states.stamp, recording.joint_states.position,
-                           recording.wrench.stamp, recording.wrench.values, settings)
+    recording = _read(args, require_deflection=False, require_joints=False)
+    settings = _plateau_settings(args)
+    robot = load_robot(args.robot)
+    states = recording.joint_states
+    ignored: list[str] = []
+    checks, calibration, notes = None, None, []
+    if states is None:
+        # a wrench-only recording (fsw-ident acquire): the whole of it is one "pose"
+        stamp = recording.wrench.stamp
+        segmentation = segment(stamp, np.zeros((len(stamp), 1)), stamp, recording.wrench.values,
+                               settings)
+        notes.append(f"no {recording.wrench.topic} companion joint states: a wrench-only "
+                     "recording, its steady segments are shown as one pose")
+    elif all(name in states.joints for name in robot.joint_names) and args.target_frame is None:
+        ignored = [name for name in states.names if name not in robot.joint_names]
+        matrix = states.for_joints(robot.joint_names, robot.name)
+        segmentation = segment(matrix.stamp, matrix.position, recording.wrench.stamp,
+                               recording.wrench.values, settings)
+    elif all(name in states.joints for name in robot.joint_names):
+        ignored = [name for name in states.names if name not in robot.joint_names]
+        robot, frame_notes = recording_frames(robot, recording, args.target_frame)
+        notes += frame_notes
+        observations = build_observations(recording, robot, args.target_frame, settings)
+        segmentation = observations.segmentation
+        notes += observations.notes
+        if observations.count and (recording.tracker or recording.joint_deflection):
+            calibration = calibrate_recording(recording, robot, args.target_frame,
+                                              plateau_settings=settings, accept_residuals=True)
+            checks = {"scatter_ratio": calibration.result.scatter_ratio,
+                      "effort_check": calibration.effort_check}
+    else:
+        missing = [name for name in robot.joint_names if name not in states.joints]
+        notes.append(f"{states.topic} has no joint(s) {', '.join(missing)} of robot "
+                     f"{robot.name}: poses found on all its joints, frame and residual checks "
+                     "skipped (--robot)")
+        matrix = states.for_joints(states.names, robot.name)
+        segmentation = segment(matrix.stamp, matrix.position, recording.wrench.stamp,
+                               recording.wrench.values, settings)
+    notes += segmentation.notes
     if args.json:
         print(json.dumps({
             "files": [str(s.path) for s in recording.sources],
             "topics": {topic: {"type": kind, "messages": count}
                        for topic, (kind, count) in recording.topics.items()},
             "wrench_frame": recording.wrench.frame_id,
-            "joint_names": list(recording.joint_states.names),
+            "joint_names": [] if states is None else list(states.names),
+            "ignored_joints": ignored,
+            "time_source": recording.time_source,
             "poses": [{"start": p.start, "end": p.end, "q_rad": p.q.tolist(),
                        "plateaus": [list(span) for span in p.plateaus]}
                       for p in segmentation.poses],
+            "steady_segments_s": segmentation.steady,
+            "min_hold_s": segmentation.min_hold_s,
             "wrench_noise": segmentation.wrench_noise.tolist(),
-            "warnings": recording.warnings}))
+            "checks": checks,
+            "warnings": recording.warnings + notes}))
     else:
         print(recording_table(recording, segmentation))
+        if ignored:
+            print(f"joints not in robot {robot.name} (ignored): {', '.join(ignored)}")
+        for note in notes:
+            print(f"note: {note}")
+        if checks is not None:
+            print("checks: residuals "
+                  + ", ".join(f"{setup} {ratio:.2g}" for setup, ratio
+                              in checks["scatter_ratio"].items())
+                  + " times the plateaus' scatter; " + effort_summary(checks["effort_check"]))
+    if calibration is not None:
+        check_residuals(calibration)
     return 0
 
 

@@ -26,3 +26,10 @@ class DriftAlarm(UserError):
     """A recalibration found a joint whose stiffness changed significantly (exit code 4)."""
 
     exit_code = 4
+
+
+class CheckFailed(UserError):
+    """A check of the data failed (a frame mismatch, residuals far beyond the plateaus' scatter):
+    a result would be wrong, so none is written (exit code 3)."""
+
+    exit_code = 3

@@ -28,8 +28,10 @@ MAGIC = b"\x89MCAP0\r\n"
 _HEADER, _FOOTER, _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX, _CHUNK_INDEX = range(1, 9)
 _DATA_END = 0x0F
 _FOOTER_RECORD = 1 + 8 + 20
-_BATCH_CHUNKS = 32                        # chunks decompressed together
+_BATCH_CHUNKS = 32                        # chunks decompressed together, at least
+_BATCH_BYTES = 32 << 20                   # and more small ones, up to this many bytes
 _MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8   # opcode, length, channel, sequence, log and publish time
+_LOG_TIME = 1 + 8 + 2 + 4                 # where the log time sits in a message record
 
 _HEADER_DEFINITION = """================================================================================
 MSG: std_msgs/Header
@@ -57,6 +59,17 @@ MESSAGE_DEFINITIONS = {
                        + "\n================================================================"
                          "================\nMSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\n"
                          "float64 z",
+    cdr.TF_MESSAGE: "geometry_msgs/TransformStamped[] transforms\n"
+                    "================================================================"
+                    "================\nMSG: geometry_msgs/TransformStamped\n"
+                    "std_msgs/Header header\nstring child_frame_id\nTransform transform\n"
+                    + _HEADER_DEFINITION
+                    + "\n================================================================"
+                      "================\nMSG: geometry_msgs/Transform\nVector3 translation\n"
+                      "Quaternion rotation\n" + _VECTOR_DEFINITION
+                    + "\n================================================================"
+                      "================\nMSG: geometry_msgs/Quaternion\nfloat64 x 0\n"
+                      "float64 y 0\nfloat64 z 0\nfloat64 w 1",
 }
 
 
@@ -179,11 +192,16 @@ class _Reader:
                     wanted.append((channel, entries[:, 1].astype(np.int64)))
             if wanted:
                 pending.append((chunk_start + 9, wanted))
-        for batch in range(0, len(pending), _BATCH_CHUNKS):
-            group = pending[batch:batch + _BATCH_CHUNKS]
-            for (_, wanted), records in zip(group, self._decompress([s for s, _ in group])):
+        for group in _batches(pending, [self._uncompressed_size(start) for start, _ in pending]):
+            decompressed = self._decompress([start for start, _ in group])
+            bases = np.cumsum([0] + [len(records) for records in decompressed])
+            records = decompressed[0] if len(group) == 1 else np.concatenate(decompressed)
+            by_channel: dict[int, list[np.ndarray]] = {}
+            for base, (_, wanted) in zip(bases, group):
                 for channel, offsets in wanted:
-                    self._gather(records, channel, offsets)
+                    by_channel.setdefault(channel, []).append(offsets + base)
+            for channel, offsets in by_channel.items():
+                self._gather(records, channel, np.concatenate(offsets))
 
     # -- linear scan (files without a summary or without chunk indexes) ----------------------
 
@@ -261,6 +279,12 @@ class _Reader:
     def _chunk_records(self, start: int) -> np.ndarray:
         """The decompressed records of the chunk whose content starts at ``start``."""
         return self._decompress([start])[0]
+
+    def _uncompressed_size(self, start: int) -> int:
+        try:
+            return struct.unpack_from("<Q", self.buffer, start + 16)[0]
+        except struct.error:
+            return 0        # _chunk_payload names the broken chunk
 
     def _chunk_payload(self, start: int) -> tuple[str, int, memoryview]:
         """Compression, uncompressed size and compressed records of a chunk."""
@@ -346,6 +370,7 @@ class _Reader:
         """Decode the messages of ``channel`` whose records start at ``offsets`` in ``records``."""
         info = self.channels[channel]
         lengths = _read_u64(records, offsets + 1) - (_MESSAGE_HEADER - 9)
+        log_times = _read_u64(records, offsets + _LOG_TIME) * 1e-9
         topic = self.decoded.setdefault(info.topic, DecodedTopic(info.topic, info.message_type))
         distinct = [lengths[0]] if lengths.min() == lengths.max() else np.unique(lengths)
         for length in distinct:
@@ -357,7 +382,23 @@ class _Reader:
             except cdr.CdrError as error:
                 raise InputError(f"{self.path}: topic {info.topic}: a message is not a valid "
                                  f"{info.message_type} ({error})") from None
+            for group in groups:
+                group.log_time = log_times[selected][group.index]
             topic.groups.extend(groups)
+
+
+def _batches(items: list, sizes: list[int]):
+    """Consecutive runs of ``items``: at least :data:`_BATCH_CHUNKS` of them (many small chunks
+    are decoded together, not one by one) and at most :data:`_BATCH_BYTES` beyond that."""
+    batch, total = [], 0
+    for item, size in zip(items, sizes):
+        if len(batch) >= _BATCH_CHUNKS and total + size > _BATCH_BYTES:
+            yield batch
+            batch, total = [], 0
+        batch.append(item)
+        total += size
+    if batch:
+        yield batch
 
 
 def _rows(buffer: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
@@ -381,6 +422,19 @@ class TopicData:
     frame_id: str
     arrays: dict[str, np.ndarray]
     names: tuple[str, ...] | None = None
+    log_time_ns: np.ndarray | None = None     # the recorder's receive times (default: stamps)
+    encoded: list[bytes] | None = None        # messages encoded already (e.g. TFMessage)
+
+    def rows(self) -> list[bytes] | np.ndarray:
+        """The encoded messages, one per stamp."""
+        if self.encoded is not None:
+            return self.encoded
+        return cdr.encode_messages(self.message_type, self.stamp_ns, self.frame_id, self.arrays,
+                                   self.names)
+
+    def log_times(self) -> np.ndarray:
+        return np.asarray(self.stamp_ns if self.log_time_ns is None else self.log_time_ns,
+                          dtype=np.int64)
 
 
 class LogWriter:
@@ -429,9 +483,8 @@ class LogWriter:
 
     def write_interleaved(self, topics: list[TopicData]) -> None:
         """Write several topics' messages merged in time order, as a recorder receives them."""
-        encoded = [(self.channel(t.topic, t.message_type),
-                    cdr.encode_messages(t.message_type, t.stamp_ns, t.frame_id, t.arrays, t.names),
-                    np.asarray(t.stamp_ns, dtype=np.int64)) for t in topics]
+        encoded = [(self.channel(t.topic, t.message_type), t.rows(), t.log_times())
+                   for t in topics]
         times = np.concatenate([e[2] for e in encoded])
         which = np.concatenate([np.full(len(e[2]), k) for k, e in enumerate(encoded)])
         row = np.concatenate([np.arange(len(e[2])) for e in encoded])
@@ -440,7 +493,7 @@ class LogWriter:
             channel, rows, _ = encoded[which[k]]
             sequence = self._sequence[channel]
             self._sequence[channel] = sequence + 1
-            add(channel, int(times[k]), rows[row[k]].tobytes(), int(times[k]), sequence)
+            add(channel, int(times[k]), bytes(rows[row[k]]), int(times[k]), sequence)
 
     def _write_rows(self, channel: int, rows: np.ndarray, times: np.ndarray) -> None:
         add = self._writer.add_message

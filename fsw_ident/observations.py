@@ -20,11 +20,12 @@ the fitted compliance.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from fsw_ident.errors import InputError
+from fsw_ident.errors import CheckFailed, InputError
+from fsw_ident.frames import check_registration, register_points
 from fsw_ident.gravity import gravity_torque
 from fsw_ident.plateaus import PlateauSettings, RobustMean, Segmentation, robust_means, segment
 from fsw_ident.recording import Recording
@@ -70,6 +71,8 @@ class Observations:
     segmentation: Segmentation
     samples_used: int
     samples_rejected: int
+    notes: list[str] = field(default_factory=list)   # how frames were found, for the warnings
+    registered: bool = False      # the tracker's frame was registered from the plateaus
 
     @property
     def count(self) -> int:
@@ -163,15 +166,23 @@ def _delta(means: RobustMean, loaded: np.ndarray, reference: np.ndarray) -> Delt
 
 
 def build_observations(recording: Recording, robot: RobotModel, target_frame: str | None = None,
-                       settings: PlateauSettings = PlateauSettings()) -> Observations:
-    """Segment a recording and turn its loaded plateaus into observations for the fit."""
-    states = recording.joint_states
-    order = robot.joint_order(states.names, f"topic {states.topic}")
+                       settings: PlateauSettings = PlateauSettings(),
+                       sag_compliance: np.ndarray | None = None) -> Observations:
+    """Segment a recording and turn its loaded plateaus into observations for the fit.
+
+    ``robot`` must know the recording's frames (:func:`fsw_ident.frames.recording_frames`); a
+    tracker frame it does not know is registered from the unloaded plateaus, with the gravity
+    sag of ``sag_compliance`` (n, n) where no joint-side deflection is logged.
+    """
+    if recording.joint_states is None:
+        raise InputError("no messages on the joint states topic: poses cannot be found")
+    states = recording.joint_states.for_joints(robot.joint_names, robot.name)
     wrench_frame = recording.wrench.frame_id
     if wrench_frame not in robot.frames:
         raise InputError(f"topic {recording.wrench.topic}: header.frame_id '{wrench_frame}' is "
-                         f"not a frame of robot {robot.name}")
-    q = states.position[:, order]
+                         f"neither a frame of robot {robot.name} nor connected to one in /tf or "
+                         "/tf_static")
+    q = states.position
     segmentation = segment(states.stamp, q, recording.wrench.stamp, recording.wrench.values,
                            settings)
     spans = segmentation.plateau_span
@@ -188,39 +199,38 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
     wrench = segmentation.wrench.mean[loaded] - segmentation.wrench.mean[reference]
     used = int(segmentation.wrench.used.sum())
     rejected = int(segmentation.wrench.rejected.sum())
+    notes = list(segmentation.notes)
 
-    joint_deflection = reference_deflection = None
+    joint_deflection = reference_deflection = at_references = None
     if recording.joint_deflection is not None:
-        series = recording.joint_deflection
-        columns = robot.joint_order(series.names, f"topic {series.topic}")
-        means = robust_means(series.stamp, series.position[:, columns], spans,
-                             settings.spike_sigma)
+        series = recording.joint_deflection.for_joints(robot.joint_names, robot.name)
+        means = robust_means(series.stamp, series.position, spans, settings.spike_sigma)
         joint_deflection = _delta(means, loaded, reference)
         reference_deflection = means.mean[reference]
+        at_references = means.mean[segmentation.is_reference]
         used += int(means.used.sum())
         rejected += int(means.rejected.sum())
 
-    point = None
+    point, registered = None, False
     if recording.tracker is not None:
         tracker = recording.tracker
-        if tracker.frame_id not in robot.frames:
-            raise InputError(f"topic {tracker.topic}: header.frame_id '{tracker.frame_id}' is "
-                             f"not a frame of robot {robot.name}")
-        fixed = robot.frames[tracker.frame_id]
-        if fixed.parent != -1:
-            raise InputError(f"topic {tracker.topic}: the tracker frame '{tracker.frame_id}' "
-                             "moves with the robot; a tracker is fixed in the cell")
         target_frame = target_frame or wrench_frame
         robot.frame(target_frame)
-        means = robust_means(tracker.stamp, tracker.values @ fixed.rotation.T, spans,
-                             settings.spike_sigma)
+        means = robust_means(tracker.stamp, tracker.values, spans, settings.spike_sigma)
+        rotation, note = _tracker_rotation(robot, tracker.topic, tracker.frame_id,
+                                           target_frame, segmentation,
+                                           means, at_references, sag_compliance)
+        notes += [note] if note else []
+        registered = note is not None
+        means = replace(means, mean=means.mean @ rotation.T,
+                        se=np.sqrt((means.se ** 2) @ (rotation ** 2).T))
         point = _delta(means, loaded, reference)
         used += int(means.used.sum())
         rejected += int(means.rejected.sum())
 
     effort = None
     if states.effort is not None:
-        means = robust_means(states.stamp, states.effort[:, order], spans, settings.spike_sigma)
+        means = robust_means(states.stamp, states.effort, spans, settings.spike_sigma)
         effort = means.mean[loaded] - means.mean[reference]
     target_frame = target_frame if point is not None else None
     target_jacobian = (None if target_frame is None
@@ -230,4 +240,48 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
     torque, torque_noise = load_torque_and_noise(robot, q_loaded, wrench_frame, wrench, wrench_se)
     return Observations(robot.joint_names, wrench_frame, target_frame, pose_of, poses, wrench,
                         torque, torque_noise, target_jacobian, joint_deflection,
-                        reference_deflection, point, effort, segmentation, used, rejected)
+                        reference_deflection, point, effort, segmentation, used, rejected,
+                        notes, registered)
+
+
+def _tracker_rotation(robot: RobotModel, topic: str, frame_id: str, target_frame: str,
+                      segmentation: Segmentation, means: RobustMean,
+                      at_references: np.ndarray | None, sag_compliance: np.ndarray | None
+                      ) -> tuple[np.ndarray, str | None]:
+    """The rotation from the tracker's frame to the robot base's axes, and a note.
+
+    A frame of the model (or one tf connects to it) must be fixed to the base; it is checked
+    against a registration of the unloaded plateaus when there are enough poses. A frame the
+    model does not know is registered (see :mod:`fsw_ident.frames`).
+    """
+    where = f"topic {topic}: frame '{frame_id}'"
+    known = robot.frames.get(frame_id)
+    if known is not None and known.parent != -1:
+        raise InputError(f"{where}: the tracker frame moves with the robot; a tracker is fixed in "
+                         "the cell")
+    references = np.flatnonzero(segmentation.is_reference)
+    points = means.mean[references]
+    finite = np.all(np.isfinite(points), axis=1)
+    q = np.array([pose.q for pose in segmentation.poses])[segmentation.plateau_pose[references]]
+    if at_references is not None:
+        q = q + at_references
+    elif sag_compliance is not None:
+        q = q + gravity_sag(robot, q, sag_compliance)
+    _, expected = robot.frame_pose(q[finite], target_frame)
+    scatter = float(np.median(means.se[references][finite])) if finite.any() else 0.0
+    if known is not None:
+        labelled = points[finite] @ known.rotation.T
+        if len(expected) >= 3:
+            try:
+                registration = register_points(labelled, expected, where)
+            except CheckFailed:
+                return known.rotation, None       # too few poses to check the label
+            check_registration(registration, frame_id, where, scatter)
+        return known.rotation, None
+    registration = register_points(points[finite], expected, where)
+    check_registration(registration, None, where, scatter)
+    return registration.rotation, (
+        f"tracker frame '{frame_id}' is neither in robot {robot.name} nor in /tf: registered "
+        f"on the target {target_frame} from the unloaded plateaus of {registration.points} "
+        f"poses, residual {1e3 * registration.residual_rms:.3g} mm RMS (plateau scatter "
+        f"{1e6 * scatter:.3g} um)")

@@ -5,7 +5,10 @@
 * A **plateau** is a stretch of a pose where the wrench is steady: after a short median filter
   (which spikes from a loose cable do not pass), its range over a sliding window of
   ``steady_window_s`` stays within ``steady_sigma`` noise standard deviations (or 0.2 % of its
-  level) on every axis, for at least ``min_hold_s``; ``trim_s`` is cut from both ends.
+  level) on every axis, for at least ``min_hold_s``; ``trim_s`` is cut from both ends. With
+  ``adapt_hold`` (the default), a recording whose holds are all shorter than ``min_hold_s`` (no
+  pose with a loaded plateau) is segmented again with the minimum hold at 3/4 of the median steady
+  segment, and a note says so.
 * The first plateau of each pose is its **reference**: protocols start each pose unloaded, so the
   sensor bias and the gravity sag cancel in the differences to it.
 * Plateau means reject samples farther than ``spike_sigma`` robust standard deviations from the
@@ -33,6 +36,7 @@ class PlateauSettings:
     min_hold_s: float = 1.0
     trim_s: float = 0.1
     spike_sigma: float = 6.0
+    adapt_hold: bool = True
 
 
 @dataclass
@@ -69,6 +73,16 @@ class Segmentation:
     plateau_span: np.ndarray        # (K, 2) start and end, s
     is_reference: np.ndarray
     wrench: RobustMean
+    steady: list[list[float]] = field(default_factory=list)   # per pose: steady segments, s
+    min_hold_s: float = 1.0            # the minimum hold used
+    notes: list[str] = field(default_factory=list)
+
+    def steady_summary(self) -> str:
+        """The steady segments of each pose and their lengths, for a message."""
+        parts = [f"pose {index + 1}: " + (", ".join(f"{length:.2f}" for length in lengths)
+                                          or "none") + " s"
+                 for index, lengths in enumerate(self.steady)]
+        return "; ".join(parts) if parts else "no poses"
 
 
 def _window(stamp: np.ndarray, seconds: float) -> int:
@@ -114,9 +128,10 @@ def noise_level(values: np.ndarray) -> np.ndarray:
     return 1.4826 * np.median(np.abs(second), axis=0) / np.sqrt(6.0)
 
 
-def find_plateaus(stamp: np.ndarray, wrench: np.ndarray, start: float, end: float,
-                  noise: np.ndarray, settings: PlateauSettings) -> list[tuple[float, float]]:
-    """Steady stretches ``(start, end)`` (s) of the wrench between two times."""
+def steady_segments(stamp: np.ndarray, wrench: np.ndarray, start: float, end: float,
+                    noise: np.ndarray, settings: PlateauSettings) -> list[tuple[float, float]]:
+    """Every steady stretch ``(start, end)`` (s) of the wrench between two times, untrimmed,
+    however short."""
     first, last = np.searchsorted(stamp, [start, end], side="left")
     if last - first < 5:
         return []
@@ -129,12 +144,14 @@ def find_plateaus(stamp: np.ndarray, wrench: np.ndarray, start: float, end: floa
     # a sample is steady when the whole window centred on it is: the hold reaches half a
     # window beyond the first and last steady sample
     half = 0.5 * (window - 1) * (np.median(np.diff(t)) if len(t) > 1 else 0.0)
-    spans = []
-    for a, b in _runs(steady):
-        begin, finish = max(t[a] - half, start), min(t[b - 1] + half, end)
-        if finish - begin >= settings.min_hold_s:
-            spans.append((float(begin + settings.trim_s), float(finish - settings.trim_s)))
-    return spans
+    return [(float(max(t[a] - half, start)), float(min(t[b - 1] + half, end)))
+            for a, b in _runs(steady)]
+
+
+def _holds(segments: list[tuple[float, float]], min_hold_s: float, trim_s: float
+           ) -> list[tuple[float, float]]:
+    return [(begin + trim_s, finish - trim_s) for begin, finish in segments
+            if finish - begin >= min_hold_s]
 
 
 def robust_means(stamp: np.ndarray, values: np.ndarray, spans: np.ndarray,
@@ -170,10 +187,22 @@ def segment(joint_stamp: np.ndarray, q: np.ndarray, wrench_stamp: np.ndarray,
     """Find the poses and plateaus of a recording and average the wrench on each plateau."""
     noise = noise_level(wrench)
     poses = find_poses(joint_stamp, q, settings)
+    steady = [steady_segments(wrench_stamp, wrench, pose.start, pose.end, noise, settings)
+              for pose in poses]
+    min_hold, notes = settings.min_hold_s, []
+    lengths = [finish - begin for segments in steady for begin, finish in segments]
+    if settings.adapt_hold and lengths and not any(
+            len(_holds(segments, min_hold, settings.trim_s)) > 1 for segments in steady):
+        shortest = 2 * settings.trim_s + settings.steady_window_s
+        typical = np.median([length for length in lengths if length >= shortest] or [0.0])
+        if shortest <= 0.75 * typical < min_hold:
+            min_hold = float(0.75 * typical)
+            notes.append(f"the load holds are shorter than {settings.min_hold_s:g} s: plateaus "
+                         f"of at least {min_hold:.2f} s are used (3/4 of the median steady "
+                         "segment; --min-hold sets it)")
     pose_index, spans, reference = [], [], []
     for index, pose in enumerate(poses):
-        pose.plateaus = find_plateaus(wrench_stamp, wrench, pose.start, pose.end, noise,
-                                      settings)
+        pose.plateaus = _holds(steady[index], min_hold, settings.trim_s)
         for number, span in enumerate(pose.plateaus):
             pose_index.append(index)
             spans.append(span)
@@ -181,4 +210,6 @@ def segment(joint_stamp: np.ndarray, q: np.ndarray, wrench_stamp: np.ndarray,
     spans_array = np.array(spans, dtype=float).reshape(-1, 2)
     means = robust_means(wrench_stamp, wrench, spans_array, settings.spike_sigma, floor=noise)
     return Segmentation(poses, noise, np.array(pose_index, dtype=int), spans_array,
-                        np.array(reference, dtype=bool), means)
+                        np.array(reference, dtype=bool), means,
+                        [[finish - begin for begin, finish in segments] for segments in steady],
+                        min_hold, notes)

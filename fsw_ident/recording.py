@@ -4,12 +4,23 @@ Topics (overridable, see :class:`TopicNames`):
 
 * ``/joint_states`` ``sensor_msgs/msg/JointState``: motor-side angles (rad), efforts (N*m).
 * ``/ft_sensor/wrench`` ``geometry_msgs/msg/WrenchStamped``: the wrench the load exerts on the
-  robot, N and N*m in ``header.frame_id`` (a frame of the robot model), not necessarily tared.
+  robot, N and N*m in ``header.frame_id``, not necessarily tared.
 * ``/joint_deflection`` ``sensor_msgs/msg/JointState``: link side minus motor side (rad).
 * ``/tracker/point`` ``geometry_msgs/msg/PointStamped``: a target's absolute position (m).
+* ``/tf``, ``/tf_static`` ``tf2_msgs/msg/TFMessage``: transforms between frames (see
+  :mod:`fsw_ident.frames`).
 
-Times are the messages' header stamps in seconds. Samples with a NaN or infinite value are dropped
-and counted.
+JointState topics are read as real cells write them: the messages may carry other joints too
+(positioner, gripper), in any order, from several publishers in turn; they are merged by joint
+name, each joint its own time series (:class:`JointSeries`). A NaN or infinite position drops that
+joint's sample only; efforts are optional per joint (``joint_state_broadcaster`` fills missing
+interfaces with NaN) and velocities are not used.
+
+Times: each message's header stamp in seconds, unless it is missing (zero) or on another clock
+than the recorder's log time (e.g. time since a device powered on, detected by comparison with
+the log time): then that topic's log time is used, with a warning. ``time="header"`` or ``"log"``
+forces one or the other. Header stamps of two topics that differ from the log time by different
+amounts (a clock offset between devices) are named in a warning.
 """
 
 from __future__ import annotations
@@ -25,6 +36,13 @@ from fsw_ident.errors import InputError
 from fsw_ident.mcap_log import DecodedTopic, LogFile, read_log
 
 
+#: Header stamps further than this from the log time are on another clock, s.
+OTHER_CLOCK_S = 5.0
+#: Two topics whose header stamps are off the log time by amounts this far apart are named, s.
+CLOCK_MISMATCH_S = 0.05
+TIME_SOURCES = ("auto", "header", "log")
+
+
 @dataclass(frozen=True)
 class TopicNames:
     """Topic names of the log contract."""
@@ -33,15 +51,30 @@ class TopicNames:
     wrench: str = "/ft_sensor/wrench"
     joint_deflection: str = "/joint_deflection"
     tracker: str = "/tracker/point"
+    tf: str = "/tf"
+    tf_static: str = "/tf_static"
 
     def types(self) -> dict[str, str]:
         return {self.joint_states: cdr.JOINT_STATE, self.wrench: cdr.WRENCH_STAMPED,
-                self.joint_deflection: cdr.JOINT_STATE, self.tracker: cdr.POINT_STAMPED}
+                self.joint_deflection: cdr.JOINT_STATE, self.tracker: cdr.POINT_STAMPED,
+                self.tf: cdr.TF_MESSAGE, self.tf_static: cdr.TF_MESSAGE}
 
 
 @dataclass
-class JointSeries:
-    """JointState samples: ``stamp`` (N,) s, ``position`` (N, n), ``effort`` (N, n) or None."""
+class JointSamples:
+    """One joint's samples: ``stamp`` (N,) s, ``position`` (N,) rad; ``effort_stamp`` (M,) s and
+    ``effort`` (M,) N*m, the samples with a finite effort (M = 0: none logged)."""
+
+    stamp: np.ndarray
+    position: np.ndarray
+    effort_stamp: np.ndarray
+    effort: np.ndarray
+
+
+@dataclass
+class JointMatrix:
+    """Some joints' samples on one time base: ``stamp`` (N,) s, ``position`` (N, n) rad,
+    ``effort`` (N, n) N*m or None (some joint has no effort logged)."""
 
     topic: str
     names: tuple[str, ...]
@@ -51,11 +84,67 @@ class JointSeries:
 
 
 @dataclass
+class JointSeries:
+    """A JointState topic merged by joint name: every joint seen, in order of first appearance."""
+
+    topic: str
+    joints: dict[str, JointSamples]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.joints)
+
+    @property
+    def stamp(self) -> np.ndarray:
+        """The times of the joint sampled most often, s."""
+        return max(self.joints.values(), key=lambda j: len(j.stamp)).stamp
+
+    def for_joints(self, names: tuple[str, ...], robot_name: str) -> JointMatrix:
+        """The joints ``names`` on one time base: the stamps of the one sampled most often,
+        the others interpolated linearly (within the span all of them cover). Efforts only if
+        every one of them has some."""
+        missing = [name for name in names if name not in self.joints]
+        if missing:
+            raise InputError(f"topic {self.topic}: no samples of joint(s) {', '.join(missing)} "
+                             f"of robot {robot_name} (joints present: "
+                             f"{', '.join(self.joints) or 'none'})")
+        samples = [self.joints[name] for name in names]
+        stamp = max(samples, key=lambda j: len(j.stamp)).stamp
+        first = max(j.stamp[0] for j in samples)
+        last = min(j.stamp[-1] for j in samples)
+        stamp = stamp[(stamp >= first) & (stamp <= last)]
+        position = np.column_stack([_on(stamp, j.stamp, j.position) for j in samples])
+        effort = None
+        if all(len(j.effort) for j in samples):
+            effort = np.column_stack([_on(stamp, j.effort_stamp, j.effort) for j in samples])
+        return JointMatrix(self.topic, tuple(names), stamp, position, effort)
+
+
+def _on(stamp: np.ndarray, own_stamp: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``values`` sampled at ``own_stamp``, at the times ``stamp`` (as is when they agree)."""
+    if len(own_stamp) == len(stamp) and np.array_equal(own_stamp, stamp):
+        return values
+    return np.interp(stamp, own_stamp, values)
+
+
+@dataclass
 class VectorSeries:
     """Stamped vectors in one frame: ``values`` (N, 6) for a wrench, (N, 3) for a point."""
 
     topic: str
     frame_id: str
+    stamp: np.ndarray
+    values: np.ndarray
+
+
+@dataclass
+class TransformSeries:
+    """The transforms of one ``(parent, child)`` pair on a tf topic: ``values`` (N, 7), the
+    child's origin in the parent (m) and its rotation as a quaternion x y z w."""
+
+    topic: str
+    parent: str
+    child: str
     stamp: np.ndarray
     values: np.ndarray
 
@@ -73,7 +162,7 @@ class SourceFile:
 class Recording:
     """The topics of the log contract of one or more MCAP files."""
 
-    joint_states: JointSeries
+    joint_states: JointSeries | None
     wrench: VectorSeries
     joint_deflection: JointSeries | None
     tracker: VectorSeries | None
@@ -81,11 +170,18 @@ class Recording:
     topics: dict[str, tuple[str, int]]          # every topic of the files: (type, messages)
     dropped: dict[str, int] = field(default_factory=dict)   # non-finite samples per topic
     warnings: list[str] = field(default_factory=list)
+    transforms: list[TransformSeries] = field(default_factory=list)   # /tf, then /tf_static
+    time_source: dict[str, str] = field(default_factory=dict)        # topic -> header or log
 
 
 def read_recording(paths: list[str | Path], topics: TopicNames = TopicNames(),
-                   require_deflection: bool = True) -> Recording:
-    """Read and merge the log contract's topics from one or more MCAP files."""
+                   require_deflection: bool = True, require_joints: bool = True,
+                   time_source: str = "auto") -> Recording:
+    """Read and merge the log contract's topics from one or more MCAP files.
+
+    ``time_source``: ``auto`` (header stamps unless missing or on another clock), ``header`` or
+    ``log`` (see the module docstring).
+    """
     if not paths:
         raise InputError("no log files given")
     logs = [read_log(path, topics.types()) for path in paths]
@@ -96,30 +192,42 @@ def read_recording(paths: list[str | Path], topics: TopicNames = TopicNames(),
             present[name] = (kind, count + info.count)
     where = paths[0] if len(paths) == 1 else f"{len(paths)} log files"
 
+    def has(topic):
+        return present.get(topic, ("", 0))[1] > 0
+
     def require(topic):
-        if present.get(topic, ("", 0))[1] == 0:
+        if not has(topic):
             listed = ", ".join(f"{name} ({kind})" for name, (kind, _) in sorted(present.items()))
             raise InputError(f"{where}: no messages on topic {topic} "
                              f"(topics present: {listed or 'none'})")
 
-    require(topics.joint_states)
+    if require_joints:
+        require(topics.joint_states)
     require(topics.wrench)
-    has_deflection = present.get(topics.joint_deflection, ("", 0))[1] > 0
-    has_tracker = present.get(topics.tracker, ("", 0))[1] > 0
+    has_deflection = has(topics.joint_deflection)
+    has_tracker = has(topics.tracker)
     if require_deflection and not (has_deflection or has_tracker):
         require(topics.joint_deflection)
     dropped: dict[str, int] = {}
+    warnings = [warning for log in logs for warning in log.warnings]
+    clocks = _Clocks(logs, time_source, warnings)
     recording = Recording(
-        joint_states=_joint_series(logs, topics.joint_states, dropped),
-        wrench=_vector_series(logs, topics.wrench, "wrench", dropped),
-        joint_deflection=(_joint_series(logs, topics.joint_deflection, dropped)
+        joint_states=(_joint_series(logs, topics.joint_states, dropped, clocks)
+                      if has(topics.joint_states) else None),
+        wrench=_vector_series(logs, topics.wrench, "wrench", dropped, clocks),
+        joint_deflection=(_joint_series(logs, topics.joint_deflection, dropped, clocks)
                           if has_deflection else None),
-        tracker=_vector_series(logs, topics.tracker, "point", dropped) if has_tracker else None,
+        tracker=(_vector_series(logs, topics.tracker, "point", dropped, clocks)
+                 if has_tracker else None),
         sources=[_source(log.path) for log in logs],
         topics=present,
         dropped=dropped,
-        warnings=[warning for log in logs for warning in log.warnings],
+        warnings=warnings,
+        transforms=[series for topic in (topics.tf, topics.tf_static) if has(topic)
+                    for series in _transform_series(logs, topic)],
+        time_source=clocks.source,
     )
+    clocks.compare()
     for topic, count in dropped.items():
         if count:
             recording.warnings.append(f"{topic}: dropped {count} samples with NaN or infinite "
@@ -134,6 +242,54 @@ def _groups(logs: list[LogFile], topic: str):
             yield from decoded.groups
 
 
+class _Clocks:
+    """Which time each topic is read on (header stamp or log time), and the warnings."""
+
+    def __init__(self, logs: list[LogFile], mode: str, warnings: list[str]):
+        if mode not in TIME_SOURCES:
+            raise ValueError(f"time source {mode!r} is not one of {TIME_SOURCES}")
+        self.logs, self.mode, self.warnings = logs, mode, warnings
+        self.source: dict[str, str] = {}
+        self.offsets: dict[str, float] = {}      # median header minus log time, s
+
+    def stamps(self, topic: str, groups: list[cdr.DecodedGroup]) -> list[np.ndarray]:
+        """Each group's times on the clock chosen for ``topic``."""
+        header = np.concatenate([g.stamp for g in groups])
+        log = np.concatenate([g.log_time for g in groups])
+        zero = int(np.count_nonzero(header <= 0))
+        offset = float(np.median(header - log)) if len(header) else 0.0
+        use_log = self.mode == "log"
+        if self.mode == "header" and zero:
+            raise InputError(f"topic {topic}: header.stamp is zero in {zero} of {len(header)} "
+                             "messages (--time log reads the log time instead)")
+        if self.mode == "auto" and zero:
+            use_log = True
+            self.warnings.append(f"{topic}: header.stamp is zero in {zero} of {len(header)} "
+                                 "messages; the log time is used instead")
+        elif self.mode == "auto" and abs(offset) > OTHER_CLOCK_S:
+            use_log = True
+            self.warnings.append(f"{topic}: header.stamp is {offset:+.6g} s from the log time, "
+                                 "on another clock (e.g. the device's time since power-on); the "
+                                 "log time is used instead (--time header keeps the stamps)")
+        self.source[topic] = "log" if use_log else "header"
+        if not use_log:
+            self.offsets[topic] = offset
+        return [g.log_time if use_log else g.stamp for g in groups]
+
+    def compare(self) -> None:
+        """Warn when topics read on their header stamps disagree about the time."""
+        if len(self.offsets) < 2:
+            return
+        reference = min(self.offsets, key=lambda topic: abs(self.offsets[topic]))
+        for topic, offset in self.offsets.items():
+            difference = offset - self.offsets[reference]
+            if abs(difference) > CLOCK_MISMATCH_S:
+                self.warnings.append(
+                    f"{topic}: header stamps are {abs(difference):.3g} s "
+                    f"{'ahead of' if difference > 0 else 'behind'} those of {reference} "
+                    "(compared with the log time): the devices' clocks disagree")
+
+
 def _sorted_finite(topic, stamp, arrays, dropped):
     if np.any(np.diff(stamp) < 0):
         order = np.argsort(stamp, kind="stable")
@@ -143,48 +299,69 @@ def _sorted_finite(topic, stamp, arrays, dropped):
     for a in arrays:
         if a is not None:
             finite &= np.all(np.isfinite(a), axis=1)
-    dropped[topic] = int(np.count_nonzero(~finite))
-    if dropped[topic] == 0:
+    dropped[topic] = dropped.get(topic, 0) + int(np.count_nonzero(~finite))
+    if np.all(finite):
         return stamp, arrays
     return stamp[finite], [None if a is None else a[finite] for a in arrays]
 
 
-def _joint_series(logs, topic, dropped) -> JointSeries:
+def _joint_series(logs, topic, dropped, clocks) -> JointSeries:
     groups = list(_groups(logs, topic))
-    names = groups[0].layout.names
-    stamps, positions, efforts = [], [], []
-    with_effort = all(group.arrays["effort"].shape[1] > 0 for group in groups)
-    for group in groups:
-        if set(group.layout.names) != set(names) or len(group.layout.names) != len(names):
-            raise InputError(f"{topic}: the joint names change within the recording "
-                             f"({', '.join(names)} and {', '.join(group.layout.names)})")
-        order = [group.layout.names.index(name) for name in names]
-        if group.arrays["position"].shape[1] != len(names):
+    stamps = clocks.stamps(topic, groups)
+    parts: dict[str, tuple[list, list, list, list]] = {}
+    for group, stamp in zip(groups, stamps):
+        names = group.layout.names
+        position, effort = group.arrays["position"], group.arrays["effort"]
+        if position.shape[1] != len(names):
             raise InputError(f"{topic}: messages with {len(names)} joint names carry "
-                             f"{group.arrays['position'].shape[1]} positions")
-        stamps.append(group.stamp)
-        positions.append(group.arrays["position"][:, order])
-        if with_effort:
-            if group.arrays["effort"].shape[1] != len(names):
-                raise InputError(f"{topic}: messages with {len(names)} joint names carry "
-                                 f"{group.arrays['effort'].shape[1]} efforts")
-            efforts.append(group.arrays["effort"][:, order])
-    stamp, (position, effort) = _sorted_finite(
-        topic, np.concatenate(stamps), [np.concatenate(positions),
-                                        np.concatenate(efforts) if with_effort else None], dropped)
-    return JointSeries(topic, names, stamp, position, effort)
+                             f"{position.shape[1]} positions")
+        if effort.shape[1] not in (0, len(names)):
+            raise InputError(f"{topic}: messages with {len(names)} joint names carry "
+                             f"{effort.shape[1]} efforts")
+        if len(set(names)) != len(names):
+            raise InputError(f"{topic}: a message names a joint twice ({', '.join(names)})")
+        for column, name in enumerate(names):
+            times, positions, effort_times, efforts = parts.setdefault(name, ([], [], [], []))
+            times.append(stamp)
+            positions.append(position[:, column])
+            if effort.shape[1]:
+                effort_times.append(stamp)
+                efforts.append(effort[:, column])
+    joints = {}
+    for name, (times, positions, effort_times, efforts) in parts.items():
+        stamp, (position,) = _sorted_finite(topic, np.concatenate(times),
+                                            [np.concatenate(positions)[:, None]], dropped)
+        effort_stamp, effort = np.zeros(0), np.zeros((0, 1))
+        if efforts:
+            effort_stamp, (effort,) = _sorted_finite(None, np.concatenate(effort_times),
+                                                     [np.concatenate(efforts)[:, None]], {})
+        if len(stamp):
+            joints[name] = JointSamples(stamp, position[:, 0], effort_stamp, effort[:, 0])
+    return JointSeries(topic, joints)
 
 
-def _vector_series(logs, topic, payload, dropped) -> VectorSeries:
+def _vector_series(logs, topic, payload, dropped, clocks) -> VectorSeries:
     groups = list(_groups(logs, topic))
     frames = sorted({group.layout.frame_id for group in groups})
     if len(frames) > 1:
         raise InputError(f"{topic}: header.frame_id changes within the recording "
                          f"({', '.join(frames)})")
     stamp, (values,) = _sorted_finite(
-        topic, np.concatenate([g.stamp for g in groups]),
+        topic, np.concatenate(clocks.stamps(topic, groups)),
         [np.concatenate([g.arrays[payload] for g in groups])], dropped)
     return VectorSeries(topic, frames[0], stamp, values)
+
+
+def _transform_series(logs, topic) -> list[TransformSeries]:
+    pairs: dict[tuple[str, str], tuple[list, list]] = {}
+    for group in _groups(logs, topic):
+        for k, pair in enumerate(group.layout.transforms):
+            stamps, values = pairs.setdefault(pair, ([], []))
+            stamps.append(group.log_time)
+            values.append(group.arrays[f"transform_{k}"])
+    return [TransformSeries(topic, parent, child, np.concatenate(stamps),
+                            np.concatenate(values)) for (parent, child), (stamps, values)
+            in pairs.items()]
 
 
 def _source(path: Path) -> SourceFile:

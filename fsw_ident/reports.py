@@ -59,8 +59,9 @@ def fit_table(calibration: Calibration, nominal: dict[str, float] | None = None)
 def recording_table(recording: Recording, segmentation: Segmentation) -> str:
     """Topics, rates, frames, then the poses and plateaus found: a first look at a log."""
     start = recording.wrench.stamp[0]
-    series = {recording.joint_states.topic: (recording.joint_states.stamp, ""),
-              recording.wrench.topic: (recording.wrench.stamp, recording.wrench.frame_id)}
+    series = {recording.wrench.topic: (recording.wrench.stamp, recording.wrench.frame_id)}
+    if recording.joint_states is not None:
+        series[recording.joint_states.topic] = (recording.joint_states.stamp, "")
     if recording.joint_deflection is not None:
         series[recording.joint_deflection.topic] = (recording.joint_deflection.stamp, "")
     if recording.tracker is not None:

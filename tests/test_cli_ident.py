@@ -64,7 +64,10 @@ def test_fit_default_output_and_json(capsys, tmp_path, log, monkeypatch):
 
 
 def test_unidentifiable_joint_exits_3_and_writes_nothing_unless_a_prior_supplies_it(
-        capsys, tmp_path, log):
+        capsys, tmp_path, robot):
+    # the tracker's target on the axis of joint 6 (the TCP): k_6 cannot be identified
+    log = write_log(tmp_path / "tcp.mcap", simulate_static_test(
+        robot, TINY, TRUE_K, np.random.default_rng(7), target_frame="tcp"))
     out_file = tmp_path / "k.json"
     code, out, err = run(capsys, "fit", log, "--setup", "tracker", "--target-frame", "tcp",
                          "--max-relative-std", "10", "-o", out_file)
@@ -156,10 +159,10 @@ BAD_LOGS = {
                       "no messages on topic /joint_states (topics present: /ft_sensor/wrench"),
     "no deflection": (lambda t: None if t.topic in ("/joint_deflection", "/tracker/point") else t,
                       [], "no messages on topic /joint_deflection"),
-    "other joints": (_rename_joints, [], "topic /joint_states: joint(s) axis_1, axis_2"),
+    "other joints": (_rename_joints, [], "topic /joint_states: no samples of joint(s) joint_1, joint_2"),
     "schema": (_schema, [], "topic /joint_deflection has type geometry_msgs/msg/PointStamped, "
                             "expected sensor_msgs/msg/JointState"),
-    "wrench frame": (_frame, [], "header.frame_id 'sensor_x' is not a frame of robot"),
+    "wrench frame": (_frame, [], "header.frame_id 'sensor_x' is neither a frame of robot"),
     "target frame": (lambda t: t, ["--target-frame", "nozzle"], "no frame named 'nozzle'"),
     "too few plateaus": (_first_pose_only, ["--setup", "tracker"], "too few plateaus"),
 }
