@@ -199,7 +199,9 @@ def residual_cause(calibration: Calibration, ratios: dict[str, float]) -> str:
                 "(the joint-side deflections fit)")
     return (f"a frame (the wrench frame '{o.wrench_frame}'"
             + (f", --target-frame '{o.target_frame}'" if o.target_frame else "")
-            + "), the robot model or the time stamps")
+            + "), the robot model or the time stamps"
+            + (", or joints coupled beyond a diagonal K_theta (--model full)"
+               if calibration.result.model == "diagonal" else ""))
 
 
 def relinearized_fit(observations: Observations, robot: RobotModel, settings: FitSettings,

@@ -640,8 +640,8 @@ def inspect_command(args: argparse.Namespace) -> int:
         stamp = recording.wrench.stamp
         segmentation = segment(stamp, np.zeros((len(stamp), 1)), stamp, recording.wrench.values,
                                settings)
-        notes.append(f"no {recording.wrench.topic} companion joint states: a wrench-only "
-                     "recording, its steady segments are shown as one pose")
+        notes.append(f"no messages on {args.joint_states_topic}: a wrench-only recording (as "
+                     "fsw-ident acquire writes), its steady segments shown as one pose")
     elif all(name in states.joints for name in robot.joint_names) and args.target_frame is None:
         ignored = [name for name in states.names if name not in robot.joint_names]
         matrix = states.for_joints(robot.joint_names, robot.name)

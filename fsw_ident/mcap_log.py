@@ -370,7 +370,8 @@ class _Reader:
         """Decode the messages of ``channel`` whose records start at ``offsets`` in ``records``."""
         info = self.channels[channel]
         lengths = _read_u64(records, offsets + 1) - (_MESSAGE_HEADER - 9)
-        log_times = _read_u64(records, offsets + _LOG_TIME) * 1e-9
+        seconds, nanoseconds = np.divmod(_read_u64(records, offsets + _LOG_TIME), 1_000_000_000)
+        log_times = seconds.astype(np.float64) + nanoseconds.astype(np.float64) * 1e-9  # as stamps
         topic = self.decoded.setdefault(info.topic, DecodedTopic(info.topic, info.message_type))
         distinct = [lengths[0]] if lengths.min() == lengths.max() else np.unique(lengths)
         for length in distinct:

@@ -268,7 +268,7 @@ class _Clocks:
                                  "messages; the log time is used instead")
         elif self.mode == "auto" and abs(offset) > OTHER_CLOCK_S:
             use_log = True
-            self.warnings.append(f"{topic}: header.stamp is {offset:+.6g} s from the log time, "
+            self.warnings.append(f"{topic}: header.stamp is {offset:+.4g} s from the log time, "
                                  "on another clock (e.g. the device's time since power-on); the "
                                  "log time is used instead (--time header keeps the stamps)")
         self.source[topic] = "log" if use_log else "header"

@@ -67,7 +67,8 @@ def test_full_stiffness_is_recovered_within_its_uncertainty(robot, tmp_path, set
     z = (result.k_theta - true_k) / result.k_std
     assert np.all(np.abs(z) < Z_LIMIT), z
     # the diagonal model cannot represent the coupling: its residuals are far larger
-    diagonal = calibrate([log], robot, target_frame="tracker_target", setup=setup).result
+    diagonal = calibrate([log], robot, target_frame="tracker_target", setup=setup,
+                         accept_residuals=True).result
     key = "joint_deflection_rad" if setup == "joint" else "tracker_m"
     assert diagonal.residual_rms[key] > 5 * result.residual_rms[key]
 
