@@ -640,34 +640,36 @@ def inspect_command(args: argparse.Namespace) -> int:
         stamp = recording.wrench.stamp
         segmentation = segment(stamp, np.zeros((len(stamp), 1)), stamp, recording.wrench.values,
                                settings)
-        notes.append(f"no messages on {args.joint_states_topic}: a wrench-only recording (as "
-                     "fsw-ident acquire writes), its steady segments shown as one pose")
-    elif all(name in states.joints for name in robot.joint_names) and args.target_frame is None:
-        ignored = [name for name in states.names if name not in robot.joint_names]
-        matrix = states.for_joints(robot.joint_names, robot.name)
-        segmentation = segment(matrix.stamp, matrix.position, recording.wrench.stamp,
-                               recording.wrench.values, settings)
-    elif all(name in states.joints for name in robot.joint_names):
-        ignored = [name for name in states.names if name not in robot.joint_names]
-        robot, frame_notes = recording_frames(robot, recording, args.target_frame)
-        notes += frame_notes
-        observations = build_observations(recording, robot, args.target_frame, settings)
-        segmentation = observations.segmentation
-        notes += observations.notes
-        if observations.count and (recording.tracker or recording.joint_deflection):
-            calibration = calibrate_recording(recording, robot, args.target_frame,
-                                              plateau_settings=settings, accept_residuals=True)
-            checks = {"scatter_ratio": calibration.result.scatter_ratio,
-                      "effort_check": calibration.effort_check}
+        notes += [f"no messages on {args.joint_states_topic}: a wrench-only recording (as "
+                  "fsw-ident acquire writes), its steady segments shown as one pose"]
+        notes += segmentation.notes
     else:
-        missing = [name for name in robot.joint_names if name not in states.joints]
-        notes.append(f"{states.topic} has no joint(s) {', '.join(missing)} of robot "
-                     f"{robot.name}: poses found on all its joints, frame and residual checks "
-                     "skipped (--robot)")
-        matrix = states.for_joints(states.names, robot.name)
-        segmentation = segment(matrix.stamp, matrix.position, recording.wrench.stamp,
-                               recording.wrench.values, settings)
-    notes += segmentation.notes
+        complete = all(name in states.joints for name in robot.joint_names)
+        if complete:
+            ignored = [name for name in states.names if name not in robot.joint_names]
+        if complete and args.target_frame is not None:
+            robot, frame_notes = recording_frames(robot, recording, args.target_frame)
+            notes += frame_notes
+            observations = build_observations(recording, robot, args.target_frame, settings)
+            segmentation = observations.segmentation
+            notes += observations.notes
+            if observations.count and (recording.tracker or recording.joint_deflection):
+                calibration = calibrate_recording(recording, robot, args.target_frame,
+                                                  plateau_settings=settings,
+                                                  accept_residuals=True)
+                checks = {"scatter_ratio": calibration.result.scatter_ratio,
+                          "effort_check": calibration.effort_check}
+        else:
+            if not complete:
+                missing = [name for name in robot.joint_names if name not in states.joints]
+                notes.append(f"{states.topic} has no joint(s) {', '.join(missing)} of robot "
+                             f"{robot.name}: poses found on all its joints, frame and residual "
+                             "checks skipped (--robot)")
+            matrix = states.for_joints(robot.joint_names if complete else states.names,
+                                       robot.name)
+            segmentation = segment(matrix.stamp, matrix.position, recording.wrench.stamp,
+                                   recording.wrench.values, settings)
+            notes += segmentation.notes
     if args.json:
         print(json.dumps({
             "files": [str(s.path) for s in recording.sources],

@@ -290,7 +290,9 @@ class _Clocks:
                     "(compared with the log time): the devices' clocks disagree")
 
 
-def _sorted_finite(topic, stamp, arrays, dropped):
+def _sorted_finite(stamp, arrays):
+    """The samples in time order without those with a NaN or infinite value, and how many
+    were left out."""
     if np.any(np.diff(stamp) < 0):
         order = np.argsort(stamp, kind="stable")
         stamp = stamp[order]
@@ -299,10 +301,10 @@ def _sorted_finite(topic, stamp, arrays, dropped):
     for a in arrays:
         if a is not None:
             finite &= np.all(np.isfinite(a), axis=1)
-    dropped[topic] = dropped.get(topic, 0) + int(np.count_nonzero(~finite))
     if np.all(finite):
-        return stamp, arrays
-    return stamp[finite], [None if a is None else a[finite] for a in arrays]
+        return stamp, arrays, 0
+    return (stamp[finite], [None if a is None else a[finite] for a in arrays],
+            int(np.count_nonzero(~finite)))
 
 
 def _joint_series(logs, topic, dropped, clocks) -> JointSeries:
@@ -329,12 +331,13 @@ def _joint_series(logs, topic, dropped, clocks) -> JointSeries:
                 efforts.append(effort[:, column])
     joints = {}
     for name, (times, positions, effort_times, efforts) in parts.items():
-        stamp, (position,) = _sorted_finite(topic, np.concatenate(times),
-                                            [np.concatenate(positions)[:, None]], dropped)
+        stamp, (position,), left_out = _sorted_finite(np.concatenate(times),
+                                                      [np.concatenate(positions)[:, None]])
+        dropped[topic] = dropped.get(topic, 0) + left_out
         effort_stamp, effort = np.zeros(0), np.zeros((0, 1))
         if efforts:
-            effort_stamp, (effort,) = _sorted_finite(None, np.concatenate(effort_times),
-                                                     [np.concatenate(efforts)[:, None]], {})
+            effort_stamp, (effort,), _ = _sorted_finite(np.concatenate(effort_times),
+                                                        [np.concatenate(efforts)[:, None]])
         if len(stamp):
             joints[name] = JointSamples(stamp, position[:, 0], effort_stamp, effort[:, 0])
     return JointSeries(topic, joints)
@@ -346,9 +349,9 @@ def _vector_series(logs, topic, payload, dropped, clocks) -> VectorSeries:
     if len(frames) > 1:
         raise InputError(f"{topic}: header.frame_id changes within the recording "
                          f"({', '.join(frames)})")
-    stamp, (values,) = _sorted_finite(
-        topic, np.concatenate(clocks.stamps(topic, groups)),
-        [np.concatenate([g.arrays[payload] for g in groups])], dropped)
+    stamp, (values,), dropped[topic] = _sorted_finite(
+        np.concatenate(clocks.stamps(topic, groups)),
+        [np.concatenate([g.arrays[payload] for g in groups])])
     return VectorSeries(topic, frames[0], stamp, values)
 
 

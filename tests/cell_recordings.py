@@ -110,12 +110,30 @@ def tracker_in_own_frame(topics, frame="laser_tracker", label=None, with_tf=True
     out = _others(topics, "/tracker/point") + [
         replace(tracker, frame_id=label or frame, arrays={"point": points})]
     if with_tf:
-        start = int(min(t.stamp_ns[0] for t in topics)) - 1_000_000
-        message = cdr.encode_tf_message(start, [("base_link", frame, TRACKER_TRANSLATION_M,
-                                                 _quaternion(rotation))])
-        out.append(TopicData("/tf_static", cdr.TF_MESSAGE, np.array([start]), "", {},
-                             encoded=[message]))
+        out.append(_static_transform(topics, "base_link", frame, rotation,
+                                     TRACKER_TRANSLATION_M))
     return out
+
+
+def _static_transform(topics, parent, child, rotation, translation):
+    """``parent -> child`` latched once in /tf_static, before the first message."""
+    start = int(min(t.stamp_ns[0] for t in topics)) - 1_000_000
+    message = cdr.encode_tf_message(start, [(parent, child, translation, _quaternion(rotation))])
+    return TopicData("/tf_static", cdr.TF_MESSAGE, np.array([start]), "", {}, encoded=[message])
+
+
+def wrench_in_tf_frame(topics, frame="ati_sensor", rpy_deg=(0.0, 0.0, 90.0),
+                       translation=(0.0, 0.0, 0.02)):
+    """The wrench in a sensor frame that only /tf_static places (``ft_sensor -> frame``)."""
+    wrench = _topic(topics, "/ft_sensor/wrench")
+    rotation, offset = _rotation(rpy_deg), np.asarray(translation)
+    force, moment = wrench.arrays["wrench"][:, :3], wrench.arrays["wrench"][:, 3:]
+    # the same wrench about the new origin, in the new axes: M' = M - offset x F
+    moment_there = moment - np.cross(offset, force)
+    values = np.hstack([force @ rotation, moment_there @ rotation])
+    return _others(topics, "/ft_sensor/wrench") + [
+        replace(wrench, frame_id=frame, arrays={"wrench": values}),
+        _static_transform(topics, "ft_sensor", frame, rotation, offset)]
 
 
 def wrench_rotated(topics, degrees=4.0):

@@ -147,6 +147,14 @@ def test_tracker_frame_from_tf_static(capsys, tmp_path, topics):
     assert any("laser_tracker" in warning for warning in document["warnings"])
 
 
+def test_wrench_frame_from_tf_static(capsys, tmp_path, topics):
+    code, out, err, document = fit(capsys, tmp_path, cell.wrench_in_tf_frame(topics), "--setup",
+                                   "joint")
+    assert_recovered(code, err, document)
+    assert "frame ati_sensor is not in robot zk3000_500: taken from /tf_static" in err
+    assert document["wrench_frame"] == "ati_sensor" and "efforts: agree" in out
+
+
 def test_tracker_frame_without_transform_is_registered(capsys, tmp_path, topics):
     recording = cell.tracker_in_own_frame(topics, with_tf=False)
     code, out, err, document = fit(capsys, tmp_path, recording, "--setup", "tracker")
