@@ -218,8 +218,8 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
         robot.frame(target_frame)
         means = robust_means(tracker.stamp, tracker.values, spans, settings.spike_sigma)
         rotation, note = _tracker_rotation(robot, tracker.topic, tracker.frame_id,
-                                           target_frame, segmentation,
-                                           means, at_references, sag_compliance)
+                                           target_frame, segmentation, poses, means,
+                                           at_references, sag_compliance)
         notes += [note] if note else []
         registered = note is not None
         means = replace(means, mean=means.mean @ rotation.T,
@@ -245,7 +245,7 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
 
 
 def _tracker_rotation(robot: RobotModel, topic: str, frame_id: str, target_frame: str,
-                      segmentation: Segmentation, means: RobustMean,
+                      segmentation: Segmentation, poses: np.ndarray, means: RobustMean,
                       at_references: np.ndarray | None, sag_compliance: np.ndarray | None
                       ) -> tuple[np.ndarray, str | None]:
     """The rotation from the tracker's frame to the robot base's axes, and a note.
@@ -262,7 +262,7 @@ def _tracker_rotation(robot: RobotModel, topic: str, frame_id: str, target_frame
     references = np.flatnonzero(segmentation.is_reference)
     points = means.mean[references]
     finite = np.all(np.isfinite(points), axis=1)
-    q = np.array([pose.q for pose in segmentation.poses])[segmentation.plateau_pose[references]]
+    q = poses[segmentation.plateau_pose[references]]
     if at_references is not None:
         q = q + at_references
     elif sag_compliance is not None:

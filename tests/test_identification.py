@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from fsw_ident.calibration import calibrate
+from fsw_ident.errors import CheckFailed
 from fsw_ident.stiffness_file import JointStiffness
 from fsw_ident.stiffness_fit import FitSettings
 from synthetic import LOADS, TRUE_K, protocol, write_synthetic_log
@@ -149,11 +150,11 @@ def test_one_pose_and_one_load_direction_name_the_right_joints(robot, tmp_path, 
     assert set(result.reasons) == unturned | inseparable
 
 
-def test_a_wrong_target_frame_shows_in_the_residuals(robot, standard_log):
-    result = calibrate([standard_log], robot, target_frame="tcp", setup="tracker",
-                       fit_settings=FitSettings(max_relative_std=10)).result
-    assert result.scatter_ratio["tracker"] > 5
-    assert any("--target-frame" in warning for warning in result.warnings())
+def test_a_wrong_target_frame_is_refused_by_the_registration(robot, standard_log):
+    # the tracker measures tracker_target; the TCP, 0.2 m away, does not follow its points
+    with pytest.raises(CheckFailed, match="do not follow the target's kinematics.*--target-frame"):
+        calibrate([standard_log], robot, target_frame="tcp", setup="tracker",
+                  fit_settings=FitSettings(max_relative_std=10))
     right = calibrate([standard_log], robot, target_frame="tracker_target", setup="tracker")
     assert right.result.scatter_ratio["tracker"] < 2
     assert right.result.warnings() == []

@@ -71,6 +71,9 @@ def drift_logs(tmp_path_factory, robot):
                                          test_protocol=TINY),
             "same": write_synthetic_log(folder / "same.mcap", robot, seed=42,
                                         test_protocol=TINY),
+            # the tracker's target on the axis of joint 6 (the TCP): k_6 is not identifiable
+            "tcp": write_synthetic_log(folder / "tcp.mcap", robot, seed=42, test_protocol=TINY,
+                                       target_frame="tcp"),
             "drifted": write_synthetic_log(folder / "drifted.mcap", robot, k_theta=drifted,
                                            seed=43, test_protocol=TINY),
             "folder": folder}
@@ -110,7 +113,7 @@ def test_recalibrate_end_to_end_flags_a_15_percent_drift(capsys, tmp_path, drift
 def test_a_joint_the_new_logs_cannot_identify_is_never_unchanged(capsys, tmp_path, drift_logs):
     history = tmp_path / "history"
     previous = write_stiffness(tmp_path / "truth.json", JointStiffness(NAMES, TRUE_K))
-    code, out, err = run(capsys, "recalibrate", drift_logs["same"], "--previous",
+    code, out, err = run(capsys, "recalibrate", drift_logs["tcp"], "--previous",
                          previous, "--history", history, "--setup", "tracker",
                          "--target-frame", "tcp", "--max-relative-std", "10")
     assert code == 3

@@ -104,7 +104,8 @@ def test_cross_validation_by_pose(capsys, tmp_path, logs):
     assert np.all(np.abs(k[:, :3] - np.array(document["k_theta"])[:3]) < 10 * std[:3])
     for held in cv["held_out_rms"]:
         assert held["tracker"] < 1e-4                # m: a held-out pose is predicted
-    code, _, err = run(capsys, "fit", logs["fit"], "--cv", "5", "-o", tmp_path / "x.json")
+    code, _, err = run(capsys, "fit", logs["fit"], "--target-frame", "tracker_target", "--cv",
+                       "5", "-o", tmp_path / "x.json")
     assert code == 2 and "--cv 5: the recording has 3 poses" in err
     assert not (tmp_path / "x.json").exists()
 
@@ -126,8 +127,8 @@ def test_bad_input_gives_one_line_and_exit_2(capsys, tmp_path, robot, fitted, lo
     renamed = write_log(tmp_path / "renamed.mcap", [_renamed(t) for t in topics])
     framed = write_log(tmp_path / "framed.mcap", [_wrench_frame(t) for t in topics])
     cases = [([other_robot, logs["held_out"]], "is for robot kr16, not zk3000_500"),
-             ([fitted, renamed], "joint(s) axis_1"),
-             ([fitted, framed], "header.frame_id 'sensor_x' is not a frame"),
+             ([fitted, renamed], "(joints present: axis_1"),
+             ([fitted, framed], "header.frame_id 'sensor_x' is neither a frame"),
              ([fitted, logs["held_out"], "--target-frame", "nozzle"], "no frame named 'nozzle'"),
              ([tmp_path / "none.json", logs["held_out"]], "none.json: no such file")]
     for arguments, message in cases:
