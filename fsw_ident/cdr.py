@@ -1,9 +1,10 @@
 """ROS 2 CDR (XCDR1, as rmw writes it) for the message types of the log contract, in bulk.
 
 Supported types: ``sensor_msgs/msg/JointState``, ``geometry_msgs/msg/WrenchStamped``,
-``geometry_msgs/msg/PointStamped`` and ``tf2_msgs/msg/TFMessage``. A message is a 4-byte encapsulation header (byte 1: 0 big-,
-1 little-endian) and the fields in order, each primitive aligned to its size counted from the end
-of the header; strings are a uint32 length (with the NUL) and the bytes.
+``geometry_msgs/msg/PointStamped`` and ``tf2_msgs/msg/TFMessage``. A message is a 4-byte
+encapsulation header (byte 1: 0 big-, 1 little-endian) and the fields in order, each primitive
+aligned to its size counted from the end of the header; strings are a uint32 length (with the
+NUL) and the bytes.
 
 Bulk decoding: messages of one topic almost always share one byte layout (same frame id, same
 joint names). :func:`decode_messages` parses the first message of each layout in Python, checks

@@ -75,10 +75,10 @@ def transform_edge(series: TransformSeries) -> Edge:
         raise InputError(f"topic {series.topic}: transform {series.parent} -> {series.child} "
                          "has NaN or infinite values")
     norms = np.linalg.norm(values[:, 3:], axis=1)
-    if np.any(np.abs(norms - 1) > 1e-3):
+    worst = norms[np.argmax(np.abs(norms - 1))]
+    if abs(worst - 1) > 1e-3:
         raise InputError(f"topic {series.topic}: transform {series.parent} -> {series.child} "
-                         f"has a rotation quaternion of norm {norms[np.argmax(np.abs(norms - 1))]:.6g}"
-                         ", not 1")
+                         f"has a rotation quaternion of norm {worst:.6g}, not 1")
     quaternions = values[:, 3:] * np.sign(values[:, 3:] @ values[0, 3:])[:, None]
     translation = np.median(values[:, :3], axis=0)
     rotation = quaternion_matrix(np.median(quaternions, axis=0))

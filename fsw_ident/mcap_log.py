@@ -475,12 +475,11 @@ class LogWriter:
         return self._channels[topic]
 
     def write(self, data: TopicData, log_time_ns: np.ndarray | None = None) -> None:
-        """Write the messages of ``data`` (logged at their stamps unless ``log_time_ns``)."""
+        """Write the messages of ``data`` (logged at ``log_time_ns``, else its own log times)."""
         channel = self.channel(data.topic, data.message_type)
-        rows = cdr.encode_messages(data.message_type, data.stamp_ns, data.frame_id, data.arrays,
-                                   data.names)
-        times = np.asarray(data.stamp_ns if log_time_ns is None else log_time_ns, dtype=np.int64)
-        self._write_rows(channel, rows, times)
+        times = (data.log_times() if log_time_ns is None
+                 else np.asarray(log_time_ns, dtype=np.int64))
+        self._write_rows(channel, data.rows(), times)
 
     def write_interleaved(self, topics: list[TopicData]) -> None:
         """Write several topics' messages merged in time order, as a recorder receives them."""
@@ -500,7 +499,7 @@ class LogWriter:
         add = self._writer.add_message
         sequence = self._sequence[channel]
         for k in range(len(rows)):
-            add(channel, int(times[k]), rows[k].tobytes(), int(times[k]), sequence + k)
+            add(channel, int(times[k]), bytes(rows[k]), int(times[k]), sequence + k)
         self._sequence[channel] = sequence + len(rows)
 
     def flush(self) -> None:
