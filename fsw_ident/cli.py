@@ -644,7 +644,7 @@ def inspect_command(args: argparse.Namespace) -> int:
                   "fsw-ident acquire writes), its steady segments shown as one pose"]
         notes += segmentation.notes
     else:
-        complete = all(name in states.joints for name in robot.joint_names)
+        complete = all(name in states.names for name in robot.joint_names)
         if complete:
             ignored = [name for name in states.names if name not in robot.joint_names]
         if complete and args.target_frame is not None:
@@ -661,7 +661,7 @@ def inspect_command(args: argparse.Namespace) -> int:
                           "effort_check": calibration.effort_check}
         else:
             if not complete:
-                missing = [name for name in robot.joint_names if name not in states.joints]
+                missing = [name for name in robot.joint_names if name not in states.names]
                 notes.append(f"{states.topic} has no joint(s) {', '.join(missing)} of robot "
                              f"{robot.name}: poses found on all its joints, frame and residual "
                              "checks skipped (--robot)")

@@ -369,8 +369,10 @@ class _Reader:
     def _gather(self, records: np.ndarray, channel: int, offsets: np.ndarray) -> None:
         """Decode the messages of ``channel`` whose records start at ``offsets`` in ``records``."""
         info = self.channels[channel]
-        lengths = _read_u64(records, offsets + 1) - (_MESSAGE_HEADER - 9)
-        seconds, nanoseconds = np.divmod(_read_u64(records, offsets + _LOG_TIME), 1_000_000_000)
+        header = _rows(records, offsets + 1, _LOG_TIME + 8 - 1)    # length .. log time
+        lengths = header[:, :8].copy().view("<u8")[:, 0].astype(np.int64) - (_MESSAGE_HEADER - 9)
+        log_ns = header[:, _LOG_TIME - 1:].copy().view("<u8")[:, 0].astype(np.int64)
+        seconds, nanoseconds = np.divmod(log_ns, 1_000_000_000)
         log_times = seconds.astype(np.float64) + nanoseconds.astype(np.float64) * 1e-9  # as stamps
         topic = self.decoded.setdefault(info.topic, DecodedTopic(info.topic, info.message_type))
         distinct = [lengths[0]] if lengths.min() == lengths.max() else np.unique(lengths)
@@ -407,10 +409,6 @@ def _rows(buffer: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
     if length == 0:
         return np.zeros((len(starts), 0), dtype=np.uint8)
     return np.lib.stride_tricks.sliding_window_view(buffer, length)[starts]
-
-
-def _read_u64(buffer: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    return _rows(buffer, offsets, 8).view("<u8")[:, 0].astype(np.int64)
 
 
 @dataclass

@@ -83,32 +83,43 @@ class JointMatrix:
     effort: np.ndarray | None
 
 
-@dataclass
 class JointSeries:
-    """A JointState topic merged by joint name: every joint seen, in order of first appearance."""
+    """A JointState topic merged by joint name: every joint seen, in order of first appearance.
 
-    topic: str
-    joints: dict[str, JointSamples]
+    Held as one matrix when every message names the same joints in the same order with finite
+    positions (the common case, read without copies per joint), else joint by joint.
+    """
+
+    def __init__(self, topic: str, joints: dict[str, JointSamples] | None = None,
+                 matrix: JointMatrix | None = None):
+        self.topic, self._joints, self._matrix = topic, joints, matrix
 
     @property
     def names(self) -> tuple[str, ...]:
-        return tuple(self.joints)
+        return self._matrix.names if self._matrix is not None else tuple(self._joints)
 
     @property
     def stamp(self) -> np.ndarray:
         """The times of the joint sampled most often, s."""
-        return max(self.joints.values(), key=lambda j: len(j.stamp)).stamp
+        if self._matrix is not None:
+            return self._matrix.stamp
+        return max(self._joints.values(), key=lambda j: len(j.stamp)).stamp
 
     def for_joints(self, names: tuple[str, ...], robot_name: str) -> JointMatrix:
         """The joints ``names`` on one time base: the stamps of the one sampled most often,
         the others interpolated linearly (within the span all of them cover). Efforts only if
         every one of them has some."""
-        missing = [name for name in names if name not in self.joints]
+        missing = [name for name in names if name not in self.names]
         if missing:
             raise InputError(f"topic {self.topic}: no samples of joint(s) {', '.join(missing)} "
                              f"of robot {robot_name} (joints present: "
-                             f"{', '.join(self.joints) or 'none'})")
-        samples = [self.joints[name] for name in names]
+                             f"{', '.join(self.names) or 'none'})")
+        if self._matrix is not None:
+            m = self._matrix
+            order = [m.names.index(name) for name in names]
+            return JointMatrix(self.topic, tuple(names), m.stamp, m.position[:, order],
+                               None if m.effort is None else m.effort[:, order])
+        samples = [self._joints[name] for name in names]
         stamp = max(samples, key=lambda j: len(j.stamp)).stamp
         first = max(j.stamp[0] for j in samples)
         last = min(j.stamp[-1] for j in samples)
@@ -310,8 +321,7 @@ def _sorted_finite(stamp, arrays):
 def _joint_series(logs, topic, dropped, clocks) -> JointSeries:
     groups = list(_groups(logs, topic))
     stamps = clocks.stamps(topic, groups)
-    parts: dict[str, tuple[list, list, list, list]] = {}
-    for group, stamp in zip(groups, stamps):
+    for group in groups:
         names = group.layout.names
         position, effort = group.arrays["position"], group.arrays["effort"]
         if position.shape[1] != len(names):
@@ -322,7 +332,14 @@ def _joint_series(logs, topic, dropped, clocks) -> JointSeries:
                              f"{effort.shape[1]} efforts")
         if len(set(names)) != len(names):
             raise InputError(f"{topic}: a message names a joint twice ({', '.join(names)})")
-        for column, name in enumerate(names):
+    matrix = _as_matrix(topic, groups, stamps)
+    if matrix is not None:
+        dropped[topic] = dropped.get(topic, 0)
+        return JointSeries(topic, matrix=matrix)
+    parts: dict[str, tuple[list, list, list, list]] = {}
+    for group, stamp in zip(groups, stamps):
+        position, effort = group.arrays["position"], group.arrays["effort"]
+        for column, name in enumerate(group.layout.names):
             times, positions, effort_times, efforts = parts.setdefault(name, ([], [], [], []))
             times.append(stamp)
             positions.append(position[:, column])
@@ -340,7 +357,28 @@ def _joint_series(logs, topic, dropped, clocks) -> JointSeries:
                                                         [np.concatenate(efforts)[:, None]])
         if len(stamp):
             joints[name] = JointSamples(stamp, position[:, 0], effort_stamp, effort[:, 0])
-    return JointSeries(topic, joints)
+    return JointSeries(topic, joints=joints)
+
+
+def _as_matrix(topic, groups, stamps) -> JointMatrix | None:
+    """All messages as one matrix, if they name the same joints in one order, their positions
+    are finite and their efforts either all finite or all missing; else None."""
+    names = groups[0].layout.names
+    if any(group.layout.names != names for group in groups):
+        return None
+    position = np.concatenate([group.arrays["position"] for group in groups])
+    if not np.all(np.isfinite(position)):
+        return None
+    effort = None
+    if all(group.arrays["effort"].shape[1] for group in groups):
+        effort = np.concatenate([group.arrays["effort"] for group in groups])
+        finite = np.isfinite(effort)
+        if np.all(~finite):
+            effort = None
+        elif not np.all(finite):
+            return None
+    stamp, (position, effort), _ = _sorted_finite(np.concatenate(stamps), [position, effort])
+    return JointMatrix(topic, names, stamp, position, effort)
 
 
 def _vector_series(logs, topic, payload, dropped, clocks) -> VectorSeries:
