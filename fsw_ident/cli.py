@@ -328,7 +328,8 @@ def fit_command(args: argparse.Namespace) -> int:
     cv = None
     if args.cv is not None:
         print(f"fsw-ident fit: {args.cv}-fold cross-validation by pose", file=sys.stderr)
-        cv = cross_validate(calibration.linear_observations, robot, _fit_settings(args), args.cv)
+        cv = cross_validate(calibration.linear_observations, calibration.robot,
+                            _fit_settings(args), args.cv)
         stiffness.metadata["cross_validation"] = {
             "folds": [[p + 1 for p in fold] for fold in cv.folds],
             "k_theta": json_numbers(cv.k_theta), "identified": cv.identified.tolist(),
