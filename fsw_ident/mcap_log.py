@@ -30,6 +30,7 @@ _DATA_END = 0x0F
 _FOOTER_RECORD = 1 + 8 + 20
 _BATCH_CHUNKS = 32                        # chunks decompressed together, at least
 _BATCH_BYTES = 32 << 20                   # and more small ones, up to this many bytes
+_SMALL_CHUNK = 64 << 10                   # chunks below this (mean) are decoded as one buffer
 _MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8   # opcode, length, channel, sequence, log and publish time
 _LOG_TIME = 1 + 8 + 2 + 4                 # where the log time sits in a message record
 
@@ -192,12 +193,19 @@ class _Reader:
                     wanted.append((channel, entries[:, 1].astype(np.int64)))
             if wanted:
                 pending.append((chunk_start + 9, wanted))
-        for group in _batches(pending, [self._uncompressed_size(start) for start, _ in pending]):
-            decompressed = self._decompress([start for start, _ in group])
+        sizes = [self._uncompressed_size(start) for start, _ in pending]
+        for group in _batches(list(zip(pending, sizes)), sizes):
+            decompressed = self._decompress([start for (start, _), _ in group])
+            if sum(size for _, size in group) >= len(group) * _SMALL_CHUNK:
+                for ((_, wanted), _), records in zip(group, decompressed):
+                    for channel, offsets in wanted:
+                        self._gather(records, channel, offsets)
+                continue
+            # many small chunks: their messages are decoded together, as one buffer
             bases = np.cumsum([0] + [len(records) for records in decompressed])
-            records = decompressed[0] if len(group) == 1 else np.concatenate(decompressed)
+            records = np.concatenate(decompressed)
             by_channel: dict[int, list[np.ndarray]] = {}
-            for base, (_, wanted) in zip(bases, group):
+            for base, ((_, wanted), _) in zip(bases, group):
                 for channel, offsets in wanted:
                     by_channel.setdefault(channel, []).append(offsets + base)
             for channel, offsets in by_channel.items():
