@@ -221,7 +221,7 @@ def read_recording(paths: list[str | Path], topics: TopicNames = TopicNames(),
         require(topics.joint_deflection)
     dropped: dict[str, int] = {}
     warnings = [warning for log in logs for warning in log.warnings]
-    clocks = _Clocks(logs, time_source, warnings)
+    clocks = _Clocks(time_source, warnings)
     recording = Recording(
         joint_states=(_joint_series(logs, topics.joint_states, dropped, clocks)
                       if has(topics.joint_states) else None),
@@ -256,10 +256,10 @@ def _groups(logs: list[LogFile], topic: str):
 class _Clocks:
     """Which time each topic is read on (header stamp or log time), and the warnings."""
 
-    def __init__(self, logs: list[LogFile], mode: str, warnings: list[str]):
+    def __init__(self, mode: str, warnings: list[str]):
         if mode not in TIME_SOURCES:
             raise ValueError(f"time source {mode!r} is not one of {TIME_SOURCES}")
-        self.logs, self.mode, self.warnings = logs, mode, warnings
+        self.mode, self.warnings = mode, warnings
         self.source: dict[str, str] = {}
         self.offsets: dict[str, float] = {}      # median header minus log time, s
 
