@@ -279,3 +279,17 @@ def test_small_chunks_read_as_a_normal_file(capsys, tmp_path, topics):
         summary = json.loads(out)
         outputs.append((summary["poses"], summary["topics"]))
     assert outputs[0] == outputs[1]
+
+
+def test_a_nan_position_drops_that_joint_sample_only(tmp_path, topics):
+    states = next(t for t in topics if t.topic == "/joint_states")
+    position = states.arrays["position"].copy()
+    position[25::50, 2] = np.nan                    # joint_3 encoder drops out now and then
+    changed = [replace(t, arrays={**t.arrays, "position": position}) if t is states else t
+               for t in topics]
+    recording = read_recording([write_log(tmp_path / "nan.mcap", changed)])
+    count = len(range(25, len(position), 50))
+    assert recording.dropped["/joint_states"] == count
+    matrix = recording.joint_states.for_joints(states.names, "zk3000_500")
+    assert len(matrix.stamp) == len(position) and np.all(np.isfinite(matrix.position))
+    np.testing.assert_allclose(matrix.position[1::50, 2], position[1::50, 2])
