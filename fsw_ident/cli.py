@@ -370,7 +370,8 @@ def validate_command(args: argparse.Namespace) -> int:
                "not a held-out validation"])
     target_frame = args.target_frame or stiffness.metadata.get("target_frame")
     robot, frame_notes = recording_frames(robot, recording, target_frame)
-    observations = build_observations(recording, robot, target_frame, _plateau_settings(args))
+    observations = build_observations(recording, robot, target_frame, _plateau_settings(args),
+                                      sag_compliance=stiffness.compliance())
     _warn(frame_notes + observations.notes)
     if observations.loaded == 0:
         raise InputError(f"{args.logs[0]}: no loaded plateau to validate against")
