@@ -40,6 +40,7 @@ from fsw_ident.stiffness_file import (nominal_stiffness_path, read_stiffness,
 if TYPE_CHECKING:                # the heavy modules are imported where a command uses them
     from fsw_ident.experiment_design import Design, NoiseModel
     from fsw_ident.load_test import LoadProtocol
+    from fsw_ident.plateaus import PlateauSettings
     from fsw_ident.recording import Recording, TopicNames
     from fsw_ident.robot import RobotModel
     from fsw_ident.stiffness_fit import FitSettings
@@ -244,6 +245,9 @@ def _inspect_parser(commands) -> None:
                                   description="Show what a recording holds: topics, rates, "
                                               "frames, and the poses and load plateaus found.")
     _add_log_options(inspect)
+    inspect.add_argument("--target-frame",
+                         help="frame whose origin the tracker target is (default: the wrench "
+                              "frame); with it the frame and residual checks of fit run")
     inspect.add_argument("--json", action="store_true", help="one JSON object on stdout")
     inspect.set_defaults(handler=inspect_command)
 
@@ -312,8 +316,7 @@ _COMMAND_PARSERS = {"robot": _robot_parser, "fit": _fit_parser, "validate": _val
 
 
 def _add_log_options(parser: argparse.ArgumentParser) -> None:
-    from fsw_ident.plateaus import PlateauSettings
-    from fsw_ident.recording import TopicNames
+    from fsw_ident.recording import TIME_SOURCES, TopicNames
     defaults = TopicNames()
     parser.add_argument("logs", nargs="+", type=Path, metavar="LOG", help="MCAP files")
     parser.add_argument("--robot", type=Path, default=DEFAULT_ROBOT,
@@ -323,8 +326,12 @@ def _add_log_options(parser: argparse.ArgumentParser) -> None:
                             default=getattr(defaults, name), metavar="TOPIC",
                             help=f"(default: {getattr(defaults, name)})")
     parser.add_argument("--min-hold", type=number_in(float, 0.0, MAX_HOLD_S, low_open=True),
-                        default=PlateauSettings.min_hold_s, metavar="S",
-                        help=f"shortest load plateau, > 0 and <= {MAX_HOLD_S:g} s (default: 1)")
+                        metavar="S",
+                        help=f"shortest load plateau, > 0 and <= {MAX_HOLD_S:g} s (default: 1, "
+                             "or shorter when every hold of the recording is)")
+    parser.add_argument("--time", choices=TIME_SOURCES, default="auto",
+                        help="the messages' time: header stamps, the recorder's log time, or "
+                             "auto (header stamps unless zero or on another clock; default)")
 
 
 def _add_setup_options(parser: argparse.ArgumentParser, target_default: str) -> None:
@@ -347,6 +354,9 @@ def _add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> No
     from fsw_ident.calibration import EQUIPMENT_DEFAULTS
     from fsw_ident.stiffness_fit import MODELS
     _add_setup_options(parser, target_default)
+    parser.add_argument("--accept-residuals", action="store_true",
+                        help="write the stiffness even when the residuals are many times the "
+                             "plateaus' scatter (the warning goes into the file)")
     parser.add_argument("--model", choices=MODELS, default="diagonal",
                         help="diagonal K_theta, or full (symmetric positive definite)")
     _add_max_relative_std(parser)
@@ -394,6 +404,19 @@ def _nominal(robot: RobotModel) -> dict[str, float]:
     return dict(zip(nominal.joint_names, nominal.k_theta.tolist())) if nominal.is_diagonal else {}
 
 
+def _plateau_settings(args: argparse.Namespace) -> PlateauSettings:
+    """--min-hold given: that hold exactly; else the default, adapted to the recording's holds."""
+    from fsw_ident.plateaus import PlateauSettings
+    if args.min_hold is None:
+        return PlateauSettings()
+    return PlateauSettings(min_hold_s=args.min_hold, adapt_hold=False)
+
+
+def _read(args: argparse.Namespace, **requirements) -> Recording:
+    from fsw_ident.recording import read_recording
+    return read_recording(args.logs, _topics(args), time_source=args.time, **requirements)
+
+
 def _fit_settings(args: argparse.Namespace) -> FitSettings:
     from fsw_ident.stiffness_fit import FitSettings
     return FitSettings(model=args.model, max_relative_std=args.max_relative_std)
@@ -426,7 +449,6 @@ def default_validation_plot(stiffness: Path, log: Path) -> Path:
 
 def fit_command(args: argparse.Namespace) -> int:
     from fsw_ident.calibration import calibrate, json_numbers
-    from fsw_ident.plateaus import PlateauSettings
     from fsw_ident.reports import cross_validation_table, fit_table
     from fsw_ident.robot import load_robot
     from fsw_ident.validation import cross_validate
@@ -436,14 +458,15 @@ def fit_command(args: argparse.Namespace) -> int:
     out = args.out or default_stiffness_name(args.logs[0])
     check_output_path(out, "-o")
     calibration = calibrate(args.logs, robot, _topics(args), args.target_frame, args.setup,
-                            _fit_settings(args), PlateauSettings(min_hold_s=args.min_hold),
-                            prior, args.prior, _equipment(args))
+                            _fit_settings(args), _plateau_settings(args), prior, args.prior,
+                            _equipment(args), args.time, args.accept_residuals)
     stiffness = calibration.stiffness()
-    _warn(calibration.recording.warnings)
+    _warn(calibration.warnings)
     cv = None
     if args.cv is not None:
         print(f"fsw-ident fit: {args.cv}-fold cross-validation by pose", file=sys.stderr)
-        cv = cross_validate(calibration.linear_observations, robot, _fit_settings(args), args.cv)
+        cv = cross_validate(calibration.linear_observations, calibration.robot,
+                            _fit_settings(args), args.cv)
         stiffness.metadata["cross_validation"] = {
             "folds": [[p + 1 for p in fold] for fold in cv.folds],
             "k_theta": json_numbers(cv.k_theta), "identified": cv.identified.tolist(),
@@ -474,9 +497,8 @@ def fit_command(args: argparse.Namespace) -> int:
 def validate_command(args: argparse.Namespace) -> int:
     from fsw_ident.calibration import select_setup
     from fsw_ident.observations import build_observations
-    from fsw_ident.plateaus import PlateauSettings
+    from fsw_ident.frames import recording_frames
     from fsw_ident.plots import validation_plot
-    from fsw_ident.recording import read_recording
     from fsw_ident.reports import validation_table
     from fsw_ident.robot import load_robot
     from fsw_ident.validation import compare_predictions, per_pose, summarize
@@ -486,7 +508,7 @@ def validate_command(args: argparse.Namespace) -> int:
     check_readable(args.logs, "log")
     plot = args.plot or default_validation_plot(args.stiffness, args.logs[0])
     check_output_path(plot, "--plot")
-    recording = select_setup(read_recording(args.logs, topics), args.setup, topics)
+    recording = select_setup(_read(args), args.setup, topics)
     _warn(recording.warnings)
     fitted = {source.get("sha256") for source in stiffness.metadata.get("sources", [])
               if isinstance(source, dict)}
@@ -495,8 +517,10 @@ def validate_command(args: argparse.Namespace) -> int:
         _warn([f"{', '.join(reused)} was used by the fit that made {args.stiffness}: this is "
                "not a held-out validation"])
     target_frame = args.target_frame or stiffness.metadata.get("target_frame")
-    observations = build_observations(recording, robot, target_frame,
-                                      PlateauSettings(min_hold_s=args.min_hold))
+    robot, frame_notes = recording_frames(robot, recording, target_frame)
+    observations = build_observations(recording, robot, target_frame, _plateau_settings(args),
+                                      sag_compliance=stiffness.compliance())
+    _warn(frame_notes + observations.notes)
     if observations.loaded == 0:
         raise InputError(f"{args.logs[0]}: no loaded plateau to validate against")
     models = {f"{args.stiffness.name}": stiffness.compliance()}
@@ -680,7 +704,6 @@ def _recorded(recording: Recording) -> str:
 
 def recalibrate_command(args: argparse.Namespace) -> int:
     from fsw_ident.calibration import calibrate, file_sha256, json_numbers
-    from fsw_ident.plateaus import PlateauSettings
     from fsw_ident.reports import fit_table
     from fsw_ident.robot import load_robot
     robot = load_robot(args.robot)
@@ -701,9 +724,9 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     previous = previous.for_robot(robot, f"previous calibration {previous_path}")
     target_frame = args.target_frame or previous.metadata.get("target_frame")
     calibration = calibrate(args.logs, robot, _topics(args), target_frame, args.setup,
-                            _fit_settings(args), PlateauSettings(min_hold_s=args.min_hold),
-                            previous, previous_path, _equipment(args))
-    _warn(calibration.recording.warnings)
+                            _fit_settings(args), _plateau_settings(args), previous,
+                            previous_path, _equipment(args), args.time, args.accept_residuals)
+    _warn(calibration.warnings)
     stiffness = calibration.stiffness()
     changes = compare_calibrations(previous, stiffness, args.z_threshold, args.max_change)
     print(fit_table(calibration, _nominal(robot)))
@@ -778,27 +801,84 @@ def history_command(args: argparse.Namespace) -> int:
 
 
 def inspect_command(args: argparse.Namespace) -> int:
-    from fsw_ident.plateaus import PlateauSettings, segment
-    from fsw_ident.recording import read_recording
+    from fsw_ident.calibration import calibrate_recording, check_residuals
+    from fsw_ident.effort_check import effort_summary
+    from fsw_ident.frames import recording_frames
+    from fsw_ident.observations import build_observations
+    from fsw_ident.plateaus import segment
     from fsw_ident.reports import recording_table
-    recording = read_recording(args.logs, _topics(args), require_deflection=False)
-    settings = PlateauSettings(min_hold_s=args.min_hold)
-    segmentation = segment(recording.joint_states.stamp, recording.joint_states.position,
-                           recording.wrench.stamp, recording.wrench.values, settings)
+    from fsw_ident.robot import load_robot
+    recording = _read(args, require_deflection=False, require_joints=False)
+    settings = _plateau_settings(args)
+    robot = load_robot(args.robot)
+    states = recording.joint_states
+    ignored: list[str] = []
+    checks, calibration, notes = None, None, []
+    if states is None:
+        # a wrench-only recording (fsw-ident acquire): the whole of it is one "pose"
+        stamp = recording.wrench.stamp
+        segmentation = segment(stamp, np.zeros((len(stamp), 1)), stamp, recording.wrench.values,
+                               settings)
+        notes += [f"no messages on {args.joint_states_topic}: a wrench-only recording (as "
+                  "fsw-ident acquire writes), its steady segments shown as one pose"]
+        notes += segmentation.notes
+    else:
+        complete = all(name in states.names for name in robot.joint_names)
+        if complete:
+            ignored = [name for name in states.names if name not in robot.joint_names]
+        if complete and args.target_frame is not None:
+            robot, frame_notes = recording_frames(robot, recording, args.target_frame)
+            notes += frame_notes
+            observations = build_observations(recording, robot, args.target_frame, settings)
+            segmentation = observations.segmentation
+            notes += observations.notes
+            if observations.count and (recording.tracker or recording.joint_deflection):
+                calibration = calibrate_recording(recording, robot, args.target_frame,
+                                                  plateau_settings=settings,
+                                                  accept_residuals=True)
+                checks = {"scatter_ratio": calibration.result.scatter_ratio,
+                          "effort_check": calibration.effort_check}
+        else:
+            if not complete:
+                missing = [name for name in robot.joint_names if name not in states.names]
+                notes.append(f"{states.topic} has no joint(s) {', '.join(missing)} of robot "
+                             f"{robot.name}: poses found on all its joints, frame and residual "
+                             "checks skipped (--robot)")
+            matrix = states.for_joints(robot.joint_names if complete else states.names,
+                                       robot.name)
+            segmentation = segment(matrix.stamp, matrix.position, recording.wrench.stamp,
+                                   recording.wrench.values, settings)
+            notes += segmentation.notes
     if args.json:
         print(json.dumps({
             "files": [str(s.path) for s in recording.sources],
             "topics": {topic: {"type": kind, "messages": count}
                        for topic, (kind, count) in recording.topics.items()},
             "wrench_frame": recording.wrench.frame_id,
-            "joint_names": list(recording.joint_states.names),
+            "joint_names": [] if states is None else list(states.names),
+            "ignored_joints": ignored,
+            "time_source": recording.time_source,
             "poses": [{"start": p.start, "end": p.end, "q_rad": p.q.tolist(),
                        "plateaus": [list(span) for span in p.plateaus]}
                       for p in segmentation.poses],
+            "steady_segments_s": segmentation.steady,
+            "min_hold_s": segmentation.min_hold_s,
             "wrench_noise": segmentation.wrench_noise.tolist(),
-            "warnings": recording.warnings}))
+            "checks": checks,
+            "warnings": recording.warnings + notes}))
     else:
         print(recording_table(recording, segmentation))
+        if ignored:
+            print(f"joints not in robot {robot.name} (ignored): {', '.join(ignored)}")
+        for note in notes:
+            print(f"note: {note}")
+        if checks is not None:
+            print("checks: residuals "
+                  + ", ".join(f"{setup} {ratio:.2g}" for setup, ratio
+                              in checks["scatter_ratio"].items())
+                  + " times the plateaus' scatter; " + effort_summary(checks["effort_check"]))
+    if calibration is not None:
+        check_residuals(calibration)
     return 0
 
 

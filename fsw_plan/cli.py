@@ -12,6 +12,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from fsw_plan.solvers import SOLVERS, GaSettings
 from fsw_plan.stiffness_index import FORWARD_TO_NORMAL_RATIO, VF_VARIANTS
 from fsw_plan.weld_problem import DEFAULT_WEIGHTS, OBJECTIVES, ProblemSettings, WeldProblem
 from fsw_plan.weld_simulation import ForceProfile
+
+if TYPE_CHECKING:                # annotations only: --help need not load Pinocchio
+    from fsw_ident.robot import RobotModel
 
 PROGRAM = "fsw-plan"
 
