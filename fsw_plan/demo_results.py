@@ -70,6 +70,11 @@ for _folder, _what, _files in ([(f, w, PLAN_FILES) for f, w in PLANS.items()]
                                + [(f, p, WELD_FILES) for f, (p, _) in WELDS.items()]):
     FILES.update({_folder + suffix: text.format(what=_what) for suffix, text in _files.items()})
 FILES["seam-quick.csv"] = "--quick: every third point of the shipped seam, what the plans use"
+#: The key of a plan folder's own plan in :attr:`DemoResults.plan_summaries`: a report of a plain
+#: ``fsw-plan --out DIR`` folder shows that plan.
+OWN_PLAN = "."
+OWN_PLAN_FILES = {suffix.lstrip("/"): text.format(what="of this folder")
+                  for suffix, text in PLAN_FILES.items() if suffix.startswith("/")}
 
 #: Per deflection set-up of ``validate``: the name shown, the factor from SI and the unit.
 SETUP_UNITS = {"joint_deflection": ("joint deflection", 1e6, "urad"),
@@ -145,8 +150,16 @@ class DemoResults:
     welds: dict[str, dict | None]                   # verify.json by weld folder (:data:`WELDS`)
 
 
-def describe(relative: str) -> str:
-    """What the file at ``relative`` (a POSIX path inside a demo folder) is, or ``""``."""
+def is_plan_folder(folder: Path) -> bool:
+    """Whether ``folder`` is a folder written by ``fsw-plan --out`` (its plan and summary)."""
+    return (folder / "plan.csv").is_file() and (folder / "summary.json").is_file()
+
+
+def describe(relative: str, plan_folder: bool = False) -> str:
+    """What the file at ``relative`` (a POSIX path inside a demo folder, or inside a plan folder
+    when ``plan_folder``) is, or ``""``."""
+    if plan_folder:
+        return OWN_PLAN_FILES.get(relative, "")
     return next((text for pattern, text in FILES.items()
                  if PurePosixPath(relative).match(pattern)
                  and relative.count("/") == pattern.count("/")), "")
@@ -157,11 +170,12 @@ def read_results(folder: Path) -> DemoResults:
     folder = Path(folder)
     if not folder.is_dir():
         raise InputError(f"{folder} is not a folder")
+    plans = [OWN_PLAN] if is_plan_folder(folder) else list(PLANS)
     return DemoResults(folder, _json(folder / "demo.json"), _json(folder / "stiffness.json"),
                        _json(folder / "truth.json"), _json(folder / "validation.json"),
                        _json(folder / "design.json"), _json(folder / "design-nano17.json"),
-                       {name: _json(folder / name / "summary.json") for name in PLANS},
-                       {name: _csv(folder / name / "plan.csv") for name in PLANS},
+                       {name: _json(folder / name / "summary.json") for name in plans},
+                       {name: _csv(folder / name / "plan.csv") for name in plans},
                        {name: _json(folder / name / "verify.json") for name in WELDS})
 
 

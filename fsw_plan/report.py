@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 
 from fsw_ident.atomic_write import write_text_atomic
-from fsw_plan.demo_results import (AGREEMENT_STD, PLANS, WELDS, DemoResults, describe,
+from fsw_plan.demo_results import (AGREEMENT_STD, OWN_PLAN, PLANS, WELDS, DemoResults, describe,
                                    design_verdict, get, joint_results, plan_comparison,
                                    read_results, validation_rows, weld_rows)
 
@@ -43,13 +43,29 @@ def write_report(folder: Path) -> Path:
 
 
 def render_report(results: DemoResults) -> str:
-    """The report as one HTML document (str)."""
+    """The report as one HTML document (str): of a demo folder, or of a plan folder (``fsw-plan
+    --out``: its plan, plots and files)."""
+    if OWN_PLAN in results.plan_summaries:
+        summary = results.plan_summaries[OWN_PLAN]
+        body = ["<h1>fsw-toolkit: a welding plan</h1>",
+                _paragraph(f"Folder {results.folder.resolve()}: made by fsw-plan on "
+                           f"{get(summary, 'created', default='?')} for the cell "
+                           f"{get(summary, 'cell', default='?')}, seam "
+                           f"{get(summary, 'seam_file', default='?')}, stiffness "
+                           f"{get(summary, 'stiffness_file', default='?')}."),
+                _plan(results, OWN_PLAN, summary, results.plan_tables[OWN_PLAN]),
+                _files(results)]
+        return _document(body)
     body = ["<h1>fsw-toolkit: from the virtual rig to a welding plan</h1>", _intro(results),
             _identification(results), _validation(results), _design(results),
             _welds(results),
             *[_plan(results, name, results.plan_summaries.get(name),
                     results.plan_tables.get(name)) for name in PLANS],
             _steps(results), _files(results)]
+    return _document(body)
+
+
+def _document(body: list[str]) -> str:
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             "<title>fsw-toolkit report</title>\n"
             f"<style>{STYLE}</style>\n</head>\n<body>\n" + "\n".join(body) + "\n</body>\n</html>\n")
@@ -219,7 +235,8 @@ def _welds(results: DemoResults) -> str:
 
 def _plan(results: DemoResults, folder_name: str, summary: dict | None,
           plan_table: pd.DataFrame | None) -> str:
-    title = f"The plan of the seam {PLANS[folder_name]} ({folder_name}/)"
+    title = ("The plan" if folder_name == OWN_PLAN
+             else f"The plan of the seam {PLANS[folder_name]} ({folder_name}/)")
     if summary is None:
         return _section(title, _missing(f"{folder_name}/summary.json"))
     comparison = plan_comparison(plan_table, get(summary, "points"))
@@ -277,7 +294,8 @@ def _files(results: DemoResults) -> str:
     folder = results.folder
     names = sorted({path.relative_to(folder).as_posix() for path in folder.rglob("*")
                     if path.is_file()} | {"report.html"})
-    rows = [[name, _megabytes(folder / name), describe(name)] for name in names
+    own_plan = OWN_PLAN in results.plan_summaries
+    rows = [[name, _megabytes(folder / name), describe(name, own_plan)] for name in names
             if not any(part.startswith(".") for part in name.split("/"))]
     return _section("The files of this folder", table(["file", "MB", "what"], rows, (0, 2)))
 

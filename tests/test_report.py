@@ -109,3 +109,23 @@ def test_bad_files_are_input_errors(tmp_path):
         read_results(tmp_path)
     with pytest.raises(InputError, match="is not a folder"):
         read_results(tmp_path / "absent")
+
+
+def test_report_of_a_plan_folder_shows_that_plan(tmp_path):
+    """A plain ``fsw-plan --out DIR`` folder: its own plan, plots and files, no demo sections."""
+    _write_json(tmp_path / "summary.json", {"points": 3, "planned": 3, "cell": "test cell",
+                                            "objective": "deflection",
+                                            "largest_joint_step_deg": {"value": 1.5,
+                                                                       "joint": "joint_1"}})
+    pd.DataFrame({"vf": [3000.0, 3100.0, 3200.0], "vf_default": [2000.0, 2200.0, 2400.0],
+                  "dev_mm": [1.0, 1.1, 1.2], "dev_default_mm": [2.0, 2.2, 3.0]}).to_csv(
+        tmp_path / "plan.csv", index=False)
+    for name in ("deviation.png", "joints.png", "vf.png"):
+        _png(tmp_path / name)
+    document = Document(write_report(tmp_path).read_text())
+    text = " ".join(document.text)
+    assert "a welding plan" in text and "test cell" in text
+    assert "planned 3100, default 2200 (+40.9 %)" in text and "1.50 deg (joint_1)" in text
+    assert document.tags.count("img") == 3
+    assert "is not in this folder" not in text          # no demo sections reported missing
+    assert "the plan of this folder: one row per seam point" in text      # the files described
