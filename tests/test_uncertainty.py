@@ -67,7 +67,7 @@ def test_the_statistical_std_covers_the_truth_of_exact_statics(exact_fits):
     print(f"{z.size} estimates: RMS z {rms:.2f}, {100 * inside.mean():.0f} % inside the 95 % "
           "interval")
     # 60 estimates: the RMS z of honest ones lies within 0.8..1.2 with about 90 % probability;
-    # a std too small by 2 (the shipped sample's joint_3 was 5 std off) fails both
+    # a std too small by 2 fails both
     assert 0.75 < rms < 1.3
     assert inside.mean() >= 0.88
 
@@ -156,8 +156,9 @@ def test_the_shipped_sample_is_within_its_stated_uncertainty(capsys, tmp_path):
     truth = np.array(json.loads((ROOT / "data" / "samples" / "truth.json").read_text())
                      ["k_theta"])
     k = np.array(document["k_theta"])
+    z = (k - truth) / np.array(document["k_theta_std"])
+    assert np.all(np.abs(z) < 3), z                 # the statistical std alone
     combined = np.array(document["k_theta_std_combined"])
-    assert np.all(np.abs(k - truth) < 3 * combined), (k - truth) / combined
     interval = np.array(document["interval95"])
     assert np.all((interval[:, 0] < truth) & (truth < interval[:, 1]))
     # the file keeps the statistical std and each term beside it
