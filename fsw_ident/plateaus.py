@@ -105,13 +105,30 @@ def find_poses(stamp: np.ndarray, q: np.ndarray, settings: PlateauSettings) -> l
     return poses
 
 
+#: Share of the largest second differences a trimmed RMS leaves out (steps, spikes, the
+#: kinks of load ramps), and the RMS of a standard normal variable without them.
+_TRIM = 0.02
+_TRIMMED_NORMAL_RMS = 0.9346
+
+
 def noise_level(values: np.ndarray) -> np.ndarray:
     """Robust per-column noise standard deviation of white noise on a piecewise-linear signal,
-    from the second differences (steps and spikes are rare, ramps cancel)."""
+    from the second differences (steps and spikes are rare, ramps cancel).
+
+    Two estimates of the same standard deviation, the larger taken: the median absolute second
+    difference, robust to many outliers, and the RMS of the second differences without the
+    largest 2 %. The median collapses on a signal rounded to steps larger than its noise (an
+    ADC with gauge noise below one count: most second differences are zero, or one step); the
+    trimmed RMS does not, as the rounding error is a noise of its own.
+    """
     if len(values) < 4:
         return np.full(values.shape[1], np.inf)
-    second = values[2:] - 2 * values[1:-1] + values[:-2]
-    return 1.4826 * np.median(np.abs(second), axis=0) / np.sqrt(6.0)
+    second = np.abs(values[2:] - 2 * values[1:-1] + values[:-2])
+    median = 1.4826 * np.median(second, axis=0)
+    kept = second <= np.quantile(second, 1 - _TRIM, axis=0)
+    trimmed = np.sqrt(np.sum(np.where(kept, second, 0.0) ** 2, axis=0)
+                      / np.maximum(kept.sum(axis=0), 1)) / _TRIMMED_NORMAL_RMS
+    return np.maximum(median, trimmed) / np.sqrt(6.0)
 
 
 def find_plateaus(stamp: np.ndarray, wrench: np.ndarray, start: float, end: float,

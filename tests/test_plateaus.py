@@ -80,3 +80,28 @@ def test_noise_level_ignores_steps():
     values = rng.normal(scale=0.3, size=(5000, 1))
     values[2500:] += 1000.0
     assert noise_level(values)[0] == pytest.approx(0.3, rel=0.1)
+
+
+@pytest.mark.parametrize("gauge_noise", [0.3, 0.0])
+def test_holds_of_a_gauge_signal_rounded_to_counts_below_its_noise_are_found(gauge_noise):
+    """Six gauges, each rounded to ADC counts with noise below one count (or none), mixed into
+    the wrench by a calibration matrix: most second differences are zero or one step, yet the
+    loaded holds show."""
+    rng = np.random.default_rng(5)
+    levels = [0.0, 500.0, 1000.0, 1500.0, 0.0]
+    stamp, load = _staircase(rng, levels, noise=0.0)
+    load[:, 0] = 0.3 * load[:, 2]
+    matrix = np.diag([0.11, 0.11, 0.33, 0.02, 0.02, 0.02]) @ (
+        np.eye(6) + 0.05 * rng.normal(size=(6, 6)))          # N (N*m) per count
+    counts = np.round(np.linalg.solve(matrix, load.T).T + 1000.0
+                      + rng.normal(scale=gauge_noise, size=load.shape))
+    wrench = counts @ matrix.T
+    error = wrench - (load + 1000.0 * matrix.sum(axis=1))
+    segmentation = segment(stamp, np.zeros((len(stamp), 6)), stamp, wrench)
+    assert segmentation.is_reference.tolist() == [True] + [False] * 4
+    if gauge_noise > 0:          # without noise, the rounding error is constant in a hold
+        np.testing.assert_allclose(segmentation.wrench_noise, error.std(axis=0), rtol=0.25)
+    means = segmentation.wrench
+    np.testing.assert_allclose(means.mean[:, 2] - means.mean[0, 2], levels,
+                               atol=5 * np.hypot(means.se[:, 2], means.se[0, 2]).max()
+                               + np.abs(matrix[2]).sum())
