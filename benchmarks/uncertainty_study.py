@@ -3,12 +3,15 @@
 Simulates recordings of the shipped protocols with random poses and fresh noise, fits each from
 the joint-side deflection alone and from the tracker alone, and counts, per set-up and joint:
 
-* coverage: the share of estimates whose 95 % interval of the statistical std
-  (``k +- t_0.975 * k_theta_std``) holds the truth (an honest std gives 95 %);
-* RMS z: ``z = (k - k_true) / k_theta_std`` (an honest std gives 1);
+* coverage: the share of estimates whose statistical 95 % interval (the fit's, Student's t on
+  the compliance ``c = 1/k`` mapped to k) holds the truth (an honest std gives 95 %);
+* RMS z: ``z = (k - k_true) / k_theta_std`` (an honest std gives 1), and the same in the
+  compliance, ``(c - c_true) / std_c``, in which the fit is linear: where a joint's relative std
+  is several % (joints 4 and 6 from the tracker alone), ``k = 1/c`` is skewed over it and z of k
+  has heavier tails than z of c;
 * design ratio: ``fsw-ident design``'s predicted std over the error of the estimates about
-  the truth, as ``1 / RMS(error / design std)`` over the recordings (1 when the design predicts
-  what the fits scatter by).
+  the truth, in the compliance, as ``1 / RMS(error / design std)`` over the recordings (1 when
+  the design predicts what the fits scatter by).
 
 Sources: ``rig`` (the virtual rig: the sensor board on the simulated CAN bus, with its gauge
 noise, quantization and temperature drift), ``exact`` (the tests' exact-statics generator,
@@ -16,7 +19,7 @@ independent of the rig's physics). ``--effect`` switches the rig's sensor effect
 find which one a std leaves out:
 
     python benchmarks/uncertainty_study.py [--source rig|exact] [--recordings N] [--seed S]
-        [--protocols sample,recalibration-short,static-full] [--effect all|none|drift]
+        [--protocols sample,recalibration-short,static-full] [--effect all|none|bias|drift|rounding[,...]]
     python benchmarks/uncertainty_study.py --recalibration [--recordings 20]
     python benchmarks/uncertainty_study.py --budget [--protocols static-full]
 
@@ -52,19 +55,25 @@ from fsw_ident.virtual_rig import load_rig_protocol, run_virtual_rig  # noqa: E4
 
 TRUE_K = np.array([1.25e7, 9.8e6, 7.9e6, 8.1e6, 3.3e6, 2.6e6])      # data/samples/truth.json
 SETUPS = {"joint": "joint", "tracker": "tracker"}
-_QUIET = GaugeModel(noise_counts=2.0, drift_counts_per_kelvin=(0.0,) * 6)
+_WHITE = GaugeModel(noise_counts=2.0, bias_counts=(0.0,) * 6, drift_counts_per_kelvin=(0.0,) * 6)
 
-#: The sensor board's effects: all, none but white gauge noise and rounding, the temperature
-#: drift alone (warming 30 times faster than the board's, to make it visible).
+#: The sensor board's effects, each alone on top of white gauge noise of 2 counts rounded to
+#: counts ("none"), or all together as the board has them ("all"): a constant bias, the
+#: temperature drift (the board warming 30 times faster than its 1.5 K/h, to make it visible),
+#: and the rounding to ADC counts without the dither of the noise (0.3 counts of noise).
 EFFECTS = {
     "all": GaugeModel(),
-    "none": _QUIET,
-    "drift": replace(_QUIET, drift_counts_per_kelvin=GaugeModel.drift_counts_per_kelvin,
+    "none": _WHITE,
+    "bias": replace(_WHITE, bias_counts=GaugeModel.bias_counts),
+    "drift": replace(_WHITE, drift_counts_per_kelvin=GaugeModel.drift_counts_per_kelvin,
                      warming_c_per_hour=30 * GaugeModel.warming_c_per_hour),
+    "rounding": replace(_WHITE, noise_counts=0.3),
 }
 
 
-def study(args) -> list[dict]:
+def study(args, effect: str) -> list[dict]:
+    """Fits of ``args.recordings`` fresh recordings with the board's ``effect`` (rig) or of
+    exact statics, each from the joint side and from the tracker, beside the design's std."""
     robot = load_robot(DEFAULT_ROBOT)
     rng = np.random.default_rng(args.seed)
     folder = Path(tempfile.mkdtemp(prefix="uncertainty-study-"))
@@ -78,8 +87,8 @@ def study(args) -> list[dict]:
         rig = replace(rig, load=replace(rig.load, poses=poses))
         seed = int(rng.integers(2 ** 31))
         if args.source == "rig":
-            topics = run_virtual_rig(robot, rig, TRUE_K, seed, gauges=EFFECTS[args.effect]).topics
-            wrench_noise = sensor_noise(rig.sensor, EFFECTS[args.effect].noise_counts)
+            topics = run_virtual_rig(robot, rig, TRUE_K, seed, gauges=EFFECTS[effect]).topics
+            wrench_noise = sensor_noise(rig.sensor, EFFECTS[effect].noise_counts)
         else:
             topics = exact_statics_topics(robot, rig.load, TRUE_K, np.random.default_rng(seed),
                                           rig.wrench_frame, rig.target_frame)
@@ -93,41 +102,61 @@ def study(args) -> list[dict]:
                 rig.target_frame, setup), TRUE_K, NoiseModel(wrench_noise))
             rows.append({"protocol": rig.name, "setup": setup, "k": fit.k_theta,
                          "std": fit.k_std, "dof": fit.degrees_of_freedom,
-                         "identified": fit.identified, "design_std": design.k_std})
+                         "interval": fit.interval95, "identified": fit.identified,
+                         "design_std": design.k_std})
         path.unlink()
-        print(f"uncertainty study: {number + 1}/{args.recordings} recordings "
+        print(f"uncertainty study ({effect}): {number + 1}/{args.recordings} recordings "
               f"({rig.name}, {time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
     return rows
 
 
 def table(rows: list[dict], names: tuple[str, ...]) -> str:
+    """Per set-up and joint: coverage of the fit's statistical 95 % interval, RMS and mean z of
+    k and RMS z of the compliance ``c = 1/k``, and the design ratio (in c)."""
     lines = [f"{'set-up':<8} {'joint':<8} {'estimates':>9} {'coverage %':>10} {'RMS z':>7} "
-             f"{'mean z':>7} {'design/RMS err':>14}"]
+             f"{'mean z':>7} {'RMS z(c)':>8} {'design/RMS err':>14}"]
     for setup in SETUPS:
         chosen = [r for r in rows if r["setup"] == setup]
-        all_z, all_inside = [], []
+        all_z, all_zc, all_inside = [], [], []
         for j, name in enumerate(names):
             usable = [r for r in chosen if r["identified"][j]]
             if not usable:
                 continue
-            error = np.array([r["k"][j] - TRUE_K[j] for r in usable])
+            k = np.array([r["k"][j] for r in usable])
             std = np.array([r["std"][j] for r in usable])
-            quantile = np.array([stats.t.ppf(0.975, r["dof"]) for r in usable])
-            z = error / std
-            inside = np.abs(z) <= quantile
+            interval = np.array([r["interval"][j] for r in usable])
+            z = (k - TRUE_K[j]) / std
+            # the fit is linear in c, its std that of c mapped by the delta method
+            # (std_k = std_c / c^2), its interval Student's t on c mapped to k
+            zc = (1 / k - 1 / TRUE_K[j]) / (std / k ** 2)
+            inside = (interval[:, 0] <= TRUE_K[j]) & (TRUE_K[j] <= interval[:, 1])
             # the design's std against the errors, recording by recording (poses differ)
-            design_z = error / np.array([r["design_std"][j] for r in usable])
+            design_z = (1 / k - 1 / TRUE_K[j]) / (
+                np.array([r["design_std"][j] for r in usable]) / TRUE_K[j] ** 2)
             ratio = 1.0 / np.sqrt(np.mean(design_z ** 2))
             all_z.append(z)
+            all_zc.append(zc)
             all_inside.append(inside)
             lines.append(f"{setup:<8} {name:<8} {len(z):9d} {100 * inside.mean():10.1f} "
-                         f"{np.sqrt(np.mean(z ** 2)):7.2f} {z.mean():7.2f} {ratio:14.2f}")
+                         f"{np.sqrt(np.mean(z ** 2)):7.2f} {z.mean():7.2f} "
+                         f"{np.sqrt(np.mean(zc ** 2)):8.2f} {ratio:14.2f}")
         if not all_z:
             lines.append(f"{setup:<8} no joint identified")
             continue
-        z, inside = np.concatenate(all_z), np.concatenate(all_inside)
+        z, zc, inside = (np.concatenate(v) for v in (all_z, all_zc, all_inside))
         lines.append(f"{setup:<8} {'all':<8} {len(z):9d} {100 * inside.mean():10.1f} "
-                     f"{np.sqrt(np.mean(z ** 2)):7.2f} {z.mean():7.2f}")
+                     f"{np.sqrt(np.mean(z ** 2)):7.2f} {z.mean():7.2f} "
+                     f"{np.sqrt(np.mean(zc ** 2)):8.2f}")
+    return "\n".join(lines)
+
+
+def summary(studied: dict[str, list[dict]], names: tuple[str, ...]) -> str:
+    """One line per effect and set-up: estimates, coverage and RMS z over all joints."""
+    lines = [f"{'effect':<9} " + table({}, names).split("\n")[0]]
+    for effect, rows in studied.items():
+        for line in table(rows, names).split("\n")[1:]:
+            if line.split()[1] == "all":
+                lines.append(f"{effect:<9} {line}")
     return "\n".join(lines)
 
 
@@ -213,8 +242,10 @@ def main():
     parser.add_argument("--recordings", type=int, default=60)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--protocols", default="sample,recalibration-short,static-full")
-    parser.add_argument("--effect", choices=sorted(EFFECTS), default="all",
-                        help="the rig's sensor effects (default: all on)")
+    parser.add_argument("--effect", default="all",
+                        help="the rig's sensor effects, one of " + ", ".join(EFFECTS)
+                             + ", or several separated by commas: a table each and a summary "
+                               "(default: all on)")
     parser.add_argument("--recalibration", action="store_true",
                         help="the drift test instead: --recordings short recordings of the "
                              "unchanged robot, then a 5 %% change on the full protocol")
@@ -227,12 +258,21 @@ def main():
     if args.recalibration:
         print(recalibration_study(args))
         return
-    rows = study(args)
-    print(f"{args.recordings} recordings ({args.source}"
-          + (f", sensor effects: {args.effect}" if args.source == "rig" else "")
-          + f"; protocols {args.protocols}; random poses; seed {args.seed}):")
-    print(table(rows, tuple(f"joint_{i}" for i in range(1, 7))))
-
+    effects = args.effect.split(",") if args.source == "rig" else ["none"]
+    unknown = sorted(set(effects) - set(EFFECTS))
+    if unknown:
+        parser.error(f"--effect: unknown {', '.join(unknown)} (one of {', '.join(EFFECTS)})")
+    names = tuple(f"joint_{i}" for i in range(1, 7))
+    studied = {}
+    for effect in effects:
+        studied[effect] = rows = study(args, effect)
+        print(f"{args.recordings} recordings ({args.source}"
+              + (f", sensor effects: {effect}" if args.source == "rig" else "")
+              + f"; protocols {args.protocols}; random poses; seed {args.seed}):")
+        print(table(rows, names), flush=True)
+    if len(studied) > 1:
+        print("summary, all joints:")
+        print(summary(studied, names))
 
 if __name__ == "__main__":
     main()
