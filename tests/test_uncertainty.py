@@ -7,7 +7,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from conftest import ROOT
 from exact_statics import equilibrium, exact_statics_topics
@@ -60,8 +59,9 @@ def test_the_statistical_std_covers_the_truth_of_exact_statics(exact_fits):
     z, inside = [], []
     for results in exact_fits.values():
         for r in results:
-            z.append((r.k_theta - TRUE_K) / r.k_std)
-            inside.append(np.abs(z[-1]) <= stats.t.ppf(0.975, r.degrees_of_freedom))
+            # in the compliance, in which the fit is linear (std_c = std_k k^2)
+            z.append((1 / r.k_theta - 1 / TRUE_K) / (r.k_std / r.k_theta ** 2))
+            inside.append((r.interval95[:, 0] <= TRUE_K) & (TRUE_K <= r.interval95[:, 1]))
     z, inside = np.concatenate(z), np.concatenate(inside)
     rms = np.sqrt(np.mean(z ** 2))
     print(f"{z.size} estimates: RMS z {rms:.2f}, {100 * inside.mean():.0f} % inside the 95 % "
