@@ -23,9 +23,10 @@ find which one a std leaves out:
     python benchmarks/uncertainty_study.py --recalibration [--recordings 20]
     python benchmarks/uncertainty_study.py --budget [--protocols static-full]
 
-Progress on stderr, the table on stdout. On one idle core a rig recording of ``sample`` takes
-about 12 s, of ``recalibration-short`` about three times that (the bus is simulated message by
-message); exact statics are a few times faster. ``--recalibration`` takes 20 short rig
+Progress on stderr, the table on stdout. A rig recording with its fits and design takes about
+4 s for ``sample``, 15 s for ``recalibration-short`` and 75 s for ``static-full`` on an idle
+core (the bus is simulated message by message; twice that on busy cores); exact statics about
+2 s for either short protocol. ``--recalibration`` takes 20 short rig
 recordings and two ``static-full`` ones without the bus; ``--budget`` one ``static-full``.
 """
 
