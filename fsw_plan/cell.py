@@ -17,6 +17,7 @@ import pinocchio as pin
 
 from fsw_ident.errors import InputError, UserError
 from fsw_ident.robot import RobotModel, load_robot
+from fsw_plan.collision import CellBody, CellGeometry, build_cell_geometry, collision_names
 from fsw_plan.opw import OpwParameters
 from fsw_plan.robot_ik import RobotIk, build_ik
 
@@ -69,6 +70,8 @@ class Cell:
     home: np.ndarray             # (6,) rad
     positioner: Positioner
     process: Process
+    geometry: CellGeometry | None = None   # None: the robot's URDF has no collision bodies
+    warnings: tuple[str, ...] = ()         # what the user should know (no collision checks)
 
     def table_in_robot_base(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Table frame in the robot's base frame at positioner angles ``(..., 2)`` rad."""
@@ -130,9 +133,10 @@ class _Table:
             raise InputError(f"{self.where}: {key} = {path} does not exist")
         return path
 
-    def placement(self) -> tuple[np.ndarray, np.ndarray]:
-        translation = self.numbers("base_xyz_m", 3, [0.0, 0.0, 0.0])
-        rpy = np.radians(self.numbers("base_rpy_deg", 3, [0.0, 0.0, 0.0]))
+    def placement(self, xyz: str = "base_xyz_m",
+                  rpy: str = "base_rpy_deg") -> tuple[np.ndarray, np.ndarray]:
+        translation = self.numbers(xyz, 3, [0.0, 0.0, 0.0])
+        rpy = np.radians(self.numbers(rpy, 3, [0.0, 0.0, 0.0]))
         return rotation_rpy(*rpy), translation
 
 
@@ -161,8 +165,110 @@ def load_cell(path: str | Path) -> Cell:
                                           [0.0] * robot.n_joints))
     robot_rotation, robot_translation = robot_table.placement()
     positioner = _positioner(top.table("positioner"), folder)
+    bodies = _bodies(top, folder)
+    geometry, warnings = _geometry(top, robot_table, robot, (robot_rotation, robot_translation),
+                                   positioner, bodies)
     return Cell(top.text("name", path.stem), path, robot, ik, robot_rotation, robot_translation,
-                home, positioner, _process(top.table("process")))
+                home, positioner, _process(top.table("process")), geometry, warnings)
+
+
+BODY_KINDS = {"box_m": ("box", 3), "cylinder_m": ("cylinder", 2), "sphere_m": ("sphere", 1)}
+
+
+def _bodies(top: _Table, folder: Path) -> list[CellBody]:
+    """The ``[[workpiece]]`` and ``[[fixture]]`` bodies, in the table frame."""
+    bodies = []
+    for role in ("workpiece", "fixture"):
+        entries = top.data.get(role, [])
+        if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+            raise InputError(f"{top.where}: [[{role}]] must be an array of tables")
+        for index, entry in enumerate(entries):
+            table = _Table(entry, f"{top.where} [[{role}]] #{index + 1}")
+            name = table.text("name", f"{role}_{index + 1}")
+            table.where = f"{top.where} [[{role}]] {name!r}"
+            given = [key for key in (*BODY_KINDS, "mesh") if key in entry]
+            if len(given) != 1:
+                raise InputError(f"{table.where}: give exactly one of "
+                                 f"{', '.join((*BODY_KINDS, 'mesh'))}")
+            rotation, translation = table.placement("xyz_m", "rpy_deg")
+            if given[0] == "mesh":
+                mesh = table.path("mesh", folder)
+                bodies.append(CellBody(name, role, "mesh", (), rotation, translation, mesh,
+                                       table.positive("scale", 1.0)))
+                continue
+            kind, count = BODY_KINDS[given[0]]
+            size = table.numbers(given[0], count) if count > 1 else \
+                np.array([table.number(given[0])])
+            if np.any(size <= 0):
+                raise InputError(f"{table.where}: {given[0]} must be positive")
+            bodies.append(CellBody(name, role, kind, tuple(size.tolist()), rotation, translation))
+    return bodies
+
+
+def _geometry(top: _Table, robot_table: _Table, robot: RobotModel, robot_placement,
+              positioner: Positioner, bodies: list[CellBody]):
+    """The cell's collision model and the warnings about what it leaves out."""
+    robot_has = any(collision_names(robot.source).values())
+    positioner_has = any(collision_names(positioner.model.source).values())
+    if not robot_has:
+        return None, (f"{robot.source} has no <collision> elements: planning without collision "
+                      "checks",)
+    warnings = () if positioner_has else (
+        f"{positioner.model.source} has no <collision> elements: the positioner's bodies are "
+        "not checked",)
+    floor = top.table("floor", required=False)
+    floor_z = None if floor is None else floor.number("z_m", 0.0)
+    tips = robot_table.data.get("tip_bodies", ["tool"])
+    if not isinstance(tips, list) or not all(isinstance(t, str) for t in tips):
+        raise InputError(f"{robot_table.where}: tip_bodies must be a list of collision names")
+    try:
+        geometry = build_cell_geometry(
+            robot.pin_model, robot.source, pin.SE3(*robot_placement),
+            positioner.model.pin_model, positioner.model.source,
+            pin.SE3(positioner.base_rotation, positioner.base_translation),
+            positioner.table_frame, bodies, floor_z, tuple(tips))
+    except (ValueError, RuntimeError) as error:
+        reason = " ".join(str(error).split()) or type(error).__name__
+        meshes = ", ".join(str(b.mesh) for b in bodies if b.mesh is not None)
+        raise InputError(f"{top.where}: the collision bodies do not load"
+                         + (f" (meshes: {meshes})" if meshes else "") + f": {reason}") from None
+    _check_on_table(top, geometry, positioner, bodies)
+    return geometry, warnings
+
+
+def _check_on_table(top: _Table, geometry: CellGeometry, positioner: Positioner,
+                    bodies: list[CellBody]) -> None:
+    """Refuse a workpiece or fixture whose centre is not above the table's footprint (its
+    collision bodies' extent in the table frame, else 1 m around the table frame)."""
+    def local_box(index):
+        body = geometry.geometry.geometryObjects[index]
+        body.geometry.computeLocalAABB()
+        box = body.geometry.aabb_local
+        return body.placement, np.array(box.min_), np.array(box.max_)
+
+    table_joint = geometry.model.frames[
+        geometry.model.getFrameId(f"positioner/{positioner.table_frame}")]
+    table_in_joint = table_joint.placement
+    plate = [i for i, name in enumerate(geometry.names) if name.startswith("positioner/")
+             and geometry.geometry.geometryObjects[i].parentJoint == table_joint.parentJoint]
+    reach = 1.0
+    if plate:
+        corners = []
+        for index in plate:
+            placement, low, high = local_box(index)
+            grid = np.stack(np.meshgrid(*zip(low, high), indexing="ij"), -1).reshape(-1, 3)
+            in_table = table_in_joint.actInv(placement)
+            corners.append(grid @ in_table.rotation.T + in_table.translation)
+        reach = float(np.max(np.linalg.norm(np.concatenate(corners)[:, :2], axis=1)))
+    for body in bodies:
+        index = geometry.names.index(f"{body.role}/{body.name}")
+        placement, low, high = local_box(index)
+        centre = table_in_joint.actInv(placement).act((low + high) / 2)
+        if np.hypot(*centre[:2]) > reach or not -reach < centre[2] < 2 * reach:
+            raise InputError(f"{top.where}: [[{body.role}]] {body.name!r} is not on the table: "
+                             f"its centre is at ({', '.join(f'{v:.3g}' for v in centre)}) m in "
+                             f"the table frame, the table reaches {reach:.2f} m from its axis "
+                             "(lengths in m; xyz_m is in the table frame)")
 
 
 def _load_model(table: _Table, folder: Path) -> RobotModel:

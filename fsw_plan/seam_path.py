@@ -129,6 +129,9 @@ def plan_path(problem: WeldProblem, positions: np.ndarray, start: np.ndarray,
     if floor is not None:
         feasible_state = feasible_state & (
             evaluation.fitness_by_branch >= floor * best[:, None, None])
+    x_branches = np.broadcast_to(positions[:, :, None, :], evaluation.q.shape[:-1]
+                                 + positions.shape[-1:])
+    feasible_state = problem.clear(x_branches, evaluation.q, feasible_state)
     reachable = feasible_state.reshape(len(best), -1).any(axis=1)
     rows = np.flatnonzero(reachable)
     if rows.size == 0:

@@ -10,8 +10,11 @@ angle. Every IK branch of the robot is solved and the fitness is the best branch
 deviation being ``sqrt(sum_i (w_i d_i)^2)`` of the tool's predicted deviation ``d`` under the
 process forces in seam axes (travel, lateral, normal) with the weights ``w``; with
 ``objective="vf"`` the paper's index V_f (N/mm).
-Infeasible candidates (no branch inside the joint limits less a margin, or too close to a wrist
-singularity) have fitness 0. :meth:`WeldProblem.evaluate` takes ``(M, P, d)`` candidates for
+Infeasible candidates (no branch inside the joint limits less a margin, too close to a wrist
+singularity, or colliding: two checked bodies of the cell closer than ``clearance``,
+:mod:`fsw_plan.collision`) have fitness 0. The collision check, the costly one, runs only on
+the branches that pass the others, best first: a candidate's fitness is that of its best
+collision-free branch; :meth:`WeldProblem.clear` checks any other branch a caller uses. :meth:`WeldProblem.evaluate` takes ``(M, P, d)`` candidates for
 the problem's ``M`` points at once.
 """
 
@@ -58,6 +61,7 @@ class ProblemSettings:
     spindle_range: float = 0.0     # rad, half-width of the free spindle rotation; 0: tied to travel
     min_wrist_angle: float = np.radians(10.0)   # rad: a smaller |q5| counts as a wrist singularity
     limit_margin: float = np.radians(5.0)       # rad kept clear of every robot joint limit
+    clearance: float | None = 0.02   # m between the checked collision bodies; None: no checks
 
     def __post_init__(self):
         for value, choices, what in ((self.objective, OBJECTIVES, "objective"),
@@ -164,9 +168,44 @@ class WeldProblem:
         valid = valid & (np.abs(np.sin(q[..., 4])) >= np.sin(self.settings.min_wrist_angle))
         return normal, tangent, q, valid
 
+    @property
+    def checks_collisions(self) -> bool:
+        return self.cell.geometry is not None and self.settings.clearance is not None
+
+    def clear(self, x: np.ndarray, q: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """``mask (...)`` less the configurations that collide: robot joints ``q (..., 6)`` at
+        candidates ``x (..., d)`` (rad); only the masked ones are checked."""
+        if not self.checks_collisions or not mask.any():
+            return mask
+        result = mask.copy()
+        result[mask] = self.cell.geometry.clear(
+            np.concatenate([q[mask], x[mask][:, :2]], -1), self.settings.clearance)
+        return result
+
+    def first_clear(self, x: np.ndarray, q: np.ndarray, ranked: np.ndarray) -> np.ndarray:
+        """Index ``(...)`` of the first collision-free entry along the last axis of ``ranked
+        (..., R)`` (entries to try, in order; ``q (..., R, 6)``, ``x (..., R, d)``), -1 if
+        none: each round checks one entry per row, so mostly one check per row."""
+        found = np.full(ranked.shape[:-1], -1)
+        pending = ranked.copy()
+        while True:
+            rows = np.nonzero((found < 0) & pending.any(axis=-1))
+            if not rows[0].size:
+                return found
+            entry = np.argmax(pending[rows], axis=-1)
+            at = rows + (entry,)
+            ok = self.clear(x[at], q[at], np.ones(entry.shape, dtype=bool))
+            found[tuple(r[ok] for r in rows)] = entry[ok]
+            pending[at] = False
+
     def feasible(self, x: np.ndarray) -> np.ndarray:
         """``(M, P)``: whether some IK branch of each candidate is feasible (no stiffness)."""
-        return self._solutions(np.asarray(x, dtype=float))[3].any(axis=-1)
+        x = np.asarray(x, dtype=float)
+        _, _, q, valid = self._solutions(x)
+        if not self.checks_collisions:
+            return valid.any(axis=-1)
+        x_branches = np.broadcast_to(x[..., None, :], q.shape[:-1] + x.shape[-1:])
+        return self.first_clear(x_branches, q, valid) >= 0
 
     def evaluate(self, x: np.ndarray) -> Evaluation:
         """All branches of candidates ``x (M, P, d)`` (rad) at the problem's ``M`` points."""
@@ -207,7 +246,19 @@ class WeldProblem:
         else:
             weighted_mm = 1e3 * weighted_deviation(deviation, self.settings.weights)
             fitness = np.where(valid, 1.0 / (weighted_mm + DEVIATION_FLOOR_MM), 0.0)
-        return Evaluation(x, q, valid, vf, deviation, np.nan_to_num(fitness))
+        fitness = np.nan_to_num(fitness)
+        if self.checks_collisions:
+            order = np.argsort(-fitness, axis=-1, kind="stable")
+            ranked_q = np.take_along_axis(q, order[..., None], -2)
+            ranked_x = np.broadcast_to(x[..., None, :], ranked_q.shape[:-1] + x.shape[-1:])
+            best = self.first_clear(ranked_x, ranked_q,
+                                    np.take_along_axis(fitness > 0, order, -1))
+            # every branch ranked before the first clear one collides
+            rank = np.argsort(order, axis=-1)
+            collides = (rank < np.where(best < 0, order.shape[-1], best)[..., None]) & valid
+            valid = valid & ~collides
+            fitness = np.where(collides, 0.0, fitness)
+        return Evaluation(x, q, valid, vf, deviation, fitness)
 
     def attitude_jacobian(self, x: np.ndarray) -> np.ndarray:
         """``(M, P, 3, d)``: rotation of the tool (rad, about its own x, y, z) per unit of ``x``.
