@@ -2,7 +2,8 @@
 
 ``fsw-plan --cell CELL.toml --stiffness FILE --seam SEAM.csv --out DIR`` plans a seam;
 ``fsw-plan verify PLAN_DIR --stiffness TRUE.json`` welds a plan on the simulated robot;
-``fsw-plan evaluate`` evaluates the stiffness chain at one robot pose.
+``fsw-plan evaluate`` evaluates the stiffness chain at one robot pose;
+``fsw-plan check-cell CELL.toml`` shows the cell's collision bodies and clearances.
 """
 
 from __future__ import annotations
@@ -107,6 +108,22 @@ def build_parser() -> argparse.ArgumentParser:
                         default=60 * ForceProfile.spindle_hz,
                         help="spindle speed, the oscillation's frequency (default: %(default)g)")
     verify.set_defaults(handler=verify_command)
+    check = commands.add_parser(
+        "check-cell", help="the cell's collision bodies and clearances at given joints",
+        description="Collisions and clearances of the cell's bodies (robot, positioner, "
+                    "workpiece, fixtures, floor) at the given joints, or at the robot's home "
+                    "with the positioner's default angles, and a PNG of the bodies.",
+        epilog="exit codes: 0 no pair closer than the clearance, 1 some pair closer, "
+               "2 bad input")
+    check.add_argument("cell_file", type=Path, metavar="CELL.toml")
+    check.add_argument("--deg", metavar="Q1,...,Q6,P1,P2",
+                       help="robot then positioner joints, deg (default: home and the "
+                            "positioner's default angles)")
+    check.add_argument("--clearance", type=number_in(float, 0.0, 500.0), default=20.0,
+                       metavar="MM", help="smallest distance allowed, 0 .. 500 mm (default 20)")
+    check.add_argument("--png", type=Path,
+                       help="picture of the bodies (default: cell_check.png, not overwritten)")
+    check.set_defaults(handler=check_cell_command)
     return parser
 
 
@@ -157,6 +174,10 @@ def _add_plan_options(parser: argparse.ArgumentParser) -> None:
                       default=GaSettings.population,
                       help=f"GA population, 4 .. {MAX_POPULATION} (default 50); population x "
                            f"generations at most {MAX_EVALUATIONS:g} evaluations per point")
+    plan.add_argument("--clearance", type=number_in(float, 0.0, 500.0), default=20.0,
+                      metavar="MM",
+                      help="smallest distance between the cell's checked collision bodies, "
+                           "0 .. 500 mm (default 20; docs/planner.md)")
     plan.add_argument("--skip-unreachable", action="store_true",
                       help="plan the points the cell reaches and list the others")
 
@@ -201,7 +222,9 @@ def plan_command(args: argparse.Namespace) -> int:
         objective=args.objective, weights=tuple(weights.tolist()), kfd=args.plan_kfd,
         vf_variant=args.plan_vf,
         spindle_range=np.radians(args.spindle_range), min_wrist_angle=np.radians(args.min_wrist),
-        limit_margin=np.radians(args.limit_margin)))
+        limit_margin=np.radians(args.limit_margin), clearance=1e-3 * args.clearance))
+    for warning in cell.warnings:
+        print(f"{PROGRAM}: warning: {warning}", file=sys.stderr)
     settings = PlanSettings(solver=args.solver, seed=args.seed,
                             ga=GaSettings(population=args.population,
                                           generations=args.generations),
@@ -268,6 +291,22 @@ def format_summary(summary: dict, out: Path) -> str:
             f"(a step of {outside['largest_joint_step_within_margins_deg']:.1f} deg): they "
             f"use the joints' full range at {outside['points']} points (indices "
             f"{outside['indices'][0]} .. {outside['indices'][-1]})")
+    clearance = summary["clearance"]
+    if clearance is not None:
+        planned, default = clearance["planned"], clearance["default"]
+        lines.append(f"clearance (required {clearance['required_mm']:g} mm): planned min "
+                     f"{planned['min_mm']:.0f} mm ({planned['pair']}, index {planned['index']})")
+        if default is not None:
+            closer = default["points_closer_than_required"]
+            lines.append(
+                f"  default poses min {default['min_mm']:.0f} mm ({default['pair']}, index "
+                f"{default['index']})" + (
+                    f"; {closer} points closer than required (indices "
+                    f"{default['indices_closer_than_required'][0]} .. "
+                    f"{default['indices_closer_than_required'][-1]}), "
+                    f"{default['points_colliding']} colliding" if closer else ""))
+    else:
+        lines.append("clearance: not checked (no collision bodies in the robot's URDF)")
     lines += ["tool deviation under the process forces (mm):",
               deviation_row("across the seam", dev["across_seam"]),
               deviation_row("along the seam", dev["along_seam"]),
@@ -278,8 +317,53 @@ def format_summary(summary: dict, out: Path) -> str:
     lines += [f"largest joint step between neighbouring points: {step['value']:.2f} deg "
               f"({step['joint']}; default poses {summary['default_largest_joint_step_deg']:.2f}"
               " deg)",
-              f"wrote {out}/: plan.csv plan.mcap vf.png deviation.png joints.png summary.json"]
+              f"wrote {out}/: plan.csv plan.mcap vf.png deviation.png joints.png "
+              + ("clearance.png " if clearance is not None else "") + "summary.json"]
     return "\n".join(lines)
+
+
+def check_cell_command(args: argparse.Namespace) -> int:
+    """Report the clearances of a cell at given joints (or home and default) and draw it."""
+    from fsw_plan.cell import load_cell
+    from fsw_plan.check_cell import close_pairs, plot_bodies
+    png = args.png if args.png is not None else Path("cell_check.png")
+    if png.exists() or png.is_symlink():
+        raise InputError(f"{png} exists: give another --png")
+    if png.suffix.lower() != ".png":
+        raise InputError(f"--png {png}: expected a .png file name")
+    cell = load_cell(args.cell_file)
+    for warning in cell.warnings:
+        print(f"{PROGRAM}: warning: {warning}", file=sys.stderr)
+    if cell.geometry is None:
+        raise InputError(f"cell file {cell.source}: no collision bodies to check")
+    n = cell.robot.n_joints + cell.positioner.model.n_joints
+    if args.deg is None:
+        joints = np.concatenate([cell.home, cell.positioner.default])
+        where = "home, positioner at its default angles"
+    else:
+        joints = np.radians(parse_numbers(args.deg, n, "--deg"))
+        where = "--deg " + args.deg
+        names = cell.robot.joint_names + cell.positioner.model.joint_names
+        lower = np.concatenate([cell.robot.lower_limits, cell.positioner.model.lower_limits])
+        upper = np.concatenate([cell.robot.upper_limits, cell.positioner.model.upper_limits])
+        for name, value, low, high in zip(names, joints, lower, upper):
+            if not low <= value <= high:
+                raise InputError(f"--deg: {name} = {np.degrees(value):g} deg is outside its "
+                                 f"limits {np.degrees(low):g} .. {np.degrees(high):g} deg")
+    clearance = 1e-3 * args.clearance
+    distance, pair = cell.geometry.distances(joints[None])
+    close = close_pairs(cell.geometry, joints, clearance)
+    print(f"{cell.name}: {len(cell.geometry.names)} bodies, {len(cell.geometry.pairs)} pairs "
+          f"checked, at {where}")
+    print(f"  smallest distance {1e3 * distance[0]:.1f} mm: {cell.geometry.pair_name(pair[0])}")
+    for item in close:
+        state = "COLLIDES" if item["distance_mm"] <= 0 else "closer than the clearance"
+        print(f"  {item['pair']}: {item['distance_mm']:.1f} mm ({state})")
+    near = {name for item in close for name in item["pair"].split(" / ")}
+    plot_bodies(png, cell.geometry, joints, f"{cell.name} at {where}\nsmallest distance "
+                f"{1e3 * distance[0]:.0f} mm: {cell.geometry.pair_name(pair[0])}", near)
+    print(f"wrote {png}")
+    return 1 if close else 0
 
 
 def verify_command(args: argparse.Namespace) -> int:

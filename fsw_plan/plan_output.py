@@ -3,7 +3,8 @@
 Everything goes into a new folder, built under a temporary name beside it and renamed at the
 end, so a reader sees a complete plan or none. Files: ``plan.csv`` (one row per planned seam
 point), ``plan.mcap`` (``/joint_states``, ``sensor_msgs/msg/JointState`` of robot and positioner,
-timed by the travel speed), ``vf.png``, ``deviation.png``, ``joints.png`` and ``summary.json``.
+timed by the travel speed), ``vf.png``, ``deviation.png``, ``joints.png``, ``clearance.png`` (when the cell has collision
+bodies) and ``summary.json``.
 """
 
 from __future__ import annotations
@@ -66,7 +67,41 @@ def plan_table(plan: Plan) -> pd.DataFrame:
     for joint in range(6):
         table[f"default_theta_{joint + 1}_deg"] = np.degrees(
             _on_rows(default.q[:, joint], plan.default_rows, len(rows)))
+    geometry = problem.cell.geometry
+    if geometry is not None:
+        for prefix, path, where in (("", planned, np.arange(len(rows))),
+                                    ("default_", default, plan.default_rows)):
+            distance, pair = geometry.distances(np.concatenate([path.q, path.positioner], 1))
+            table[f"{prefix}clearance_mm"] = 1e3 * _on_rows(distance, where, len(rows))
+            names = np.full(len(rows), "", dtype=object)
+            names[where] = [geometry.pair_name(i) for i in pair]
+            table[f"{prefix}clearance_pair"] = names
     return pd.DataFrame(table)
+
+
+def clearance_summary(plan: Plan, table: pd.DataFrame) -> dict | None:
+    """Smallest clearance of the planned and the default poses, the pair and where; the
+    default poses' points closer than the required clearance (None: no collision model)."""
+    if "clearance_mm" not in table:
+        return None
+    required = plan.problem.settings.clearance
+
+    def smallest(prefix):
+        values = table[f"{prefix}clearance_mm"].to_numpy()
+        if not np.isfinite(values).any():
+            return None
+        at = int(np.nanargmin(values))
+        close = np.flatnonzero(values < 1e3 * (required or 0.0))
+        return {"min_mm": float(values[at]), "pair": table[f"{prefix}clearance_pair"][at],
+                "index": int(table["index"][at]),
+                "points_closer_than_required": int(close.size),
+                "indices_closer_than_required": [int(table["index"][i]) for i in close],
+                "points_colliding": int(np.sum(values <= 0.0))}
+
+    return {"required_mm": None if required is None else 1e3 * required,
+            "bodies": len(plan.problem.cell.geometry.names),
+            "pairs_checked": int(len(plan.problem.cell.geometry.pairs)),
+            "planned": smallest(""), "default": smallest("default_")}
 
 
 def value_stats(values) -> dict | None:
@@ -135,6 +170,8 @@ def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
             "largest_joint_step_within_margins_deg":
                 None if plan.default_step_within_margins is None
                 else float(np.degrees(plan.default_step_within_margins))},
+        "clearance": clearance_summary(plan, table),
+        "cell_warnings": list(problem.cell.warnings),
         "path_fitness_share_min": float(np.min(planned.fitness / planned.best_fitness)),
         "evaluations_per_point": int(plan.solver.evaluations),
         "seconds": plan.seconds,
@@ -153,6 +190,8 @@ def write_plan(out: Path, plan: Plan, sources: dict) -> dict:
         _plot_vf(folder / "vf.png", table)
         _plot_deviation(folder / "deviation.png", table)
         _plot_joints(folder / "joints.png", plan, table)
+        if "clearance_mm" in table:
+            _plot_clearance(folder / "clearance.png", table, plan.problem.settings.clearance)
         (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
 
     build_folder_atomic(out, fill)
@@ -181,6 +220,24 @@ def _plot_vf(path: Path, table: pd.DataFrame) -> None:
     axes.set_title("Stiffness index along the seam")
     axes.grid(alpha=0.3)
     axes.legend()
+    figure.savefig(path, dpi=110)
+
+
+def _plot_clearance(path: Path, table: pd.DataFrame, required: float | None) -> None:
+    figure = Figure(figsize=(8, 3.6), layout="constrained")
+    axes = figure.subplots()
+    axes.plot(table["s_mm"], table["default_clearance_mm"], label="default poses",
+              color="tab:gray")
+    axes.plot(table["s_mm"], table["clearance_mm"], label="planned poses", color="tab:blue")
+    if required is not None:
+        axes.axhline(1e3 * required, color="tab:red", linestyle=":",
+                     label=f"required clearance ({1e3 * required:g} mm)")
+    axes.axhline(0.0, color="black", linewidth=0.6)
+    axes.set_xlabel("distance along the seam (mm)")
+    axes.set_ylabel("smallest distance (mm)")
+    axes.set_title("Clearance between the checked bodies (negative: they overlap)")
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize="small")
     figure.savefig(path, dpi=110)
 
 

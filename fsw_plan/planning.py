@@ -104,10 +104,14 @@ def plan_seam(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
     unreachable = np.flatnonzero(~reachable)
     if unreachable.size and not settings.skip_unreachable:
         raise InputError(f"seam file {problem.seam.source}: no pose of the cell's search grid "
-                         f"reaches {unreachable.size} of {problem.seam.count} points: "
+                         f"reaches {unreachable.size} of {problem.seam.count} points"
+                         + (" without a collision" if problem.checks_collisions else "")
+                         + f": "
                          f"{describe_points(problem, unreachable)}; check that the seam is in "
-                         "mm in the table frame, that its normals point out of the material, and "
-                         "the cell's search ranges (--skip-unreachable plans the rest)")
+                         "mm in the table frame, that its normals point out of the material, "
+                         "the cell's search ranges" + (" and bodies, --clearance" if
+                                                       problem.checks_collisions else "")
+                         + " (--skip-unreachable plans the rest)")
     rows = np.flatnonzero(reachable)
     if rows.size == 0:
         raise InputError(f"seam file {problem.seam.source}: no pose of the cell reaches any "
@@ -152,6 +156,8 @@ def default_path(problem: WeldProblem, start: np.ndarray):
     """
     positions = np.broadcast_to(problem.default_candidate(),
                                 (problem.seam.count, 1, problem.dimension))
+    # what a programmer would run: not checked for collisions here, the report says where
+    problem = replace(problem, settings=replace(problem.settings, clearance=None))
     path, reached = plan_path(problem, positions, start, None)
     if largest_step(path) <= np.radians(SMOOTH_STEP_DEG):
         return path, reached, np.zeros(0, int), None
