@@ -185,6 +185,9 @@ def build_cell_geometry(robot: pin.Model, robot_urdf: Path, robot_placement: pin
                           robot.njoints - 1, tip_bodies)
     for first, second in pairs:
         geometry.addCollisionPair(pin.CollisionPair(int(first), int(second)))
+    # the order of the query results is the geometry model's own
+    pairs = np.array([(pair.first, pair.second) for pair in geometry.collisionPairs],
+                     dtype=int).reshape(-1, 2)
     return CellGeometry(model, geometry, names, pairs)
 
 

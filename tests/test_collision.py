@@ -1,0 +1,176 @@
+"""Collision bodies of the cell (Pinocchio + coal) and the planner's clearance."""
+
+import dataclasses
+import re
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from conftest import CELL, NOMINAL_STIFFNESS, SEAM
+from fsw_ident.errors import InputError
+from fsw_ident.stiffness_file import read_stiffness
+from fsw_plan import cli
+from fsw_plan.cell import load_cell
+from fsw_plan.check_cell import close_pairs
+from fsw_plan.collision import CellBody, build_cell_geometry
+from fsw_plan.seam import read_seam
+from fsw_plan.solvers import grid_search
+from fsw_plan.weld_problem import ProblemSettings, WeldProblem
+
+
+@pytest.fixture(scope="module")
+def cell():
+    return load_cell(CELL)
+
+
+@pytest.fixture(scope="module")
+def point_problem(cell):
+    seam = read_seam(SEAM)
+    return WeldProblem(cell, read_stiffness(NOMINAL_STIFFNESS), seam).at_points([150])
+
+
+def with_bodies(cell, extra, tips=("tool",)):
+    """The cell with ``extra`` bodies (table frame) besides the shipped workpiece and rails."""
+    text = CELL.read_text()
+    shipped = [CellBody("panel", "workpiece", "mesh", (), np.eye(3), np.zeros(3),
+                        CELL.parent / "saddle_panel.obj")]
+    for name, y in (("rail_left", -0.15), ("rail_right", 0.15)):
+        shipped.append(CellBody(name, "fixture", "box", (0.9, 0.06, 0.036), np.eye(3),
+                                np.array([0.0, y, 0.018])))
+    assert "saddle_panel.obj" in text and "rail_left" in text
+    p = cell.positioner
+    geometry = build_cell_geometry(
+        cell.robot.pin_model, cell.robot.source,
+        pin.SE3(cell.robot_base_rotation, cell.robot_base_translation),
+        p.model.pin_model, p.model.source, pin.SE3(p.base_rotation, p.base_translation),
+        p.table_frame, shipped + list(extra), 0.0, tips)
+    return dataclasses.replace(cell, geometry=geometry)
+
+
+def best_pose(problem):
+    """The grid optimum of a one-point problem: candidate, robot joints and cell joints."""
+    result = grid_search(problem, 900)
+    x = result.x[0]
+    evaluation = problem.evaluate(x[None, None])
+    q = evaluation.q[0, 0, evaluation.best_branch[0, 0]]
+    return x, q, np.concatenate([q, x[:2]]), evaluation.fitness[0, 0]
+
+
+def test_the_planner_moves_away_from_an_obstacle_at_the_blind_optimum_forearm(cell,
+                                                                               point_problem):
+    blind = dataclasses.replace(point_problem, settings=ProblemSettings(clearance=None))
+    x_blind, _, joints_blind, fitness_blind = best_pose(blind)
+    geometry = cell.geometry
+    forearm = geometry.names.index("robot/link_3:forearm")
+    rotation, centre = geometry.placements(joints_blind)[forearm]
+    table_rotation, table_origin = cell.positioner.table_pose(x_blind[:2])
+    in_table = table_rotation.T @ (centre - table_origin)
+    obstacle = CellBody("obstacle", "fixture", "sphere", (0.2,), np.eye(3), in_table)
+    blocked_cell = with_bodies(cell, [obstacle])
+    blocked = dataclasses.replace(point_problem, cell=blocked_cell)
+    assert blocked.evaluate(x_blind[None, None]).fitness[0, 0] < fitness_blind
+    x, _, joints, fitness = best_pose(blocked)
+    assert fitness > 0
+    distance, pair = blocked_cell.geometry.distances(joints[None])
+    assert distance[0] >= 0.02 - 1e-9
+    at_blind = close_pairs(blocked_cell.geometry, joints_blind, 0.0)
+    assert any("fixture/obstacle" in item["pair"] and "link_3:forearm" in item["pair"]
+               for item in at_blind)
+    assert not any("fixture/obstacle" in item["pair"]
+                   for item in close_pairs(blocked_cell.geometry, joints, 0.02))
+
+
+def test_a_fixture_touching_the_part_and_the_tool_at_its_tip_are_no_collision(cell,
+                                                                             point_problem):
+    _, _, joints, fitness = best_pose(point_problem)
+    assert fitness > 0
+    # a block filling the table up into the panel: it touches the part everywhere below
+    block = CellBody("block", "fixture", "box", (0.8, 0.35, 0.06), np.eye(3),
+                     np.array([0.0, 0.0, 0.03]))
+    touching = with_bodies(cell, [block])
+    assert touching.geometry.clear(joints[None], 0.02)[0]
+    panel = touching.geometry.names.index("workpiece/panel")
+    assert not any(panel in pair for pair in touching.geometry.pairs
+                   if touching.geometry.names[pair[0]].endswith(":tool")
+                   or touching.geometry.names[pair[1]].endswith(":tool"))
+    # the same pose where the tool may not touch the part: the tip on the panel collides
+    strict = with_bodies(cell, [block], tips=())
+    assert not strict.geometry.clear(joints[None], 0.0)[0]
+    distance, pair = strict.geometry.distances(joints[None])
+    assert strict.geometry.pair_name(pair[0]) == "robot/tcp:tool / workpiece/panel"
+
+
+def test_the_clearance_margin_is_the_smallest_distance(cell, point_problem):
+    _, _, joints, _ = best_pose(point_problem)
+    distance, _ = cell.geometry.distances(joints[None])
+    assert 0.02 <= distance[0] < 0.5
+    assert cell.geometry.clear(joints[None], distance[0] - 1e-3)[0]
+    assert not cell.geometry.clear(joints[None], distance[0] + 1e-3)[0]
+    # a sphere at a known height over the floor: the distance is exact
+    sphere = CellBody("ball", "fixture", "sphere", (0.05,), np.eye(3), np.zeros(3))
+    with_ball = with_bodies(cell, [sphere])
+    index = with_ball.geometry.names.index("fixture/ball")
+    floor = with_ball.geometry.names.index("floor")
+    row = [k for k, pair in enumerate(with_ball.geometry.pairs)
+           if set(pair) == {index, floor}]
+    assert row
+    rotation, origin = cell.positioner.table_pose(joints[6:])
+    data, geometry_data = with_ball.geometry.model.createData(), with_ball.geometry.geometry.createData()
+    pin.updateGeometryPlacements(with_ball.geometry.model, data, with_ball.geometry.geometry,
+                                 geometry_data, joints)
+    pin.computeDistances(with_ball.geometry.geometry, geometry_data)
+    assert geometry_data.distanceResults[row[0]].min_distance == pytest.approx(
+        origin[2] - 0.05, abs=1e-9)
+
+
+def test_the_shipped_default_pose_is_clear_and_check_cell_draws_it(tmp_path, capsys):
+    png = tmp_path / "cell.png"
+    assert cli.main(["check-cell", str(CELL), "--png", str(png)]) == 0
+    assert png.stat().st_size > 10_000
+    assert "smallest distance" in capsys.readouterr().out
+    # the tool pushed into the floor
+    assert cli.main(["check-cell", str(CELL), "--deg", "0,10,60,0,60,0,40,0", "--png",
+                     str(tmp_path / "down.png")]) == 1
+    assert "COLLIDES" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('mesh = "saddle_panel.obj"', 'mesh = "broken.obj"'), r"collision bodies do not load.*broken\.obj"),
+    (('name = "rail_left"\nbox_m = [0.90, 0.06, 0.036]\nxyz_m = [0.0, -0.15, 0.018]',
+      'name = "rail_left"\nbox_m = [0.90, 0.06, 0.036]\nxyz_m = [0.0, -150.0, 18.0]'),
+     r"'rail_left' is not on the table"),
+    (('box_m = [0.90, 0.06, 0.036]\nxyz_m = [0.0, 0.15', 'sphere_m = 0.1\nbox_m = [0.9, 0.06, 0.036]\nxyz_m = [0.0, 0.15'),
+     r"exactly one of"),
+])
+def test_bad_collision_bodies_are_named(tmp_path, capsys, edit, message):
+    text = CELL.read_text().replace("../robots/", str(CELL.parent.parent / "robots") + "/")
+    text = text.replace('"positioner_2axis.urdf"', f'"{CELL.parent / "positioner_2axis.urdf"}"')
+    assert edit[0] in text
+    (tmp_path / "saddle_panel.obj").write_text((CELL.parent / "saddle_panel.obj").read_text())
+    (tmp_path / "broken.obj").write_text("this is not a mesh\n")
+    path = tmp_path / "cell.toml"
+    path.write_text(text.replace(*edit))
+    with pytest.raises(InputError, match=message):
+        load_cell(path)
+    assert cli.main(["check-cell", str(path), "--png", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(message, err)
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_a_urdf_without_collision_elements_plans_without_checks_and_says_so(tmp_path):
+    urdf = (CELL.parent.parent / "robots" / "zk3000_500.urdf").read_text()
+    bare = re.sub(r"\s*<collision.*?</collision>", "", urdf, flags=re.S)
+    assert "<collision" not in bare
+    (tmp_path / "robot.urdf").write_text(bare)
+    text = CELL.read_text().replace("../robots/zk3000_500.urdf", str(tmp_path / "robot.urdf"))
+    text = text.replace('"positioner_2axis.urdf"', f'"{CELL.parent / "positioner_2axis.urdf"}"')
+    text = text.replace('"saddle_panel.obj"', f'"{CELL.parent / "saddle_panel.obj"}"')
+    path = tmp_path / "cell.toml"
+    path.write_text(text)
+    cell = load_cell(path)
+    assert cell.geometry is None
+    assert len(cell.warnings) == 1 and "no <collision> elements" in cell.warnings[0]
+    problem = WeldProblem(cell, read_stiffness(NOMINAL_STIFFNESS), read_seam(SEAM))
+    assert not problem.checks_collisions
