@@ -165,11 +165,12 @@ def load_cell(path: str | Path) -> Cell:
                                           [0.0] * robot.n_joints))
     robot_rotation, robot_translation = robot_table.placement()
     positioner = _positioner(top.table("positioner"), folder)
+    process = _process(top.table("process"))
     bodies = _bodies(top, folder)
     geometry, warnings = _geometry(top, robot_table, robot, (robot_rotation, robot_translation),
                                    positioner, bodies)
     return Cell(top.text("name", path.stem), path, robot, ik, robot_rotation, robot_translation,
-                home, positioner, _process(top.table("process")), geometry, warnings)
+                home, positioner, process, geometry, warnings)
 
 
 BODY_KINDS = {"box_m": ("box", 3), "cylinder_m": ("cylinder", 2), "sphere_m": ("sphere", 1)}

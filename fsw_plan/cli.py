@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -178,6 +179,9 @@ def _add_plan_options(parser: argparse.ArgumentParser) -> None:
                       metavar="MM",
                       help="smallest distance between the cell's checked collision bodies, "
                            "0 .. 500 mm (default 20; docs/planner.md)")
+    plan.add_argument("--no-blind-comparison", action="store_true",
+                      help="do not plan the seam a second time without collision checks to "
+                           "compare with (saves about a third of the time)")
     plan.add_argument("--skip-unreachable", action="store_true",
                       help="plan the points the cell reaches and list the others")
 
@@ -235,13 +239,20 @@ def plan_command(args: argparse.Namespace) -> int:
     print(f"{PROGRAM}: planning {seam.count} points with {args.solver} "
           f"({settings.ga.budget} evaluations per point)", file=sys.stderr)
     plan = plan_seam(problem, settings, Progress(f"{PROGRAM}: planning", every_s=2.0))
+    blind = None
+    if problem.checks_collisions and not args.no_blind_comparison:
+        blind_problem = dataclasses.replace(problem, settings=dataclasses.replace(
+            problem.settings, clearance=None))
+        blind = plan_seam(blind_problem, dataclasses.replace(settings, skip_unreachable=True),
+                          Progress(f"{PROGRAM}: planning without collision checks, to compare",
+                                   every_s=2.0))
     summary = write_plan(args.out, plan, {
         "cell_file": path_seen_from(args.out, cell.source),
         "cell_sha256": file_sha256(cell.source),
         "seam_file": path_seen_from(args.out, seam.source),
         "stiffness_file": path_seen_from(args.out, stiffness_path),
         "stiffness_sha256": file_sha256(stiffness_path),
-        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}, blind)
     print(format_summary(summary, args.out))
     step = summary["largest_joint_step_deg"]
     if step["value"] > SMOOTH_STEP_DEG:
@@ -305,6 +316,16 @@ def format_summary(summary: dict, out: Path) -> str:
                     f"{default['indices_closer_than_required'][0]} .. "
                     f"{default['indices_closer_than_required'][-1]}), "
                     f"{default['points_colliding']} colliding" if closer else ""))
+        blind = summary["collision_blind_plan"]
+        if blind is not None:
+            blind_dev = blind["deviation_mm"]
+            lines.append(
+                f"  without collision checks: deviation mean {blind_dev['total_mean']:.2f} mm "
+                f"(across {blind_dev['across_seam_mean']:.2f}), clearance min "
+                f"{blind['clearance_min_mm']:.0f} mm ({blind['clearance_pair']}, index "
+                f"{blind['clearance_index']}), {blind['points_closer_than_required']} points "
+                f"closer than required; other joints at {blind['points_with_other_joints']} "
+                f"points (up to {blind['largest_joint_difference_deg']:.1f} deg)")
     else:
         lines.append("clearance: not checked (no collision bodies in the robot's URDF)")
     lines += ["tool deviation under the process forces (mm):",

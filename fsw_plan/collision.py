@@ -16,6 +16,7 @@ which the tool touches at the weld point. Every other pair must stay ``clearance
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,8 @@ import pinocchio as pin
 #: neighbouring links and their neighbours overlap at the joints by design (the wrist links
 #: around the wrist centre); on the positioner, the tilting beam sits in the pedestals.
 KINEMATIC_GAP = {"robot": 3, "positioner": 2}
+#: Threads of the batched collision checks: the cores this process may use, at most 4.
+THREADS = max(1, min(4, len(os.sched_getaffinity(0))))
 
 
 @dataclass(frozen=True)
@@ -90,7 +93,7 @@ class CellGeometry:
         flat = joints.reshape(-1, joints.shape[-1])
         if flat.shape[0] == 0:
             return np.ones(joints.shape[:-1], dtype=bool)
-        hit = pin.computeCollisionsInParallel(1, self._pool(clearance),
+        hit = pin.computeCollisionsInParallel(THREADS, self._pool(clearance),
                                               np.asfortranarray(flat.T), True, False)
         return ~np.asarray(hit, dtype=bool).reshape(joints.shape[:-1])
 
@@ -120,7 +123,7 @@ class CellGeometry:
     def _pool(self, clearance: float) -> pin.GeometryPool:
         key = round(float(clearance), 9)
         if key not in self._pools:
-            pool = pin.GeometryPool(self.model, self.geometry, 1)
+            pool = pin.GeometryPool(self.model, self.geometry, THREADS)
             geometry_data = self.geometry.createData()
             geometry_data.setSecurityMargins(self.geometry, np.full(
                 (self.geometry.ngeoms, self.geometry.ngeoms), float(clearance)))

@@ -118,8 +118,40 @@ def _on_rows(values: np.ndarray, where: np.ndarray, count: int) -> np.ndarray:
     return out
 
 
-def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
-    """The numbers a reader wants first, as JSON-ready values."""
+def blind_comparison(plan: Plan, blind: Plan) -> dict:
+    """How ``plan`` differs from ``blind``, the same plan without collision checks: the
+    deviations, the blind plan's clearance in this cell, and where the joints differ."""
+    geometry, required = plan.problem.cell.geometry, plan.problem.settings.clearance
+    distance, pair = geometry.distances(np.concatenate([blind.planned.q,
+                                                        blind.planned.positioner], 1))
+    worst = int(np.argmin(distance))
+    common = np.intersect1d(plan.rows, blind.rows)
+    mine = np.searchsorted(plan.rows, common)
+    theirs = np.searchsorted(blind.rows, common)
+    moved = np.max(np.abs(plan.planned.joints[mine] - blind.planned.joints[theirs]), axis=1)
+
+    def deviation(path):
+        d = 1e3 * path.deviation
+        return {"total_mean": float(np.linalg.norm(d, axis=1).mean()),
+                "total_max": float(np.linalg.norm(d, axis=1).max()),
+                "across_seam_mean": float(np.hypot(d[:, 1], d[:, 2]).mean())}
+
+    return {"planned": int(len(blind.rows)),
+            "deviation_mm": deviation(blind.planned),
+            "clearance_min_mm": float(1e3 * distance[worst]),
+            "clearance_pair": geometry.pair_name(pair[worst]),
+            "clearance_index": int(blind.rows[worst]),
+            "points_closer_than_required": int(np.sum(distance < (required or 0.0))),
+            "points_colliding": int(np.sum(distance <= 0.0)),
+            "points_with_other_joints": int(np.sum(moved > np.radians(0.01))),
+            "largest_joint_difference_deg": float(np.degrees(moved.max())) if moved.size
+            else 0.0}
+
+
+def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict,
+                 blind: Plan | None = None) -> dict:
+    """The numbers a reader wants first, as JSON-ready values; ``blind``: the same plan
+    without collision checks, to compare with (:func:`blind_comparison`)."""
     problem, planned = plan.problem, plan.planned
     names = (problem.cell.positioner.model.joint_names + problem.cell.robot.joint_names)
     steps = np.degrees(planned.steps) if len(planned.q) > 1 else np.zeros((1, 8))
@@ -171,6 +203,7 @@ def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
                 None if plan.default_step_within_margins is None
                 else float(np.degrees(plan.default_step_within_margins))},
         "clearance": clearance_summary(plan, table),
+        "collision_blind_plan": None if blind is None else blind_comparison(plan, blind),
         "cell_warnings": list(problem.cell.warnings),
         "path_fitness_share_min": float(np.min(planned.fitness / planned.best_fitness)),
         "evaluations_per_point": int(plan.solver.evaluations),
@@ -179,10 +212,10 @@ def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
     }
 
 
-def write_plan(out: Path, plan: Plan, sources: dict) -> dict:
+def write_plan(out: Path, plan: Plan, sources: dict, blind: Plan | None = None) -> dict:
     """Write the plan folder ``out`` (see the module docstring); returns the summary."""
     table = plan_table(plan)
-    summary = plan_summary(plan, table, sources)
+    summary = plan_summary(plan, table, sources, blind)
 
     def fill(folder: Path) -> None:
         (folder / "plan.csv").write_text(table.to_csv(index=False, float_format="%.9g"))

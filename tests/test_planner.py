@@ -103,7 +103,8 @@ def test_bad_seam_lines_are_named(tmp_path, edit, message):
     ('name = "zk3000_500 + 2-axis positioner"', 'name = "x', "not valid TOML"),
 ])
 def test_a_cell_file_that_does_not_load_says_why(tmp_path, old, new, message):
-    for folder, name in (("cells", "positioner_2axis.urdf"), ("robots", "zk3000_500.urdf")):
+    for folder, name in (("cells", "positioner_2axis.urdf"), ("cells", "saddle_panel.obj"),
+                         ("robots", "zk3000_500.urdf")):
         (tmp_path / folder).mkdir(exist_ok=True)
         (tmp_path / folder / name).write_text((CELL.parent.parent / folder / name).read_text())
     text = CELL.read_text()
@@ -271,8 +272,9 @@ def test_the_improved_mutation_stays_finite_where_the_spindle_and_table_axes_lin
     points = np.array([[0.0, 0.0, 0.05], [0.1, 0.0, 0.05], [0.2, 0.0, 0.05]])
     up, travel = np.tile([0.0, 0.0, 1.0], (3, 1)), np.tile([1.0, 0.0, 0.0], (3, 1))
     seam = Seam(Path("flat.csv"), points, up, travel, np.arange(2, 5))
+    # points inside the shipped panel: no collision checks, the test is about the mutation
     problem = WeldProblem(flat, read_stiffness(NOMINAL_STIFFNESS), seam,
-                          ProblemSettings(spindle_range=np.radians(30.0)))
+                          ProblemSettings(spindle_range=np.radians(30.0), clearance=None))
     result = genetic(problem, np.random.default_rng(0), SMALL_GA, improved=True)
     assert np.all(result.fitness > 0) and np.all(np.isfinite(result.x))
     assert np.all((result.x >= problem.lower) & (result.x <= problem.upper))

@@ -16,7 +16,7 @@ def top_surface_mm(x, y):
     return 50.0 + 60.0 * np.cos(np.pi * x / 900.0) - y ** 2 / 1600.0
 
 
-def panel(nx: int = 41, ny: int = 17) -> tuple[np.ndarray, list[tuple[int, int, int]]]:
+def panel(nx: int = 21, ny: int = 9) -> tuple[np.ndarray, list[tuple[int, int, int]]]:
     """Vertices (m) and triangles (0-based) of the closed panel."""
     x, y = np.meshgrid(np.linspace(-500, 500, nx), np.linspace(-200, 200, ny), indexing="ij")
     top = np.stack([x, y, top_surface_mm(x, y)], -1).reshape(-1, 3)
