@@ -326,8 +326,9 @@ def test_plan_command_writes_a_complete_folder(tmp_path, capsys, seam):
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert "planned 31 of 31 seam points" in captured.out
-    assert sorted(p.name for p in out.iterdir()) == ["deviation.png", "joints.png", "plan.csv",
-                                                     "plan.mcap", "summary.json", "vf.png"]
+    assert sorted(p.name for p in out.iterdir()) == ["clearance.png", "deviation.png",
+                                                     "joints.png", "plan.csv", "plan.mcap",
+                                                     "summary.json", "vf.png"]
     table = pd.read_csv(out / "plan.csv")
     required = ["index", "theta_p1_deg", "theta_p2_deg"] + [f"theta_{i}_deg" for i in
                                                               range(1, 7)]
@@ -348,8 +349,17 @@ def test_plan_command_writes_a_complete_folder(tmp_path, capsys, seam):
         table["dev_default_travel_mm"].abs().max())
     assert deviation["across_seam"]["planned"]["mean"] < deviation["across_seam"]["default"][
         "mean"]
-    for text in ("across the seam", "along the seam", "total", "largest joint step"):
+    for text in ("across the seam", "along the seam", "total", "largest joint step",
+                 "clearance (required 20 mm)", "without collision checks"):
         assert text in captured.out
+    # the clearance per point is what the collision model gives at the planned joints
+    assert np.all(table["clearance_mm"] >= 20.0)
+    clearance = summary["clearance"]
+    assert clearance["required_mm"] == 20.0
+    assert clearance["planned"]["min_mm"] == pytest.approx(table["clearance_mm"].min())
+    assert clearance["planned"]["pair"] == table["clearance_pair"][
+        table["clearance_mm"].idxmin()]
+    assert summary["collision_blind_plan"]["planned"] == 31
     assert np.allclose(table[["nx", "ny", "nz", "tx", "ty", "tz"]].to_numpy(),
                        np.column_stack([read_seam(seam_file).normals,
                                         read_seam(seam_file).tangents]), atol=1e-9)
@@ -399,7 +409,7 @@ def test_unreachable_points_are_listed_and_skip_plans_the_rest(tmp_path, capsys,
     rows[2, 2] += 20000.0                                # 20 m up: nothing reaches it
     seam_file = write_seam(tmp_path / "seam.csv", rows)
     code, line, out = _plan_error(capsys, tmp_path, ["--seam", str(seam_file)])
-    assert code == 2 and "no pose of the cell's search grid reaches 1 of 5 points: index 2 (line 4)" in line
+    assert code == 2 and "no pose of the cell's search grid reaches 1 of 5 points without a collision: index 2 (line 4)" in line
     assert not out.exists()
     code = cli.main(["--seam", str(seam_file), "--out", str(out), "--generations", "5",
                      "--population", "6", "--skip-unreachable"])

@@ -187,7 +187,8 @@ def _cell_variant(tmp_path, old, new):
     assert old in text
     path = tmp_path / "cell.toml"
     path.write_text(text.replace(old, new).replace('"../', f'"{CELL.parent.parent}/')
-                    .replace('urdf = "positioner', f'urdf = "{CELL.parent}/positioner'))
+                    .replace('urdf = "positioner', f'urdf = "{CELL.parent}/positioner')
+                    .replace('mesh = "saddle', f'mesh = "{CELL.parent}/saddle'))
     return path
 
 
