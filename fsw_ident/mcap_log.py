@@ -443,6 +443,24 @@ class LogWriter:
             self._sequence[channel] = sequence + 1
             add(channel, int(times[k]), rows[row[k]].tobytes(), int(times[k]), sequence)
 
+    def write_serialized(self, topic: str, message_type: str, definition: str,
+                         times_ns: np.ndarray, payloads: list[bytes],
+                         qos_profiles: str = "") -> None:
+        """Write messages already in CDR (``payloads``) on a topic of a type outside the log
+        contract, with its ros2msg ``definition`` and the ``offered_qos_profiles`` metadata a
+        recorder stores (YAML, e.g. a latched topic's transient-local durability)."""
+        if topic not in self._channels:
+            schema = self._writer.register_schema(message_type, "ros2msg", definition.encode())
+            self._channels[topic] = self._writer.register_channel(
+                topic, "cdr", schema, {"offered_qos_profiles": qos_profiles})
+            self._types[topic] = message_type
+            self._sequence[self._channels[topic]] = 0
+        channel = self._channels[topic]
+        for time_ns, payload in zip(np.asarray(times_ns, dtype=np.int64), payloads):
+            self._writer.add_message(channel, int(time_ns), payload, int(time_ns),
+                                     self._sequence[channel])
+            self._sequence[channel] += 1
+
     def _write_rows(self, channel: int, rows: np.ndarray, times: np.ndarray) -> None:
         add = self._writer.add_message
         sequence = self._sequence[channel]

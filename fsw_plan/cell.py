@@ -71,6 +71,7 @@ class Cell:
     positioner: Positioner
     process: Process
     geometry: CellGeometry | None = None   # None: the robot's URDF has no collision bodies
+    bodies: tuple[CellBody, ...] = ()      # the workpiece and fixtures, in the table frame
     warnings: tuple[str, ...] = ()         # what the user should know (no collision checks)
 
     def table_in_robot_base(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -170,7 +171,7 @@ def load_cell(path: str | Path) -> Cell:
     geometry, warnings = _geometry(top, robot_table, robot, (robot_rotation, robot_translation),
                                    positioner, bodies)
     return Cell(top.text("name", path.stem), path, robot, ik, robot_rotation, robot_translation,
-                home, positioner, process, geometry, warnings)
+                home, positioner, process, geometry, tuple(bodies), warnings)
 
 
 BODY_KINDS = {"box_m": ("box", 3), "cylinder_m": ("cylinder", 2), "sphere_m": ("sphere", 1)}

@@ -3,7 +3,8 @@
 Everything goes into a new folder, built under a temporary name beside it and renamed at the
 end, so a reader sees a complete plan or none. Files: ``plan.csv`` (one row per planned seam
 point), ``plan.mcap`` (``/joint_states``, ``sensor_msgs/msg/JointState`` of robot and positioner,
-timed by the travel speed), ``vf.png``, ``deviation.png``, ``joints.png``, ``clearance.png`` (when the cell has collision
+timed by the travel speed; ``/tf``, ``/tf_static`` and ``/robot_description`` for a 3D viewer,
+:mod:`fsw_plan.plan_scene`), ``vf.png``, ``deviation.png``, ``joints.png``, ``clearance.png`` (when the cell has collision
 bodies) and ``summary.json``.
 """
 
@@ -19,8 +20,10 @@ from matplotlib.lines import Line2D
 
 from fsw_ident import cdr
 from fsw_ident.atomic_write import build_folder_atomic
-from fsw_ident.mcap_log import TopicData, write_log
+from fsw_ident.mcap_log import LogWriter, TopicData
 from fsw_plan.deflection import seam_axes
+from fsw_plan.plan_scene import (DEFINITIONS, LATCHED_QOS, STRING, TF_MESSAGE, encode_string,
+                                 scene_messages)
 from fsw_plan.planning import Plan
 
 #: Where the trajectory's stamps start (ns): 1 s, so that no viewer mistakes it for "unset".
@@ -237,10 +240,17 @@ def _write_trajectory(path: Path, plan: Plan, table: pd.DataFrame) -> None:
     position = np.concatenate([plan.planned.q, plan.planned.positioner], 1)
     stamps = TRAJECTORY_START_NS + np.rint(table["time_s"].to_numpy() * 1e9).astype(np.int64)
     empty = np.zeros((len(stamps), 0))
-    write_log(path, [TopicData("/joint_states", cdr.JOINT_STATE, stamps, "",
-                               {"position": position, "velocity": empty, "effort": empty},
-                               names)],
-              metadata={"content": "fsw-plan joint trajectory", "cell": cell.name})
+    description, static, moving = scene_messages(cell, position, stamps)
+    with LogWriter(path, metadata={"content": "fsw-plan joint trajectory",
+                                   "cell": cell.name}) as writer:
+        writer.write_serialized("/robot_description", STRING, DEFINITIONS[STRING],
+                                stamps[:1], [encode_string(description)], LATCHED_QOS)
+        writer.write_serialized("/tf_static", TF_MESSAGE, DEFINITIONS[TF_MESSAGE], stamps[:1],
+                                [static], LATCHED_QOS)
+        writer.write_interleaved([TopicData(
+            "/joint_states", cdr.JOINT_STATE, stamps, "",
+            {"position": position, "velocity": empty, "effort": empty}, names)])
+        writer.write_serialized("/tf", TF_MESSAGE, DEFINITIONS[TF_MESSAGE], stamps, moving)
 
 
 def _plot_vf(path: Path, table: pd.DataFrame) -> None:
