@@ -14,15 +14,17 @@ Prints, in one run:
   along the travel direction, and the deflection objective with several weights (the default
   among them): the predicted tool deviation across the seam, along it and in total against the
   default poses (one smooth path), the largest joint step, and the time against the baseline's;
+- the default plan with its collision checks against the same plan without them (time);
 - ``fsw-plan verify``'s simulated weld of the default plan: time, error with and without
   compensation, and the first-order check.
 
 Usage: python benchmarks/bench_planner.py [--seeds 3] [--every 1] [--cell CELL.toml]
                                           [--seam SEAM.csv] [--plans-only] [--repeats 3]
 
-``--plans-only`` skips the solver comparison; ``--repeats`` times the default objective against
-the V_f objective that many times, interleaved, and prints the median of each (the machine's
-load changes during a run; a single pair of times can mislead).
+``--plans-only`` skips the solver comparison; ``--repeats`` times the default plan with its
+collision checks (20 mm clearance) against the same plan without them that many times,
+interleaved, and prints the median of each (the machine's load changes during a run; a single
+pair of times can mislead).
 """
 
 from __future__ import annotations
@@ -189,18 +191,22 @@ def compare_objectives(cell, stiffness, seam, repeats: int) -> None:
           "default poses leave the planner's margins at "
           f"{len(default_plan.default_outside_margins)} points to stay on one branch)")
 
-    times = {"vf": [], "deflection": []}
+    # the time of collision checking: the default plan with the 20 mm clearance against the
+    # same plan without collision checks, interleaved (the machine's load changes)
+    variants = {"without collision checks": None, "clearance 20 mm": 0.02}
+    times = {name: [] for name in variants}
     for _ in range(repeats):
-        for objective in times:
-            timed = WeldProblem(cell, stiffness, seam, ProblemSettings(objective=objective))
+        for name, clearance in variants.items():
+            timed = WeldProblem(cell, stiffness, seam, ProblemSettings(clearance=clearance))
             started = time.perf_counter()
             plan_seam(timed, PlanSettings(skip_unreachable=True))
-            times[objective].append(time.perf_counter() - started)
+            times[name].append(time.perf_counter() - started)
     if repeats:
-        vf, deflection = np.median(times["vf"]), np.median(times["deflection"])
-        print(f"\ntime of the whole plan, median of {repeats} interleaved runs: default objective "
-              f"{deflection:.1f} s, V_f {vf:.1f} s: {deflection / vf:.2f}x (all: "
-              + ", ".join(f"{k} " + " ".join(f"{t:.1f}" for t in v) for k, v in times.items())
+        blind, checked = (np.median(times[name]) for name in variants)
+        print(f"\ntime of the whole plan (default objective), median of {repeats} interleaved "
+              f"runs: with the collision checks {checked:.1f} s, without {blind:.1f} s: "
+              f"{checked / blind:.2f}x (all: "
+              + "; ".join(f"{k} " + " ".join(f"{t:.1f}" for t in v) for k, v in times.items())
               + ")")
 
     table = plan_table(default_plan)
