@@ -179,7 +179,8 @@ def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
               *plan, ["--stiffness", "stiffness.json" if folder == "plan" else NOMINAL_NAME,
                       *seam, "--out", folder, "--seed", str(seed),
                       "--generations", str(settings.generations),
-                      "--population", str(settings.population)], f"{folder}.txt")
+                      "--population", str(settings.population), "--no-blind-comparison"],
+              f"{folder}.txt")
          for folder, label in PLANS.items()
          ] + [Step(f"verify: {plan_folder}/ welded on the simulated robot (truth.json), "
                    f"compensated with the {label} stiffness",

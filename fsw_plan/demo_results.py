@@ -53,11 +53,14 @@ PLAN_FILES = {
     ".txt": "fsw-plan: the summary it printed ({what})",
     "/plan.csv": "the plan {what}: one row per seam point, planned and default poses, V_f, "
                  "deviation",
-    "/plan.mcap": "its joint trajectory (/joint_states) for a ROS 2 viewer",
+    "/plan.mcap": "its joint trajectory (/joint_states) and the cell's scene (/tf, /tf_static, "
+                  "/robot_description) for Foxglove's 3D panel or a ROS 2 viewer",
     "/summary.json": "its summary numbers",
     "/vf.png": "V_f along the seam, planned and default poses",
     "/deviation.png": "predicted tool deviation along the seam, planned and default poses",
-    "/joints.png": "the planned joint trajectory"}
+    "/joints.png": "the planned joint trajectory",
+    "/clearance.png": "the smallest distance between the cell's collision bodies along the "
+                      "seam, planned and default poses"}
 WELD_FILES = {
     ".txt": "fsw-plan verify: the summary it printed ({what}/)",
     "/weld.csv": "the simulated welds of {what}/ on the true robot: every sample, tool tip, "

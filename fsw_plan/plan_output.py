@@ -269,9 +269,9 @@ def _plot_vf(path: Path, table: pd.DataFrame) -> None:
 def _plot_clearance(path: Path, table: pd.DataFrame, required: float | None) -> None:
     figure = Figure(figsize=(8, 3.6), layout="constrained")
     axes = figure.subplots()
-    axes.plot(table["s_mm"], table["default_clearance_mm"], label="default poses",
-              color="tab:gray")
     axes.plot(table["s_mm"], table["clearance_mm"], label="planned poses", color="tab:blue")
+    axes.plot(table["s_mm"], table["default_clearance_mm"], label="default poses",
+              color="tab:gray", linestyle="--")
     if required is not None:
         axes.axhline(1e3 * required, color="tab:red", linestyle=":",
                      label=f"required clearance ({1e3 * required:g} mm)")

@@ -14,8 +14,9 @@ Infeasible candidates (no branch inside the joint limits less a margin, too clos
 singularity, or colliding: two checked bodies of the cell closer than ``clearance``,
 :mod:`fsw_plan.collision`) have fitness 0. The collision check, the costly one, runs only on
 the branches that pass the others, best first: a candidate's fitness is that of its best
-collision-free branch; :meth:`WeldProblem.clear` checks any other branch a caller uses. :meth:`WeldProblem.evaluate` takes ``(M, P, d)`` candidates for
-the problem's ``M`` points at once.
+collision-free branch; :meth:`WeldProblem.clear` checks any other branch a caller uses.
+:meth:`WeldProblem.evaluate` takes ``(M, P, d)`` candidates for the problem's ``M`` points at
+once.
 """
 
 from __future__ import annotations
@@ -82,7 +83,8 @@ class Evaluation:
 
     ``q (M, P, S, 6)`` rad, ``valid (M, P, S)``, ``vf (M, P, S)`` N/mm, ``deviation (M, P, S, 3)``
     m in seam axes (travel, lateral, normal), ``fitness (M, P, S)``; invalid branches have
-    fitness 0 and NaN values.
+    fitness 0 and NaN values. With collision checks, the branches ranked above a candidate's
+    best clear one are invalid (they collide); the branches below it are not checked.
     """
 
     x: np.ndarray

@@ -174,3 +174,18 @@ def test_a_urdf_without_collision_elements_plans_without_checks_and_says_so(tmp_
     assert len(cell.warnings) == 1 and "no <collision> elements" in cell.warnings[0]
     problem = WeldProblem(cell, read_stiffness(NOMINAL_STIFFNESS), read_seam(SEAM))
     assert not problem.checks_collisions
+
+
+def test_points_without_a_collision_free_pose_are_reported_as_unreachable(cell):
+    from fsw_plan.planning import PlanSettings, plan_seam
+    seam = read_seam(SEAM)
+    # a cover over the left end of the panel: the tool cannot get at the seam there
+    cover = CellBody("cover", "fixture", "box", (0.2, 0.5, 0.3), np.eye(3),
+                     np.array([-0.4, 0.0, 0.2]))
+    covered = WeldProblem(with_bodies(cell, [cover]), read_stiffness(NOMINAL_STIFFNESS),
+                          seam.subset([0, 150, 300]))
+    with pytest.raises(InputError, match=r"reaches 1 of 3 points without a collision: index 0"):
+        plan_seam(covered)
+    plan = plan_seam(covered, PlanSettings(skip_unreachable=True, ga=dataclasses.replace(
+        PlanSettings().ga, population=10, generations=5)))
+    assert list(plan.unreachable) == [0] and list(plan.rows) == [1, 2]
