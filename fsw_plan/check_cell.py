@@ -101,7 +101,8 @@ def plot_bodies(path: Path, geometry: CellGeometry, joints: np.ndarray, title: s
         axes.plot_surface(fx, fy, np.full_like(fx, z), color="tab:gray", alpha=0.15)
     axes.set_xlim(centre[0] - half, centre[0] + half)
     axes.set_ylim(centre[1] - half, centre[1] + half)
-    axes.set_zlim(max(low[2], 0.0) - 0.05, max(low[2], 0.0) - 0.05 + 2 * half)
+    bottom = min(low[2], 0.0) - 0.05
+    axes.set_zlim(bottom, bottom + 2 * half)
     axes.set_box_aspect((1, 1, 1))
     axes.set_xlabel("x (m)")
     axes.set_ylabel("y (m)")
