@@ -3,7 +3,8 @@
 See ``data/cells/zk3000_500_positioner.toml`` for the format. Everything inside is SI (m, rad,
 N); the file says its units in the key names (``_m``, ``_deg``, ``_n``, ``_mm_min``). Poses are
 ``(rotation 3x3, translation 3)`` pairs; the cell (world) frame is the floor frame both bases
-are placed in.
+are placed in. The optional ``[[workpiece]]``, ``[[fixture]]`` and ``[floor]`` tables and the
+URDFs' ``<collision>`` elements make the cell's collision model (:mod:`fsw_plan.collision`).
 """
 
 from __future__ import annotations
