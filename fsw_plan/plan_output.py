@@ -3,7 +3,9 @@
 Everything goes into a new folder, built under a temporary name beside it and renamed at the
 end, so a reader sees a complete plan or none. Files: ``plan.csv`` (one row per planned seam
 point), ``plan.mcap`` (``/joint_states``, ``sensor_msgs/msg/JointState`` of robot and positioner,
-timed by the travel speed), ``vf.png``, ``deviation.png``, ``joints.png`` and ``summary.json``.
+timed by the travel speed; ``/tf``, ``/tf_static`` and ``/robot_description`` for a 3D viewer,
+:mod:`fsw_plan.plan_scene`), ``vf.png``, ``deviation.png``, ``joints.png``, ``clearance.png`` (when the cell has collision
+bodies) and ``summary.json``.
 """
 
 from __future__ import annotations
@@ -18,8 +20,10 @@ from matplotlib.lines import Line2D
 
 from fsw_ident import cdr
 from fsw_ident.atomic_write import build_folder_atomic
-from fsw_ident.mcap_log import TopicData, write_log
+from fsw_ident.mcap_log import LogWriter, TopicData
 from fsw_plan.deflection import seam_axes
+from fsw_plan.plan_scene import (DEFINITIONS, LATCHED_QOS, STRING, TF_MESSAGE, encode_string,
+                                 scene_messages)
 from fsw_plan.planning import Plan
 
 #: Where the trajectory's stamps start (ns): 1 s, so that no viewer mistakes it for "unset".
@@ -66,7 +70,41 @@ def plan_table(plan: Plan) -> pd.DataFrame:
     for joint in range(6):
         table[f"default_theta_{joint + 1}_deg"] = np.degrees(
             _on_rows(default.q[:, joint], plan.default_rows, len(rows)))
+    geometry = problem.cell.geometry
+    if geometry is not None:
+        for prefix, path, where in (("", planned, np.arange(len(rows))),
+                                    ("default_", default, plan.default_rows)):
+            distance, pair = geometry.distances(np.concatenate([path.q, path.positioner], 1))
+            table[f"{prefix}clearance_mm"] = 1e3 * _on_rows(distance, where, len(rows))
+            names = np.full(len(rows), "", dtype=object)
+            names[where] = [geometry.pair_name(i) for i in pair]
+            table[f"{prefix}clearance_pair"] = names
     return pd.DataFrame(table)
+
+
+def clearance_summary(plan: Plan, table: pd.DataFrame) -> dict | None:
+    """Smallest clearance of the planned and the default poses, the pair and where; the
+    default poses' points closer than the required clearance (None: no collision model)."""
+    if "clearance_mm" not in table:
+        return None
+    required = plan.problem.settings.clearance
+
+    def smallest(prefix):
+        values = table[f"{prefix}clearance_mm"].to_numpy()
+        if not np.isfinite(values).any():
+            return None
+        at = int(np.nanargmin(values))
+        close = np.flatnonzero(values < 1e3 * (required or 0.0))
+        return {"min_mm": float(values[at]), "pair": table[f"{prefix}clearance_pair"][at],
+                "index": int(table["index"][at]),
+                "points_closer_than_required": int(close.size),
+                "indices_closer_than_required": [int(table["index"][i]) for i in close],
+                "points_colliding": int(np.sum(values <= 0.0))}
+
+    return {"required_mm": None if required is None else 1e3 * required,
+            "bodies": len(plan.problem.cell.geometry.names),
+            "pairs_checked": int(len(plan.problem.cell.geometry.pairs)),
+            "planned": smallest(""), "default": smallest("default_")}
 
 
 def value_stats(values) -> dict | None:
@@ -83,8 +121,40 @@ def _on_rows(values: np.ndarray, where: np.ndarray, count: int) -> np.ndarray:
     return out
 
 
-def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
-    """The numbers a reader wants first, as JSON-ready values."""
+def blind_comparison(plan: Plan, blind: Plan) -> dict:
+    """How ``plan`` differs from ``blind``, the same plan without collision checks: the
+    deviations, the blind plan's clearance in this cell, and where the joints differ."""
+    geometry, required = plan.problem.cell.geometry, plan.problem.settings.clearance
+    distance, pair = geometry.distances(np.concatenate([blind.planned.q,
+                                                        blind.planned.positioner], 1))
+    worst = int(np.argmin(distance))
+    common = np.intersect1d(plan.rows, blind.rows)
+    mine = np.searchsorted(plan.rows, common)
+    theirs = np.searchsorted(blind.rows, common)
+    moved = np.max(np.abs(plan.planned.joints[mine] - blind.planned.joints[theirs]), axis=1)
+
+    def deviation(path):
+        d = 1e3 * path.deviation
+        return {"total_mean": float(np.linalg.norm(d, axis=1).mean()),
+                "total_max": float(np.linalg.norm(d, axis=1).max()),
+                "across_seam_mean": float(np.hypot(d[:, 1], d[:, 2]).mean())}
+
+    return {"planned": int(len(blind.rows)),
+            "deviation_mm": deviation(blind.planned),
+            "clearance_min_mm": float(1e3 * distance[worst]),
+            "clearance_pair": geometry.pair_name(pair[worst]),
+            "clearance_index": int(blind.rows[worst]),
+            "points_closer_than_required": int(np.sum(distance < (required or 0.0))),
+            "points_colliding": int(np.sum(distance <= 0.0)),
+            "points_with_other_joints": int(np.sum(moved > np.radians(0.01))),
+            "largest_joint_difference_deg": float(np.degrees(moved.max())) if moved.size
+            else 0.0}
+
+
+def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict,
+                 blind: Plan | None = None) -> dict:
+    """The numbers a reader wants first, as JSON-ready values; ``blind``: the same plan
+    without collision checks, to compare with (:func:`blind_comparison`)."""
     problem, planned = plan.problem, plan.planned
     names = (problem.cell.positioner.model.joint_names + problem.cell.robot.joint_names)
     steps = np.degrees(planned.steps) if len(planned.q) > 1 else np.zeros((1, 8))
@@ -135,6 +205,9 @@ def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
             "largest_joint_step_within_margins_deg":
                 None if plan.default_step_within_margins is None
                 else float(np.degrees(plan.default_step_within_margins))},
+        "clearance": clearance_summary(plan, table),
+        "collision_blind_plan": None if blind is None else blind_comparison(plan, blind),
+        "cell_warnings": list(problem.cell.warnings),
         "path_fitness_share_min": float(np.min(planned.fitness / planned.best_fitness)),
         "evaluations_per_point": int(plan.solver.evaluations),
         "seconds": plan.seconds,
@@ -142,10 +215,10 @@ def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict) -> dict:
     }
 
 
-def write_plan(out: Path, plan: Plan, sources: dict) -> dict:
+def write_plan(out: Path, plan: Plan, sources: dict, blind: Plan | None = None) -> dict:
     """Write the plan folder ``out`` (see the module docstring); returns the summary."""
     table = plan_table(plan)
-    summary = plan_summary(plan, table, sources)
+    summary = plan_summary(plan, table, sources, blind)
 
     def fill(folder: Path) -> None:
         (folder / "plan.csv").write_text(table.to_csv(index=False, float_format="%.9g"))
@@ -153,6 +226,8 @@ def write_plan(out: Path, plan: Plan, sources: dict) -> dict:
         _plot_vf(folder / "vf.png", table)
         _plot_deviation(folder / "deviation.png", table)
         _plot_joints(folder / "joints.png", plan, table)
+        if "clearance_mm" in table:
+            _plot_clearance(folder / "clearance.png", table, plan.problem.settings.clearance)
         (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
 
     build_folder_atomic(out, fill)
@@ -165,10 +240,17 @@ def _write_trajectory(path: Path, plan: Plan, table: pd.DataFrame) -> None:
     position = np.concatenate([plan.planned.q, plan.planned.positioner], 1)
     stamps = TRAJECTORY_START_NS + np.rint(table["time_s"].to_numpy() * 1e9).astype(np.int64)
     empty = np.zeros((len(stamps), 0))
-    write_log(path, [TopicData("/joint_states", cdr.JOINT_STATE, stamps, "",
-                               {"position": position, "velocity": empty, "effort": empty},
-                               names)],
-              metadata={"content": "fsw-plan joint trajectory", "cell": cell.name})
+    description, static, moving = scene_messages(cell, position, stamps)
+    with LogWriter(path, metadata={"content": "fsw-plan joint trajectory",
+                                   "cell": cell.name}) as writer:
+        writer.write_serialized("/robot_description", STRING, DEFINITIONS[STRING],
+                                stamps[:1], [encode_string(description)], LATCHED_QOS)
+        writer.write_serialized("/tf_static", TF_MESSAGE, DEFINITIONS[TF_MESSAGE], stamps[:1],
+                                [static], LATCHED_QOS)
+        writer.write_interleaved([TopicData(
+            "/joint_states", cdr.JOINT_STATE, stamps, "",
+            {"position": position, "velocity": empty, "effort": empty}, names)])
+        writer.write_serialized("/tf", TF_MESSAGE, DEFINITIONS[TF_MESSAGE], stamps, moving)
 
 
 def _plot_vf(path: Path, table: pd.DataFrame) -> None:
@@ -181,6 +263,24 @@ def _plot_vf(path: Path, table: pd.DataFrame) -> None:
     axes.set_title("Stiffness index along the seam")
     axes.grid(alpha=0.3)
     axes.legend()
+    figure.savefig(path, dpi=110)
+
+
+def _plot_clearance(path: Path, table: pd.DataFrame, required: float | None) -> None:
+    figure = Figure(figsize=(8, 3.6), layout="constrained")
+    axes = figure.subplots()
+    axes.plot(table["s_mm"], table["clearance_mm"], label="planned poses", color="tab:blue")
+    axes.plot(table["s_mm"], table["default_clearance_mm"], label="default poses",
+              color="tab:gray", linestyle="--")
+    if required is not None:
+        axes.axhline(1e3 * required, color="tab:red", linestyle=":",
+                     label=f"required clearance ({1e3 * required:g} mm)")
+    axes.axhline(0.0, color="black", linewidth=0.6)
+    axes.set_xlabel("distance along the seam (mm)")
+    axes.set_ylabel("smallest distance (mm)")
+    axes.set_title("Clearance between the checked bodies (negative: they overlap)")
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize="small")
     figure.savefig(path, dpi=110)
 
 
