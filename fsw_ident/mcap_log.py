@@ -8,6 +8,12 @@ handed to :func:`fsw_ident.cdr.decode_messages`. No Python object is made per me
 A file without a summary (a recorder that crashed) is scanned record by record instead, and read up
 to its last complete chunk; the reader then says what it recovered in a warning.
 
+Every offset and length read from the file (footer, summary, chunk index, message index, the
+records inside a chunk) is checked against the file before use, and the CRCs the writer stored
+(each chunk's uncompressed records, the summary, the data section when present; 0 means none) are
+compared with ``zlib.crc32``. A damaged file is refused with one line naming it and the damaged
+record's byte offset; ``check_crc=False`` reads past CRC mismatches with a warning instead.
+
 Writing uses the ``mcap`` package's writer with the schemas ``ros2 bag record -s mcap`` writes, so
 that standard tools (Foxglove, ``ros2 bag``, ``mcap-ros2-support``) read our files.
 """
@@ -15,6 +21,7 @@ that standard tools (Foxglove, ``ros2 bag``, ``mcap-ros2-support``) read our fil
 from __future__ import annotations
 
 import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -108,11 +115,12 @@ class LogFile:
     warnings: list[str]
 
 
-def read_log(path: str | Path, wanted: dict[str, str]) -> LogFile:
+def read_log(path: str | Path, wanted: dict[str, str], check_crc: bool = True) -> LogFile:
     """Read an MCAP file, decoding the topics of ``wanted`` (topic -> expected message type).
 
     A wanted topic that is absent is not an error here (a recording may be split over files);
-    one of another type or encoding is.
+    one of another type or encoding is. ``check_crc``: a CRC mismatch is refused (default), or
+    only warned about.
     """
     path = Path(path)
     try:
@@ -125,12 +133,12 @@ def read_log(path: str | Path, wanted: dict[str, str]) -> LogFile:
         raise InputError(f"{path}: cannot be read (permission denied)") from None
     if len(data) < len(MAGIC):
         raise InputError(f"{path}: not an MCAP file (only {len(data)} bytes)")
-    return _Reader(path, data, wanted).read()
+    return _Reader(path, data, wanted, check_crc).read()
 
 
 class _Reader:
-    def __init__(self, path: Path, buffer: bytes, wanted: dict[str, str]):
-        self.path, self.buffer, self.wanted = path, buffer, wanted
+    def __init__(self, path: Path, buffer: bytes, wanted: dict[str, str], check_crc: bool):
+        self.path, self.buffer, self.wanted, self.check_crc = path, buffer, wanted, check_crc
         self.bytes = np.frombuffer(buffer, dtype=np.uint8)
         self.schemas: dict[int, str] = {}
         self.channels: dict[int, TopicInfo] = {}
@@ -148,6 +156,28 @@ class _Reader:
         topics = {info.topic: info for info in self.channels.values()}
         return LogFile(self.path, topics, self.decoded, self.warnings)
 
+    # -- damage ---------------------------------------------------------------------------------
+
+    def _corrupt(self, what: str) -> InputError:
+        """The refusal of a file whose structure is damaged (``what`` names where)."""
+        return InputError(f"{self.path}: damaged MCAP file: {what}")
+
+    def _crc(self, what: str, stored: int, data) -> None:
+        """Compare a stored CRC (0: none was written) with that of ``data``."""
+        if stored == 0 or zlib.crc32(data) == stored:
+            return
+        if self.check_crc:
+            raise InputError(f"{self.path}: damaged MCAP file: {what} fails its CRC check "
+                             "(--no-crc-check reads it anyway)")
+        self.warnings.append(f"{self.path}: {what} fails its CRC check; read anyway "
+                             "(--no-crc-check): the data may be wrong")
+
+    def _data_end(self, position: int) -> None:
+        """Check the data section's CRC, if the DataEnd record at ``position`` has one."""
+        if position + 13 <= len(self.buffer) and self.buffer[position] == _DATA_END:
+            stored = struct.unpack_from("<I", self.buffer, position + 9)[0]
+            self._crc("the data section", stored, memoryview(self.buffer)[:position])
+
     # -- the summary section (complete files) ------------------------------------------------
 
     def _summary(self) -> list[tuple[int, dict[int, int]]] | None:
@@ -158,45 +188,71 @@ class _Reader:
         if (footer < len(MAGIC) or bytes(self.buffer[size - len(MAGIC):]) != MAGIC
                 or self.buffer[footer] != _FOOTER):
             return None
-        summary_start = struct.unpack_from("<Q", self.buffer, footer + 9)[0]
-        if summary_start == 0 or summary_start >= footer:
+        summary_start, _, summary_crc = struct.unpack_from("<QQI", self.buffer, footer + 9)
+        if summary_start == 0:
             return None
+        if not len(MAGIC) + 13 <= summary_start < footer:
+            raise self._corrupt(f"the footer puts the summary at byte {summary_start}, outside "
+                                f"the file's {size} bytes")
+        self._crc("the summary", summary_crc,
+                  memoryview(self.buffer)[summary_start:footer + 9 + 16])
         chunk_indexes = []
-        for opcode, start, _ in self._records(self.buffer, summary_start, footer):
+        for opcode, start, end in self._records(self.buffer, summary_start, footer):
             if opcode == _SCHEMA:
-                self._schema(self.buffer, start)
+                self._schema(self.buffer, start, end)
             elif opcode == _CHANNEL:
-                self._channel(self.buffer, start)
+                self._channel(self.buffer, start, end)
             elif opcode == _CHUNK_INDEX:
-                chunk_start = struct.unpack_from("<Q", self.buffer, start + 16)[0]
-                length = struct.unpack_from("<I", self.buffer, start + 32)[0]
-                entries = {}
-                for k in range(length // 10):
-                    channel, offset = struct.unpack_from("<HQ", self.buffer, start + 36 + 10 * k)
-                    entries[channel] = offset
-                chunk_indexes.append((chunk_start, entries))
+                chunk_indexes.append(self._chunk_index(start, end, summary_start))
         self._check_wanted_channels()
+        if chunk_indexes:
+            self._data_end(summary_start - 13)
         return chunk_indexes or None
+
+    def _chunk_index(self, start: int, end: int, data_end: int) -> tuple[int, dict[int, int]]:
+        """``(chunk offset, {channel: message index offset})`` of a ChunkIndex record, each
+        offset checked to lie in the data section (which ends at ``data_end``)."""
+        where = f"the chunk index at byte {start - 9}"
+        if start + 36 > end:
+            raise self._corrupt(f"{where} is too short")
+        chunk_start, chunk_length, length = struct.unpack_from("<QQI", self.buffer, start + 16)
+        if start + 36 + length > end or length % 10:
+            raise self._corrupt(f"{where} has a message index map of {length} bytes")
+        chunk_end = chunk_start + chunk_length
+        if not len(MAGIC) <= chunk_start < chunk_end <= data_end:
+            raise self._corrupt(f"{where} puts a chunk at bytes {chunk_start} to {chunk_end}, "
+                                f"outside the data section (bytes {len(MAGIC)} to {data_end})")
+        entries = {}
+        for k in range(length // 10):
+            channel, offset = struct.unpack_from("<HQ", self.buffer, start + 36 + 10 * k)
+            if not chunk_end <= offset <= data_end - 15:
+                raise self._corrupt(f"{where} puts the message index of channel {channel} at "
+                                    f"byte {offset}, outside the data section after the chunk")
+            entries[channel] = offset
+        return chunk_start, entries
 
     def _read_indexed(self, chunk_indexes: list[tuple[int, dict[int, int]]]) -> None:
         """Count every channel's messages from the chunks' indexes; decompress the chunks that
         hold wanted messages, a batch at a time on all cores, and decode those messages."""
         pending = []   # (chunk content start, [(channel, message offsets)])
         for chunk_start, message_indexes in chunk_indexes:
+            if self.buffer[chunk_start] != _CHUNK:
+                raise self._corrupt(f"the chunk index points at byte {chunk_start}, which is "
+                                    "not a chunk")
             wanted = []
             for channel, index_offset in message_indexes.items():
-                index_start = index_offset + 9
-                length = struct.unpack_from("<I", self.buffer, index_start + 2)[0]
-                self._count(channel, length // 16)
-                if self._is_wanted(channel) and length:
-                    entries = np.frombuffer(self.buffer, dtype="<u8", count=length // 8,
-                                            offset=index_start + 6).reshape(-1, 2)
+                entries = self._message_index(index_offset, channel)
+                self._count(channel, len(entries))
+                if self._is_wanted(channel) and len(entries):
                     wanted.append((channel, entries[:, 1].astype(np.int64)))
             if wanted:
                 pending.append((chunk_start + 9, wanted))
         sizes = [self._uncompressed_size(start) for start, _ in pending]
         for group in _batches(list(zip(pending, sizes)), sizes):
             decompressed = self._decompress([start for (start, _), _ in group])
+            for ((start, wanted), _), records in zip(group, decompressed):
+                for channel, offsets in wanted:
+                    self._check_messages(records, channel, offsets, start - 9)
             if sum(size for _, size in group) >= len(group) * _SMALL_CHUNK:
                 for ((_, wanted), _), records in zip(group, decompressed):
                     for channel, offsets in wanted:
@@ -211,6 +267,34 @@ class _Reader:
                     by_channel.setdefault(channel, []).append(offsets + base)
             for channel, offsets in by_channel.items():
                 self._gather(records, channel, np.concatenate(offsets))
+
+    def _message_index(self, offset: int, channel: int) -> np.ndarray:
+        """The ``(N, 2)`` (log time, offset in the chunk) entries of a MessageIndex record."""
+        where = f"the message index of channel {channel} at byte {offset}"
+        opcode, record_length, indexed, length = struct.unpack_from("<BQHI", self.buffer, offset)
+        if opcode != _MESSAGE_INDEX or indexed != channel:
+            raise self._corrupt(f"{where} is not a message index of that channel")
+        if length % 16 or 6 + length > record_length or offset + 15 + length > len(self.buffer):
+            raise self._corrupt(f"{where} has {length} bytes of entries, beyond its record")
+        return np.frombuffer(self.buffer, dtype="<u8", count=length // 8,
+                             offset=offset + 15).reshape(-1, 2)
+
+    def _check_messages(self, records: np.ndarray, channel: int, offsets: np.ndarray,
+                        chunk: int) -> None:
+        """Every offset of a message index must start a whole Message record of its channel
+        inside the chunk's records."""
+        where = f"the message index of channel {channel} of the chunk at byte {chunk}"
+        size = len(records)
+        if offsets.min() < 0 or offsets.max() > size - _MESSAGE_HEADER:
+            raise self._corrupt(f"{where} points beyond the chunk's {size} bytes of records")
+        header = _rows(records, offsets, 11)                   # opcode, length, channel id
+        lengths = header[:, 1:9].copy().view("<u8")[:, 0]
+        if np.any(header[:, 0] != _MESSAGE) or np.any(
+                header[:, 9:11].copy().view("<u2")[:, 0] != channel):
+            raise self._corrupt(f"{where} points at a record that is not a message of it")
+        if np.any(lengths < _MESSAGE_HEADER - 9) or np.any(
+                lengths > size - 9 - offsets.astype(np.uint64)):
+            raise self._corrupt(f"{where} points at a message that runs past the chunk")
 
     # -- linear scan (files without a summary or without chunk indexes) ----------------------
 
@@ -227,21 +311,21 @@ class _Reader:
             if end > size or opcode == 0:
                 break
             if opcode == _CHUNK:
-                try:
-                    records = self._chunk_records(start)
-                except InputError:
-                    break
-                messages += self._scan_chunk(records)
+                messages += self._scan_chunk(self._chunk_records(start), position)
                 chunks += 1
             elif opcode == _SCHEMA:
-                self._schema(self.buffer, start)
+                self._schema(self.buffer, start, end)
             elif opcode == _CHANNEL:
-                self._channel(self.buffer, start)
+                self._channel(self.buffer, start, end)
             elif opcode == _MESSAGE:
+                if length < _MESSAGE_HEADER - 9:
+                    raise self._corrupt(f"the message at byte {position} is too short")
                 channel = struct.unpack_from("<H", self.buffer, start)[0]
                 loose.setdefault(channel, []).append(position)
                 messages += 1
             elif opcode in (_DATA_END, _FOOTER):
+                if opcode == _DATA_END:
+                    self._data_end(position)
                 complete = True
                 break
             position = end
@@ -256,17 +340,19 @@ class _Reader:
                 f"complete chunk(s) with {messages} messages, the last {size - position} of "
                 f"{size} bytes were incomplete and are skipped")
 
-    def _scan_chunk(self, records: np.ndarray) -> int:
+    def _scan_chunk(self, records: np.ndarray, chunk: int) -> int:
         buffer = records.data
         offsets: dict[int, list[int]] = {}
-        for opcode, start, _ in self._records(buffer, 0, len(buffer)):
+        for opcode, start, end in self._records(buffer, 0, len(buffer), chunk):
             if opcode == _MESSAGE:
+                if end - start < _MESSAGE_HEADER - 9:
+                    raise self._corrupt(f"a message in the chunk at byte {chunk} is too short")
                 channel = struct.unpack_from("<H", buffer, start)[0]
                 offsets.setdefault(channel, []).append(start - 9)
             elif opcode == _SCHEMA:
-                self._schema(buffer, start)
+                self._schema(buffer, start, end)
             elif opcode == _CHANNEL:
-                self._channel(buffer, start)
+                self._channel(buffer, start, end)
         for channel, positions in offsets.items():
             self._count(channel, len(positions))
             if self._is_wanted(channel):
@@ -275,15 +361,19 @@ class _Reader:
 
     # -- records ------------------------------------------------------------------------------
 
-    def _records(self, buffer, start: int, end: int):
-        """``(opcode, content start, content end)`` of each record between two offsets."""
+    def _records(self, buffer, start: int, end: int, chunk: int | None = None):
+        """``(opcode, content start, content end)`` of each record between two offsets (of the
+        records of the chunk at byte ``chunk``, if given)."""
         position = start
         while position + 9 <= end:
             opcode, length = struct.unpack_from("<BQ", buffer, position)
             if position + 9 + length > end:
-                raise InputError(f"{self.path}: corrupt MCAP record at byte {position}")
+                inside = "" if chunk is None else f" of the chunk at byte {chunk}"
+                raise self._corrupt(f"the record at byte {position}{inside} runs past its end")
             yield opcode, position + 9, position + 9 + length
             position += 9 + length
+        if position != end:
+            raise self._corrupt(f"{end - position} stray bytes before byte {end}")
 
     def _chunk_records(self, start: int) -> np.ndarray:
         """The decompressed records of the chunk whose content starts at ``start``."""
@@ -295,63 +385,87 @@ class _Reader:
         except struct.error:
             return 0        # _chunk_payload names the broken chunk
 
-    def _chunk_payload(self, start: int) -> tuple[str, int, memoryview]:
-        """Compression, uncompressed size and compressed records of a chunk."""
+    def _chunk_payload(self, start: int) -> tuple[str, int, int, memoryview]:
+        """Compression, uncompressed size, CRC and compressed records of a chunk."""
+        where = f"the chunk at byte {start - 9}"
+        record_end = start + struct.unpack_from("<Q", self.buffer, start - 8)[0]
+        if record_end > len(self.buffer):
+            raise self._corrupt(f"{where} runs past the end of the file")
         try:
-            uncompressed_size = struct.unpack_from("<Q", self.buffer, start + 16)[0]
-            name_length = struct.unpack_from("<I", self.buffer, start + 28)[0]
-            compression = bytes(self.buffer[start + 32:start + 32 + name_length]).decode()
+            uncompressed_size, crc, name_length = struct.unpack_from("<QII", self.buffer,
+                                                                     start + 16)
             data_start = start + 32 + name_length + 8
+            if data_start > record_end:
+                raise self._corrupt(f"{where} has a compression name of {name_length} bytes")
+            compression = bytes(self.buffer[start + 32:data_start - 8]).decode()
             data_length = struct.unpack_from("<Q", self.buffer, data_start - 8)[0]
         except (struct.error, UnicodeDecodeError) as error:
-            raise InputError(f"{self.path}: chunk at byte {start - 9} cannot be read "
-                             f"({error})") from None
-        data = memoryview(self.buffer)[data_start:data_start + data_length]
-        if len(data) != data_length:
-            raise InputError(f"{self.path}: chunk at byte {start - 9} runs past the end of "
-                             "the file")
+            raise self._corrupt(f"{where} cannot be read ({error})") from None
+        if data_start + data_length != record_end:
+            raise self._corrupt(f"{where} holds {data_length} bytes of records, not the "
+                                f"{record_end - data_start} its record has")
         if compression not in ("", "zstd", "lz4"):
-            raise InputError(f"{self.path}: chunk at byte {start - 9} has unknown compression "
-                             f"'{compression}'")
-        return compression, uncompressed_size, data
+            raise InputError(f"{self.path}: {where} has unknown compression '{compression}'")
+        if uncompressed_size > max(1024 * data_length, 64 << 20):
+            raise self._corrupt(f"{where} claims {uncompressed_size} bytes uncompressed")
+        return compression, uncompressed_size, crc, memoryview(self.buffer)[data_start:record_end]
 
     def _decompress(self, starts: list[int]) -> list[np.ndarray]:
         """The records of several chunks; zstd ones are decompressed in parallel threads."""
         payloads = [self._chunk_payload(start) for start in starts]
         out: list[np.ndarray | None] = [None] * len(payloads)
-        zstd = [k for k, (kind, _, _) in enumerate(payloads) if kind == "zstd"]
+        zstd = [k for k, (kind, _, _, _) in enumerate(payloads) if kind == "zstd"]
         try:
             if zstd:
                 import zstandard
                 sizes = np.array([payloads[k][1] for k in zstd], dtype="<u8").tobytes()
                 frames = zstandard.ZstdDecompressor().multi_decompress_to_buffer(
-                    [payloads[k][2] for k in zstd], decompressed_sizes=sizes, threads=-1)
+                    [payloads[k][3] for k in zstd], decompressed_sizes=sizes, threads=-1)
                 for k, frame in zip(zstd, frames):
                     out[k] = np.frombuffer(frame, dtype=np.uint8)
-            for k, (kind, size, data) in enumerate(payloads):
+            for k, (kind, size, _, data) in enumerate(payloads):
                 if kind == "lz4":
                     import lz4.frame
                     out[k] = np.frombuffer(lz4.frame.decompress(data), dtype=np.uint8)
                 elif kind == "":
                     out[k] = np.frombuffer(data, dtype=np.uint8)
         except Exception as error:  # noqa: BLE001 - any decoder failure means a corrupt chunk
-            raise InputError(f"{self.path}: a chunk cannot be decompressed ({error})") from None
+            where = (f"the chunk at byte {starts[0] - 9}" if len(starts) == 1 else
+                     f"one of the chunks at bytes {starts[0] - 9} to {starts[-1] - 9}")
+            raise self._corrupt(f"{where} cannot be decompressed ({error})") from None
         for k, records in enumerate(out):
             if len(records) != payloads[k][1]:
-                raise InputError(f"{self.path}: chunk at byte {starts[k] - 9} decompresses to "
-                                 f"{len(records)} bytes instead of {payloads[k][1]}")
+                raise self._corrupt(f"the chunk at byte {starts[k] - 9} decompresses to "
+                                    f"{len(records)} bytes instead of {payloads[k][1]}")
+            self._crc(f"the chunk at byte {starts[k] - 9}", payloads[k][2], records)
         return out
 
-    def _schema(self, buffer, start: int) -> None:
-        schema_id, name_length = struct.unpack_from("<HI", buffer, start)
-        self.schemas[schema_id] = bytes(buffer[start + 6:start + 6 + name_length]).decode()
+    def _string(self, buffer, position: int, end: int, what: str) -> tuple[str, int]:
+        """A length-prefixed UTF-8 string of a record ending at ``end``, and what follows."""
+        if position + 4 > end:
+            raise self._corrupt(f"the {what} record at byte {position} is too short")
+        length = struct.unpack_from("<I", buffer, position)[0]
+        if position + 4 + length > end:
+            raise self._corrupt(f"a string of the {what} record at byte {position} runs past "
+                                "its end")
+        try:
+            return bytes(buffer[position + 4:position + 4 + length]).decode(), position + 4 + length
+        except UnicodeDecodeError:
+            raise self._corrupt(f"a string of the {what} record at byte {position} is not "
+                                "UTF-8") from None
 
-    def _channel(self, buffer, start: int) -> None:
-        channel_id, schema_id, topic_length = struct.unpack_from("<HHI", buffer, start)
-        topic = bytes(buffer[start + 8:start + 8 + topic_length]).decode()
-        position = start + 8 + topic_length
-        encoding_length = struct.unpack_from("<I", buffer, position)[0]
-        encoding = bytes(buffer[position + 4:position + 4 + encoding_length]).decode()
+    def _schema(self, buffer, start: int, end: int) -> None:
+        if start + 2 > end:
+            raise self._corrupt(f"the schema record at byte {start - 9} is too short")
+        schema_id = struct.unpack_from("<H", buffer, start)[0]
+        self.schemas[schema_id] = self._string(buffer, start + 2, end, "schema")[0]
+
+    def _channel(self, buffer, start: int, end: int) -> None:
+        if start + 4 > end:
+            raise self._corrupt(f"the channel record at byte {start - 9} is too short")
+        channel_id, schema_id = struct.unpack_from("<HH", buffer, start)
+        topic, position = self._string(buffer, start + 4, end, "channel")
+        encoding, _ = self._string(buffer, position, end, "channel")
         if channel_id not in self.channels:
             self.channels[channel_id] = TopicInfo(topic, self.schemas.get(schema_id, ""), encoding)
 
