@@ -33,13 +33,13 @@ def main():
             if outcome != "handled":
                 failures.append((case, outcome, detail))
     widths = [max(len(o), 7) for o in OUTCOMES]
-    print(f"{'kind':<16} {'cases':>6} " + " ".join(f"{o:>{w}}" for o, w in zip(OUTCOMES, widths)))
+    print(f"{'kind':<18} {'cases':>6} " + " ".join(f"{o:>{w}}" for o, w in zip(OUTCOMES, widths)))
     total = Counter()
     for kind, counts in tally.items():
         total.update(counts)
-        print(f"{kind:<16} {sum(counts.values()):>6} "
+        print(f"{kind:<18} {sum(counts.values()):>6} "
               + " ".join(f"{counts[o]:>{w}}" for o, w in zip(OUTCOMES, widths)))
-    print(f"{'all':<16} {sum(total.values()):>6} "
+    print(f"{'all':<18} {sum(total.values()):>6} "
           + " ".join(f"{total[o]:>{w}}" for o, w in zip(OUTCOMES, widths)))
     for case, outcome, detail in failures:
         print(f"  {outcome}: {case.kind}: {case.name}: {detail}")

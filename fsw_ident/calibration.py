@@ -178,17 +178,17 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
               plateau_settings: PlateauSettings = PlateauSettings(),
               prior: JointStiffness | None = None, prior_path: Path | None = None,
               equipment: Equipment = Equipment(), time_source: str = "auto",
-              accept_residuals: bool = False) -> Calibration:
+              accept_residuals: bool = False, check_crc: bool = True) -> Calibration:
     """Read the logs, find the plateaus and fit; with ``prior``, joints the data cannot
     identify are taken from it (and marked so). ``equipment``: the systematic errors to assess
     (Type B, :mod:`fsw_ident.systematic_uncertainty`).
 
     Refuses (:class:`CheckFailed`) a fit whose residuals are many times the plateaus' own
     scatter (a frame, clock or model error), unless ``accept_residuals``: then the warning goes
-    into the result.
+    into the result. ``check_crc``: see :func:`fsw_ident.recording.read_recording`.
     """
-    recording = select_setup(read_recording(paths, topics, time_source=time_source), setup,
-                             topics)
+    recording = select_setup(read_recording(paths, topics, time_source=time_source,
+                                            check_crc=check_crc), setup, topics)
     return calibrate_recording(recording, robot, target_frame, fit_settings, plateau_settings,
                                prior, prior_path, equipment, accept_residuals)
 

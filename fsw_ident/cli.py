@@ -332,6 +332,10 @@ def _add_log_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--time", choices=TIME_SOURCES, default="auto",
                         help="the messages' time: header stamps, the recorder's log time, or "
                              "auto (header stamps unless zero or on another clock; default)")
+    parser.add_argument("--crc-check", action=argparse.BooleanOptionalAction, default=True,
+                        help="refuse a file whose chunk, summary or data CRC does not match "
+                             "(default); --no-crc-check reads it with a warning, which goes into "
+                             "the stiffness file")
 
 
 def _add_setup_options(parser: argparse.ArgumentParser, target_default: str) -> None:
@@ -414,7 +418,8 @@ def _plateau_settings(args: argparse.Namespace) -> PlateauSettings:
 
 def _read(args: argparse.Namespace, **requirements) -> Recording:
     from fsw_ident.recording import read_recording
-    return read_recording(args.logs, _topics(args), time_source=args.time, **requirements)
+    return read_recording(args.logs, _topics(args), time_source=args.time,
+                          check_crc=args.crc_check, **requirements)
 
 
 def _fit_settings(args: argparse.Namespace) -> FitSettings:
@@ -459,7 +464,7 @@ def fit_command(args: argparse.Namespace) -> int:
     check_output_path(out, "-o")
     calibration = calibrate(args.logs, robot, _topics(args), args.target_frame, args.setup,
                             _fit_settings(args), _plateau_settings(args), prior, args.prior,
-                            _equipment(args), args.time, args.accept_residuals)
+                            _equipment(args), args.time, args.accept_residuals, args.crc_check)
     stiffness = calibration.stiffness()
     _warn(calibration.warnings)
     cv = None
@@ -725,7 +730,8 @@ def recalibrate_command(args: argparse.Namespace) -> int:
     target_frame = args.target_frame or previous.metadata.get("target_frame")
     calibration = calibrate(args.logs, robot, _topics(args), target_frame, args.setup,
                             _fit_settings(args), _plateau_settings(args), previous,
-                            previous_path, _equipment(args), args.time, args.accept_residuals)
+                            previous_path, _equipment(args), args.time, args.accept_residuals,
+                            args.crc_check)
     _warn(calibration.warnings)
     stiffness = calibration.stiffness()
     changes = compare_calibrations(previous, stiffness, args.z_threshold, args.max_change)

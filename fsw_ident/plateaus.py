@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.ndimage import maximum_filter1d, median_filter, minimum_filter1d
 
+from fsw_ident.errors import InputError
+
 
 @dataclass(frozen=True)
 class PlateauSettings:
@@ -86,8 +88,13 @@ class Segmentation:
 
 
 def _window(stamp: np.ndarray, seconds: float) -> int:
+    """Odd number of samples in a sliding window of ``seconds``: at least 3, at most one more
+    than the samples; stamps that do not advance (median step not > 0) are refused."""
     period = np.median(np.diff(stamp)) if len(stamp) > 1 else 1.0
-    return max(3, int(round(seconds / period)) | 1)
+    if not (np.isfinite(period) and period > 0 and np.isfinite(seconds) and seconds > 0):
+        raise InputError(f"the times from {stamp[0]:.6g} s to {stamp[-1]:.6g} s do not advance "
+                         f"(median step {period:.3g} s): no {seconds:g} s window in samples")
+    return max(3, int(round(min(seconds / period, len(stamp)))) | 1)
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:

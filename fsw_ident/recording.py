@@ -187,15 +187,16 @@ class Recording:
 
 def read_recording(paths: list[str | Path], topics: TopicNames = TopicNames(),
                    require_deflection: bool = True, require_joints: bool = True,
-                   time_source: str = "auto") -> Recording:
+                   time_source: str = "auto", check_crc: bool = True) -> Recording:
     """Read and merge the log contract's topics from one or more MCAP files.
 
     ``time_source``: ``auto`` (header stamps unless missing or on another clock), ``header`` or
-    ``log`` (see the module docstring).
+    ``log`` (see the module docstring). ``check_crc``: a file whose CRCs do not match is refused
+    (default), or read with a warning.
     """
     if not paths:
         raise InputError("no log files given")
-    logs = [read_log(path, topics.types()) for path in paths]
+    logs = [read_log(path, topics.types(), check_crc) for path in paths]
     present: dict[str, tuple[str, int]] = {}
     for log in logs:
         for name, info in log.topics.items():
@@ -318,6 +319,20 @@ def _sorted_finite(stamp, arrays):
             int(np.count_nonzero(~finite)))
 
 
+def _check_stamps(topic: str, stamp: np.ndarray, left_out: int) -> None:
+    """Refuse a topic with no finite sample, or whose times (sorted) do not advance: most
+    samples at the time of the one before leave no sample period to search plateaus with."""
+    if len(stamp) == 0:
+        raise InputError(f"topic {topic}: none of its {left_out} samples has finite values "
+                         "(all NaN or infinite)")
+    steps = np.diff(stamp)
+    if len(steps) and not np.median(steps) > 0:
+        repeated = int(np.count_nonzero(steps == 0))
+        raise InputError(f"topic {topic}: {repeated} of {len(stamp)} samples have the time of "
+                         "the one before: its times do not advance (--time header or --time "
+                         "log reads the other clock)")
+
+
 def _joint_series(logs, topic, dropped, clocks) -> JointSeries:
     groups = list(_groups(logs, topic))
     stamps = clocks.stamps(topic, groups)
@@ -350,6 +365,8 @@ def _joint_series(logs, topic, dropped, clocks) -> JointSeries:
     for name, (times, positions, effort_times, efforts) in parts.items():
         stamp, (position,), left_out = _sorted_finite(np.concatenate(times),
                                                       [np.concatenate(positions)[:, None]])
+        if len(stamp):
+            _check_stamps(f"{topic} ({name})", stamp, left_out)
         dropped[topic] = dropped.get(topic, 0) + left_out
         effort_stamp, effort = np.zeros(0), np.zeros((0, 1))
         if efforts:
@@ -378,6 +395,7 @@ def _as_matrix(topic, groups, stamps) -> JointMatrix | None:
         elif not np.all(finite):
             return None
     stamp, (position, effort), _ = _sorted_finite(np.concatenate(stamps), [position, effort])
+    _check_stamps(topic, stamp, 0)
     return JointMatrix(topic, names, stamp, position, effort)
 
 
@@ -390,6 +408,7 @@ def _vector_series(logs, topic, payload, dropped, clocks) -> VectorSeries:
     stamp, (values,), dropped[topic] = _sorted_finite(
         np.concatenate(clocks.stamps(topic, groups)),
         [np.concatenate([g.arrays[payload] for g in groups])])
+    _check_stamps(topic, stamp, dropped[topic])
     return VectorSeries(topic, frames[0], stamp, values)
 
 

@@ -10,12 +10,17 @@ with an alarm for hangs. Its outcome is one of:
 * ``accepted nonsense``: exit code 0 (or no warning) for input that is nonsense, or a refusal
   for another reason than the case's (a colliding default output name not seen);
 * ``wrong result with exit 0``: the command succeeded but wrote through a link, or replaced a
-  file it must not touch.
+  file it must not touch, or fitted from a damaged recording another stiffness than from the
+  undamaged one without a warning.
 
 Kinds: ``overwrite`` and ``default-name`` (outputs, A), ``symlink`` and ``long-name`` (security and
 OS errors on output, B), ``option`` (numbers on the command line), ``stiffness-json``,
-``dh-table`` and ``protocol`` (numbers in files, D), ``seam`` (input sanity, F). The MCAP-reader
-kinds (bit flips, truncation, identical stamps) are not here: the reader is being rewritten.
+``dh-table`` and ``protocol`` (numbers in files, D), ``seam`` (input sanity, F), and the
+recording reader's: ``mcap-chunk``, ``mcap-chunk-index``, ``mcap-message-index`` and
+``mcap-summary`` (one bit flipped at a random byte of that part of the shipped sample recording),
+``mcap-truncated`` (the sample cut at a random byte), ``mcap-schema`` (topics of another type or
+encoding) and ``mcap-stamps`` (identical stamps, only NaN values, an empty topic). A damaged
+sample must be refused, or fit the undamaged sample's stiffness, or warn.
 
 ``cases(seed, per_kind)`` draws up to ``per_kind`` cases of each kind; ``run_case`` runs one.
 ``tests/test_corpus.py`` runs a small sample in CI; ``benchmarks/bad_input_corpus.py`` runs the
@@ -25,10 +30,13 @@ whole corpus and prints the tally.
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import json
 import os
 import signal
+import struct
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +48,8 @@ NOMINAL = ROOT / "data" / "robots" / "zk3000_500.stiffness.json"
 MDH = ROOT / "data" / "robots" / "zk3000_500.mdh.toml"
 PROTOCOL = ROOT / "protocols" / "sample.toml"
 SEAM = ROOT / "data" / "seams" / "saddle_s_curve.csv"
+SAMPLE_LOG = ROOT / "data" / "samples" / "sample.mcap"
+FIT_SAMPLE = ["fit", "log.mcap", "--setup", "joint", "-o", "k.json"]   # the tracker needs its frame
 EVALUATE = ["evaluate", "--q", "0,-1.2,1.6,0,0.8,0", "--normal", "0,0,1"]
 
 OUTCOMES = ("handled", "traceback", "hang", "accepted nonsense", "wrong result with exit 0")
@@ -57,6 +67,7 @@ class Case:
     not_created: tuple[str, ...] = ()    # link targets that must not appear
     seconds: int = 60
     expect: str = ""                     # what the refusal must say (else: not detected)
+    same_stiffness: bool = False         # exit 0 must write the undamaged sample's k.json
 
 
 class _Hang(Exception):
@@ -106,6 +117,13 @@ def run_case(case: Case, folder: Path) -> tuple[str, str]:
         return "traceback", message
     if changed or created:
         return "wrong result with exit 0", f"changed {changed}, created {created}"
+    if case.same_stiffness and code == 0:
+        k = json.loads((folder / "k.json").read_text())["k_theta"]
+        if np.allclose(k, _sample_stiffness(), rtol=1e-9, atol=0.0):
+            return "handled", "the undamaged sample's stiffness"
+        if "warning" in stderr.getvalue():
+            return "handled", message
+        return "wrong result with exit 0", f"k_theta {k} without a warning"
     if code == 0 or case.expect not in stderr.getvalue():
         return "accepted nonsense", (message if code else stdout.getvalue().strip()[-200:])
     return "handled", message
@@ -402,10 +420,154 @@ def _seam_cases(rng) -> list[Case]:
             variant("NaN coordinates", nan_row)]
 
 
+@functools.cache
+def _sample_stiffness() -> list[float]:
+    """k_theta fitted from the undamaged sample recording."""
+    from fsw_ident.cli import main
+    with tempfile.TemporaryDirectory() as folder, contextlib.chdir(folder):
+        (Path(folder) / "log.mcap").write_bytes(SAMPLE_LOG.read_bytes())
+        with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+            if main(FIT_SAMPLE) != 0:
+                raise RuntimeError(f"the sample {SAMPLE_LOG} does not fit")
+        return json.loads((Path(folder) / "k.json").read_text())["k_theta"]
+
+
+@functools.cache
+def _sample_parts() -> dict[str, list[tuple[int, int]]]:
+    """Byte ranges ``(start, end)`` of the sample's chunks, message indexes, chunk indexes and
+    summary (with the footer), from the ``mcap`` package's reading of its summary."""
+    from mcap.reader import make_reader
+    data = SAMPLE_LOG.read_bytes()
+    with SAMPLE_LOG.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    summary_start = struct.unpack_from("<Q", data, len(data) - 8 - 20)[0]
+    chunk_indexes, position = [], summary_start
+    while position < len(data) - 8 - 29:                 # the summary's records: find ChunkIndex
+        opcode, length = struct.unpack_from("<BQ", data, position)
+        if opcode == 8:
+            chunk_indexes.append((position, position + 9 + length))
+        position += 9 + length
+    chunks = summary.chunk_indexes
+    return {"chunk": [(c.chunk_start_offset, c.chunk_start_offset + c.chunk_length)
+                      for c in chunks],
+            "message-index": [(c.chunk_start_offset + c.chunk_length,
+                               c.chunk_start_offset + c.chunk_length + c.message_index_length)
+                              for c in chunks],
+            "chunk-index": chunk_indexes,
+            "summary": [(summary_start, len(data) - 8)]}
+
+
+def _bit_flip_cases(part: str, count: int):
+    def make(rng) -> list[Case]:
+        ranges = _sample_parts()[part]
+        cases = []
+        for _ in range(count):
+            start, end = ranges[int(rng.integers(len(ranges)))]
+            offset, bit = int(rng.integers(start, end)), int(rng.integers(8))
+
+            def prepare(folder, offset=offset, bit=bit):
+                data = bytearray(SAMPLE_LOG.read_bytes())
+                data[offset] ^= 1 << bit
+                (folder / "log.mcap").write_bytes(bytes(data))
+                return "fsw-ident", FIT_SAMPLE
+            cases.append(Case(f"mcap-{part}", f"bit {bit} of byte {offset} flipped", prepare,
+                              same_stiffness=True))
+        return cases
+    return make
+
+
+def _truncated_cases(rng) -> list[Case]:
+    size = SAMPLE_LOG.stat().st_size
+    cases = []
+    for length in sorted(rng.integers(0, size, size=30)):
+        def prepare(folder, length=int(length)):
+            (folder / "log.mcap").write_bytes(SAMPLE_LOG.read_bytes()[:length])
+            return "fsw-ident", FIT_SAMPLE
+        cases.append(Case("mcap-truncated", f"cut after {length} of {size} bytes", prepare,
+                          same_stiffness=True))
+    return cases
+
+
+def _small_recording(folder: Path, joint_stamps=None, wrench=None, joint_type=None,
+                     wrench_topic="/ft_sensor/wrench") -> tuple[str, list[str]]:
+    """A short recording of /joint_states, a wrench topic and /joint_deflection (100 samples
+    at 100 Hz unless changed), and the fit of it."""
+    from fsw_ident import cdr
+    from fsw_ident.mcap_log import TopicData, write_log
+    count = 100
+    stamps = np.arange(count, dtype=np.int64) * 10_000_000 + 10 ** 18
+    joint_stamps = stamps if joint_stamps is None else joint_stamps
+    wrench = np.ones((count, 6)) if wrench is None else wrench
+    names = tuple(f"joint_{i}" for i in range(1, 7))
+    joints = {"position": np.zeros((count, 6)), "velocity": np.zeros((count, 0)),
+              "effort": np.zeros((count, 0))}
+    topics = [TopicData("/joint_states", joint_type or cdr.JOINT_STATE, joint_stamps, "base",
+                        joints if joint_type is None else {"point": np.zeros((count, 3))},
+                        names if joint_type is None else None),
+              TopicData("/joint_deflection", cdr.JOINT_STATE, stamps, "base", joints, names),
+              TopicData(wrench_topic, cdr.WRENCH_STAMPED, stamps, "ft_sensor",
+                        {"wrench": wrench})]
+    write_log(folder / "log.mcap", topics)
+    return "fsw-ident", ["fit", "log.mcap", "-o", "k.json"]
+
+
+def _schema_cases(rng) -> list[Case]:
+    from fsw_ident import cdr
+
+    def point_as_joint_states(folder):
+        return _small_recording(folder, joint_type=cdr.POINT_STAMPED)
+
+    def json_encoding(folder):
+        from mcap.writer import Writer
+        from fsw_ident.mcap_log import MESSAGE_DEFINITIONS
+        with (folder / "log.mcap").open("wb") as stream:
+            writer = Writer(stream)
+            writer.start(profile="ros2")
+            schema = writer.register_schema(cdr.JOINT_STATE, "ros2msg",
+                                            MESSAGE_DEFINITIONS[cdr.JOINT_STATE].encode())
+            channel = writer.register_channel("/joint_states", "json", schema)
+            writer.add_message(channel, 1, b'{"name": []}', 1)
+            writer.finish()
+        return "fsw-ident", ["fit", "log.mcap", "-o", "k.json"]
+
+    def wrench_elsewhere(folder):
+        return _small_recording(folder, wrench_topic="/wrench")
+    return [Case("mcap-schema", "/joint_states of type PointStamped", point_as_joint_states,
+                 expect="expected sensor_msgs/msg/JointState"),
+            Case("mcap-schema", "/joint_states encoded as JSON", json_encoding,
+                 expect="expected 'cdr'"),
+            Case("mcap-schema", "the wrench on another topic", wrench_elsewhere,
+                 expect="no messages on topic /ft_sensor/wrench")]
+
+
+def _stamp_cases(rng) -> list[Case]:
+    def identical(folder):
+        return _small_recording(folder, joint_stamps=np.full(100, 10 ** 18, dtype=np.int64))
+
+    def identical_zero(folder):
+        return _small_recording(folder, joint_stamps=np.full(100, 0, dtype=np.int64))
+
+    def nan_wrench(folder):
+        return _small_recording(folder, wrench=np.full((100, 6), np.nan))
+
+    def inf_wrench(folder):
+        return _small_recording(folder, wrench=np.full((100, 6), np.inf))
+    return [Case("mcap-stamps", "identical joint stamps", identical, expect="do not advance"),
+            Case("mcap-stamps", "joint stamps all zero", identical_zero,
+                 expect="do not advance"),
+            Case("mcap-stamps", "a wrench of NaN only", nan_wrench, expect="finite values"),
+            Case("mcap-stamps", "a wrench of infinities only", inf_wrench,
+                 expect="finite values")]
+
+
 KINDS = {"overwrite": _overwrite_cases, "default-name": _default_name_cases,
          "symlink": _symlink_cases, "long-name": _long_name_cases, "option": _option_cases,
          "stiffness-json": _stiffness_cases, "dh-table": _dh_cases, "protocol": _protocol_cases,
-         "seam": _seam_cases}
+         "seam": _seam_cases, "mcap-chunk": _bit_flip_cases("chunk", 50),
+         "mcap-chunk-index": _bit_flip_cases("chunk-index", 30),
+         "mcap-message-index": _bit_flip_cases("message-index", 30),
+         "mcap-summary": _bit_flip_cases("summary", 30), "mcap-truncated": _truncated_cases,
+         "mcap-schema": _schema_cases, "mcap-stamps": _stamp_cases}
 
 
 def cases(seed: int = 0, per_kind: int | None = None) -> list[Case]:
