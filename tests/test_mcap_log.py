@@ -199,3 +199,117 @@ def test_a_writer_that_dies_loses_at_most_the_chunk_it_was_filling(tmp_path):
     per_chunk = 64 * 1024 // (31 + 84)
     assert 20_000 - 2 * per_chunk < len(recovered) < 20_000
     np.testing.assert_array_equal(recovered, wrench[:len(recovered)])
+
+
+# -- damaged files: every offset checked, CRCs compared ------------------------------------------
+
+def _layout(path):
+    """The ``mcap`` package's reading of a file's summary (chunk indexes) and the summary's
+    start, from the footer."""
+    data = path.read_bytes()
+    with path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    return data, summary.chunk_indexes, int.from_bytes(data[-28:-20], "little")
+
+
+def _damaged(tmp_path, data, offset, value=None):
+    damaged = bytearray(data)
+    if value is None:
+        damaged[offset] ^= 0x10
+    else:
+        damaged[offset:offset + len(value)] = value
+    path = tmp_path / "damaged.mcap"
+    path.write_bytes(bytes(damaged))
+    return path
+
+
+def test_a_bit_flip_in_a_chunk_is_refused_by_its_crc_or_read_with_a_warning(tmp_path):
+    path = write_log(tmp_path / "log.mcap", _topics(30_000))
+    data, chunks, _ = _layout(path)
+    chunk = chunks[1]
+    damaged = _damaged(tmp_path, data, chunk.chunk_start_offset + chunk.chunk_length - 100)
+    with pytest.raises(InputError, match=rf"damaged.mcap: damaged MCAP file: the chunk at byte "
+                                         rf"{chunk.chunk_start_offset} "):
+        read_log(damaged, WANTED)
+    log = read_log(damaged, WANTED, check_crc=False)
+    assert any(f"chunk at byte {chunk.chunk_start_offset} fails its CRC check" in warning
+               for warning in log.warnings)
+
+
+def test_the_summary_crc_is_checked_and_offsets_are_checked_without_it(tmp_path):
+    path = write_log(tmp_path / "log.mcap", _topics(30_000))
+    data, chunks, summary_start = _layout(path)
+    far = (len(data) * 4).to_bytes(8, "little")
+    where = data.index(chunks[0].chunk_start_offset.to_bytes(8, "little"), summary_start)
+    damaged = _damaged(tmp_path, data, where, far)      # the chunk index's chunk start offset
+    with pytest.raises(InputError, match="the summary fails its CRC check"):
+        read_log(damaged, WANTED)
+    with pytest.raises(InputError, match="outside the data section"):
+        read_log(damaged, WANTED, check_crc=False)
+
+
+def test_a_message_index_pointing_beyond_its_chunk_is_refused(tmp_path):
+    path = write_log(tmp_path / "log.mcap", _topics(30_000))
+    data, chunks, _ = _layout(path)
+    index = chunks[0].message_index_offsets
+    channel = min(index)
+    entry = index[channel] + 9 + 2 + 4 + 8            # the first entry's offset in the chunk
+    damaged = _damaged(tmp_path, data, entry, (1 << 40).to_bytes(8, "little"))
+    with pytest.raises(InputError, match=f"message index of channel {channel} of the chunk at "
+                                         f"byte {chunks[0].chunk_start_offset} points beyond"):
+        read_log(damaged, WANTED)
+    damaged = _damaged(tmp_path, data, entry, (17).to_bytes(8, "little"))   # not a record start
+    with pytest.raises(InputError, match="not a message of it"):
+        read_log(damaged, WANTED)
+
+
+def test_the_data_section_crc_is_checked_when_the_writer_stored_one(tmp_path):
+    from mcap.writer import Writer
+    path = tmp_path / "crc.mcap"
+    rows = cdr.encode_messages(cdr.WRENCH_STAMPED, np.arange(100) * 10 ** 6 + 10 ** 18, "s",
+                               {"wrench": np.ones((100, 6))})
+    with path.open("wb") as stream:
+        writer = Writer(stream, enable_data_crcs=True)
+        writer.start(profile="ros2")
+        schema = writer.register_schema(cdr.WRENCH_STAMPED, "ros2msg",
+                                        MESSAGE_DEFINITIONS[cdr.WRENCH_STAMPED].encode())
+        channel = writer.register_channel("/ft_sensor/wrench", "cdr", schema)
+        for k, row in enumerate(rows):
+            writer.add_message(channel, k, bytes(row), k)
+        writer.finish()
+    assert read_log(path, WANTED).warnings == []
+    data, chunks, _ = _layout(path)
+    # the log time of a message index entry: read by nothing, covered by the data section CRC
+    entry = chunks[0].message_index_offsets[channel] + 9 + 2 + 4
+    with pytest.raises(InputError, match="the data section fails its CRC check"):
+        read_log(_damaged(tmp_path, data, entry), WANTED)
+
+
+def test_a_damaged_complete_chunk_of_a_cut_off_recording_is_refused_not_skipped(tmp_path):
+    path = write_log(tmp_path / "log.mcap", _topics(30_000))
+    data, chunks, _ = _layout(path)
+    chunk = chunks[0]
+    cut = bytearray(data[:chunks[-1].chunk_start_offset + 100])
+    cut[chunk.chunk_start_offset + chunk.chunk_length - 100] ^= 0x10
+    (tmp_path / "cut.mcap").write_bytes(bytes(cut))
+    with pytest.raises(InputError, match=f"chunk at byte {chunk.chunk_start_offset}"):
+        read_log(tmp_path / "cut.mcap", WANTED)
+
+
+def test_stamps_that_do_not_advance_are_refused_with_the_topic(tmp_path):
+    from fsw_ident.recording import read_recording
+    topics = _topics(3000)
+    topics[0].stamp_ns = np.full(3000, topics[0].stamp_ns[0])
+    topics[0].log_time_ns = np.full(3000, topics[0].stamp_ns[0])
+    deflection = TopicData("/joint_deflection", cdr.JOINT_STATE, topics[1].stamp_ns, "",
+                           topics[1].arrays, topics[1].names)
+    path = write_log(tmp_path / "log.mcap", topics + [deflection])
+    with pytest.raises(InputError, match="topic /ft_sensor/wrench: 2999 of 3000 samples have "
+                                         "the time of the one before"):
+        read_recording([path])
+
+
+def test_the_plateau_search_refuses_windows_on_stamps_that_do_not_advance():
+    from fsw_ident.plateaus import PlateauSettings, find_poses
+    with pytest.raises(InputError, match="do not advance"):
+        find_poses(np.zeros(50), np.zeros((50, 6)), PlateauSettings())
