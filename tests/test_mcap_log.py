@@ -313,3 +313,20 @@ def test_the_plateau_search_refuses_windows_on_stamps_that_do_not_advance():
     from fsw_ident.plateaus import PlateauSettings, find_poses
     with pytest.raises(InputError, match="do not advance"):
         find_poses(np.zeros(50), np.zeros((50, 6)), PlateauSettings())
+
+
+def test_fit_refuses_a_crc_mismatch_and_no_crc_check_writes_the_warning(tmp_path, capsys):
+    import json
+    from pathlib import Path
+    from fsw_ident.cli import main
+    sample = Path(__file__).resolve().parent.parent / "data" / "samples" / "sample.mcap"
+    data, chunks, _ = _layout(sample)
+    chunk = chunks[0].chunk_start_offset
+    damaged = _damaged(tmp_path, data, chunk + 9 + 24)           # the chunk's stored CRC
+    fit = ["fit", str(damaged), "--setup", "joint", "-o", str(tmp_path / "k.json")]
+    assert main(fit) == 2
+    assert f"the chunk at byte {chunk} fails its CRC check" in capsys.readouterr().err
+    assert not (tmp_path / "k.json").exists()
+    assert main(fit + ["--no-crc-check"]) == 0
+    warnings = json.loads((tmp_path / "k.json").read_text())["warnings"]
+    assert any(f"the chunk at byte {chunk} fails its CRC check" in w for w in warnings)
