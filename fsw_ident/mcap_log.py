@@ -20,8 +20,10 @@ that standard tools (Foxglove, ``ros2 bag``, ``mcap-ros2-support``) read our fil
 
 from __future__ import annotations
 
+import os
 import struct
 import zlib
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -162,9 +164,9 @@ class _Reader:
         """The refusal of a file whose structure is damaged (``what`` names where)."""
         return InputError(f"{self.path}: damaged MCAP file: {what}")
 
-    def _crc(self, what: str, stored: int, data) -> None:
-        """Compare a stored CRC (0: none was written) with that of ``data``."""
-        if stored == 0 or zlib.crc32(data) == stored:
+    def _crc(self, what: str, stored: int, computed: int) -> None:
+        """Compare a stored CRC (0: none was written) with the one computed."""
+        if stored == 0 or computed == stored:
             return
         if self.check_crc:
             raise InputError(f"{self.path}: damaged MCAP file: {what} fails its CRC check "
@@ -176,7 +178,9 @@ class _Reader:
         """Check the data section's CRC, if the DataEnd record at ``position`` has one."""
         if position + 13 <= len(self.buffer) and self.buffer[position] == _DATA_END:
             stored = struct.unpack_from("<I", self.buffer, position + 9)[0]
-            self._crc("the data section", stored, memoryview(self.buffer)[:position])
+            if stored:
+                self._crc("the data section", stored,
+                          zlib.crc32(memoryview(self.buffer)[:position]))
 
     # -- the summary section (complete files) ------------------------------------------------
 
@@ -194,8 +198,9 @@ class _Reader:
         if not len(MAGIC) + 13 <= summary_start < footer:
             raise self._corrupt(f"the footer puts the summary at byte {summary_start}, outside "
                                 f"the file's {size} bytes")
-        self._crc("the summary", summary_crc,
-                  memoryview(self.buffer)[summary_start:footer + 9 + 16])
+        if summary_crc:
+            self._crc("the summary", summary_crc,
+                      zlib.crc32(memoryview(self.buffer)[summary_start:footer + 9 + 16]))
         chunk_indexes = []
         for opcode, start, end in self._records(self.buffer, summary_start, footer):
             if opcode == _SCHEMA:
@@ -252,21 +257,27 @@ class _Reader:
             decompressed = self._decompress([start for (start, _), _ in group])
             for ((start, wanted), _), records in zip(group, decompressed):
                 for channel, offsets in wanted:
-                    self._check_messages(records, channel, offsets, start - 9)
+                    self._check_bounds(records, channel, offsets, start - 9)
             if sum(size for _, size in group) >= len(group) * _SMALL_CHUNK:
-                for ((_, wanted), _), records in zip(group, decompressed):
+                for ((start, wanted), _), records in zip(group, decompressed):
                     for channel, offsets in wanted:
-                        self._gather(records, channel, offsets)
+                        self._gather(records, channel, offsets, len(records),
+                                     f"the chunk at byte {start - 9}")
                 continue
             # many small chunks: their messages are decoded together, as one buffer
             bases = np.cumsum([0] + [len(records) for records in decompressed])
             records = np.concatenate(decompressed)
-            by_channel: dict[int, list[np.ndarray]] = {}
-            for base, ((_, wanted), _) in zip(bases, group):
+            by_channel: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+            for base, end, ((_, wanted), _) in zip(bases, bases[1:], group):
                 for channel, offsets in wanted:
-                    by_channel.setdefault(channel, []).append(offsets + base)
-            for channel, offsets in by_channel.items():
-                self._gather(records, channel, np.concatenate(offsets))
+                    starts, ends = by_channel.setdefault(channel, ([], []))
+                    starts.append(offsets + base)
+                    ends.append(np.full(len(offsets), end, dtype=np.uint64))
+            where = (f"one of the chunks at bytes {group[0][0][0] - 9} to "
+                     f"{group[-1][0][0] - 9}")
+            for channel, (starts, ends) in by_channel.items():
+                self._gather(records, channel, np.concatenate(starts), np.concatenate(ends),
+                             where)
 
     def _message_index(self, offset: int, channel: int) -> np.ndarray:
         """The ``(N, 2)`` (log time, offset in the chunk) entries of a MessageIndex record."""
@@ -279,22 +290,14 @@ class _Reader:
         return np.frombuffer(self.buffer, dtype="<u8", count=length // 8,
                              offset=offset + 15).reshape(-1, 2)
 
-    def _check_messages(self, records: np.ndarray, channel: int, offsets: np.ndarray,
-                        chunk: int) -> None:
-        """Every offset of a message index must start a whole Message record of its channel
-        inside the chunk's records."""
-        where = f"the message index of channel {channel} of the chunk at byte {chunk}"
+    def _check_bounds(self, records: np.ndarray, channel: int, offsets: np.ndarray,
+                      chunk: int) -> None:
+        """Every offset of a message index must leave room for a message header inside the
+        chunk's records (:meth:`_gather` checks the records found there)."""
         size = len(records)
         if offsets.min() < 0 or offsets.max() > size - _MESSAGE_HEADER:
-            raise self._corrupt(f"{where} points beyond the chunk's {size} bytes of records")
-        header = _rows(records, offsets, 11)                   # opcode, length, channel id
-        lengths = header[:, 1:9].copy().view("<u8")[:, 0]
-        if np.any(header[:, 0] != _MESSAGE) or np.any(
-                header[:, 9:11].copy().view("<u2")[:, 0] != channel):
-            raise self._corrupt(f"{where} points at a record that is not a message of it")
-        if np.any(lengths < _MESSAGE_HEADER - 9) or np.any(
-                lengths > size - 9 - offsets.astype(np.uint64)):
-            raise self._corrupt(f"{where} points at a message that runs past the chunk")
+            raise self._corrupt(f"the message index of channel {channel} of the chunk at byte "
+                                f"{chunk} points beyond the chunk's {size} bytes of records")
 
     # -- linear scan (files without a summary or without chunk indexes) ----------------------
 
@@ -332,7 +335,8 @@ class _Reader:
         for channel, offsets in loose.items():
             self._count(channel, len(offsets))
             if self._is_wanted(channel):
-                self._gather(self.bytes, channel, np.array(offsets, dtype=np.int64))
+                self._gather(self.bytes, channel, np.array(offsets, dtype=np.int64),
+                             len(self.bytes), "the file")
         self._check_wanted_channels()
         if not complete:
             self.warnings.append(
@@ -356,7 +360,8 @@ class _Reader:
         for channel, positions in offsets.items():
             self._count(channel, len(positions))
             if self._is_wanted(channel):
-                self._gather(records, channel, np.array(positions, dtype=np.int64))
+                self._gather(records, channel, np.array(positions, dtype=np.int64),
+                             len(records), f"the chunk at byte {chunk}")
         return sum(len(positions) for positions in offsets.values())
 
     # -- records ------------------------------------------------------------------------------
@@ -437,7 +442,9 @@ class _Reader:
             if len(records) != payloads[k][1]:
                 raise self._corrupt(f"the chunk at byte {starts[k] - 9} decompresses to "
                                     f"{len(records)} bytes instead of {payloads[k][1]}")
-            self._crc(f"the chunk at byte {starts[k] - 9}", payloads[k][2], records)
+        crcs = _crc32s([records if payload[2] else b"" for payload, records in zip(payloads, out)])
+        for start, payload, crc in zip(starts, payloads, crcs):
+            self._crc(f"the chunk at byte {start - 9}", payload[2], crc)
         return out
 
     def _string(self, buffer, position: int, end: int, what: str) -> tuple[str, int]:
@@ -489,12 +496,24 @@ class _Reader:
                 raise InputError(f"{self.path}: topic {info.topic} is encoded as "
                                  f"'{info.encoding}', expected 'cdr'")
 
-    def _gather(self, records: np.ndarray, channel: int, offsets: np.ndarray) -> None:
-        """Decode the messages of ``channel`` whose records start at ``offsets`` in ``records``."""
+    def _gather(self, records: np.ndarray, channel: int, offsets: np.ndarray,
+                ends: int | np.ndarray, where: str) -> None:
+        """Decode the messages of ``channel`` whose records start at ``offsets`` in ``records``,
+        each a whole Message record of that channel ending by ``ends`` (where its chunk ends;
+        ``where`` names the chunk), with room for its header."""
         info = self.channels[channel]
-        header = _rows(records, offsets + 1, _LOG_TIME + 8 - 1)    # length .. log time
-        lengths = header[:, :8].copy().view("<u8")[:, 0].astype(np.int64) - (_MESSAGE_HEADER - 9)
-        log_ns = header[:, _LOG_TIME - 1:].copy().view("<u8")[:, 0].astype(np.int64)
+        header = _rows(records, offsets, _LOG_TIME + 8)             # opcode .. log time
+        record_lengths = header[:, 1:9].copy().view("<u8")[:, 0]
+        if np.any(header[:, 0] != _MESSAGE) or np.any(
+                header[:, 9:11].copy().view("<u2")[:, 0] != channel):
+            raise self._corrupt(f"the message index of channel {channel} of {where} points at "
+                                "a record that is not a message of it")
+        if np.any(record_lengths < _MESSAGE_HEADER - 9) or np.any(
+                record_lengths > ends - 9 - offsets.astype(np.uint64)):
+            raise self._corrupt(f"the message index of channel {channel} of {where} points at "
+                                "a message that runs past the chunk")
+        lengths = record_lengths.astype(np.int64) - (_MESSAGE_HEADER - 9)
+        log_ns = header[:, _LOG_TIME:].copy().view("<u8")[:, 0].astype(np.int64)
         seconds, nanoseconds = np.divmod(log_ns, 1_000_000_000)
         log_times = seconds.astype(np.float64) + nanoseconds.astype(np.float64) * 1e-9  # as stamps
         topic = self.decoded.setdefault(info.topic, DecodedTopic(info.topic, info.message_type))
@@ -525,6 +544,14 @@ def _batches(items: list, sizes: list[int]):
         total += size
     if batch:
         yield batch
+
+
+def _crc32s(buffers: list) -> list[int]:
+    """``zlib.crc32`` of each buffer (MCAP's CRC), in threads: zlib releases the GIL."""
+    if len(buffers) < 2:
+        return [zlib.crc32(buffer) for buffer in buffers]
+    with ThreadPoolExecutor(max_workers=min(len(buffers), os.cpu_count() or 1)) as pool:
+        return list(pool.map(zlib.crc32, buffers))
 
 
 def _rows(buffer: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
