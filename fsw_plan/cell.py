@@ -87,6 +87,11 @@ def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return pin.rpy.rpyToMatrix(roll, pitch, yaw)
 
 
+#: The largest magnitude of a number in a cell file (m, deg, N, mm/min: a force of 1e308 N would
+#: plan to an infinite deviation).
+LARGEST_NUMBER = 1e9
+
+
 class _Table:
     """Typed access to one TOML table with errors that name the file and the key."""
 
@@ -106,6 +111,9 @@ class _Table:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
             raise InputError(f"{self.where}: {key} must be a number"
                              + ("" if key in self.data else " (missing)"))
+        if abs(value) > LARGEST_NUMBER:
+            raise InputError(f"{self.where}: {key} = {value:g} is beyond the {LARGEST_NUMBER:g} "
+                             "a cell's number may be (its unit is in the key's name)")
         return float(value)
 
     def positive(self, key: str, default: float | None = None) -> float:
@@ -118,8 +126,9 @@ class _Table:
         value = self.data.get(key, default)
         if (not isinstance(value, list) or len(value) != count
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                           and np.isfinite(v) for v in value)):
-            raise InputError(f"{self.where}: {key} must be a list of {count} finite numbers")
+                           and np.isfinite(v) and abs(v) <= LARGEST_NUMBER for v in value)):
+            raise InputError(f"{self.where}: {key} must be a list of {count} finite numbers, "
+                             f"each at most {LARGEST_NUMBER:g} in size")
         return np.array(value, dtype=float)
 
     def text(self, key: str, default: str | None = None) -> str:

@@ -25,6 +25,7 @@ from fsw_ident.errors import InputError
 from fsw_ident.shipped import DEFAULT_ROBOT, data_path
 from fsw_ident.stiffness_file import JointStiffness, nominal_stiffness_path, read_stiffness
 from fsw_plan.cartesian import KFD_READINGS, complementary_stiffness
+from fsw_plan.seam import MAX_SEAM_POINTS
 from fsw_plan.solvers import SOLVERS, GaSettings
 from fsw_plan.stiffness_index import FORWARD_TO_NORMAL_RATIO, VF_VARIANTS
 from fsw_plan.weld_problem import DEFAULT_WEIGHTS, OBJECTIVES, ProblemSettings, WeldProblem
@@ -139,8 +140,9 @@ def _add_plan_options(parser: argparse.ArgumentParser) -> None:
     plan.add_argument("--stiffness", type=Path,
                       help="fitted stiffness file (default: the cell robot's nominal stiffness)")
     plan.add_argument("--seam", type=Path, default=DEFAULT_SEAM,
-                      help="seam CSV x_mm,y_mm,z_mm,nx,ny,nz,tx,ty,tz in the table frame "
-                           "(default: the shipped saddle S-curve)")
+                      help="seam CSV x_mm,y_mm,z_mm,nx,ny,nz,tx,ty,tz in the table frame, at "
+                           f"most {MAX_SEAM_POINTS} points (default: the shipped saddle "
+                           "S-curve)")
     plan.add_argument("--out", type=Path, help="new folder for the plan")
     plan.add_argument("--solver", choices=SOLVERS, default="ga-improved",
                       help="per-point optimiser (default: ga-improved, the paper's)")

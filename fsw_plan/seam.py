@@ -24,6 +24,9 @@ PLAUSIBLE_EXTENT_M = (0.01, 20.0)
 DOWNWARD_NORMALS_SHARE = 0.5
 #: Tolerated deviation of |n|, |t| from 1 and of n.t from 0 (what 4-5 printed decimals give).
 UNIT_TOLERANCE = 1e-3
+#: The most points a seam may have: planning takes about 0.1-0.3 s a point on 2 cores, so this
+#: is a plan of an hour or more; a denser file is refused up front rather than planned for days.
+MAX_SEAM_POINTS = 20_000
 
 
 @dataclass(frozen=True)
@@ -64,6 +67,10 @@ def read_seam(path: str | Path) -> Seam:
         raise InputError(f"seam file {path}: cannot be read ({error})") from None
     if not rows or tuple(cell.strip() for cell in rows[0]) != COLUMNS:
         raise InputError(f"seam file {path}: line 1 must be the header {','.join(COLUMNS)}")
+    if len(rows) - 1 > MAX_SEAM_POINTS:
+        raise InputError(f"seam file {path}: {len(rows) - 1} rows, more than the "
+                         f"{MAX_SEAM_POINTS} points a seam may have (planning takes about 0.1-0.3 "
+                         "s a point); resample it, e.g. every mm")
     values = []
     for number, row in enumerate(rows[1:], start=2):
         if not row or all(not cell.strip() for cell in row):

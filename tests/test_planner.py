@@ -99,6 +99,8 @@ def test_bad_seam_lines_are_named(tmp_path, edit, message):
     ("search_deg = [[0.0, 90.0], [-180.0, 180.0]]", "search_deg = [[0.0, 190.0], [-180.0, 180.0]]",
      "search_deg of positioner_tilt must be an increasing range inside its joint limits"),
     ("forging_force_n = 10000.0", "forging_force_n = -1.0", "forging_force_n must be positive"),
+    ("forging_force_n = 10000.0", "forging_force_n = 1e308",
+     "forging_force_n = 1e\\+308 is beyond the 1e\\+09"),
     ("[process]", "[processes]", r"missing table \[process\]"),
     ('name = "zk3000_500 + 2-axis positioner"', 'name = "x', "not valid TOML"),
 ])
@@ -511,3 +513,13 @@ def test_the_default_poses_are_one_smooth_path_and_say_where_they_leave_the_marg
     inside = problem.at_points(np.arange(0, 40, 4))
     path, _, outside, step_within = default_path(inside, start)
     assert len(outside) == 0 and step_within is None
+
+
+def test_a_seam_too_dense_to_plan_is_refused_up_front(tmp_path):
+    from fsw_plan.seam import MAX_SEAM_POINTS
+    seam = tmp_path / "dense.csv"
+    rows = [",".join(COLUMNS)] + [f"{i * 0.001},0,0,0,0,1,1,0,0"
+                                  for i in range(MAX_SEAM_POINTS + 1)]
+    seam.write_text("\n".join(rows) + "\n")
+    with pytest.raises(InputError, match=f"more than the {MAX_SEAM_POINTS} points"):
+        read_seam(seam)
