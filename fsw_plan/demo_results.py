@@ -13,9 +13,12 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:                # annotations only: fsw-demo --help need not load pandas
+    import pandas as pd
 
 from fsw_ident.errors import InputError
 from fsw_ident.validation import ErrorSummary
@@ -183,6 +186,7 @@ def read_results(folder: Path) -> DemoResults:
 
 
 def _csv(path: Path) -> pd.DataFrame | None:
+    import pandas as pd
     return pd.read_csv(path) if path.is_file() else None
 
 

@@ -12,13 +12,15 @@ from __future__ import annotations
 import base64
 from html import escape
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from fsw_ident.atomic_write import write_text_atomic
 from fsw_plan.demo_results import (AGREEMENT_STD, OWN_PLAN, PLANS, WELDS, DemoResults, describe,
                                    design_verdict, get, joint_results, plan_comparison,
                                    read_results, validation_rows, weld_rows)
+
+if TYPE_CHECKING:                # annotations only: fsw-demo --help need not load pandas
+    import pandas as pd
 
 STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 60rem; margin: 2rem auto; padding: 0 1rem;

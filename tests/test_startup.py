@@ -13,7 +13,7 @@ HEAVY = ("cvxpy", "pinocchio", "matplotlib", "can", "scipy", "pandas", "mcap")
 @pytest.mark.parametrize("module, argv, allowed", [
     ("fsw_ident.cli", ["--help"], ()), ("fsw_ident.cli", ["--version"], ()),
     ("fsw_plan.cli", ["--help"], ()),
-    ("fsw_plan.demo", ["--help"], ("pandas",)),     # the demo's summary tables need it
+    ("fsw_plan.demo", ["--help"], ()),
 ])
 def test_help_and_version_import_no_heavy_module(module, argv, allowed):
     code = (f"import sys, json\nfrom {module} import main\n"
