@@ -216,6 +216,19 @@ def _diagonal(values) -> np.ndarray | None:
     return np.diag(array) if array.ndim == 2 else array
 
 
+def nominal_stiffness(results: DemoResults) -> dict[str, float]:
+    """The robot's nominal k per joint (N*m/rad) from ``ROBOT.stiffness.json`` in the folder (the
+    demo copies it there), ``{}`` where it is missing or not diagonal."""
+    robot = get(results.stiffness, "robot", "name")
+    document = (_json(results.folder / f"{robot}.stiffness.json")
+                if isinstance(robot, str) and "/" not in robot else None)
+    names, values = get(document, "joint_names"), get(document, "k_theta")
+    if not isinstance(names, list) or not isinstance(values, list) or len(names) != len(values) \
+            or not all(isinstance(v, (int, float)) for v in values):
+        return {}
+    return dict(zip(names, map(float, values)))
+
+
 def joint_results(results: DemoResults) -> list[JointResult]:
     """Per joint of the stiffness file: k, std, 95 % interval, the truth and the verdict."""
     stiffness = results.stiffness

@@ -15,9 +15,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from fsw_ident.atomic_write import write_text_atomic
-from fsw_plan.demo_results import (AGREEMENT_STD, OWN_PLAN, PLANS, WELDS, DemoResults, describe,
-                                   design_verdict, get, joint_results, plan_comparison,
-                                   read_results, validation_rows, weld_rows)
+from fsw_plan.demo_results import (AGREEMENT_STD, OWN_PLAN, PLANS, SETUP_UNITS, WELDS,
+                                   DemoResults, describe, design_verdict, get, joint_results,
+                                   nominal_stiffness, plan_comparison, read_results,
+                                   validation_rows, weld_rows)
 
 if TYPE_CHECKING:                # annotations only: fsw-demo --help need not load pandas
     import pandas as pd
@@ -30,10 +31,12 @@ h2 { font-size: 1.25rem; border-bottom: 1px solid #ccc; margin-top: 2rem; }
 table { border-collapse: collapse; margin: 0.6rem 0; font-size: 0.92rem; }
 th, td { border: 1px solid #ccc; padding: 0.25rem 0.55rem; text-align: right; }
 th { background: #f2f2f2; } td:first-child, th:first-child { text-align: left; }
-td.text { text-align: left; } .bad { color: #b00020; font-weight: 600; } .good { color: #1b6e20; }
+td.text, th.text { text-align: left; } .bad { color: #b00020; font-weight: 600; } .good { color: #1b6e20; }
 img { max-width: 100%; border: 1px solid #ddd; margin: 0.5rem 0; }
 code { background: #f4f4f4; padding: 0 0.2rem; font-size: 0.88rem; }
 .missing { color: #777; font-style: italic; }
+table, img { break-inside: avoid; page-break-inside: avoid; }
+h2 { break-after: avoid; page-break-after: avoid; }
 """
 
 
@@ -75,7 +78,8 @@ def _document(body: list[str]) -> str:
 
 def table(headers: list[str], rows: list[list], text_columns: tuple[int, ...] = (0,)) -> str:
     """An HTML table; cells are escaped, ``text_columns`` aligned left, the rest right."""
-    head = "".join(f"<th>{escape(str(h))}</th>" for h in headers)
+    head = "".join(f"<th class=\"text\">{escape(str(h))}</th>" if i in text_columns
+                   else f"<th>{escape(str(h))}</th>" for i, h in enumerate(headers))
     lines = [f"<table>\n<tr>{head}</tr>"]
     for row in rows:
         cells = "".join(f"<td class=\"text\">{escape(str(cell))}</td>" if i in text_columns
@@ -130,6 +134,7 @@ def _identification(results: DemoResults) -> str:
     title = "Identification"
     if results.stiffness is None:
         return _section(title, _missing("stiffness.json"))
+    nominal = nominal_stiffness(results)
     rows = []
     for joint in joint_results(results):
         interval = ("-" if joint.interval95 is None else
@@ -137,22 +142,34 @@ def _identification(results: DemoResults) -> str:
         status = "yes" if joint.identified else f"no: {joint.reason or 'unknown'}"
         if joint.agrees is False:
             status += f" (truth beyond {AGREEMENT_STD:g} std)"
-        rows.append([joint.name, _number(joint.k, ".4e"), _number(joint.std, ".3g"), interval,
-                     _number(joint.truth, ".4e"), _number(joint.z, ".2f"), status])
+        rows.append([joint.name, _number(joint.k, ".4e"), _number(joint.std, ".2e"), interval,
+                     _number(joint.truth, ".4e"), _number(joint.z, ".2f"),
+                     _number(nominal.get(joint.name), ".4e"), status])
     stiffness = results.stiffness
     plateaus = get(stiffness, "plateaus", default={})
-    residuals = ", ".join(f"{key} {value:.3g}" for key, value in
+    residuals = ", ".join(_in_units(setup, value) for setup, value in
                           get(stiffness, "residual_rms", default={}).items())
     facts = _paragraph(
         f"Model {get(stiffness, 'model', default='?')}, set-ups "
         f"{', '.join(get(stiffness, 'setups', default=[]))}, tracker target "
         f"{get(stiffness, 'target_frame', default='-')}; {plateaus.get('poses', '?')} poses, "
         f"{plateaus.get('loaded', '?')} loaded plateaus, {plateaus.get('samples_used', '?')} "
-        f"samples; residual RMS (SI units) {residuals or '-'}.")
+        f"samples; residual RMS {residuals or '-'}.")
     note = _paragraph(f"k and its standard deviation in N*m/rad; error/std = (identified - "
-                      f"true) / std; the truth should lie within about {AGREEMENT_STD:g} std.")
+                      f"true) / std; the truth should lie within about {AGREEMENT_STD:g} std; "
+                      "nominal: the robot's nominal stiffness (the paper's Table 1), what a "
+                      "planner would use without an identification.")
     return _section(title, facts, table(["joint", "k", "std", "95 % interval", "truth",
-                                         "error/std", "identified"], rows, (0, 3, 6)), note)
+                                         "error/std", "nominal", "identified"], rows,
+                                        (0, 3, 7)), note)
+
+
+def _in_units(key: str, value: float) -> str:
+    """A residual RMS (SI; ``key`` the set-up, with or without its SI unit as a suffix:
+    ``joint_deflection_rad``) in the unit people read it in: ``joint deflection 0.319 urad``."""
+    setup = next((s for s in SETUP_UNITS if key in (s, f"{s}_rad", f"{s}_m")), key)
+    name, scale, unit = SETUP_UNITS.get(setup, (setup, 1.0, "SI"))
+    return f"{name} {value * scale:.3g} {unit}"
 
 
 def _validation(results: DemoResults) -> str:
@@ -297,10 +314,18 @@ def _files(results: DemoResults) -> str:
     names = sorted({path.relative_to(folder).as_posix() for path in folder.rglob("*")
                     if path.is_file()} | {"report.html"})
     own_plan = OWN_PLAN in results.plan_summaries
-    rows = [[name, _megabytes(folder / name), describe(name, own_plan)] for name in names
+    rows = [[name, "this file" if name == "report.html" else _size(folder / name),
+             describe(name, own_plan)] for name in names
             if not any(part.startswith(".") for part in name.split("/"))]
-    return _section("The files of this folder", table(["file", "MB", "what"], rows, (0, 2)))
+    return _section("The files of this folder", table(["file", "size", "what"], rows, (0, 2)))
 
 
-def _megabytes(path: Path) -> str:
-    return f"{path.stat().st_size / 1e6:.2f}" if path.is_file() else "-"
+def _size(path: Path) -> str:
+    """A file's size as people read it: 812 B, 4.6 kB, 12.3 MB."""
+    if not path.is_file():
+        return "-"
+    size = path.stat().st_size
+    for unit, scale in (("MB", 1e6), ("kB", 1e3)):
+        if size >= scale:
+            return f"{size / scale:.1f} {unit}"
+    return f"{size} B"

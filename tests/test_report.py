@@ -129,3 +129,20 @@ def test_report_of_a_plan_folder_shows_that_plan(tmp_path):
     assert document.tags.count("img") == 3
     assert "is not in this folder" not in text          # no demo sections reported missing
     assert "the plan of this folder: one row per seam point" in text      # the files described
+
+
+def test_report_reads_in_people_s_units_with_the_nominal_beside(folder):
+    """Residuals in urad and um (not 1.34e-07), the nominal stiffness beside the identified one,
+    file sizes as people read them, headers aligned with their columns."""
+    stiffness = json.loads((folder / "stiffness.json").read_text())
+    stiffness.update(robot={"name": "arm", "file": "arm.urdf"},
+                     residual_rms={"joint_deflection_rad": 1.34e-7, "tracker_m": 2.39e-6})
+    _write_json(folder / "stiffness.json", stiffness)
+    _write_json(folder / "arm.stiffness.json", {"joint_names": NAMES, "k_theta": [1.14e7, 8.89e6]})
+    html = render_report(read_results(folder))
+    text = " ".join(Document(html).text)
+    assert "joint deflection 0.134 urad, tracker 2.39 um" in text and "e-07" not in text
+    assert "1.1400e+07" in text and "8.8900e+06" in text             # the nominal column
+    assert "<th class=\"text\">joint</th>" in html and "<th>k</th>" in html
+    assert "stiffness.json" in text and " B " in f" {text} " and "this file" in text
+    assert "break-inside: avoid" in html                             # tables kept whole in print
