@@ -23,6 +23,7 @@ from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from fsw_ident.errors import CheckFailed, InputError
 from fsw_ident.recording import Recording, TransformSeries
@@ -41,19 +42,14 @@ REGISTRATION_TOLERANCE_M = 5e-3
 
 
 def quaternion_matrix(quaternion: np.ndarray) -> np.ndarray:
-    """``(..., 3, 3)`` rotation matrices of quaternions ``(..., 4)`` in tf order x y z w
-    (normalized first)."""
-    q = np.asarray(quaternion, dtype=float)
-    x, y, z, w = np.moveaxis(q / np.linalg.norm(q, axis=-1, keepdims=True), -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
+    """``(3, 3)`` or ``(N, 3, 3)`` rotation matrices of quaternions ``(4,)`` or ``(N, 4)`` in tf
+    order x y z w (normalized first)."""
+    return Rotation.from_quat(np.asarray(quaternion, dtype=float)).as_matrix()
 
 
 def rotation_angle(rotation: np.ndarray) -> float:
     """The angle of a rotation matrix, rad."""
-    return float(np.arccos(np.clip((np.trace(rotation) - 1) / 2, -1.0, 1.0)))
+    return float(Rotation.from_matrix(rotation).magnitude())
 
 
 @dataclass(frozen=True)
