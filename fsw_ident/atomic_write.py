@@ -46,20 +46,12 @@ def os_error(path: str | Path, error: OSError) -> InputError:
     return InputError(f"cannot write {path}: {_os_problem(error)}")
 
 
-def _check_name_length(path: Path, option: str) -> None:
+def _check_name_and_link(path: Path, option: str) -> None:
+    """InputError unless ``path``'s name fits in 255 bytes and it is not a symbolic link."""
     size = len(os.fsencode(path.name))
     if size > NAME_MAX:
         raise InputError(f"cannot write {option} {path.name[:40]}...: the name is {size} bytes, "
                          f"longer than the {NAME_MAX} a file name may have")
-
-
-def check_output_path(path: str | Path, option: str = "--out", overwrite: bool = False) -> Path:
-    """InputError (one line) unless ``path`` can be written as a new file now: its folder exists
-    and is writable, its name fits in 255 bytes, it is not a symbolic link and (unless
-    ``overwrite``) does not exist. ``option`` names the flag to change in the message. Called up
-    front, before the work that produces the output, and again by the writers."""
-    path = Path(path)
-    _check_name_length(path, option)
     try:
         path.lstat()
     except FileNotFoundError:
@@ -69,14 +61,28 @@ def check_output_path(path: str | Path, option: str = "--out", overwrite: bool =
     if path.is_symlink():
         raise InputError(f"{path} is a symbolic link; links are never followed for an output, "
                          f"choose another {option}")
-    if path.exists() and (not overwrite or path.is_dir()):
-        raise InputError(f"{path} exists already; it is never overwritten, choose another "
-                         f"{option}")
+
+
+def _check_parent(path: Path) -> None:
+    """InputError unless ``path``'s folder exists and is writable."""
     parent = path.parent
     if not parent.is_dir():
         raise InputError(f"cannot write {path}: folder {parent} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise InputError(f"cannot write {path}: folder {parent} is not writable")
+
+
+def check_output_path(path: str | Path, option: str = "--out", overwrite: bool = False) -> Path:
+    """InputError (one line) unless ``path`` can be written as a new file now: its folder exists
+    and is writable, its name fits in 255 bytes, it is not a symbolic link and (unless
+    ``overwrite``) does not exist. ``option`` names the flag to change in the message. Called up
+    front, before the work that produces the output, and again by the writers."""
+    path = Path(path)
+    _check_name_and_link(path, option)
+    if path.exists() and (not overwrite or path.is_dir()):
+        raise InputError(f"{path} exists already; it is never overwritten, choose another "
+                         f"{option}")
+    _check_parent(path)
     return path
 
 
@@ -210,23 +216,11 @@ def check_new_folder(path: str | Path, option: str = "--out") -> None:
     empty, its name within 255 bytes, its parent an existing writable folder. ``option`` names
     the flag to change in the message."""
     path = Path(path)
-    _check_name_length(path, option)
-    try:
-        path.lstat()
-    except FileNotFoundError:
-        pass
-    except OSError as error:
-        raise os_error(path, error) from None
-    if path.is_symlink():
-        raise InputError(f"{path} is a symbolic link; links are never followed for an output, "
-                         f"choose another {option}")
+    _check_name_and_link(path, option)
     if path.exists() and (not path.is_dir() or any(path.iterdir())):
         raise InputError(f"{path} exists and is not an empty folder; it is never written over, "
                          f"choose another {option}")
-    if not path.parent.is_dir():
-        raise InputError(f"cannot write {path}: folder {path.parent} does not exist")
-    if not os.access(path.parent, os.W_OK | os.X_OK):
-        raise InputError(f"cannot write {path}: folder {path.parent} is not writable")
+    _check_parent(path)
 
 
 def build_folder_atomic(path: str | Path, fill: Callable[[Path], None],
