@@ -16,15 +16,17 @@ from fsw_ident.validation import DISPLAY, SetupComparison
 _TITLES = {"joint_deflection": "joint-side deflection", "tracker": "tracker target"}
 
 
-def _save(figure: Figure, path: Path) -> Path:
+def save_png(figure: Figure, path: Path, option: str = "--plot") -> Path:
+    """Write ``figure`` as a PNG at ``path`` by the rule of every output (atomically, never over
+    a file or through a link; ``option`` names the flag in a refusal)."""
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=110)
-    return write_bytes_atomic(path, buffer.getvalue(), option="--plot")
+    return write_bytes_atomic(path, buffer.getvalue(), option=option)
 
 
 def validation_plot(path: Path, comparisons: dict[str, list[SetupComparison]]) -> Path:
     """Write :func:`validation_figure` as a PNG to ``path`` (never over an existing file)."""
-    return _save(validation_figure(comparisons), path)
+    return save_png(validation_figure(comparisons), path)
 
 
 def validation_figure(comparisons: dict[str, list[SetupComparison]]) -> Figure:
@@ -68,7 +70,7 @@ def validation_figure(comparisons: dict[str, list[SetupComparison]]) -> Figure:
 def history_plot(path: Path, joint_names: list[str], labels: list[str], k_theta: np.ndarray,
                  interval95: np.ndarray, flagged: np.ndarray) -> Path:
     """Write :func:`history_figure` as a PNG to ``path`` (never over an existing file)."""
-    return _save(history_figure(joint_names, labels, k_theta, interval95, flagged), path)
+    return save_png(history_figure(joint_names, labels, k_theta, interval95, flagged), path)
 
 
 def history_figure(joint_names: list[str], labels: list[str], k_theta: np.ndarray,

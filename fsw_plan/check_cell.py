@@ -14,6 +14,7 @@ import coal
 import numpy as np
 from matplotlib.figure import Figure
 
+from fsw_ident.plots import save_png
 from fsw_plan.collision import CellGeometry
 
 
@@ -109,4 +110,4 @@ def plot_bodies(path: Path, geometry: CellGeometry, joints: np.ndarray, title: s
     axes.set_zlabel("z (m)")
     axes.view_init(elev=25, azim=-60)
     axes.set_title(title, fontsize="small")
-    figure.savefig(path, dpi=110)
+    save_png(figure, path, "--png")

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fsw_ident.atomic_write import check_new_folder
+from fsw_ident.atomic_write import check_new_folder, check_output_path
 from fsw_ident.cli_support import (Progress, join_number_lists, non_negative_int, number_in,
                                   parse_numbers, path_seen_from, run_command)
 from fsw_ident.errors import InputError
@@ -354,8 +354,7 @@ def check_cell_command(args: argparse.Namespace) -> int:
     from fsw_plan.cell import load_cell
     from fsw_plan.check_cell import close_pairs, plot_bodies
     png = args.png if args.png is not None else Path("cell_check.png")
-    if png.exists() or png.is_symlink():
-        raise InputError(f"{png} exists: give another --png")
+    check_output_path(png, "--png")
     if png.suffix.lower() != ".png":
         raise InputError(f"--png {png}: expected a .png file name")
     cell = load_cell(args.cell_file)

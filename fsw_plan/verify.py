@@ -105,6 +105,9 @@ def plan_poses(cell: Cell, table: pd.DataFrame, which: str, folder: Path) -> Pla
     prefix = "theta_" if which == "plan" else "default_theta_"
     q = np.radians(table[[f"{prefix}{j}_deg" for j in range(1, 7)]].to_numpy(float))
     rows = np.flatnonzero(np.all(np.isfinite(q), axis=1))
+    if which == "plan" and len(rows) == 0:
+        raise InputError(f"plan folder {folder}: plan.csv has no seam point with finite planned "
+                         "joints: nothing to weld")
     q = q[rows]
     if which == "plan":
         positioner = np.radians(table[["theta_p1_deg", "theta_p2_deg"]].to_numpy(float))[rows]
@@ -139,8 +142,12 @@ def simulate(cell: Cell, poses: PlanPoses, schedule: WeldSchedule, truth: JointS
     command, iterations = poses.q[at], 0
     if model is not None:
         rotation, _ = robot.frame_pose(command, frame)
-        command, iterations = compensated_command(robot, frame, command, rotation,
-                                                  poses.point[at], force, model.compliance())
+        try:
+            command, iterations = compensated_command(robot, frame, command, rotation,
+                                                      poses.point[at], force, model.compliance())
+        except ValueError as error:            # a model far from this robot
+            raise InputError(f"weld {name}: {error}; is the compensation's stiffness file "
+                             "(--compensate) this robot's?") from None
     theta = loaded_joints(robot, frame, command, force, truth.compliance())
     _, tool = robot.frame_pose(theta, frame)
     error = np.einsum("kij,kj->ki", poses.axes[at], tool - poses.point[at])
