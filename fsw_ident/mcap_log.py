@@ -133,6 +133,9 @@ def read_log(path: str | Path, wanted: dict[str, str], check_crc: bool = True) -
         raise InputError(f"{path}: is a folder, not an MCAP file") from None
     except PermissionError:
         raise InputError(f"{path}: cannot be read (permission denied)") from None
+    except OSError as error:                  # a name too long, a loop of links, an I/O error
+        raise InputError(f"{str(path)[:80]}: cannot be read "
+                         f"({os.strerror(error.errno or 0).lower()})") from None
     if len(data) < len(MAGIC):
         raise InputError(f"{path}: not an MCAP file (only {len(data)} bytes)")
     return _Reader(path, data, wanted, check_crc).read()
