@@ -312,3 +312,10 @@ def encode_tf_message(stamp_ns: int, transforms: list[tuple[str, str, np.ndarray
         for value in (*np.asarray(translation, dtype=float), *np.asarray(rotation, dtype=float)):
             message.put("d", 8, float(value))
     return bytes(message.out)
+
+
+def encode_string(text: str) -> bytes:
+    """One ``std_msgs/msg/String`` (little-endian)."""
+    message = _Builder()
+    message.string(text)
+    return bytes(message.out)

@@ -22,8 +22,7 @@ from fsw_ident import cdr
 from fsw_ident.atomic_write import build_folder_atomic
 from fsw_ident.mcap_log import LogWriter, TopicData
 from fsw_plan.deflection import seam_axes
-from fsw_plan.plan_scene import (DEFINITIONS, LATCHED_QOS, STRING, TF_MESSAGE, encode_string,
-                                 scene_messages)
+from fsw_plan.plan_scene import DEFINITIONS, LATCHED_QOS, STRING, TF_MESSAGE, scene_messages
 from fsw_plan.planning import Plan
 
 #: Where the trajectory's stamps start (ns): 1 s, so that no viewer mistakes it for "unset".
@@ -244,7 +243,7 @@ def _write_trajectory(path: Path, plan: Plan, table: pd.DataFrame) -> None:
     with LogWriter(path, metadata={"content": "fsw-plan joint trajectory",
                                    "cell": cell.name}) as writer:
         writer.write_serialized("/robot_description", STRING, DEFINITIONS[STRING],
-                                stamps[:1], [encode_string(description)], LATCHED_QOS)
+                                stamps[:1], [cdr.encode_string(description)], LATCHED_QOS)
         writer.write_serialized("/tf_static", TF_MESSAGE, DEFINITIONS[TF_MESSAGE], stamps[:1],
                                 [static], LATCHED_QOS)
         writer.write_interleaved([TopicData(

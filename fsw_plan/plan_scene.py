@@ -19,32 +19,20 @@ definitions below say.
 from __future__ import annotations
 
 import copy
-import struct
 import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from fsw_ident import cdr
+from fsw_ident.mcap_log import MESSAGE_DEFINITIONS
 from fsw_plan.cell import Cell
 
-TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+TF_MESSAGE = cdr.TF_MESSAGE
 STRING = "std_msgs/msg/String"
-_RULE = "=" * 80
 #: ros2msg definitions as ``ros2 bag record`` stores them.
-DEFINITIONS = {
-    TF_MESSAGE: "\n".join([
-        "geometry_msgs/TransformStamped[] transforms", _RULE,
-        "MSG: geometry_msgs/TransformStamped", "std_msgs/Header header",
-        "string child_frame_id", "Transform transform", _RULE,
-        "MSG: std_msgs/Header", "builtin_interfaces/Time stamp", "string frame_id", _RULE,
-        "MSG: builtin_interfaces/Time", "int32 sec", "uint32 nanosec", _RULE,
-        "MSG: geometry_msgs/Transform", "Vector3 translation", "Quaternion rotation", _RULE,
-        "MSG: geometry_msgs/Vector3", "float64 x", "float64 y", "float64 z", _RULE,
-        "MSG: geometry_msgs/Quaternion", "float64 x 0", "float64 y 0", "float64 z 0",
-        "float64 w 1"]),
-    STRING: "string data",
-}
+DEFINITIONS = {TF_MESSAGE: MESSAGE_DEFINITIONS[cdr.TF_MESSAGE], STRING: "string data"}
 #: The QoS a latched publisher offers (keep last 1, reliable, transient local), as rosbag2
 #: stores it in the channel metadata.
 LATCHED_QOS = ("- history: 1\n  depth: 1\n  reliability: 1\n  durability: 1\n"
@@ -65,43 +53,12 @@ class SceneJoint:
     moving: bool
 
 
-class _Cdr:
-    """A little-endian CDR byte stream (alignment counted after the 4-byte header)."""
-
-    def __init__(self):
-        self.out = bytearray(b"\x00\x01\x00\x00")
-
-    def put(self, code: str, size: int, *values) -> None:
-        self.out.extend(b"\0" * ((-(len(self.out) - 4)) % size))
-        self.out.extend(struct.pack("<" + code, *values))
-
-    def string(self, text: str) -> None:
-        raw = text.encode("utf-8") + b"\0"
-        self.put("I", 4, len(raw))
-        self.out.extend(raw)
-
-
 def encode_tf_message(stamp_ns: int, transforms: list[tuple[str, str, np.ndarray]]) -> bytes:
     """A TFMessage of ``(parent, child, pose)`` transforms, ``pose`` 4x4 (m) of the child in
     the parent, all at ``stamp_ns``."""
-    stream = _Cdr()
-    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
-    stream.put("I", 4, len(transforms))
-    for parent, child, pose in transforms:
-        stream.put("i", 4, sec)
-        stream.put("I", 4, nanosec)
-        stream.string(parent)
-        stream.string(child)
-        quaternion = pin.Quaternion(np.asarray(pose[:3, :3]))
-        stream.put("3d", 8, *pose[:3, 3])
-        stream.put("4d", 8, quaternion.x, quaternion.y, quaternion.z, quaternion.w)
-    return bytes(stream.out)
-
-
-def encode_string(text: str) -> bytes:
-    stream = _Cdr()
-    stream.string(text)
-    return bytes(stream.out)
+    return cdr.encode_tf_message(stamp_ns, [
+        (parent, child, pose[:3, 3], pin.Quaternion(np.asarray(pose[:3, :3])).coeffs())
+        for parent, child, pose in transforms])
 
 
 def _prefixed(root: ElementTree.Element, prefix: str) -> ElementTree.Element:
