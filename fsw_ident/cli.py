@@ -492,7 +492,7 @@ def fit_command(args: argparse.Namespace) -> int:
         raise UnidentifiableError(
             f"the data cannot identify {joints} ({next(iter(reasons.values()))}); no stiffness "
             "file written (--prior FILE takes such joints from a previous calibration)")
-    write_stiffness(out, stiffness)
+    write_stiffness(out, stiffness, option="-o")
     if not args.json:
         print(f"wrote {out}" + ("" if args.out else
                                 f" in the current folder ({Path.cwd()}); -o FILE to choose"))

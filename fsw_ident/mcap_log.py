@@ -625,12 +625,10 @@ class LogWriter:
             self._sequence[self._channels[topic]] = 0
         return self._channels[topic]
 
-    def write(self, data: TopicData, log_time_ns: np.ndarray | None = None) -> None:
-        """Write the messages of ``data`` (logged at ``log_time_ns``, else its own log times)."""
-        channel = self.channel(data.topic, data.message_type)
-        times = (data.log_times() if log_time_ns is None
-                 else np.asarray(log_time_ns, dtype=np.int64))
-        self._write_rows(channel, data.rows(), times)
+    def write(self, data: TopicData) -> None:
+        """Write the messages of ``data``, logged at its log times."""
+        self._write_rows(self.channel(data.topic, data.message_type), data.rows(),
+                         data.log_times())
 
     def write_interleaved(self, topics: list[TopicData]) -> None:
         """Write several topics' messages merged in time order, as a recorder receives them."""

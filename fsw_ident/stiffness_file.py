@@ -200,11 +200,12 @@ def stiffness_document(stiffness: JointStiffness) -> dict:
             "k_theta": stiffness.k_theta.tolist(), **stiffness.metadata}
 
 
-def write_stiffness(path: str | Path, stiffness: JointStiffness,
-                    overwrite: bool = False) -> Path:
-    """Write a stiffness file atomically; an existing file is kept unless ``overwrite``."""
+def write_stiffness(path: str | Path, stiffness: JointStiffness, overwrite: bool = False,
+                    option: str = "--out") -> Path:
+    """Write a stiffness file atomically; an existing file is kept unless ``overwrite``;
+    ``option`` names the flag to change in a refusal."""
     text = json.dumps(stiffness_document(stiffness), indent=2) + "\n"
-    return write_text_atomic(path, text, overwrite=overwrite)
+    return write_text_atomic(path, text, overwrite=overwrite, option=option)
 
 
 def nominal_stiffness_path(robot_path: str | Path) -> Path:
