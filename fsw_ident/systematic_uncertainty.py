@@ -65,18 +65,21 @@ class Budget:
 
     def total(self, result: FitResult) -> np.ndarray:
         """(n,) the combined Type B standard deviation of each ``k_ii`` (N*m/rad)."""
-        return _diagonal_std(result, self.covariance)
+        return _k_uncertainty(result, self.covariance)[0]
 
 
-def _diagonal_std(result: FitResult, covariance: np.ndarray) -> np.ndarray:
-    n = len(result.joint_names)
-    _, pairs = compliance_basis(n, result.model)
-    k_matrix = np.linalg.inv(result.compliance)
-    k_std, _, _ = stiffness_uncertainty(result.model, _parameters(result, pairs), covariance,
-                                        pairs, k_matrix, max(result.degrees_of_freedom, 1))
+def _k_uncertainty(result: FitResult, covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n,) standard deviation of each ``k_ii`` and its (n, 2) 95 % interval (N*m/rad) for a
+    ``covariance`` of the compliance parameters, as the fit's statistical ones are made; NaN
+    for the joints taken from a prior (these data say nothing of them)."""
+    _, pairs = compliance_basis(len(result.joint_names), result.model)
+    k_std, _, interval = stiffness_uncertainty(
+        result.model, _parameters(result, pairs), covariance, pairs,
+        np.linalg.inv(result.compliance), max(result.degrees_of_freedom, 1))
     std = np.diag(k_std).copy()
-    std[result.from_prior] = np.nan            # taken from the prior: these data say nothing
-    return std
+    std[result.from_prior] = np.nan
+    interval[result.from_prior] = np.nan
+    return std, interval
 
 
 def _parameters(result: FitResult, pairs) -> np.ndarray:
@@ -141,7 +144,7 @@ def systematic_budget(observations: Observations, result: FitResult,
             equipment.gravity_model * from_torque(-observations.gravity_change))
     total = sum((c for c in covariances.values() if c is not None),
                 np.zeros((len(pairs), len(pairs))))
-    k_std = {name: (_diagonal_std(result, c) if c is not None else np.full(n, np.nan))
+    k_std = {name: (_k_uncertainty(result, c)[0] if c is not None else np.full(n, np.nan))
              for name, c in covariances.items()}
     return Budget(inputs, k_std, total)
 
@@ -149,12 +152,4 @@ def systematic_budget(observations: Observations, result: FitResult,
 def combined_uncertainty(result: FitResult, budget: Budget) -> tuple[np.ndarray, np.ndarray]:
     """(n,) combined standard deviation of each ``k_ii`` (statistical and Type B) and its
     (n, 2) 95 % interval (N*m/rad), as the fit's statistical interval is made."""
-    n = len(result.joint_names)
-    _, pairs = compliance_basis(n, result.model)
-    k_std, _, interval = stiffness_uncertainty(
-        result.model, _parameters(result, pairs), result.covariance + budget.covariance, pairs,
-        np.linalg.inv(result.compliance), max(result.degrees_of_freedom, 1))
-    std = np.diag(k_std).copy()
-    std[result.from_prior] = np.nan
-    interval[result.from_prior] = np.nan
-    return std, interval
+    return _k_uncertainty(result, result.covariance + budget.covariance)
