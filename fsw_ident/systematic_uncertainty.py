@@ -6,8 +6,10 @@ is not in it; each is assessed from what is known about the equipment and propag
 the fit's own linearised normal equations (``dx = A^+ db`` with ``A`` the fit's whitened design
 and ``x`` the compliances):
 
-* ``ft_calibration``: the F/T sensor's calibration scales every wrench by ``1 + e``; every
-  torque follows, so every ``k`` scales by it: ``u(k)/k = u(e)``. From the ``.cal`` file's
+* ``ft_calibration``: the F/T sensor's calibration scales every wrench by ``1 + e``, and with
+  it the load's torque ``J^T W``, but not the change of the gravity torque the fit takes off it
+  (that comes from the robot model): ``u(k)/k`` is ``u(e)`` where the gravity change is
+  negligible, and follows the load's share of the torque otherwise. From the ``.cal`` file's
   ``AccuracyPercent`` (expanded, 95 %: ``u = U / 2``) or an option.
 * ``tracker_scale``: the tracker's length measurement scales every displacement by ``1 + e``
   (``u(e)`` from its maximum permissible error per metre as a rectangular bound, ``a / sqrt 3``).
@@ -117,9 +119,11 @@ def systematic_budget(observations: Observations, result: FitResult,
               "encoder_resolution": equipment.encoder_resolution_rad,
               "gravity_model": equipment.gravity_model}
     covariances: dict[str, np.ndarray | None] = dict.fromkeys(TERMS)
+    gravity_change = (np.zeros_like(observations.torque) if observations.gravity_change is None
+                      else observations.gravity_change)
     if equipment.ft_scale is not None:
-        covariances["ft_calibration"] = outer(equipment.ft_scale
-                                              * from_torque(observations.torque))
+        load_torque = observations.torque + gravity_change        # J^T W, before gravity
+        covariances["ft_calibration"] = outer(equipment.ft_scale * from_torque(load_torque))
     tracker = [k for k, r in enumerate(rows) if r.name == "tracker"]
     if equipment.tracker_scale is not None and tracker:
         target = np.concatenate([w[:, -1] if k in tracker else np.zeros(len(w))
@@ -140,8 +144,8 @@ def systematic_budget(observations: Observations, result: FitResult,
             covariance += shifts @ shifts.T
         covariances["encoder_resolution"] = covariance
     if equipment.gravity_model is not None and observations.gravity_change is not None:
-        covariances["gravity_model"] = outer(
-            equipment.gravity_model * from_torque(-observations.gravity_change))
+        covariances["gravity_model"] = outer(equipment.gravity_model
+                                             * from_torque(-gravity_change))
     total = sum((c for c in covariances.values() if c is not None),
                 np.zeros((len(pairs), len(pairs))))
     k_std = {name: (_k_uncertainty(result, c)[0] if c is not None else np.full(n, np.nan))

@@ -83,12 +83,18 @@ def test_type_b_terms_match_refits_with_the_error_put_into_the_data(robot, tmp_p
                                 equipment=equipment)
         observations, result = calibration.observations, calibration.result
         budget = calibration.budget
-        # a calibration error of the F/T sensor scales every k by the same factor
-        np.testing.assert_allclose(budget.k_std["ft_calibration"], u * result.k_theta,
-                                   rtol=1e-6)
-
         def refit(changed):
             return fit_stiffness(changed, FitSettings()).k_theta
+
+        # the F/T sensor reading 1 % high scales the load's torque J^T W, not the model's
+        # gravity change the fit takes off it
+        load = observations.torque + observations.gravity_change
+        scaled = replace(observations, torque=observations.torque + u * load)
+        shift = np.abs(refit(scaled) - result.k_theta)
+        np.testing.assert_allclose(shift, budget.k_std["ft_calibration"], rtol=0.05)
+        # where the gravity change is small against the load, every k scales by the factor
+        np.testing.assert_allclose(budget.k_std["ft_calibration"], u * result.k_theta,
+                                   rtol=0.02)
 
         # the gravity torque change 1 % larger: the k move as the term says
         more_gravity = replace(observations, torque=observations.torque
@@ -103,6 +109,19 @@ def test_type_b_terms_match_refits_with_the_error_put_into_the_data(robot, tmp_p
             np.testing.assert_allclose(shift, budget.k_std["tracker_scale"], rtol=0.05)
         else:
             assert np.all(np.isnan(budget.k_std["tracker_scale"]))
+
+
+def test_the_ft_term_scales_the_load_torque_not_the_gravity_change(robot, tmp_path):
+    path = write_log(tmp_path / "one.mcap", exact_statics_topics(
+        robot, TINY, TRUE_K, np.random.default_rng(8)))
+    calibration = calibrate([path], robot, target_frame="tracker_target", setup="joint")
+    observations, result = calibration.observations, calibration.result
+    # a heavier arm's share: a gravity change of half the fitted torque, so the load's torque
+    # J^T W is 1.5 times it; a 1 % scale error of the wrench then moves every k by 1.5 %
+    heavier = replace(observations, gravity_change=0.5 * observations.torque)
+    budget = systematic_budget(heavier, result, Equipment(ft_scale=0.01))
+    np.testing.assert_allclose(budget.k_std["ft_calibration"], 0.015 * result.k_theta,
+                               rtol=1e-6)
 
 
 def test_encoder_resolution_propagates_as_independent_plateau_errors(robot):
