@@ -7,8 +7,10 @@ Per joint, with the standard deviations the fits report (N*m/rad):
 The standard deviations are the statistical ones (``k_theta_std``) when both calibrations used the
 same F/T sensor (the same serial, or the same calibration file, among the stiffness files'
 ``sources``): the sensor's calibration error and the other systematic (Type B) terms are then
-common to both and cancel in the difference. Otherwise each file's Type B term
-(``k_theta_std_type_b``) is added in quadrature to its statistical one. A previous value without
+common to both and cancel in the difference. Otherwise each file's combined standard deviation
+(``k_theta_std_combined``, statistical and Type B as the fit combined them) is used; a file
+written before that field has its Type B term (``k_theta_std_type_b``, zero when absent) added
+in quadrature to the statistical one. A previous value without
 a standard deviation (the nominal stiffness, or a joint that came from a prior) counts as exact.
 
 A joint **drifted** when both ``|z| > z_threshold`` (the change is beyond what the two fits' noise
@@ -86,11 +88,14 @@ def same_sensor(previous: JointStiffness, new: JointStiffness) -> bool:
 
 
 def compared_std(stiffness: JointStiffness, statistical_only: bool) -> np.ndarray:
-    """(n,) the standard deviation of each k_ii a comparison uses: the statistical one, or with
-    the Type B term added in quadrature (a file without one counts its Type B as zero)."""
+    """(n,) the standard deviation of each k_ii a comparison uses: the statistical one, or the
+    combined one the fit wrote (for an older file: the Type B term added in quadrature, zero
+    when it has none)."""
     std = diagonal_values(stiffness, "k_theta_std")
     if statistical_only:
         return std
+    if stiffness.metadata.get("k_theta_std_combined") is not None:
+        return diagonal_values(stiffness, "k_theta_std_combined")
     type_b = np.nan_to_num(diagonal_values(stiffness, "k_theta_std_type_b"), nan=0.0)
     return np.sqrt(std ** 2 + type_b ** 2)
 

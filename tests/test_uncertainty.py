@@ -161,6 +161,11 @@ def test_the_drift_test_uses_the_statistical_std_only_for_the_same_sensor():
     assert not same_sensor(previous, other)
     z = [c.z for c in compare_calibrations(previous, other, 3.0, 0.0)]
     np.testing.assert_allclose(z, 4 / np.sqrt(1 + 9 + 1 + 16))
+    # the combined std a fit wrote is used as it stands
+    combined = JointStiffness(NAMES, np.full(6, 104.0), {**other.metadata,
+                                                         "k_theta_std_combined": [2.0] * 6})
+    z = [c.z for c in compare_calibrations(previous, combined, 3.0, 0.0)]
+    np.testing.assert_allclose(z, 4 / np.sqrt(1 + 9 + 4))
     # files written before the Type B field, and without a sensor: statistical std only
     old = JointStiffness(NAMES, np.full(6, 100.0), {"k_theta_std": [1.0] * 6})
     z = [c.z for c in compare_calibrations(old, other, 3.0, 0.0)]
