@@ -302,8 +302,10 @@ def _acquire_parser(commands) -> None:
                               "answers there; possible on virtual and udp_multicast")
     acquire.add_argument("--frame-id", default="ft_sensor",
                          help="header.frame_id of the wrench (default: ft_sensor)")
-    acquire.add_argument("--sensor", type=Path, default=DEFAULT_SENSOR,
-                         help="calibration of the simulated sensor (with --simulated-sensor)")
+    acquire.add_argument("--sensor", type=Path,
+                         help="calibration of the simulated sensor (only with a simulated "
+                              "sensor; a real one reports its own counts per unit; default: "
+                              "the shipped sensor)")
     acquire.add_argument("--out", type=Path, required=True,
                          help="MCAP file to write; an existing file is never overwritten")
     acquire.set_defaults(handler=acquire_command)
@@ -984,8 +986,12 @@ def acquire_command(args: argparse.Namespace) -> int:
     if simulated and args.interface not in SOFTWARE_BUSES:
         raise InputError(f"--simulated-sensor: a simulated sensor can only share a software bus "
                          f"({', '.join(SOFTWARE_BUSES)}), not {args.interface}")
+    if not simulated and args.sensor is not None:
+        raise InputError(f"--sensor {args.sensor}: only the simulated sensor uses a calibration "
+                         "file; the sensor on the bus reports its own counts per unit (drop "
+                         "--sensor, or run with --simulated-sensor)")
     if simulated:
-        calibration = read_calibration(args.sensor)
+        calibration = read_calibration(args.sensor or DEFAULT_SENSOR)
     clock = BusClock(args.bitrate, realtime=True)
     sensor = None
     bus = _open_bus(args.interface, args.channel, args.bitrate)

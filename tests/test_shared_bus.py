@@ -132,6 +132,13 @@ def test_a_simulated_sensor_only_on_a_software_bus(tmp_path, capsys):
     assert "a simulated sensor can only share a software bus" in capsys.readouterr().err
 
 
+def test_a_calibration_file_for_a_real_sensor_is_refused(tmp_path, capsys):
+    code = _acquire(tmp_path, "--no-simulated-sensor", "--sensor", "other.cal")
+    assert code == 2
+    assert "only the simulated sensor uses a calibration file" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_acquire_says_when_the_rate_asked_for_is_not_achieved(tmp_path, capsys):
     code = _acquire(tmp_path, "--rate", "90000")
     out, err = capsys.readouterr()
