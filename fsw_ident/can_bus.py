@@ -58,6 +58,15 @@ class BusClock:
                 self._virtual_now = end
         return end
 
+    def account(self, bits: int, end: float) -> None:
+        """Book ``bits`` of frames whose timing was computed in closed form (simulated time
+        only), the last transmission ending at ``end``: the clock moves there."""
+        if self.realtime:
+            raise ValueError("frames take wall time on a realtime bus; they cannot be booked")
+        with self._lock:
+            self._free_at = self._virtual_now = max(self._virtual_now, end)
+            self.bits_sent += bits
+
     def wait_until(self, moment: float) -> None:
         """Let bus time reach ``moment`` (sleeping in realtime mode)."""
         if self.realtime:

@@ -253,6 +253,17 @@ class SensorClient:
             self.stats.flagged_samples[reason] += 1
         return bool(reasons)
 
+    def flag_readings(self, status: np.ndarray, gauges: np.ndarray) -> np.ndarray:
+        """:meth:`flag` of readings ``(N,)``, ``(N, 6)``: which must not count as data, the
+        reasons counted reading after reading (those that may have one go through :meth:`flag`).
+        """
+        described = sum(1 << bit for bit in netcan.STATUS_BITS)   # 15 (any error) among them
+        suspect = (status & described != 0) | np.any(np.abs(gauges) >= 32767, axis=1)
+        flagged = np.zeros(len(status), dtype=bool)
+        for k in np.flatnonzero(suspect):
+            flagged[k] = self.flag(int(status[k]), gauges[k])
+        return flagged
+
     def tare(self, readings: int = 64) -> np.ndarray:
         """Bias gauge vector: the mean of ``readings`` good readings with no load applied."""
         good = []
@@ -264,6 +275,12 @@ class SensorClient:
                 return np.mean(good, axis=0)
         raise UserError(f"CAN: could not tare: only {len(good)} of {readings} readings were "
                         f"good ({dict(self.stats.flagged_samples)})")
+
+
+def wrench_of(gauges: np.ndarray, bias: np.ndarray, to_si: np.ndarray) -> np.ndarray:
+    """``(N, 6)`` wrenches (N, N*m) of gauge readings ``(N, 6)`` (counts) with the ``bias``
+    gauge vector, by :meth:`SensorInfo.gauges_to_si`'s matrix ``to_si``."""
+    return (gauges - bias) @ to_si.T
 
 
 def stream_wrench(client: SensorClient, info: SensorInfo, bias: np.ndarray, clock,
@@ -283,7 +300,7 @@ def stream_wrench(client: SensorClient, info: SensorInfo, bias: np.ndarray, cloc
 
     def flush():
         if stamps:
-            sink(epoch_s + np.array(stamps), (np.array(readings) - bias) @ to_si.T)
+            sink(epoch_s + np.array(stamps), wrench_of(np.array(readings), bias, to_si))
             stamps.clear()
             readings.clear()
 

@@ -71,29 +71,30 @@ class SimulatedSensor:
 
     def gauge_reading(self, t: float) -> tuple[int, np.ndarray]:
         """Status word and the six int16 gauge readings at bus time ``t``."""
+        status, gauges = self.gauge_readings(np.array([t]), np.asarray(self.load(t))[None])
+        return int(status[0]), gauges[0]
+
+    def gauge_readings(self, t: np.ndarray, applied: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Status words ``(N,)`` and int16 gauge readings ``(N, 6)`` of readings at bus times
+        ``t`` (N,) s under the wrenches ``applied`` (N, 6) N, N*m: the noise drawn reading after
+        reading, so N readings at once are the N readings one at a time, bit for bit."""
         g = self.gauges
         temperature = g.temperature_c + g.warming_c_per_hour * t / 3600.0
-        wrench = np.asarray(self.load(t), dtype=float) / self.calibration.to_si
-        raw = (self._inverse @ wrench + np.asarray(g.bias_counts)
-               + np.asarray(g.drift_counts_per_kelvin) * (temperature - g.temperature_c)
-               + self.rng.normal(scale=g.noise_counts, size=6))
-        status = self.faults.status_bits
-        if np.any(raw > 32767):
-            status |= 1 << 1
-        if np.any(raw < -32768):
-            status |= 1 << 2
-        if self.faults.supply_volts > 30:
-            status |= 1 << 4
-        if self.faults.supply_volts < 10:
-            status |= 1 << 5
-        if self.active_calibration != 0:
-            status |= 1 << 6
-        if temperature > g.temperature_range_c[1]:
-            status |= 1 << 11
-        if temperature < g.temperature_range_c[0]:
-            status |= 1 << 12
-        if status & ~netcan.ANY_ERROR:
-            status |= netcan.ANY_ERROR
+        wrench = np.asarray(applied, dtype=float) / self.calibration.to_si
+        raw = ((self._inverse @ wrench[..., None])[..., 0] + np.asarray(g.bias_counts)
+               + np.asarray(g.drift_counts_per_kelvin) * (temperature - g.temperature_c)[:, None]
+               + self.rng.normal(scale=g.noise_counts, size=wrench.shape))
+        status = np.full(len(t), self.faults.status_bits, dtype=np.int64)
+        conditions = ((1 << 1, np.any(raw > 32767, axis=1)),
+                      (1 << 2, np.any(raw < -32768, axis=1)),
+                      (1 << 4, self.faults.supply_volts > 30),
+                      (1 << 5, self.faults.supply_volts < 10),
+                      (1 << 6, self.active_calibration != 0),
+                      (1 << 11, temperature > g.temperature_range_c[1]),
+                      (1 << 12, temperature < g.temperature_range_c[0]))
+        for bit, condition in conditions:
+            status |= np.where(condition, bit, 0)
+        status |= np.where(status & ~netcan.ANY_ERROR, netcan.ANY_ERROR, 0)
         return status, np.clip(np.round(raw), -32768, 32767).astype(int)
 
     def handle(self, frame: netcan.Frame) -> list[netcan.Frame]:

@@ -3,7 +3,8 @@
 The robot side (joint states, joint deflection, tracker) comes from :mod:`fsw_ident.load_test`;
 the wrench reaches the log only through the simulated sensor board, python-can's virtual bus at
 the protocol's bitrate (in simulated bus time) and :mod:`fsw_ident.ft_acquisition`: the same path
-as hardware. Protocols are TOML files (``protocols/*.toml``)::
+as hardware, with the polled stream computed in closed form (:mod:`fsw_ident.simulated_stream`),
+bit for bit what the frames give. Protocols are TOML files (``protocols/*.toml``)::
 
     name = "static-full"
     description = "..."
@@ -46,6 +47,7 @@ from fsw_ident.mcap_log import TopicData
 from fsw_ident.netcan import GAUGE_READING_BITS
 from fsw_ident.robot import RobotModel
 from fsw_ident.shipped import data_path
+from fsw_ident.simulated_stream import poll_schedule, stream_polled
 
 @dataclass(frozen=True)
 class RigProtocol:
@@ -162,9 +164,14 @@ class RigRun:
 
 def run_virtual_rig(robot: RobotModel, rig: RigProtocol, k_theta: np.ndarray, seed: int,
                     noise: MeasurementNoise = MeasurementNoise(), start_s: float = 1.7e9,
-                    progress=None, gauges: GaugeModel = GaugeModel()) -> RigRun:
+                    progress=None, gauges: GaugeModel = GaugeModel(),
+                    frame_by_frame: bool = False) -> RigRun:
     """Run the protocol: robot-side topics from the physics (``noise``), the wrench through
-    the bus from a sensor board whose gauges read as ``gauges`` says."""
+    the bus from a sensor board whose gauges read as ``gauges`` says.
+
+    The board's configuration and the tare go frame by frame over python-can's virtual bus; the
+    stream of readings then in closed form (:mod:`fsw_ident.simulated_stream`), or with
+    ``frame_by_frame`` through the bus too, which gives the same run bit for bit, slowly."""
     rng = np.random.default_rng(seed)
     protocol = rig.load
     topics = simulate_static_test(robot, protocol, k_theta, rng, rig.wrench_frame,
@@ -186,9 +193,14 @@ def run_virtual_rig(robot: RobotModel, rig: RigProtocol, k_theta: np.ndarray, se
             stamps.append(s)
             wrenches.append(w)
 
-        stream_wrench(client, info, bias, clock, protocol.rates_hz["wrench"],
-                      protocol.duration_s - clock.now(), sink, epoch_s=start_s,
-                      progress=progress)
+        rate, duration = protocol.rates_hz["wrench"], protocol.duration_s - clock.now()
+        schedule = None if frame_by_frame else poll_schedule(clock, rate, duration)
+        if schedule is None:
+            stream_wrench(client, info, bias, clock, rate, duration, sink, epoch_s=start_s,
+                          progress=progress)
+        else:
+            stream_polled(schedule, client, sensor, info, bias, clock, sink, epoch_s=start_s,
+                          progress=progress)
     finally:
         host_bus.shutdown()
         sensor_bus.shutdown()

@@ -13,8 +13,9 @@ from fsw_ident.errors import InputError, UserError
 from fsw_ident.ft_acquisition import SensorClient, SensorNotAnswering, stream_wrench
 from fsw_ident.ft_calibration import read_calibration
 from fsw_ident.ft_sensor import GaugeModel, SensorFaults, SimulatedSensor
-from fsw_ident.mcap_log import LogWriter, TopicData, read_log
-from fsw_ident import cdr
+from fsw_ident.mcap_log import LogWriter, TopicData, read_log, write_log
+from fsw_ident import cdr, netcan, virtual_rig
+from fsw_ident.simulated_stream import poll_schedule, stream_polled
 from fsw_ident.virtual_rig import load_rig_protocol, run_virtual_rig
 
 OMEGA = ROOT / "data" / "sensors" / "omega160_si-2500-400.cal"
@@ -181,16 +182,118 @@ def test_protocols_the_rig_cannot_run_are_refused_before_it_runs(robot, tmp_path
         load_rig_protocol(path, robot)
 
 
-def test_the_rig_is_deterministic_by_seed(robot, tmp_path):
-    path = tmp_path / "tiny.toml"
+def tiny_protocol(robot, folder, rates=""):
+    """One pose, one load (7.5 s of recording), the rates of recalibration-short or ``rates``."""
+    path = folder / "tiny.toml"
     text = PROTOCOL.read_text().split("[[poses]]")[0]
+    if rates:
+        text = text.split("[rates_hz]")[0] + "[rates_hz]\n" + rates
     path.write_text(text + "[[poses]]\nq_deg = [0, -60, 90, 0, 45, 0]\n[[loads]]\n"
                            "wrench = [0, 0, 3000, 0, 0, 0]\n")
-    rig_protocol = load_rig_protocol(path, robot)
+    return load_rig_protocol(path, robot)
+
+
+def test_the_rig_is_deterministic_by_seed(robot, tmp_path):
+    rig_protocol = tiny_protocol(robot, tmp_path)
     runs = [run_virtual_rig(robot, rig_protocol, np.full(6, 5e6), seed=4) for _ in range(2)]
     wrench = [next(t for t in run.topics if t.topic == "/ft_sensor/wrench") for run in runs]
     np.testing.assert_array_equal(wrench[0].arrays["wrench"], wrench[1].arrays["wrench"])
     np.testing.assert_array_equal(wrench[0].stamp_ns, wrench[1].stamp_ns)
+
+
+#: Gauges that read near the ends of their range and warm beyond 60 C after 4 s of bus time:
+#: readings saturate, end at a range limit or report the temperature, among good ones.
+EDGY_GAUGES = GaugeModel(noise_counts=40.0, warming_c_per_hour=35.0 / 4.0 * 3600.0,
+                         bias_counts=(32650.0, -32650.0, 85.0, -40.0, 230.0, -175.0))
+
+
+@pytest.mark.parametrize("gauges, rates", [
+    (GaugeModel(), ""),
+    (EDGY_GAUGES, "joint_states = 100\nwrench = 3000\njoint_deflection = 0\ntracker = 0\n"),
+])
+def test_the_stream_in_closed_form_is_the_stream_frame_by_frame_bit_for_bit(
+        robot, tmp_path, monkeypatch, gauges, rates):
+    """The same log bytes, samples, stamps and link statistics (flag counts in the order they
+    first occurred), whether the readings go over the virtual bus or are computed in arrays."""
+    rig_protocol = tiny_protocol(robot, tmp_path, rates)
+    runs = [run_virtual_rig(robot, rig_protocol, np.full(6, 5e6), seed=3, gauges=gauges,
+                            frame_by_frame=True)]
+
+    def no_frames(*args, **kwargs):
+        raise AssertionError("the stream went frame by frame")
+
+    monkeypatch.setattr(virtual_rig, "stream_wrench", no_frames)
+    runs.append(run_virtual_rig(robot, rig_protocol, np.full(6, 5e6), seed=3, gauges=gauges))
+    for frames, run in zip(runs[0].topics, runs[1].topics):
+        assert frames.topic == run.topic
+        np.testing.assert_array_equal(frames.stamp_ns, run.stamp_ns)
+        for name, values in frames.arrays.items():
+            np.testing.assert_array_equal(values, run.arrays[name])
+    assert list(runs[0].link["flagged_samples"].items()) == list(
+        runs[1].link["flagged_samples"].items())
+    assert runs[0].link == runs[1].link and runs[0].sensor_serial == runs[1].sensor_serial
+    logs = [write_log(tmp_path / f"{k}.mcap", run.topics) for k, run in enumerate(runs)]
+    assert logs[0].read_bytes() == logs[1].read_bytes()
+    wrench = next(t for t in runs[1].topics if t.topic == "/ft_sensor/wrench")
+    assert len(wrench.stamp_ns) > 2000
+    if gauges is EDGY_GAUGES:
+        assert set(runs[1].link["flagged_samples"]) == {
+            "ADC/DAC reading too high", "ADC/DAC reading too low",
+            "gauge at the end of its range", "temperature too high"}
+
+
+def test_stream_polled_hands_the_sink_what_stream_wrench_hands_it(rig):
+    """Batch by batch the same float stamps and wrenches; afterwards the same link statistics,
+    board counters, bus clock and random state."""
+    ramp = np.array([900.0, -400.0, 2500.0, 60.0, -30.0, 20.0])    # N, N*m per s of bus time
+    results = []
+    for closed in (False, True):
+        client, sensor, clock = rig(load=lambda t: np.multiply.outer(np.asarray(t), ramp))
+        info = client.info()
+        bias = client.tare(32)
+        batches = []
+
+        def sink(stamps, wrench):
+            batches.append((stamps, wrench))
+
+        if closed:
+            count = stream_polled(poll_schedule(clock, 700.0, 1.3), client, sensor, info, bias,
+                                  clock, sink, epoch_s=1.7e9, batch=100)
+        else:
+            count = stream_wrench(client, info, bias, clock, 700.0, 1.3, sink, epoch_s=1.7e9,
+                                  batch=100)
+        results.append((count, batches, client.stats.summary(), sensor.reads, sensor.sent,
+                        clock.now(), clock.bits_sent, sensor.rng.bit_generator.state))
+    (count, batches, *rest), (closed_count, closed_batches, *closed_rest) = results
+    assert count == closed_count > 900 and len(batches) == len(closed_batches) == 10
+    for (stamps, wrench), (closed_stamps, closed_wrench) in zip(batches, closed_batches):
+        np.testing.assert_array_equal(stamps, closed_stamps)
+        np.testing.assert_array_equal(wrench, closed_wrench)
+    assert rest == closed_rest
+
+
+def test_the_closed_form_only_where_the_frames_have_one(rig):
+    client, sensor, clock = rig()
+    assert poll_schedule(clock, 1e6 / netcan.GAUGE_READING_BITS, 1.0) is None   # pipelined
+    assert poll_schedule(BusClock(1_000_000, realtime=True), 500.0, 1.0) is None
+    schedule = poll_schedule(clock, 500.0, 0.1)
+    np.testing.assert_allclose(np.diff(schedule.read_s), 0.002, rtol=1e-9)
+    assert len(schedule.read_s) == 50 and schedule.end_s == pytest.approx(0.098 + 305e-6)
+    client, sensor, clock = rig(faults=SensorFaults(garbage_every=5))
+    with pytest.raises(ValueError, match="link faults"):
+        stream_polled(poll_schedule(clock, 500.0, 0.1), client, sensor, client.info(),
+                      np.zeros(6), clock, lambda s, w: None)
+
+
+def test_simulate_reproduces_the_shipped_sample_byte_for_byte(tmp_path):
+    """data/samples/sample.mcap was recorded frame by frame; the closed form writes its bytes."""
+    assert main(["simulate", "--protocol", str(ROOT / "protocols" / "sample.toml"), "--truth",
+                 str(ROOT / "data" / "samples" / "truth.json"), "--seed", "7", "--out",
+                 str(tmp_path)]) == 0
+    shipped = ROOT / "data" / "samples"
+    assert (tmp_path / "sample.mcap").read_bytes() == (shipped / "sample.mcap").read_bytes()
+    summary = json.loads((tmp_path / "sample.simulation.json").read_text())
+    assert summary["bus"] == json.loads((shipped / "sample.simulation.json").read_text())["bus"]
 
 
 def test_simulate_then_fit_recovers_the_truth(capsys, tmp_path):
