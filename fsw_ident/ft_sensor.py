@@ -81,6 +81,8 @@ class SimulatedSensor:
         g = self.gauges
         temperature = g.temperature_c + g.warming_c_per_hour * t / 3600.0
         wrench = np.asarray(applied, dtype=float) / self.calibration.to_si
+        # one matrix-vector product per reading (stacked), not a matrix product of all of them,
+        # whose rows BLAS may sum in another order than a single reading's
         raw = ((self._inverse @ wrench[..., None])[..., 0] + np.asarray(g.bias_counts)
                + np.asarray(g.drift_counts_per_kelvin) * (temperature - g.temperature_c)[:, None]
                + self.rng.normal(scale=g.noise_counts, size=wrench.shape))

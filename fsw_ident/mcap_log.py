@@ -682,17 +682,18 @@ class LogWriter:
     def _write_sources(self, sources: list, merge: bool) -> None:
         """Write ``(channel, rows, log times)`` sources: rows an ``(N, L)`` byte matrix or a list
         of N payloads; log time is publish time, each channel's sequence counts on."""
+        if not sources:
+            return
         matrices, group, row = [], [], []
         for _, rows, _ in sources:
             groups, of_row, in_group = _payload_groups(rows)
             group.append(of_row + len(matrices))
             row.append(in_group)
             matrices += groups
-        times = np.concatenate([s[2] for s in sources]) if sources else np.zeros(0, np.int64)
-        channel = np.concatenate([np.full(len(s[2]), s[0], dtype=np.int64) for s in sources]
-                                 ) if sources else np.zeros(0, np.int64)
-        group, row = (np.concatenate(group), np.concatenate(row)) if sources else (channel,
-                                                                                   channel)
+        group, row = np.concatenate(group), np.concatenate(row)
+        times = np.concatenate([times for _, _, times in sources])
+        channel = np.concatenate([np.full(len(times), number, dtype=np.int64)
+                                  for number, _, times in sources])
         if merge:
             order = np.argsort(times, kind="stable")
             times, channel, group, row = times[order], channel[order], group[order], row[order]
