@@ -1,0 +1,55 @@
+"""The fit and ``inspect`` give the numbers they gave before the reader streamed recordings
+(``tests/data/reference_fits.json``, computed by the reader that held whole recordings in
+memory; ``reference_fits.py`` makes it): to 1e-12 relative on the shipped sample and the test
+recordings, a file cut off mid-chunk included (read to its last complete chunk, with the
+warning)."""
+
+import json
+import re
+
+import pytest
+
+from reference_fits import REFERENCE, results
+
+#: The cases checked here (the reference holds more; all of them: ``reference_fits.py``).
+FITTED = ("sample", "name order in every message", "device clock", "registered tracker",
+          "short holds", "cut off", "two files")
+INSPECTED = ("sample", "short holds", "cut off")
+
+
+def assert_same(computed, reference, where=""):
+    """Equal structure, equal strings and flags, numbers within 1e-12 relative."""
+    if isinstance(reference, dict):
+        assert set(computed) == set(reference), where
+        for key in reference:
+            assert_same(computed[key], reference[key], f"{where}/{key}")
+    elif isinstance(reference, list):
+        assert len(computed) == len(reference), where
+        for index, (a, b) in enumerate(zip(computed, reference)):
+            assert_same(a, b, f"{where}[{index}]")
+    elif isinstance(reference, float):
+        assert computed == pytest.approx(reference, rel=1e-12, abs=0.0), where
+    else:
+        assert computed == reference, where
+
+
+def _without_folder(value):
+    """Warnings name the temporary folder the recordings were written to: left out."""
+    if isinstance(value, str):
+        return re.sub(r"\S*/([^/\s:]+\.mcap)", r"\1", value)
+    if isinstance(value, list):
+        return [_without_folder(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _without_folder(v) for k, v in value.items()}
+    return value
+
+
+def test_fits_and_inspections_are_those_of_the_in_memory_reader(tmp_path):
+    reference = json.loads(REFERENCE.read_text())
+    computed = results(tmp_path, FITTED, INSPECTED)
+    assert set(computed) == set(FITTED)
+    for name, result in computed.items():
+        expected = {key: value for key, value in reference[name].items() if key in result}
+        assert_same(_without_folder(result), _without_folder(expected), name)
+    cut = computed["cut off"]["warnings"][0]
+    assert "the recording is cut off (no end of data); recovered" in cut
