@@ -20,6 +20,8 @@ that standard tools (Foxglove, ``ros2 bag``, ``mcap-ros2-support``) read our fil
 
 from __future__ import annotations
 
+import hashlib
+import mmap
 import os
 import struct
 import zlib
@@ -109,12 +111,15 @@ class DecodedTopic:
 
 @dataclass
 class LogFile:
-    """What one MCAP file holds: every topic's info, the wanted topics decoded, warnings."""
+    """What one MCAP file holds: every topic's info, the wanted topics decoded, warnings, and
+    the file's SHA-256 and size."""
 
     path: Path
     topics: dict[str, TopicInfo]
     decoded: dict[str, DecodedTopic]
     warnings: list[str]
+    sha256: str = ""           # of the file's bytes, hex
+    size: int = 0              # bytes
 
 
 def read_log(path: str | Path, wanted: dict[str, str], check_crc: bool = True) -> LogFile:
@@ -124,25 +129,90 @@ def read_log(path: str | Path, wanted: dict[str, str], check_crc: bool = True) -
     one of another type or encoding is. ``check_crc``: a CRC mismatch is refused (default), or
     only warned about.
     """
-    path = Path(path)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a folder, not an MCAP file") from None
-    except PermissionError:
-        raise InputError(f"{path}: cannot be read (permission denied)") from None
-    except OSError as error:                  # a name too long, a loop of links, an I/O error
-        raise InputError(f"{str(path)[:80]}: cannot be read "
-                         f"({os.strerror(error.errno or 0).lower()})") from None
-    if len(data) < len(MAGIC):
-        raise InputError(f"{path}: not an MCAP file (only {len(data)} bytes)")
-    return _Reader(path, data, wanted, check_crc).read()
+    with LogStream(path, wanted, check_crc) as stream:
+        decoded: dict[str, DecodedTopic] = {}
+        for batch in stream.batches():
+            for topic, groups in batch.items():
+                decoded.setdefault(topic, DecodedTopic(topic, groups.message_type)
+                                   ).groups.extend(groups.groups)
+        return LogFile(stream.path, stream.topics, decoded, stream.warnings, stream.sha256,
+                       stream.size)
+
+
+class LogStream:
+    """An MCAP file read a batch of chunks at a time, in time order (see :meth:`batches`).
+
+    The file is mapped, not read whole: the pages of the chunks decoded are given back after
+    each batch, so the memory does not grow with the file. Its SHA-256 is computed on the way
+    (:attr:`sha256`, once :meth:`batches` has run to the end).
+    """
+
+    def __init__(self, path: str | Path, wanted: dict[str, str], check_crc: bool = True):
+        self.path = Path(path)
+        try:
+            with open(self.path, "rb") as stream:
+                size = os.fstat(stream.fileno()).st_size
+                if size < len(MAGIC):
+                    raise InputError(f"{self.path}: not an MCAP file (only {size} bytes)")
+                self._map = mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ)
+        except FileNotFoundError:
+            raise InputError(f"{self.path}: no such file") from None
+        except IsADirectoryError:
+            raise InputError(f"{self.path}: is a folder, not an MCAP file") from None
+        except PermissionError:
+            raise InputError(f"{self.path}: cannot be read (permission denied)") from None
+        except OSError as error:              # a name too long, a loop of links, an I/O error
+            raise InputError(f"{str(self.path)[:80]}: cannot be read "
+                             f"({os.strerror(error.errno or 0).lower()})") from None
+        self.size = size
+        self._reader = _Reader(self.path, self._map, wanted, check_crc)
+        self._digest = hashlib.sha256()
+        self._hashed = 0
+        self.sha256: str | None = None
+
+    @property
+    def topics(self) -> dict[str, TopicInfo]:
+        """Every channel's info (message counts complete once :meth:`batches` has run)."""
+        return {info.topic: info for info in self._reader.channels.values()}
+
+    @property
+    def warnings(self) -> list[str]:
+        return self._reader.warnings
+
+    def batches(self):
+        """The wanted topics' messages, a batch of chunks at a time in the chunks' time order:
+        ``{topic: DecodedTopic}`` of each batch (groups in file order within it)."""
+        for batch, end in self._reader.batches():
+            yield batch
+            self._release(end)
+        self._release(self.size)
+        self.sha256 = self._digest.hexdigest()
+
+    def _release(self, end: int) -> None:
+        """Hash the file up to byte ``end`` and give back the pages read so far."""
+        while self._hashed < end:
+            block = min(end, self._hashed + (8 << 20))
+            self._digest.update(memoryview(self._map)[self._hashed:block])
+            self._hashed = block
+        pages = (self._hashed // mmap.PAGESIZE) * mmap.PAGESIZE
+        if pages and hasattr(self._map, "madvise"):
+            self._map.madvise(mmap.MADV_DONTNEED, 0, pages)
+
+    def close(self) -> None:
+        try:
+            self._map.close()
+        except BufferError:       # numpy views of it still alive: the mapping goes with them
+            pass
+
+    def __enter__(self) -> "LogStream":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 class _Reader:
-    def __init__(self, path: Path, buffer: bytes, wanted: dict[str, str], check_crc: bool):
+    def __init__(self, path: Path, buffer, wanted: dict[str, str], check_crc: bool):
         self.path, self.buffer, self.wanted, self.check_crc = path, buffer, wanted, check_crc
         self.bytes = np.frombuffer(buffer, dtype=np.uint8)
         self.schemas: dict[int, str] = {}
@@ -150,16 +220,16 @@ class _Reader:
         self.decoded: dict[str, DecodedTopic] = {}
         self.warnings: list[str] = []
 
-    def read(self) -> LogFile:
+    def batches(self):
+        """``(decoded topics of a batch, the file offset it read up to)`` in turn."""
         if bytes(self.buffer[:len(MAGIC)]) != MAGIC:
             raise InputError(f"{self.path}: not an MCAP file (no MCAP magic at the start)")
         chunk_indexes = self._summary()
-        if chunk_indexes:
-            self._read_indexed(chunk_indexes)
-        else:
-            self._scan()
-        topics = {info.topic: info for info in self.channels.values()}
-        return LogFile(self.path, topics, self.decoded, self.warnings)
+        steps = self._read_indexed(chunk_indexes) if chunk_indexes else self._scan()
+        for end in steps:
+            if self.decoded:
+                yield self.decoded, end
+                self.decoded = {}
 
     # -- damage ---------------------------------------------------------------------------------
 
@@ -215,11 +285,13 @@ class _Reader:
         self._check_wanted_channels()
         if chunk_indexes:
             self._data_end(summary_start - 13)
-        return chunk_indexes or None
+        chunk_indexes.sort(key=lambda index: index[0])         # in time order
+        return [index[1:] for index in chunk_indexes] or None
 
-    def _chunk_index(self, start: int, end: int, data_end: int) -> tuple[int, dict[int, int]]:
-        """``(chunk offset, {channel: message index offset})`` of a ChunkIndex record, each
-        offset checked to lie in the data section (which ends at ``data_end``)."""
+    def _chunk_index(self, start: int, end: int, data_end: int
+                     ) -> tuple[int, int, dict[int, int]]:
+        """``(first log time, chunk offset, {channel: message index offset})`` of a ChunkIndex
+        record, each offset checked to lie in the data section (which ends at ``data_end``)."""
         where = f"the chunk index at byte {start - 9}"
         if start + 36 > end:
             raise self._corrupt(f"{where} is too short")
@@ -237,59 +309,75 @@ class _Reader:
                 raise self._corrupt(f"{where} puts the message index of channel {channel} at "
                                     f"byte {offset}, outside the data section after the chunk")
             entries[channel] = offset
-        return chunk_start, entries
+        return struct.unpack_from("<Q", self.buffer, start)[0], chunk_start, entries
 
-    def _read_indexed(self, chunk_indexes: list[tuple[int, dict[int, int]]]) -> None:
+    def _read_indexed(self, chunk_indexes: list[tuple[int, dict[int, int]]]):
         """Count every channel's messages from the chunks' indexes; decompress the chunks that
-        hold wanted messages, a batch at a time on all cores, and decode those messages."""
-        pending = []   # (chunk content start, [(channel, message offsets)])
+        hold wanted messages, a batch at a time on all cores, and decode those messages.
+        Yields after each batch the file offset read up to."""
+        pending = []   # (chunk content start, [(channel, message index offset)])
         for chunk_start, message_indexes in chunk_indexes:
             if self.buffer[chunk_start] != _CHUNK:
                 raise self._corrupt(f"the chunk index points at byte {chunk_start}, which is "
                                     "not a chunk")
             wanted = []
             for channel, index_offset in message_indexes.items():
-                entries = self._message_index(index_offset, channel)
-                self._count(channel, len(entries))
-                if self._is_wanted(channel) and len(entries):
-                    wanted.append((channel, entries[:, 1].astype(np.int64)))
+                count = self._message_index_length(index_offset, channel) // 16
+                self._count(channel, count)
+                if self._is_wanted(channel) and count:
+                    wanted.append((channel, index_offset))
             if wanted:
                 pending.append((chunk_start + 9, wanted))
+        if hasattr(self.buffer, "madvise"):
+            self.buffer.madvise(mmap.MADV_DONTNEED)     # the index headers counted
         sizes = [self._uncompressed_size(start) for start, _ in pending]
         for group in _batches(list(zip(pending, sizes)), sizes):
-            decompressed = self._decompress([start for (start, _), _ in group])
+            end = max(offset for (_, wanted), _ in group for _, offset in wanted)
+            group = [((start, [(channel, self._message_index(offset, channel)[:, 1]
+                                .astype(np.int64)) for channel, offset in wanted]), size)
+                     for (start, wanted), size in group]
+            self._decode_batch(group)
+            yield end
+
+    def _decode_batch(self, group) -> None:
+        decompressed = self._decompress([start for (start, _), _ in group])
+        for ((start, wanted), _), records in zip(group, decompressed):
+            for channel, offsets in wanted:
+                self._check_bounds(records, channel, offsets, start - 9)
+        if sum(size for _, size in group) >= len(group) * _SMALL_CHUNK:
             for ((start, wanted), _), records in zip(group, decompressed):
                 for channel, offsets in wanted:
-                    self._check_bounds(records, channel, offsets, start - 9)
-            if sum(size for _, size in group) >= len(group) * _SMALL_CHUNK:
-                for ((start, wanted), _), records in zip(group, decompressed):
-                    for channel, offsets in wanted:
-                        self._gather(records, channel, offsets, len(records),
-                                     f"the chunk at byte {start - 9}")
-                continue
-            # many small chunks: their messages are decoded together, as one buffer
-            bases = np.cumsum([0] + [len(records) for records in decompressed])
-            records = np.concatenate(decompressed)
-            by_channel: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
-            for base, end, ((_, wanted), _) in zip(bases, bases[1:], group):
-                for channel, offsets in wanted:
-                    starts, ends = by_channel.setdefault(channel, ([], []))
-                    starts.append(offsets + base)
-                    ends.append(np.full(len(offsets), end, dtype=np.uint64))
-            where = (f"one of the chunks at bytes {group[0][0][0] - 9} to "
-                     f"{group[-1][0][0] - 9}")
-            for channel, (starts, ends) in by_channel.items():
-                self._gather(records, channel, np.concatenate(starts), np.concatenate(ends),
-                             where)
+                    self._gather(records, channel, offsets, len(records),
+                                 f"the chunk at byte {start - 9}")
+            return
+        # many small chunks: their messages are decoded together, as one buffer
+        bases = np.cumsum([0] + [len(records) for records in decompressed])
+        records = np.concatenate(decompressed)
+        by_channel: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+        for base, end, ((_, wanted), _) in zip(bases, bases[1:], group):
+            for channel, offsets in wanted:
+                starts, ends = by_channel.setdefault(channel, ([], []))
+                starts.append(offsets + base)
+                ends.append(np.full(len(offsets), end, dtype=np.uint64))
+        where = (f"one of the chunks at bytes {group[0][0][0] - 9} to "
+                 f"{group[-1][0][0] - 9}")
+        for channel, (starts, ends) in by_channel.items():
+            self._gather(records, channel, np.concatenate(starts), np.concatenate(ends),
+                         where)
 
-    def _message_index(self, offset: int, channel: int) -> np.ndarray:
-        """The ``(N, 2)`` (log time, offset in the chunk) entries of a MessageIndex record."""
+    def _message_index_length(self, offset: int, channel: int) -> int:
+        """The length of the entries of a MessageIndex record (16 bytes each), checked."""
         where = f"the message index of channel {channel} at byte {offset}"
         opcode, record_length, indexed, length = struct.unpack_from("<BQHI", self.buffer, offset)
         if opcode != _MESSAGE_INDEX or indexed != channel:
             raise self._corrupt(f"{where} is not a message index of that channel")
         if length % 16 or 6 + length > record_length or offset + 15 + length > len(self.buffer):
             raise self._corrupt(f"{where} has {length} bytes of entries, beyond its record")
+        return length
+
+    def _message_index(self, offset: int, channel: int) -> np.ndarray:
+        """The ``(N, 2)`` (log time, offset in the chunk) entries of a MessageIndex record."""
+        length = self._message_index_length(offset, channel)
         return np.frombuffer(self.buffer, dtype="<u8", count=length // 8,
                              offset=offset + 15).reshape(-1, 2)
 
@@ -304,7 +392,9 @@ class _Reader:
 
     # -- linear scan (files without a summary or without chunk indexes) ----------------------
 
-    def _scan(self) -> None:
+    def _scan(self):
+        """Read the records in file order; yields the offset read up to every
+        :data:`_BATCH_CHUNKS` chunks."""
         self.schemas.clear()
         self.channels.clear()
         position, size = len(MAGIC), len(self.buffer)
@@ -319,6 +409,8 @@ class _Reader:
             if opcode == _CHUNK:
                 messages += self._scan_chunk(self._chunk_records(start), position)
                 chunks += 1
+                if chunks % _BATCH_CHUNKS == 0:
+                    yield end
             elif opcode == _SCHEMA:
                 self._schema(self.buffer, start, end)
             elif opcode == _CHANNEL:
@@ -346,6 +438,7 @@ class _Reader:
                 f"{self.path}: the recording is cut off (no end of data); recovered {chunks} "
                 f"complete chunk(s) with {messages} messages, the last {size - position} of "
                 f"{size} bytes were incomplete and are skipped")
+        yield position
 
     def _scan_chunk(self, records: np.ndarray, chunk: int) -> int:
         buffer = records.data
@@ -360,6 +453,7 @@ class _Reader:
                 self._schema(buffer, start, end)
             elif opcode == _CHANNEL:
                 self._channel(buffer, start, end)
+        self._check_wanted_channels()
         for channel, positions in offsets.items():
             self._count(channel, len(positions))
             if self._is_wanted(channel):

@@ -25,7 +25,6 @@ amounts (a clock offset between devices) are named in a warning.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -231,7 +230,7 @@ def read_recording(paths: list[str | Path], topics: TopicNames = TopicNames(),
                           if has_deflection else None),
         tracker=(_vector_series(logs, topics.tracker, "point", dropped, clocks)
                  if has_tracker else None),
-        sources=[_source(log.path) for log in logs],
+        sources=[SourceFile(log.path, log.sha256, log.size) for log in logs],
         topics=present,
         dropped=dropped,
         warnings=warnings,
@@ -422,11 +421,3 @@ def _transform_series(logs, topic) -> list[TransformSeries]:
     return [TransformSeries(topic, parent, child, np.concatenate(stamps),
                             np.concatenate(values)) for (parent, child), (stamps, values)
             in pairs.items()]
-
-
-def _source(path: Path) -> SourceFile:
-    digest = hashlib.sha256()
-    with open(path, "rb") as stream:
-        for block in iter(lambda: stream.read(1 << 20), b""):
-            digest.update(block)
-    return SourceFile(Path(path), digest.hexdigest(), Path(path).stat().st_size)
