@@ -198,10 +198,13 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
                         plateau_settings: PlateauSettings = PlateauSettings(),
                         prior: JointStiffness | None = None, prior_path: Path | None = None,
                         equipment: Equipment = Equipment(),
-                        accept_residuals: bool = False) -> Calibration:
-    """:func:`calibrate` of a recording read already."""
+                        accept_residuals: bool = False,
+                        observations: Observations | None = None) -> Calibration:
+    """:func:`calibrate` of a recording read already; ``observations``: those built from it
+    with ``plateau_settings`` already, if any."""
     robot, frame_notes = recording_frames(robot, recording, target_frame)
-    observations = build_observations(recording, robot, target_frame, plateau_settings)
+    if observations is None:
+        observations = build_observations(recording, robot, target_frame, plateau_settings)
     if observations.count == 0:
         segmentation = observations.segmentation
         raise InputError(f"found {len(segmentation.poses)} pose(s) but no loaded plateau of at "

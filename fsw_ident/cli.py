@@ -841,7 +841,8 @@ def inspect_command(args: argparse.Namespace) -> int:
             if observations.count and (recording.tracker or recording.joint_deflection):
                 calibration = calibrate_recording(recording, robot, args.target_frame,
                                                   plateau_settings=settings,
-                                                  accept_residuals=True)
+                                                  accept_residuals=True,
+                                                  observations=observations)
                 checks = {"scatter_ratio": calibration.result.scatter_ratio,
                           "effort_check": calibration.effort_check}
         else:
