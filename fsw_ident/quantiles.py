@@ -1,0 +1,137 @@
+"""Exact medians and quantiles of a stream of numbers, in bounded memory.
+
+A long recording's statistics (the median sample period, the wrench's noise level, a clock's
+median offset) are order statistics of millions of values that arrive a chunk at a time.
+:class:`StreamQuantiles` keeps every value until it holds ``budget`` of them; then it keeps only
+a window of values around the wanted ranks (a quarter of the budget on either side of each, by
+rank) and counts those below and above it, which makes the window's ranks exact. At the end a
+wanted rank inside the window is exact, and the result is the number numpy's ``median`` /
+``quantile`` (linear method) gives on the whole array. A rank the window lost (the stream's
+distribution drifted further than the window reaches) is found by reading the stream again
+with :attr:`StreamQuantiles.hint`: a coarse count of all values (in 2**16 bins of their float64
+bit pattern) tells which bins to keep.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_SHIFT = 48                                   # 16 bits: sign, exponent, 4 mantissa bits
+_BINS = 1 << (64 - _SHIFT)
+BUDGET = 1 << 19                              # values kept before the window narrows
+
+
+def _keys(values: np.ndarray) -> np.ndarray:
+    """Unsigned integers that order like the float64 ``values`` (no NaN)."""
+    bits = np.ascontiguousarray(values, dtype=np.float64).view(np.uint64)
+    negative = (bits >> np.uint64(63)).astype(bool)
+    return np.where(negative, ~bits, bits | np.uint64(1 << 63))
+
+
+def _bins(values: np.ndarray) -> np.ndarray:
+    return (_keys(values) >> np.uint64(_SHIFT)).astype(np.int64)
+
+
+def _linear(n: int, probability: float) -> tuple[int, int, float]:
+    """numpy's linear quantile of ``n`` sorted values: the two ranks and the weight."""
+    virtual = (n - 1) * probability
+    if virtual >= n - 1:
+        return n - 1, n - 1, 0.0
+    previous = int(np.floor(virtual))
+    return previous, previous + 1, float(virtual - previous)
+
+
+def _lerp(a: float, b: float, t: float) -> float:
+    """numpy's interpolation between two order statistics (``_lerp``)."""
+    difference = b - a
+    return float(b - difference * (1 - t)) if t >= 0.5 else float(a + difference * t)
+
+
+class StreamQuantile:
+    """The exact quantile ``probability`` of every value :meth:`add` is given (see the module
+    docstring; 0.5 as ``np.median`` computes it).
+
+    ``hint``: the bins to keep, from a previous reading's :attr:`hint` (then every value of
+    them is kept); ``budget``: values kept before the window narrows. The sum of the squares of
+    the values below the window is kept too (:meth:`square_sum_at_most`, a trimmed RMS).
+    """
+
+    def __init__(self, probability: float, hint: tuple[int, int] | None = None,
+                 budget: int = BUDGET):
+        self.probability, self.budget, self.hint_bins = probability, budget, hint
+        self.counts = np.zeros(_BINS, dtype=np.int64)         # every value, coarsely
+        self.low, self.high = -np.inf, np.inf                 # the window, inclusive
+        self.below = self.above = 0                           # values outside it
+        self.below_squares = 0.0
+        self.kept: list[np.ndarray] = []
+        self.kept_count = 0
+        self.hint: tuple[int, int] | None = None    # set by result() when the rank was lost
+
+    @property
+    def count(self) -> int:
+        return self.below + self.kept_count + self.above
+
+    def add(self, values: np.ndarray) -> None:
+        values = np.asarray(values, dtype=np.float64).ravel()
+        if not len(values):
+            return
+        bins = _bins(values)
+        self.counts += np.bincount(bins, minlength=_BINS)
+        if self.hint_bins is not None:
+            lower, higher = bins < self.hint_bins[0], bins > self.hint_bins[1]
+        else:
+            lower, higher = values < self.low, values > self.high
+        inside = ~(lower | higher)
+        self.below += int(np.count_nonzero(lower))
+        self.above += int(np.count_nonzero(higher))
+        self.below_squares += float(np.sum(values[lower] ** 2))
+        self.kept.append(values[inside])
+        self.kept_count += int(np.count_nonzero(inside))
+        if self.kept_count > self.budget and self.hint_bins is None:
+            self._narrow()
+
+    def _narrow(self) -> None:
+        """Keep the values within a quarter budget (by rank) of the wanted rank's estimate."""
+        kept = self._sorted()
+        ranks = [rank - self.below for rank in _linear(self.count, self.probability)[:2]]
+        reach = self.budget // 4
+        first = int(np.clip(min(ranks) - reach, 0, len(kept) - 1))
+        last = int(np.clip(max(ranks) + reach, first, len(kept) - 1))
+        # equal values stay together: the window is a range of values
+        first = int(np.searchsorted(kept, kept[first], side="left"))
+        last = int(np.searchsorted(kept, kept[last], side="right")) - 1
+        self.low, self.high = float(kept[first]), float(kept[last])
+        self.below += first
+        self.below_squares += float(np.sum(kept[:first] ** 2))
+        self.above += len(kept) - 1 - last
+        self.kept = [kept[first:last + 1]]
+        self.kept_count = last + 1 - first
+
+    def _sorted(self) -> np.ndarray:
+        self.kept = [np.sort(np.concatenate(self.kept))] if self.kept else [np.zeros(0)]
+        return self.kept[0]
+
+    def result(self) -> float | None:
+        """The quantile (NaN for no values), or None when the window lost the rank (then
+        :attr:`hint` holds the bins that a second reading keeps)."""
+        total = self.count
+        if total == 0:
+            return float("nan")
+        kept = self._sorted()
+        previous, following, gamma = _linear(total, self.probability)
+        if not (0 <= previous - self.below and following - self.below < len(kept)):
+            cumulative = np.cumsum(self.counts)
+            self.hint = (int(np.searchsorted(cumulative, previous, side="right")),
+                         int(np.searchsorted(cumulative, following, side="right")))
+            return None
+        a, b = float(kept[previous - self.below]), float(kept[following - self.below])
+        if self.probability == 0.5:
+            return float(np.mean(np.array([a, b]))) if total % 2 == 0 else a
+        return _lerp(a, b, gamma)
+
+    def square_sum_at_most(self, limit: float) -> tuple[float, int]:
+        """The sum of the squares of the values at or below ``limit`` (the quantile
+        :meth:`result` found, or above it), and how many there are."""
+        kept = self._sorted()
+        mine = kept[:int(np.searchsorted(kept, limit, side="right"))]
+        return self.below_squares + float(np.sum(mine ** 2)), self.below + len(mine)
