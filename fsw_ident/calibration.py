@@ -188,23 +188,25 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
     into the result. ``check_crc``: see :func:`fsw_ident.recording.read_recording`.
     """
     recording = select_setup(read_recording(paths, topics, time_source=time_source,
-                                            check_crc=check_crc), setup, topics)
-    return calibrate_recording(recording, robot, target_frame, fit_settings, plateau_settings,
-                               prior, prior_path, equipment, accept_residuals)
+                                            check_crc=check_crc,
+                                            robot_joints=robot.joint_names,
+                                            robot_name=robot.name, settings=plateau_settings),
+                             setup, topics)
+    return calibrate_recording(recording, robot, target_frame, fit_settings, prior, prior_path,
+                               equipment, accept_residuals)
 
 
 def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: str | None = None,
                         fit_settings: FitSettings = FitSettings(),
-                        plateau_settings: PlateauSettings = PlateauSettings(),
                         prior: JointStiffness | None = None, prior_path: Path | None = None,
                         equipment: Equipment = Equipment(),
                         accept_residuals: bool = False,
                         observations: Observations | None = None) -> Calibration:
-    """:func:`calibrate` of a recording read already; ``observations``: those built from it
-    with ``plateau_settings`` already, if any."""
+    """:func:`calibrate` of a recording read already (with the robot's joints and the plateau
+    settings); ``observations``: those built from it already, if any."""
     robot, frame_notes = recording_frames(robot, recording, target_frame)
     if observations is None:
-        observations = build_observations(recording, robot, target_frame, plateau_settings)
+        observations = build_observations(recording, robot, target_frame)
     if observations.count == 0:
         segmentation = observations.segmentation
         raise InputError(f"found {len(segmentation.poses)} pose(s) but no loaded plateau of at "
@@ -214,7 +216,7 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
     if observations.registered and observations.joint_deflection is None:
         # register again with the gravity sag the first fit predicts at each pose
         first = fit_stiffness(observations, fit_settings)
-        observations = build_observations(recording, robot, target_frame, plateau_settings,
+        observations = build_observations(recording, robot, target_frame,
                                           first.supported_compliance)
     result = fit_stiffness(observations, fit_settings)
     prior_k, prior_joints = None, frozenset()

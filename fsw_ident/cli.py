@@ -513,7 +513,9 @@ def validate_command(args: argparse.Namespace) -> int:
     check_readable(args.logs, "log")
     plot = args.plot or default_validation_plot(args.stiffness, args.logs[0])
     check_output_path(plot, "--plot")
-    recording = select_setup(_read(args), args.setup, topics)
+    recording = select_setup(_read(args, robot_joints=robot.joint_names,
+                                   robot_name=robot.name, settings=_plateau_settings(args)),
+                             args.setup, topics)
     _warn(recording.warnings)
     fitted = {source.get("sha256") for source in stiffness.metadata.get("sources", [])
               if isinstance(source, dict)}
@@ -523,7 +525,7 @@ def validate_command(args: argparse.Namespace) -> int:
                "not a held-out validation"])
     target_frame = args.target_frame or stiffness.metadata.get("target_frame")
     robot, frame_notes = recording_frames(robot, recording, target_frame)
-    observations = build_observations(recording, robot, target_frame, _plateau_settings(args),
+    observations = build_observations(recording, robot, target_frame,
                                       sag_compliance=stiffness.compliance())
     _warn(frame_notes + observations.notes)
     if observations.loaded == 0:
@@ -704,7 +706,7 @@ def design_command(args: argparse.Namespace) -> int:
 
 
 def _recorded(recording: Recording) -> str:
-    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(float(recording.wrench.stamp[0])))
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(recording.wrench.first))
 
 
 def recalibrate_command(args: argparse.Namespace) -> int:
@@ -811,36 +813,33 @@ def inspect_command(args: argparse.Namespace) -> int:
     from fsw_ident.effort_check import effort_summary
     from fsw_ident.frames import recording_frames
     from fsw_ident.observations import build_observations
-    from fsw_ident.plateaus import segment
     from fsw_ident.reports import recording_table
     from fsw_ident.robot import load_robot
-    recording = _read(args, require_deflection=False, require_joints=False)
     settings = _plateau_settings(args)
     robot = load_robot(args.robot)
+    recording = _read(args, require_deflection=False, require_joints=False,
+                      robot_joints=robot.joint_names, robot_name=robot.name, settings=settings,
+                      other_joints=True)
     states = recording.joint_states
+    segmentation = recording.plateaus.segmentation
     ignored: list[str] = []
     checks, calibration, notes = None, None, []
     if states is None:
         # a wrench-only recording (fsw-ident acquire): the whole of it is one "pose"
-        stamp = recording.wrench.stamp
-        segmentation = segment(stamp, np.zeros((len(stamp), 1)), stamp, recording.wrench.values,
-                               settings)
         notes += [f"no messages on {args.joint_states_topic}: a wrench-only recording (as "
                   "fsw-ident acquire writes), its steady segments shown as one pose"]
         notes += segmentation.notes
     else:
-        complete = all(name in states.names for name in robot.joint_names)
+        complete = tuple(recording.pose_joints) == tuple(robot.joint_names)
         if complete:
             ignored = [name for name in states.names if name not in robot.joint_names]
         if complete and args.target_frame is not None:
             robot, frame_notes = recording_frames(robot, recording, args.target_frame)
             notes += frame_notes
-            observations = build_observations(recording, robot, args.target_frame, settings)
-            segmentation = observations.segmentation
+            observations = build_observations(recording, robot, args.target_frame)
             notes += observations.notes
             if observations.count and (recording.tracker or recording.joint_deflection):
                 calibration = calibrate_recording(recording, robot, args.target_frame,
-                                                  plateau_settings=settings,
                                                   accept_residuals=True,
                                                   observations=observations)
                 checks = {"scatter_ratio": calibration.result.scatter_ratio,
@@ -851,10 +850,6 @@ def inspect_command(args: argparse.Namespace) -> int:
                 notes.append(f"{states.topic} has no joint(s) {', '.join(missing)} of robot "
                              f"{robot.name}: poses found on all its joints, frame and residual "
                              "checks skipped (--robot)")
-            matrix = states.for_joints(robot.joint_names if complete else states.names,
-                                       robot.name)
-            segmentation = segment(matrix.stamp, matrix.position, recording.wrench.stamp,
-                                   recording.wrench.values, settings)
             notes += segmentation.notes
     if args.json:
         print(json.dumps({

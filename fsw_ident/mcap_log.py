@@ -316,7 +316,10 @@ class _Reader:
         hold wanted messages, a batch at a time on all cores, and decode those messages.
         Yields after each batch the file offset read up to."""
         pending = []   # (chunk content start, [(channel, message index offset)])
-        for chunk_start, message_indexes in chunk_indexes:
+        sizes = []     # their uncompressed sizes
+        for number, (chunk_start, message_indexes) in enumerate(chunk_indexes):
+            if number % _BATCH_CHUNKS == 0:
+                self._forget()          # the pages of the indexes counted so far
             if self.buffer[chunk_start] != _CHUNK:
                 raise self._corrupt(f"the chunk index points at byte {chunk_start}, which is "
                                     "not a chunk")
@@ -328,9 +331,8 @@ class _Reader:
                     wanted.append((channel, index_offset))
             if wanted:
                 pending.append((chunk_start + 9, wanted))
-        if hasattr(self.buffer, "madvise"):
-            self.buffer.madvise(mmap.MADV_DONTNEED)     # the index headers counted
-        sizes = [self._uncompressed_size(start) for start, _ in pending]
+                sizes.append(self._uncompressed_size(chunk_start + 9))
+        self._forget()
         for group in _batches(list(zip(pending, sizes)), sizes):
             end = max(offset for (_, wanted), _ in group for _, offset in wanted)
             group = [((start, [(channel, self._message_index(offset, channel)[:, 1]
@@ -338,6 +340,11 @@ class _Reader:
                      for (start, wanted), size in group]
             self._decode_batch(group)
             yield end
+
+    def _forget(self) -> None:
+        """Give back the pages of a mapped file read so far (they are read again if needed)."""
+        if hasattr(self.buffer, "madvise"):
+            self.buffer.madvise(mmap.MADV_DONTNEED)
 
     def _decode_batch(self, group) -> None:
         decompressed = self._decompress([start for (start, _), _ in group])

@@ -27,7 +27,7 @@ import numpy as np
 from fsw_ident.errors import CheckFailed, InputError
 from fsw_ident.frames import check_registration, register_points
 from fsw_ident.gravity import gravity_torque
-from fsw_ident.plateaus import PlateauSettings, RobustMean, Segmentation, robust_means, segment
+from fsw_ident.plateaus import RobustMean, Segmentation
 from fsw_ident.recording import Recording
 from fsw_ident.robot import RobotModel
 
@@ -170,9 +170,9 @@ def _delta(means: RobustMean, loaded: np.ndarray, reference: np.ndarray) -> Delt
 
 
 def build_observations(recording: Recording, robot: RobotModel, target_frame: str | None = None,
-                       settings: PlateauSettings = PlateauSettings(),
                        sag_compliance: np.ndarray | None = None) -> Observations:
-    """Segment a recording and turn its loaded plateaus into observations for the fit.
+    """Turn a recording's loaded plateaus (read with ``robot``'s joints) into observations for
+    the fit.
 
     ``robot`` must know the recording's frames (:func:`fsw_ident.frames.recording_frames`); a
     tracker frame it does not know is registered from the unloaded plateaus, with the gravity
@@ -180,15 +180,18 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
     """
     if recording.joint_states is None:
         raise InputError("no messages on the joint states topic: poses cannot be found")
-    states = recording.joint_states.for_joints(robot.joint_names, robot.name)
+    if tuple(recording.pose_joints) != tuple(robot.joint_names):
+        missing = [name for name in robot.joint_names if name not in recording.pose_joints]
+        raise InputError(f"topic {recording.joint_states.topic}: no samples of joint(s) "
+                         f"{', '.join(missing) or 'in the order'} of robot {robot.name} "
+                         f"(joints present: {', '.join(recording.joint_states.names) or 'none'})")
     wrench_frame = recording.wrench.frame_id
     if wrench_frame not in robot.frames:
         raise InputError(f"topic {recording.wrench.topic}: header.frame_id '{wrench_frame}' is "
                          f"neither a frame of robot {robot.name} nor connected to one in /tf or "
                          "/tf_static")
-    q = states.position
-    segmentation = segment(states.stamp, q, recording.wrench.stamp, recording.wrench.values,
-                           settings)
+    statistics = recording.plateaus
+    segmentation = statistics.segmentation
     spans = segmentation.plateau_span
     reference_of = np.full(len(spans), -1)
     for index in range(len(spans)):
@@ -207,8 +210,9 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
 
     joint_deflection = reference_deflection = at_references = None
     if recording.joint_deflection is not None:
-        series = recording.joint_deflection.for_joints(robot.joint_names, robot.name)
-        means = robust_means(series.stamp, series.position, spans, settings.spike_sigma)
+        if statistics.joint_deflection_error:
+            raise InputError(statistics.joint_deflection_error)
+        means = statistics.joint_deflection
         joint_deflection = _delta(means, loaded, reference)
         reference_deflection = means.mean[reference]
         at_references = means.mean[segmentation.is_reference]
@@ -220,7 +224,7 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
         tracker = recording.tracker
         target_frame = target_frame or wrench_frame
         robot.frame(target_frame)
-        means = robust_means(tracker.stamp, tracker.values, spans, settings.spike_sigma)
+        means = statistics.tracker
         rotation, note = _tracker_rotation(robot, tracker.topic, tracker.frame_id,
                                            target_frame, segmentation, poses, means,
                                            at_references, sag_compliance)
@@ -233,8 +237,8 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
         rejected += int(means.rejected.sum())
 
     effort = None
-    if states.effort is not None:
-        means = robust_means(states.stamp, states.effort, spans, settings.spike_sigma)
+    if statistics.effort is not None:
+        means = statistics.effort
         effort = means.mean[loaded] - means.mean[reference]
     target_frame = target_frame if point is not None else None
     target_jacobian = (None if target_frame is None

@@ -91,10 +91,17 @@ def _window(stamp: np.ndarray, seconds: float) -> int:
     """Odd number of samples in a sliding window of ``seconds``: at least 3, at most one more
     than the samples; stamps that do not advance (median step not > 0) are refused."""
     period = np.median(np.diff(stamp)) if len(stamp) > 1 else 1.0
+    return window_samples(float(period), len(stamp), seconds, stamp[0], stamp[-1])
+
+
+def window_samples(period: float, count: int, seconds: float, first: float,
+                   last: float) -> int:
+    """:func:`_window` of ``count`` samples from ``first`` to ``last`` (s) whose median step is
+    ``period`` (s)."""
     if not (np.isfinite(period) and period > 0 and np.isfinite(seconds) and seconds > 0):
-        raise InputError(f"the times from {stamp[0]:.6g} s to {stamp[-1]:.6g} s do not advance "
+        raise InputError(f"the times from {first:.6g} s to {last:.6g} s do not advance "
                          f"(median step {period:.3g} s): no {seconds:g} s window in samples")
-    return max(3, int(round(min(seconds / period, len(stamp)))) | 1)
+    return max(3, int(round(min(seconds / period, count)))) | 1
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -128,7 +135,7 @@ def find_poses(stamp: np.ndarray, q: np.ndarray, settings: PlateauSettings) -> l
 
 #: Share of the largest second differences a trimmed RMS leaves out (steps, spikes, the
 #: kinks of load ramps), and the RMS of a standard normal variable without them.
-_TRIM = 0.02
+TRIM = 0.02
 _TRIMMED_NORMAL_RMS = 0.9346
 
 
@@ -144,12 +151,23 @@ def noise_level(values: np.ndarray) -> np.ndarray:
     """
     if len(values) < 4:
         return np.full(values.shape[1], np.inf)
-    second = np.abs(values[2:] - 2 * values[1:-1] + values[:-2])
-    median = 1.4826 * np.median(second, axis=0)
-    kept = second <= np.quantile(second, 1 - _TRIM, axis=0)
-    trimmed = np.sqrt(np.sum(np.where(kept, second, 0.0) ** 2, axis=0)
-                      / np.maximum(kept.sum(axis=0), 1)) / _TRIMMED_NORMAL_RMS
-    return np.maximum(median, trimmed) / np.sqrt(6.0)
+    second = second_differences(values)
+    kept = second <= np.quantile(second, 1 - TRIM, axis=0)
+    return noise_from(np.median(second, axis=0), np.sum(np.where(kept, second, 0.0) ** 2, axis=0),
+                      kept.sum(axis=0))
+
+
+def second_differences(values: np.ndarray) -> np.ndarray:
+    """``|x[k+2] - 2 x[k+1] + x[k]|`` down the columns of ``values``."""
+    return np.abs(values[2:] - 2 * values[1:-1] + values[:-2])
+
+
+def noise_from(median: np.ndarray, trimmed_squares: np.ndarray, trimmed_count: np.ndarray
+               ) -> np.ndarray:
+    """:func:`noise_level` from the median of the absolute second differences, and the sum of
+    the squares and the number of those at or below their ``1 - TRIM`` quantile."""
+    trimmed = np.sqrt(trimmed_squares / np.maximum(trimmed_count, 1)) / _TRIMMED_NORMAL_RMS
+    return np.maximum(1.4826 * np.asarray(median), trimmed) / np.sqrt(6.0)
 
 
 def steady_segments(stamp: np.ndarray, wrench: np.ndarray, start: float, end: float,
@@ -206,13 +224,16 @@ def robust_means(stamp: np.ndarray, values: np.ndarray, spans: np.ndarray,
     return RobustMean(mean, se, used, rejected)
 
 
-def segment(joint_stamp: np.ndarray, q: np.ndarray, wrench_stamp: np.ndarray,
-            wrench: np.ndarray, settings: PlateauSettings = PlateauSettings()) -> Segmentation:
-    """Find the poses and plateaus of a recording and average the wrench on each plateau."""
-    noise = noise_level(wrench)
-    poses = find_poses(joint_stamp, q, settings)
-    steady = [steady_segments(wrench_stamp, wrench, pose.start, pose.end, noise, settings)
-              for pose in poses]
+def shortest_hold(settings: PlateauSettings) -> float:
+    """The shortest minimum hold :func:`choose_min_hold` can choose, s."""
+    shortest = 2 * settings.trim_s + settings.steady_window_s
+    return min(settings.min_hold_s, shortest) if settings.adapt_hold else settings.min_hold_s
+
+
+def choose_min_hold(steady: list[list[tuple[float, float]]], settings: PlateauSettings
+                    ) -> tuple[float, list[str]]:
+    """The minimum hold for the steady segments of every pose (see the module docstring), and
+    a note when it was adapted."""
     min_hold, notes = settings.min_hold_s, []
     lengths = [finish - begin for segments in steady for begin, finish in segments]
     if settings.adapt_hold and lengths and not any(
@@ -224,6 +245,28 @@ def segment(joint_stamp: np.ndarray, q: np.ndarray, wrench_stamp: np.ndarray,
             notes.append(f"the load holds are shorter than {settings.min_hold_s:g} s: plateaus "
                          f"of at least {min_hold:.2f} s are used (3/4 of the median steady "
                          "segment; --min-hold sets it)")
+    return min_hold, notes
+
+
+def segment(joint_stamp: np.ndarray, q: np.ndarray, wrench_stamp: np.ndarray,
+            wrench: np.ndarray, settings: PlateauSettings = PlateauSettings()) -> Segmentation:
+    """Find the poses and plateaus of a recording and average the wrench on each plateau."""
+    noise = noise_level(wrench)
+    poses = find_poses(joint_stamp, q, settings)
+    steady = [steady_segments(wrench_stamp, wrench, pose.start, pose.end, noise, settings)
+              for pose in poses]
+    min_hold, notes = choose_min_hold(steady, settings)
+    pose_index, spans, reference = plateau_rows(poses, steady, min_hold, settings)
+    means = robust_means(wrench_stamp, wrench, spans, settings.spike_sigma, floor=noise)
+    return Segmentation(poses, noise, pose_index, spans, reference, means,
+                        [[finish - begin for begin, finish in segments] for segments in steady],
+                        min_hold, notes)
+
+
+def plateau_rows(poses: list[Pose], steady: list[list[tuple[float, float]]], min_hold: float,
+                 settings: PlateauSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Set each pose's plateaus (its steady segments held at least ``min_hold``, trimmed);
+    return the pose of each plateau (K,), their spans (K, 2) and which are references (K,)."""
     pose_index, spans, reference = [], [], []
     for index, pose in enumerate(poses):
         pose.plateaus = _holds(steady[index], min_hold, settings.trim_s)
@@ -231,9 +274,90 @@ def segment(joint_stamp: np.ndarray, q: np.ndarray, wrench_stamp: np.ndarray,
             pose_index.append(index)
             spans.append(span)
             reference.append(number == 0)
-    spans_array = np.array(spans, dtype=float).reshape(-1, 2)
-    means = robust_means(wrench_stamp, wrench, spans_array, settings.spike_sigma, floor=noise)
-    return Segmentation(poses, noise, np.array(pose_index, dtype=int), spans_array,
-                        np.array(reference, dtype=bool), means,
-                        [[finish - begin for begin, finish in segments] for segments in steady],
-                        min_hold, notes)
+    return (np.array(pose_index, dtype=int), np.array(spans, dtype=float).reshape(-1, 2),
+            np.array(reference, dtype=bool))
+
+
+class PoseFinder:
+    """:func:`find_poses` on samples that arrive in time order, a block at a time, with the
+    sliding window known beforehand (``window`` samples, from the whole recording's median
+    sample period): the same poses, holding only the samples of the current still stretch.
+
+    :attr:`poses` grows by each pose once it is final (the next still stretch is another pose,
+    or the samples ended); :meth:`keep_from` is the earliest time a pose not final yet can
+    start at.
+    """
+
+    def __init__(self, window: int, count: int, settings: PlateauSettings):
+        self.half, self.window, self.count, self.settings = window // 2, window, count, settings
+        self.stamp = np.zeros(0)
+        self.q: np.ndarray | None = None
+        self.base = 0              # the sample number of stamp[0]
+        self.decided = 0           # samples whose stillness is known
+        self.run_first: int | None = None
+        self.pending: Pose | None = None
+        self.poses: list[Pose] = []
+
+    def add(self, stamp: np.ndarray, q: np.ndarray) -> None:
+        self.stamp = np.concatenate([self.stamp, stamp])
+        self.q = q if self.q is None else np.concatenate([self.q, q])
+        self._decide(final=False)
+
+    def finish(self) -> None:
+        if self.count >= 3 and self.q is not None:
+            self._decide(final=True)
+        if self.pending is not None:
+            self.poses.append(self.pending)
+            self.pending = None
+
+    def keep_from(self) -> float:
+        """The earliest time a pose that is not final yet can start at, s."""
+        times = [self.pending.start] if self.pending is not None else []
+        if self.run_first is not None:
+            times.append(float(self.stamp[self.run_first - self.base]))
+        if self.decided - self.base < len(self.stamp):
+            times.append(float(self.stamp[self.decided - self.base]))
+        return min(times) if times else np.inf
+
+    def _decide(self, final: bool) -> None:
+        available = self.base + len(self.stamp)
+        upto = available if final else available - self.half
+        if upto <= self.decided or self.count < 3:
+            return
+        low = max(self.decided - self.half, self.base)
+        high = available if final else upto + self.half
+        ranges = _rolling_range(self.q[low - self.base:high - self.base], self.window)
+        still = np.all(ranges < self.settings.pose_tolerance_rad, axis=1)
+        still = still[self.decided - low:upto - low]
+        edges = np.diff(np.concatenate([[int(self.run_first is not None)],
+                                        still.astype(np.int8)]))
+        for k in np.flatnonzero(edges):
+            if edges[k] > 0:
+                self.run_first = self.decided + int(k)
+            else:
+                self._run(self.run_first, self.decided + int(k))
+                self.run_first = None
+        self.decided = upto
+        if final and self.run_first is not None:
+            self._run(self.run_first, upto)
+            self.run_first = None
+        keep = self.decided - self.half if self.run_first is None else min(
+            self.run_first, self.decided - self.half)
+        if keep - self.base > 4 * self.window:
+            cut = keep - self.base
+            self.stamp, self.q, self.base = self.stamp[cut:], self.q[cut:], keep
+
+    def _run(self, first: int, last: int) -> None:
+        """A still stretch of samples ``first`` to ``last - 1``: a pose if long enough."""
+        stamp, q = self.stamp[first - self.base:last - self.base], \
+            self.q[first - self.base:last - self.base]
+        if stamp[-1] - stamp[0] < self.settings.min_pose_s:
+            return
+        angles = np.median(q, axis=0)
+        if self.pending is not None and np.all(
+                np.abs(angles - self.pending.q) < self.settings.pose_tolerance_rad):
+            self.pending.end = float(stamp[-1])
+            return
+        if self.pending is not None:
+            self.poses.append(self.pending)
+        self.pending = Pose(float(stamp[0]), float(stamp[-1]), angles)

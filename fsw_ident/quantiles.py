@@ -2,9 +2,10 @@
 
 A long recording's statistics (the median sample period, the wrench's noise level, a clock's
 median offset) are order statistics of millions of values that arrive a chunk at a time.
-:class:`StreamQuantiles` keeps every value until it holds ``budget`` of them; then it keeps only
-a window of values around the wanted ranks (a quarter of the budget on either side of each, by
-rank) and counts those below and above it, which makes the window's ranks exact. At the end a
+:class:`StreamQuantile` keeps every distinct value (with how many times it came) until it holds
+``budget`` of them; then only a window of values around the wanted rank (a quarter of the
+budget on either side, by rank) and counts of those below and above it, which keep the window's
+ranks exact. At the end a
 wanted rank inside the window is exact, and the result is the number numpy's ``median`` /
 ``quantile`` (linear method) gives on the whole array. A rank the window lost (the stream's
 distribution drifted further than the window reaches) is found by reading the stream again
@@ -18,7 +19,7 @@ import numpy as np
 
 _SHIFT = 48                                   # 16 bits: sign, exponent, 4 mantissa bits
 _BINS = 1 << (64 - _SHIFT)
-BUDGET = 1 << 19                              # values kept before the window narrows
+BUDGET = 1 << 18                              # distinct values kept before it narrows
 
 
 def _keys(values: np.ndarray) -> np.ndarray:
@@ -52,8 +53,9 @@ class StreamQuantile:
     docstring; 0.5 as ``np.median`` computes it).
 
     ``hint``: the bins to keep, from a previous reading's :attr:`hint` (then every value of
-    them is kept); ``budget``: values kept before the window narrows. The sum of the squares of
-    the values below the window is kept too (:meth:`square_sum_at_most`, a trimmed RMS).
+    them is kept); ``budget``: distinct values kept before the window narrows (equal values
+    are kept once, with a count). The sum of the squares of the values below the window is kept
+    too (:meth:`square_sum_at_most`, a trimmed RMS).
     """
 
     def __init__(self, probability: float, hint: tuple[int, int] | None = None,
@@ -63,13 +65,15 @@ class StreamQuantile:
         self.low, self.high = -np.inf, np.inf                 # the window, inclusive
         self.below = self.above = 0                           # values outside it
         self.below_squares = 0.0
-        self.kept: list[np.ndarray] = []
+        self.kept: list[np.ndarray] = []                      # values in the window
+        self.weights: list[np.ndarray] = []                   # how many times each
+        self.merged = False                                   # kept as one sorted array
         self.kept_count = 0
         self.hint: tuple[int, int] | None = None    # set by result() when the rank was lost
 
     @property
     def count(self) -> int:
-        return self.below + self.kept_count + self.above
+        return int(self.counts.sum())
 
     def add(self, values: np.ndarray) -> None:
         values = np.asarray(values, dtype=np.float64).ravel()
@@ -86,30 +90,44 @@ class StreamQuantile:
         self.above += int(np.count_nonzero(higher))
         self.below_squares += float(np.sum(values[lower] ** 2))
         self.kept.append(values[inside])
+        self.weights.append(np.ones(int(np.count_nonzero(inside)), dtype=np.int64))
+        self.merged = False
         self.kept_count += int(np.count_nonzero(inside))
-        if self.kept_count > self.budget and self.hint_bins is None:
+        if self.kept_count > self.budget:
             self._narrow()
 
-    def _narrow(self) -> None:
-        """Keep the values within a quarter budget (by rank) of the wanted rank's estimate."""
-        kept = self._sorted()
-        ranks = [rank - self.below for rank in _linear(self.count, self.probability)[:2]]
-        reach = self.budget // 4
-        first = int(np.clip(min(ranks) - reach, 0, len(kept) - 1))
-        last = int(np.clip(max(ranks) + reach, first, len(kept) - 1))
-        # equal values stay together: the window is a range of values
-        first = int(np.searchsorted(kept, kept[first], side="left"))
-        last = int(np.searchsorted(kept, kept[last], side="right")) - 1
-        self.low, self.high = float(kept[first]), float(kept[last])
-        self.below += first
-        self.below_squares += float(np.sum(kept[:first] ** 2))
-        self.above += len(kept) - 1 - last
-        self.kept = [kept[first:last + 1]]
-        self.kept_count = last + 1 - first
+    def _merged(self) -> tuple[np.ndarray, np.ndarray]:
+        """The values kept, sorted and distinct, and how many times each came."""
+        if not self.merged:
+            self.merged = True
+            values = np.concatenate(self.kept) if self.kept else np.zeros(0)
+            weights = (np.concatenate(self.weights) if self.weights
+                       else np.zeros(0, dtype=np.int64))
+            values, inverse = np.unique(values, return_inverse=True)
+            weights = np.bincount(inverse.ravel(), weights=weights,
+                                  minlength=len(values)).astype(np.int64)
+            self.kept, self.weights = [values], [weights]
+        return self.kept[0], self.weights[0]
 
-    def _sorted(self) -> np.ndarray:
-        self.kept = [np.sort(np.concatenate(self.kept))] if self.kept else [np.zeros(0)]
-        return self.kept[0]
+    def _narrow(self) -> None:
+        """Merge equal values; if more than half the budget are left, keep those within a
+        quarter budget (by rank) of the wanted rank's estimate."""
+        values, weights = self._merged()
+        self.kept_count = len(values)
+        if len(values) <= self.budget // 2 or self.hint_bins is not None:
+            return
+        cumulative = np.cumsum(weights)
+        ranks = [rank - self.below for rank in _linear(self.count, self.probability)[:2]]
+        at = np.searchsorted(cumulative, ranks, side="right")
+        reach = self.budget // 4
+        first = int(max(min(at) - reach, 0))
+        last = int(min(max(at) + reach, len(values) - 1))
+        self.low, self.high = float(values[first]), float(values[last])
+        self.below += int(cumulative[first - 1]) if first else 0
+        self.below_squares += float(np.sum(values[:first] ** 2 * weights[:first]))
+        self.above += int(cumulative[-1] - cumulative[last])
+        self.kept, self.weights = [values[first:last + 1]], [weights[first:last + 1]]
+        self.kept_count = last + 1 - first
 
     def result(self) -> float | None:
         """The quantile (NaN for no values), or None when the window lost the rank (then
@@ -117,14 +135,17 @@ class StreamQuantile:
         total = self.count
         if total == 0:
             return float("nan")
-        kept = self._sorted()
+        values, weights = self._merged()
+        cumulative = np.cumsum(weights)
+        kept = int(cumulative[-1]) if len(cumulative) else 0
         previous, following, gamma = _linear(total, self.probability)
-        if not (0 <= previous - self.below and following - self.below < len(kept)):
-            cumulative = np.cumsum(self.counts)
-            self.hint = (int(np.searchsorted(cumulative, previous, side="right")),
-                         int(np.searchsorted(cumulative, following, side="right")))
+        if not (0 <= previous - self.below and following - self.below < kept):
+            counts = np.cumsum(self.counts)
+            self.hint = (int(np.searchsorted(counts, previous, side="right")),
+                         int(np.searchsorted(counts, following, side="right")))
             return None
-        a, b = float(kept[previous - self.below]), float(kept[following - self.below])
+        a, b = (float(values[np.searchsorted(cumulative, rank - self.below, side="right")])
+                for rank in (previous, following))
         if self.probability == 0.5:
             return float(np.mean(np.array([a, b]))) if total % 2 == 0 else a
         return _lerp(a, b, gamma)
@@ -132,6 +153,7 @@ class StreamQuantile:
     def square_sum_at_most(self, limit: float) -> tuple[float, int]:
         """The sum of the squares of the values at or below ``limit`` (the quantile
         :meth:`result` found, or above it), and how many there are."""
-        kept = self._sorted()
-        mine = kept[:int(np.searchsorted(kept, limit, side="right"))]
-        return self.below_squares + float(np.sum(mine ** 2)), self.below + len(mine)
+        values, weights = self._merged()
+        mine = int(np.searchsorted(values, limit, side="right"))
+        return (self.below_squares + float(np.sum(values[:mine] ** 2 * weights[:mine])),
+                self.below + int(weights[:mine].sum()))

@@ -32,7 +32,7 @@ import numpy as np
 
 from fsw_ident import cdr
 from fsw_ident.errors import InputError
-from fsw_ident.mcap_log import DecodedTopic, LogFile, read_log
+from fsw_ident.plateaus import PlateauSettings, RobustMean, Segmentation
 
 
 #: Header stamps further than this from the log time are on another clock, s.
@@ -169,15 +169,44 @@ class SourceFile:
 
 
 @dataclass
-class Recording:
-    """The topics of the log contract of one or more MCAP files."""
+class TopicSummary:
+    """A topic as read: its name and frame, the samples kept (finite, in time order), the
+    first and last of their times (s) and, for a JointState topic, every joint seen."""
 
-    joint_states: JointSeries | None
-    wrench: VectorSeries
-    joint_deflection: JointSeries | None
-    tracker: VectorSeries | None
+    topic: str
+    frame_id: str
+    count: int
+    first: float
+    last: float
+    names: tuple[str, ...] = ()
+
+
+@dataclass
+class PlateauStatistics:
+    """What a static test needs of a recording: the poses and plateaus with the wrench's robust
+    means (``segmentation``), and the robust means of the other topics on the same plateaus
+    (None: not logged, or with ``joint_deflection_error`` the deflection lacks joints)."""
+
+    segmentation: Segmentation
+    joint_deflection: RobustMean | None
+    tracker: RobustMean | None
+    effort: RobustMean | None
+    joint_deflection_error: str | None = None
+
+
+@dataclass
+class Recording:
+    """The topics of the log contract of one or more MCAP files: each topic's summary and the
+    plateau statistics (the samples themselves are not kept)."""
+
+    joint_states: TopicSummary | None
+    wrench: TopicSummary
+    joint_deflection: TopicSummary | None
+    tracker: TopicSummary | None
     sources: list[SourceFile]
     topics: dict[str, tuple[str, int]]          # every topic of the files: (type, messages)
+    plateaus: PlateauStatistics
+    pose_joints: tuple[str, ...] = ()           # the joints poses were found on
     dropped: dict[str, int] = field(default_factory=dict)   # non-finite samples per topic
     warnings: list[str] = field(default_factory=list)
     transforms: list[TransformSeries] = field(default_factory=list)   # /tf, then /tf_static
@@ -186,122 +215,65 @@ class Recording:
 
 def read_recording(paths: list[str | Path], topics: TopicNames = TopicNames(),
                    require_deflection: bool = True, require_joints: bool = True,
-                   time_source: str = "auto", check_crc: bool = True) -> Recording:
-    """Read and merge the log contract's topics from one or more MCAP files.
+                   time_source: str = "auto", check_crc: bool = True,
+                   robot_joints: tuple[str, ...] | None = None, robot_name: str = "",
+                   settings: PlateauSettings = PlateauSettings(),
+                   other_joints: bool = False) -> Recording:
+    """Read the log contract's topics from one or more MCAP files, a batch of chunks at a time
+    (see :mod:`fsw_ident.recording_stream`), and find the poses and plateaus of the test.
 
-    ``time_source``: ``auto`` (header stamps unless missing or on another clock), ``header`` or
-    ``log`` (see the module docstring). ``check_crc``: a file whose CRCs do not match is refused
-    (default), or read with a warning.
+    Poses are found on ``robot_joints`` (default: every joint of the joint states); a robot
+    joint the joint states lack is refused, unless ``other_joints``: then poses are found on
+    the joints there are. ``time_source``: ``auto`` (header stamps unless missing or on another
+    clock), ``header`` or ``log`` (see the module docstring). ``check_crc``: a file whose CRCs
+    do not match is refused (default), or read with a warning.
     """
+    from fsw_ident.recording_stream import read_streamed
     if not paths:
         raise InputError("no log files given")
-    logs = [read_log(path, topics.types(), check_crc) for path in paths]
-    present: dict[str, tuple[str, int]] = {}
-    for log in logs:
-        for name, info in log.topics.items():
-            kind, count = present.get(name, (info.message_type, 0))
-            present[name] = (kind, count + info.count)
-    where = paths[0] if len(paths) == 1 else f"{len(paths)} log files"
-
-    def has(topic):
-        return present.get(topic, ("", 0))[1] > 0
-
-    def require(topic):
-        if not has(topic):
-            listed = ", ".join(f"{name} ({kind})" for name, (kind, _) in sorted(present.items()))
-            raise InputError(f"{where}: no messages on topic {topic} "
-                             f"(topics present: {listed or 'none'})")
-
-    if require_joints:
-        require(topics.joint_states)
-    require(topics.wrench)
-    has_deflection = has(topics.joint_deflection)
-    has_tracker = has(topics.tracker)
-    if require_deflection and not (has_deflection or has_tracker):
-        require(topics.joint_deflection)
-    dropped: dict[str, int] = {}
-    warnings = [warning for log in logs for warning in log.warnings]
-    clocks = _Clocks(time_source, warnings)
-    recording = Recording(
-        joint_states=(_joint_series(logs, topics.joint_states, dropped, clocks)
-                      if has(topics.joint_states) else None),
-        wrench=_vector_series(logs, topics.wrench, "wrench", dropped, clocks),
-        joint_deflection=(_joint_series(logs, topics.joint_deflection, dropped, clocks)
-                          if has_deflection else None),
-        tracker=(_vector_series(logs, topics.tracker, "point", dropped, clocks)
-                 if has_tracker else None),
-        sources=[SourceFile(log.path, log.sha256, log.size) for log in logs],
-        topics=present,
-        dropped=dropped,
-        warnings=warnings,
-        transforms=[series for topic in (topics.tf, topics.tf_static) if has(topic)
-                    for series in _transform_series(logs, topic)],
-        time_source=clocks.source,
-    )
-    clocks.compare()
-    for topic, count in dropped.items():
-        if count:
-            recording.warnings.append(f"{topic}: dropped {count} samples with NaN or infinite "
-                                      "values")
-    return recording
+    return read_streamed([Path(path) for path in paths], topics, require_deflection,
+                         require_joints, time_source, check_crc, robot_joints, robot_name,
+                         settings, other_joints)
 
 
-def _groups(logs: list[LogFile], topic: str):
-    for log in logs:
-        decoded: DecodedTopic | None = log.decoded.get(topic)
-        if decoded is not None:
-            yield from decoded.groups
+def clock_choice(mode: str, topic: str, zero: int, total: int, offset: float
+                 ) -> tuple[bool, str | None]:
+    """Whether ``topic`` is read on its log time (else its header stamps), and the warning
+    that says why: ``zero`` of its ``total`` header stamps are zero, ``offset`` is the median
+    of header stamp minus log time (s)."""
+    if mode not in TIME_SOURCES:
+        raise ValueError(f"time source {mode!r} is not one of {TIME_SOURCES}")
+    if mode == "header" and zero:
+        raise InputError(f"topic {topic}: header.stamp is zero in {zero} of {total} "
+                         "messages (--time log reads the log time instead)")
+    if mode == "auto" and zero:
+        return True, (f"{topic}: header.stamp is zero in {zero} of {total} messages; the log "
+                      "time is used instead")
+    if mode == "auto" and abs(offset) > OTHER_CLOCK_S:
+        return True, (f"{topic}: header.stamp is {offset:+.4g} s from the log time, on another "
+                      "clock (e.g. the device's time since power-on); the log time is used "
+                      "instead (--time header keeps the stamps)")
+    return mode == "log", None
 
 
-class _Clocks:
-    """Which time each topic is read on (header stamp or log time), and the warnings."""
-
-    def __init__(self, mode: str, warnings: list[str]):
-        if mode not in TIME_SOURCES:
-            raise ValueError(f"time source {mode!r} is not one of {TIME_SOURCES}")
-        self.mode, self.warnings = mode, warnings
-        self.source: dict[str, str] = {}
-        self.offsets: dict[str, float] = {}      # median header minus log time, s
-
-    def stamps(self, topic: str, groups: list[cdr.DecodedGroup]) -> list[np.ndarray]:
-        """Each group's times on the clock chosen for ``topic``."""
-        header = np.concatenate([g.stamp for g in groups])
-        log = np.concatenate([g.log_time for g in groups])
-        zero = int(np.count_nonzero(header <= 0))
-        offset = float(np.median(header - log)) if len(header) else 0.0
-        use_log = self.mode == "log"
-        if self.mode == "header" and zero:
-            raise InputError(f"topic {topic}: header.stamp is zero in {zero} of {len(header)} "
-                             "messages (--time log reads the log time instead)")
-        if self.mode == "auto" and zero:
-            use_log = True
-            self.warnings.append(f"{topic}: header.stamp is zero in {zero} of {len(header)} "
-                                 "messages; the log time is used instead")
-        elif self.mode == "auto" and abs(offset) > OTHER_CLOCK_S:
-            use_log = True
-            self.warnings.append(f"{topic}: header.stamp is {offset:+.4g} s from the log time, "
-                                 "on another clock (e.g. the device's time since power-on); the "
-                                 "log time is used instead (--time header keeps the stamps)")
-        self.source[topic] = "log" if use_log else "header"
-        if not use_log:
-            self.offsets[topic] = offset
-        return [g.log_time if use_log else g.stamp for g in groups]
-
-    def compare(self) -> None:
-        """Warn when topics read on their header stamps disagree about the time."""
-        if len(self.offsets) < 2:
-            return
-        reference = min(self.offsets, key=lambda topic: abs(self.offsets[topic]))
-        for topic, offset in self.offsets.items():
-            difference = offset - self.offsets[reference]
-            if abs(difference) > CLOCK_MISMATCH_S:
-                self.warnings.append(
-                    f"{topic}: header stamps are {abs(difference):.3g} s "
-                    f"{'ahead of' if difference > 0 else 'behind'} those of {reference} "
-                    "(compared with the log time): the devices' clocks disagree")
+def clock_mismatches(offsets: dict[str, float]) -> list[str]:
+    """Warnings for topics read on their header stamps (median header minus log time,
+    ``offsets``, s) whose clocks disagree."""
+    if len(offsets) < 2:
+        return []
+    reference = min(offsets, key=lambda topic: abs(offsets[topic]))
+    warnings = []
+    for topic, offset in offsets.items():
+        difference = offset - offsets[reference]
+        if abs(difference) > CLOCK_MISMATCH_S:
+            warnings.append(
+                f"{topic}: header stamps are {abs(difference):.3g} s "
+                f"{'ahead of' if difference > 0 else 'behind'} those of {reference} "
+                "(compared with the log time): the devices' clocks disagree")
+    return warnings
 
 
-def _sorted_finite(stamp, arrays):
+def sorted_finite(stamp, arrays):
     """The samples in time order without those with a NaN or infinite value, and how many
     were left out."""
     if np.any(np.diff(stamp) < 0):
@@ -318,7 +290,7 @@ def _sorted_finite(stamp, arrays):
             int(np.count_nonzero(~finite)))
 
 
-def _check_stamps(topic: str, stamp: np.ndarray, left_out: int) -> None:
+def check_stamps(topic: str, stamp: np.ndarray, left_out: int) -> None:
     """Refuse a topic with no finite sample, or whose times (sorted) do not advance: most
     samples at the time of the one before leave no sample period to search plateaus with."""
     if len(stamp) == 0:
@@ -332,21 +304,27 @@ def _check_stamps(topic: str, stamp: np.ndarray, left_out: int) -> None:
                          "log reads the other clock)")
 
 
-def _joint_series(logs, topic, dropped, clocks) -> JointSeries:
-    groups = list(_groups(logs, topic))
-    stamps = clocks.stamps(topic, groups)
+def check_joint_group(topic: str, group: cdr.DecodedGroup) -> None:
+    """Refuse JointState messages whose arrays do not match their joint names."""
+    names = group.layout.names
+    position, effort = group.arrays["position"], group.arrays["effort"]
+    if position.shape[1] != len(names):
+        raise InputError(f"{topic}: messages with {len(names)} joint names carry "
+                         f"{position.shape[1]} positions")
+    if effort.shape[1] not in (0, len(names)):
+        raise InputError(f"{topic}: messages with {len(names)} joint names carry "
+                         f"{effort.shape[1]} efforts")
+    if len(set(names)) != len(names):
+        raise InputError(f"{topic}: a message names a joint twice ({', '.join(names)})")
+
+
+def joint_series(topic: str, groups: list[cdr.DecodedGroup], stamps: list[np.ndarray],
+                 dropped: dict[str, int]) -> JointSeries:
+    """A JointState topic's messages (``stamps``: each group's times on its clock) merged by
+    joint name; the samples left out are counted in ``dropped``."""
     for group in groups:
-        names = group.layout.names
-        position, effort = group.arrays["position"], group.arrays["effort"]
-        if position.shape[1] != len(names):
-            raise InputError(f"{topic}: messages with {len(names)} joint names carry "
-                             f"{position.shape[1]} positions")
-        if effort.shape[1] not in (0, len(names)):
-            raise InputError(f"{topic}: messages with {len(names)} joint names carry "
-                             f"{effort.shape[1]} efforts")
-        if len(set(names)) != len(names):
-            raise InputError(f"{topic}: a message names a joint twice ({', '.join(names)})")
-    matrix = _as_matrix(topic, groups, stamps)
+        check_joint_group(topic, group)
+    matrix = as_matrix(topic, groups, stamps)
     if matrix is not None:
         dropped[topic] = dropped.get(topic, 0)
         return JointSeries(topic, matrix=matrix)
@@ -362,21 +340,21 @@ def _joint_series(logs, topic, dropped, clocks) -> JointSeries:
                 efforts.append(effort[:, column])
     joints = {}
     for name, (times, positions, effort_times, efforts) in parts.items():
-        stamp, (position,), left_out = _sorted_finite(np.concatenate(times),
+        stamp, (position,), left_out = sorted_finite(np.concatenate(times),
                                                       [np.concatenate(positions)[:, None]])
         if len(stamp):
-            _check_stamps(f"{topic} ({name})", stamp, left_out)
+            check_stamps(f"{topic} ({name})", stamp, left_out)
         dropped[topic] = dropped.get(topic, 0) + left_out
         effort_stamp, effort = np.zeros(0), np.zeros((0, 1))
         if efforts:
-            effort_stamp, (effort,), _ = _sorted_finite(np.concatenate(effort_times),
+            effort_stamp, (effort,), _ = sorted_finite(np.concatenate(effort_times),
                                                         [np.concatenate(efforts)[:, None]])
         if len(stamp):
             joints[name] = JointSamples(stamp, position[:, 0], effort_stamp, effort[:, 0])
     return JointSeries(topic, joints=joints)
 
 
-def _as_matrix(topic, groups, stamps) -> JointMatrix | None:
+def as_matrix(topic, groups, stamps) -> JointMatrix | None:
     """All messages as one matrix, if they name the same joints in one order, their positions
     are finite and their efforts either all finite or all missing; else None."""
     names = groups[0].layout.names
@@ -393,27 +371,29 @@ def _as_matrix(topic, groups, stamps) -> JointMatrix | None:
             effort = None
         elif not np.all(finite):
             return None
-    stamp, (position, effort), _ = _sorted_finite(np.concatenate(stamps), [position, effort])
-    _check_stamps(topic, stamp, 0)
+    stamp, (position, effort), _ = sorted_finite(np.concatenate(stamps), [position, effort])
+    check_stamps(topic, stamp, 0)
     return JointMatrix(topic, names, stamp, position, effort)
 
 
-def _vector_series(logs, topic, payload, dropped, clocks) -> VectorSeries:
-    groups = list(_groups(logs, topic))
+def vector_series(topic: str, groups: list[cdr.DecodedGroup], stamps: list[np.ndarray],
+                  payload: str, dropped: dict[str, int]) -> VectorSeries:
+    """A vector topic's messages (``stamps``: each group's times on its clock) in time order,
+    without those with non-finite values (counted in ``dropped``)."""
     frames = sorted({group.layout.frame_id for group in groups})
     if len(frames) > 1:
         raise InputError(f"{topic}: header.frame_id changes within the recording "
                          f"({', '.join(frames)})")
-    stamp, (values,), dropped[topic] = _sorted_finite(
-        np.concatenate(clocks.stamps(topic, groups)),
-        [np.concatenate([g.arrays[payload] for g in groups])])
-    _check_stamps(topic, stamp, dropped[topic])
+    stamp, (values,), dropped[topic] = sorted_finite(
+        np.concatenate(stamps), [np.concatenate([g.arrays[payload] for g in groups])])
+    check_stamps(topic, stamp, dropped[topic])
     return VectorSeries(topic, frames[0], stamp, values)
 
 
-def _transform_series(logs, topic) -> list[TransformSeries]:
+def transform_series(topic: str, groups: list[cdr.DecodedGroup]) -> list[TransformSeries]:
+    """The transforms of a tf topic, per (parent, child) pair, at their log times."""
     pairs: dict[tuple[str, str], tuple[list, list]] = {}
-    for group in _groups(logs, topic):
+    for group in groups:
         for k, pair in enumerate(group.layout.transforms):
             stamps, values = pairs.setdefault(pair, ([], []))
             stamps.append(group.log_time)

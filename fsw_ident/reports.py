@@ -75,21 +75,18 @@ def _largest_share(std: np.ndarray, k: np.ndarray) -> str:
 
 def recording_table(recording: Recording, segmentation: Segmentation) -> str:
     """Topics, rates, frames, then the poses and plateaus found: a first look at a log."""
-    start = recording.wrench.stamp[0]
-    series = {recording.wrench.topic: (recording.wrench.stamp, recording.wrench.frame_id)}
-    if recording.joint_states is not None:
-        series[recording.joint_states.topic] = (recording.joint_states.stamp, "")
-    if recording.joint_deflection is not None:
-        series[recording.joint_deflection.topic] = (recording.joint_deflection.stamp, "")
-    if recording.tracker is not None:
-        series[recording.tracker.topic] = (recording.tracker.stamp, recording.tracker.frame_id)
+    start = recording.wrench.first
+    series = {summary.topic: summary for summary in (
+        recording.wrench, recording.joint_states, recording.joint_deflection, recording.tracker)
+        if summary is not None}
     lines = [", ".join(f"{s.path} ({s.size / 1e6:.1f} MB)" for s in recording.sources), "",
              f"{'topic':<24} {'type':<34} {'messages':>9} {'rate Hz':>9} {'duration s':>11}  frame"]
     for topic, (kind, count) in sorted(recording.topics.items()):
-        stamp, frame = series.get(topic, (None, ""))
-        if stamp is not None and len(stamp) > 1:
-            duration = stamp[-1] - stamp[0]
-            rate = f"{(len(stamp) - 1) / duration:9.1f}" if duration > 0 else f"{'-':>9}"
+        summary = series.get(topic)
+        frame = summary.frame_id if summary is not None else ""
+        if summary is not None and summary.count > 1:
+            duration = summary.last - summary.first
+            rate = f"{(summary.count - 1) / duration:9.1f}" if duration > 0 else f"{'-':>9}"
             span = f"{duration:11.1f}"
         else:
             rate, span = f"{'-':>9}", f"{'-':>11}"

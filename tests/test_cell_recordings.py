@@ -62,7 +62,8 @@ def assert_refused(code, err, document, exit_code, *texts):
 
 
 def observations_of(path, robot, target_frame="tracker_target", **reading):
-    recording = read_recording([path], **reading)
+    recording = read_recording([path], robot_joints=robot.joint_names, robot_name=robot.name,
+                               **reading)
     robot, _ = recording_frames(robot, recording, target_frame)
     return recording, build_observations(recording, robot, target_frame)
 
@@ -284,15 +285,14 @@ def test_small_chunks_read_as_a_normal_file(capsys, tmp_path, topics):
     assert outputs[0] == outputs[1]
 
 
-def test_a_nan_position_drops_that_joint_sample_only(tmp_path, topics):
+def test_a_nan_position_drops_that_joint_sample_only(tmp_path, robot, topics, contract):
     states = next(t for t in topics if t.topic == "/joint_states")
     position = states.arrays["position"].copy()
     position[25::50, 2] = np.nan                    # joint_3 encoder drops out now and then
     changed = [replace(t, arrays={**t.arrays, "position": position}) if t is states else t
                for t in topics]
-    recording = read_recording([write_log(tmp_path / "nan.mcap", changed)])
-    count = len(range(25, len(position), 50))
-    assert recording.dropped["/joint_states"] == count
-    matrix = recording.joint_states.for_joints(states.names, "zk3000_500")
-    assert len(matrix.stamp) == len(position) and np.all(np.isfinite(matrix.position))
-    np.testing.assert_allclose(matrix.position[1::50, 2], position[1::50, 2])
+    recording, observations = observations_of(write_log(tmp_path / "nan.mcap", changed), robot)
+    assert recording.dropped["/joint_states"] == len(range(25, len(position), 50))
+    assert recording.joint_states.count == len(position)    # the other joints' samples
+    assert observations.count == contract.count          # joint_3 interpolated where it dropped
+    np.testing.assert_allclose(observations.poses, contract.poses, rtol=0, atol=1e-6)

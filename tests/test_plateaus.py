@@ -105,3 +105,27 @@ def test_holds_of_a_gauge_signal_rounded_to_counts_below_its_noise_are_found(gau
     np.testing.assert_allclose(means.mean[:, 2] - means.mean[0, 2], levels,
                                atol=5 * np.hypot(means.se[:, 2], means.se[0, 2]).max()
                                + np.abs(matrix[2]).sum())
+
+
+def test_poses_found_a_block_at_a_time_are_those_of_the_whole_recording():
+    """PoseFinder, fed blocks of any size, finds find_poses' poses (a pose held again after a
+    small move is merged into the one before, a short stop is none)."""
+    from fsw_ident.plateaus import PoseFinder, _window
+    rng = np.random.default_rng(5)
+    times = [0.0, 4.0, 4.5, 9.0, 9.2, 13.0, 13.5, 14.5, 15.0, 20.0, 21.0, 30.0]
+    angles = [0.0, 0.0, 0.3, 0.3, 0.30005, 0.30005, -0.2, -0.2, 0.5, 0.5, 0.1, 0.1]
+    stamp = np.arange(0.0, 30.0, 0.002) + rng.uniform(0, 1e-4, size=15000)
+    q = np.column_stack([np.interp(stamp, times, angles), -np.interp(stamp, times, angles)])
+    q += rng.normal(scale=2e-6, size=q.shape)
+    settings = PlateauSettings()
+    expected = find_poses(stamp, q, settings)
+    assert len(expected) == 4
+    for _ in range(5):
+        finder = PoseFinder(_window(stamp, settings.still_window_s), len(stamp), settings)
+        cuts = np.sort(rng.integers(0, len(stamp), size=int(rng.integers(1, 40))))
+        for block in np.split(np.arange(len(stamp)), cuts):
+            finder.add(stamp[block], q[block])
+        finder.finish()
+        assert [(p.start, p.end) for p in finder.poses] == [(p.start, p.end) for p in expected]
+        for found, pose in zip(finder.poses, expected):
+            np.testing.assert_array_equal(found.q, pose.q)

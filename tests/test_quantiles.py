@@ -57,3 +57,13 @@ def test_memory_does_not_grow_with_the_stream():
         assert quantile.kept_count <= 5000 + len(piece)
     assert quantile.count == values.size and quantile.kept_count <= 5000
     assert quantile.result() == np.median(values)
+
+
+def test_equal_values_are_kept_once():
+    """Quantized values (sample periods, clock offsets) keep as many values as are distinct."""
+    quantile = StreamQuantile(0.5, budget=1000)
+    values = np.round(np.random.default_rng(4).normal(size=(40, 50_000)), 2)
+    for piece in values:
+        quantile.add(piece)
+        assert quantile.kept_count <= 1000 + len(piece)
+    assert quantile.kept_count < 1000 and quantile.result() == np.median(values)
