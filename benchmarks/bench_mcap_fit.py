@@ -3,16 +3,18 @@
 1. Decodes the wrench and joint-state topics of the one-hour file with our bulk reader and with
    ``mcap-ros2-support``'s decoder (the baseline, on a time-boxed share of the same messages),
    in the same run; prints messages/s of each and the ratio. Issue 3 asks for at least 30x.
-2. Runs ``fsw-ident fit`` end to end (a fresh interpreter, as a user runs it) on recordings of
-   15 min, 1 h and 4 h (wrench at 1 kHz, joint states and joint deflection at 500 Hz, tracker at
-   100 Hz) and prints the median wall time, the time per hour of recording and the peak resident
-   memory of each run. With ``--baseline DIR`` (a checkout of an earlier version, e.g. ``git
-   worktree add ../base main``), the same fits run with that version's code too, in turns, and
-   the ratios are printed. Issue 16 asks for at most 500 MB for each length, and no more time
-   per hour than before.
+2. Runs ``fsw-ident fit`` and ``fsw-ident inspect --target-frame`` (reading, plateaus,
+   observations, the fit and its residual checks, without the Type B uncertainty budget) end to
+   end (a fresh interpreter, as a user runs them) on recordings of 15 min, 1 h and 4 h (wrench at
+   1 kHz, joint states and joint deflection at 500 Hz, tracker at 100 Hz) and prints the median
+   wall time, the time per hour of recording and the peak resident memory of each. With
+   ``--baseline DIR`` (a checkout of an earlier version, e.g. ``git worktree add ../base
+   main``), the same commands run with that version's code too, in turns, on the recordings up
+   to ``--baseline-minutes``, and the ratios are printed. Issue 16 asks for at most 500 MB for
+   each length, and no more time per hour than before.
 
     python benchmarks/bench_mcap_fit.py [--minutes 15 60 240] [--repeats R] [--baseline DIR]
-                                        [--cache DIR]
+                                        [--baseline-minutes M] [--cache DIR]
 
 The recordings are simulated once into ``--cache`` (default: a folder in the temporary folder)
 and reused; the 4 h one takes a few minutes, with progress on stderr.
@@ -113,26 +115,37 @@ def baseline(path: Path, seconds: float) -> float:
         return count / (time.perf_counter() - start)
 
 
-def fit_run(path: Path, out: Path, code: Path | None) -> tuple[float, float]:
-    """Wall time (s) and peak resident memory (MB) of one ``fsw-ident fit`` in a fresh
-    interpreter, with the code of the checkout ``code`` (None: this one)."""
+def command_run(command: str, path: Path, out: Path, code: Path | None) -> tuple[float, float]:
+    """Wall time (s) and peak resident memory (MB) of one ``fsw-ident fit`` (or ``inspect``,
+    with the residual checks) in a fresh interpreter, with the code of the checkout ``code``
+    (None: this one)."""
     environment = dict(os.environ)
     if code is not None:
         environment["PYTHONPATH"] = str(code)
     out.unlink(missing_ok=True)
+    arguments = ["-o", str(out)] if command == "fit" else ["--json"]
     start = time.perf_counter()
-    process = subprocess.Popen(
-        [sys.executable, "-c", "import sys; from fsw_ident.cli import main; "
-         "sys.exit(main(sys.argv[1:]))", "fit", str(path), "--target-frame", "tracker_target",
-         "-o", str(out)], env=environment, cwd=out.parent, stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(process.pid, 0)
+    process = subprocess.run(
+        [sys.executable, "-c", _PEAK_REPORTING, command, str(path), "--target-frame",
+         "tracker_target", *arguments], env=environment, cwd=out.parent,
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     seconds = time.perf_counter() - start
-    error = process.stderr.read().decode()
-    process.stderr.close()
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"fsw-ident fit {path} failed:\n{error}")
-    return seconds, usage.ru_maxrss / 1024.0
+    *lines, peak = process.stderr.rstrip("\n").split("\n")
+    if process.returncode != 0:
+        raise SystemExit(f"fsw-ident {command} {path} failed:\n" + "\n".join(lines))
+    return seconds, int(peak.split()[-1]) / 1024.0
+
+
+#: fsw-ident's main, then the process's own peak resident memory (VmHWM, kB) on stderr's last
+#: line: the rusage of a child counts the parent's memory at the fork
+_PEAK_REPORTING = """import atexit, sys
+def peak():
+    for line in open('/proc/self/status'):
+        if line.startswith('VmHWM'):
+            print('peak', line.split()[1], file=sys.stderr)
+atexit.register(peak)
+from fsw_ident.cli import main
+sys.exit(main(sys.argv[1:]))"""
 
 
 def check_baseline_code(code: Path) -> None:
@@ -149,6 +162,9 @@ def main():
     parser.add_argument("--minutes", type=float, nargs="+", default=[15.0, 60.0, 240.0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--baseline", type=Path, help="a checkout of the version to compare with")
+    parser.add_argument("--baseline-minutes", type=float, default=60.0,
+                        help="the longest recording the baseline runs on (default: 60; the "
+                             "version that held whole recordings needs about 2 GB per hour)")
     parser.add_argument("--cache", type=Path,
                         default=Path(tempfile.gettempdir()) / "fsw-toolkit-bench")
     args = parser.parse_args()
@@ -163,29 +179,34 @@ def main():
     print(f"  fsw-toolkit bulk reader  {rate:12,.0f} messages/s (median of {args.repeats})")
     print(f"  mcap-ros2-support        {reference:12,.0f} messages/s (baseline)")
     print(f"  ratio                    {rate / reference:12.1f} x (issue 3: at least 30 x)")
-    versions = {"this": None} if args.baseline is None else {"this": None,
-                                                             "baseline": args.baseline}
-    print(f"\nfsw-ident fit end to end, median of {args.repeats} (peak RSS: the largest run)"
+    print(f"\nend to end in a fresh interpreter, median of {args.repeats} (peak RSS: the largest "
+          "run); fit: the stiffness file; inspect: --target-frame, with the residual checks"
           + ("" if args.baseline is None else f"; baseline: {args.baseline}"))
-    print(f"{'recording':>10} {'MB':>6} {'version':>9} {'time s':>8} {'s/hour':>7} "
+    print(f"{'recording':>10} {'MB':>6} {'command':>8} {'version':>9} {'time s':>8} {'s/hour':>7} "
           f"{'peak RSS MB':>12}")
     with tempfile.TemporaryDirectory() as folder:
         for minutes, path in paths.items():
-            runs: dict[str, list[tuple[float, float]]] = {name: [] for name in versions}
-            for k in range(args.repeats):
-                for name, code in versions.items():     # in turns: the same machine load
-                    runs[name].append(fit_run(path, Path(folder) / f"{name}{k}.json", code))
-            medians = {}
-            for name, results in runs.items():
-                seconds = statistics.median(t for t, _ in results)
-                peak = max(m for _, m in results)
-                medians[name] = (seconds, peak)
-                print(f"{minutes:>7g} min {path.stat().st_size / 1e6:6.0f} {name:>9} "
-                      f"{seconds:8.1f} {3600.0 * seconds / (60.0 * minutes):7.1f} {peak:12.0f}")
-            if "baseline" in medians:
-                (new_t, new_m), (old_t, old_m) = medians["this"], medians["baseline"]
-                print(f"{'':>10} {'':>6} {'ratio':>9} {new_t / old_t:8.2f} {'':>7} "
-                      f"{new_m / old_m:12.2f}")
+            versions = {"this": None}
+            if args.baseline is not None and minutes <= args.baseline_minutes:
+                versions["baseline"] = args.baseline
+            for command in ("fit", "inspect"):
+                runs: dict[str, list[tuple[float, float]]] = {name: [] for name in versions}
+                for k in range(args.repeats):
+                    for name, code in versions.items():     # in turns: the same machine load
+                        runs[name].append(command_run(command, path,
+                                                      Path(folder) / f"{name}{k}.json", code))
+                medians = {}
+                for name, results in runs.items():
+                    seconds = statistics.median(t for t, _ in results)
+                    peak = max(m for _, m in results)
+                    medians[name] = (seconds, peak)
+                    print(f"{minutes:>6g} min {path.stat().st_size / 1e6:6.0f} {command:>8} "
+                          f"{name:>9} {seconds:8.1f} {3600.0 * seconds / (60.0 * minutes):7.1f} "
+                          f"{peak:12.0f}", flush=True)
+                if "baseline" in medians:
+                    (new_t, new_m), (old_t, old_m) = medians["this"], medians["baseline"]
+                    print(f"{'':>10} {'':>6} {'':>8} {'ratio':>9} {new_t / old_t:8.2f} {'':>7} "
+                          f"{new_m / old_m:12.2f}", flush=True)
     print("issue 16: peak RSS at most 500 MB for each length, time per hour no more than the "
           "baseline's")
 

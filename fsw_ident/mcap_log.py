@@ -111,15 +111,12 @@ class DecodedTopic:
 
 @dataclass
 class LogFile:
-    """What one MCAP file holds: every topic's info, the wanted topics decoded, warnings, and
-    the file's SHA-256 and size."""
+    """What one MCAP file holds: every topic's info, the wanted topics decoded, warnings."""
 
     path: Path
     topics: dict[str, TopicInfo]
     decoded: dict[str, DecodedTopic]
     warnings: list[str]
-    sha256: str = ""           # of the file's bytes, hex
-    size: int = 0              # bytes
 
 
 def read_log(path: str | Path, wanted: dict[str, str], check_crc: bool = True) -> LogFile:
@@ -129,25 +126,25 @@ def read_log(path: str | Path, wanted: dict[str, str], check_crc: bool = True) -
     one of another type or encoding is. ``check_crc``: a CRC mismatch is refused (default), or
     only warned about.
     """
-    with LogStream(path, wanted, check_crc) as stream:
+    with LogStream(path, wanted, check_crc, digest=False) as stream:
         decoded: dict[str, DecodedTopic] = {}
         for batch in stream.batches():
             for topic, groups in batch.items():
                 decoded.setdefault(topic, DecodedTopic(topic, groups.message_type)
                                    ).groups.extend(groups.groups)
-        return LogFile(stream.path, stream.topics, decoded, stream.warnings, stream.sha256,
-                       stream.size)
+        return LogFile(stream.path, stream.topics, decoded, stream.warnings)
 
 
 class LogStream:
     """An MCAP file read a batch of chunks at a time, in time order (see :meth:`batches`).
 
     The file is mapped, not read whole: the pages of the chunks decoded are given back after
-    each batch, so the memory does not grow with the file. Its SHA-256 is computed on the way
-    (:attr:`sha256`, once :meth:`batches` has run to the end).
+    each batch, so the memory does not grow with the file. With ``digest``, its SHA-256 is
+    computed on the way (:attr:`sha256`, once :meth:`batches` has run to the end).
     """
 
-    def __init__(self, path: str | Path, wanted: dict[str, str], check_crc: bool = True):
+    def __init__(self, path: str | Path, wanted: dict[str, str], check_crc: bool = True,
+                 digest: bool = True):
         self.path = Path(path)
         try:
             with open(self.path, "rb") as stream:
@@ -166,7 +163,7 @@ class LogStream:
                              f"({os.strerror(error.errno or 0).lower()})") from None
         self.size = size
         self._reader = _Reader(self.path, self._map, wanted, check_crc)
-        self._digest = hashlib.sha256()
+        self._digest = hashlib.sha256() if digest else None
         self._hashed = 0
         self.sha256: str | None = None
 
@@ -186,13 +183,16 @@ class LogStream:
             yield batch
             self._release(end)
         self._release(self.size)
-        self.sha256 = self._digest.hexdigest()
+        if self._digest is not None:
+            self.sha256 = self._digest.hexdigest()
 
     def _release(self, end: int) -> None:
-        """Hash the file up to byte ``end`` and give back the pages read so far."""
+        """Hash the file up to byte ``end`` (with ``digest``) and give back the pages read so
+        far."""
         while self._hashed < end:
             block = min(end, self._hashed + (8 << 20))
-            self._digest.update(memoryview(self._map)[self._hashed:block])
+            if self._digest is not None:
+                self._digest.update(memoryview(self._map)[self._hashed:block])
             self._hashed = block
         pages = (self._hashed // mmap.PAGESIZE) * mmap.PAGESIZE
         if pages and hasattr(self._map, "madvise"):

@@ -9,8 +9,8 @@ ranks exact. At the end a
 wanted rank inside the window is exact, and the result is the number numpy's ``median`` /
 ``quantile`` (linear method) gives on the whole array. A rank the window lost (the stream's
 distribution drifted further than the window reaches) is found by reading the stream again
-with :attr:`StreamQuantiles.hint`: a coarse count of all values (in 2**16 bins of their float64
-bit pattern) tells which bins to keep.
+with :attr:`StreamQuantile.hint`: a coarse count of all values (in 2**16 bins of their float64
+bit pattern), and if that reading loses it too, a third that keeps those bins.
 """
 
 from __future__ import annotations
@@ -52,16 +52,20 @@ class StreamQuantile:
     """The exact quantile ``probability`` of every value :meth:`add` is given (see the module
     docstring; 0.5 as ``np.median`` computes it).
 
-    ``hint``: the bins to keep, from a previous reading's :attr:`hint` (then every value of
-    them is kept); ``budget``: distinct values kept before the window narrows (equal values
+    ``hint``: a previous reading's :attr:`hint` when it lost the rank: ``"count"`` (count the
+    values in coarse bins too, to know where the rank lies if it is lost again) or the bins to
+    keep (then every value of them is kept); ``budget``: distinct values kept before the window narrows (equal values
     are kept once, with a count). The sum of the squares of the values below the window is kept
     too (:meth:`square_sum_at_most`, a trimmed RMS).
     """
 
-    def __init__(self, probability: float, hint: tuple[int, int] | None = None,
+    def __init__(self, probability: float, hint: tuple[int, int] | str | None = None,
                  budget: int = BUDGET):
-        self.probability, self.budget, self.hint_bins = probability, budget, hint
-        self.counts = np.zeros(_BINS, dtype=np.int64)         # every value, coarsely
+        self.probability, self.budget = probability, budget
+        self.hint_bins = hint if isinstance(hint, tuple) else None
+        self.total = 0
+        self.counts = (np.zeros(_BINS, dtype=np.int64)        # every value, coarsely
+                       if hint is not None else None)
         self.low, self.high = -np.inf, np.inf                 # the window, inclusive
         self.below = self.above = 0                           # values outside it
         self.below_squares = 0.0
@@ -69,18 +73,20 @@ class StreamQuantile:
         self.weights: list[np.ndarray] = []                   # how many times each
         self.merged = False                                   # kept as one sorted array
         self.kept_count = 0
-        self.hint: tuple[int, int] | None = None    # set by result() when the rank was lost
+        self.hint: tuple[int, int] | str | None = None    # set by result(): the rank was lost
 
     @property
     def count(self) -> int:
-        return int(self.counts.sum())
+        return self.total
 
     def add(self, values: np.ndarray) -> None:
         values = np.asarray(values, dtype=np.float64).ravel()
         if not len(values):
             return
-        bins = _bins(values)
-        self.counts += np.bincount(bins, minlength=_BINS)
+        self.total += len(values)
+        if self.counts is not None:
+            bins = _bins(values)
+            self.counts += np.bincount(bins, minlength=_BINS)
         if self.hint_bins is not None:
             lower, higher = bins < self.hint_bins[0], bins > self.hint_bins[1]
         else:
@@ -140,9 +146,12 @@ class StreamQuantile:
         kept = int(cumulative[-1]) if len(cumulative) else 0
         previous, following, gamma = _linear(total, self.probability)
         if not (0 <= previous - self.below and following - self.below < kept):
-            counts = np.cumsum(self.counts)
-            self.hint = (int(np.searchsorted(counts, previous, side="right")),
-                         int(np.searchsorted(counts, following, side="right")))
+            if self.counts is None:
+                self.hint = "count"           # the next reading counts where the values lie
+            else:
+                counts = np.cumsum(self.counts)
+                self.hint = (int(np.searchsorted(counts, previous, side="right")),
+                             int(np.searchsorted(counts, following, side="right")))
             return None
         a, b = (float(values[np.searchsorted(cumulative, rank - self.below, side="right")])
                 for rank in (previous, following))

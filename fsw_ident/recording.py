@@ -1,4 +1,6 @@
-"""A static load test recording: the log contract's topics as time-sorted arrays.
+"""A static load test recording: the log contract's topics, summarized, and the plateau
+statistics a static test needs of them (read a batch of chunks at a time, without holding the
+samples: :mod:`fsw_ident.recording_stream`).
 
 Topics (overridable, see :class:`TopicNames`):
 
@@ -12,9 +14,10 @@ Topics (overridable, see :class:`TopicNames`):
 
 JointState topics are read as real cells write them: the messages may carry other joints too
 (positioner, gripper), in any order, from several publishers in turn; they are merged by joint
-name, each joint its own time series (:class:`JointSeries`). A NaN or infinite position drops that
-joint's sample only; efforts are optional per joint (``joint_state_broadcaster`` fills missing
-interfaces with NaN) and velocities are not used.
+name, each joint its own time series (:class:`JointSeries`, held whole when the joints change
+from message to message). A NaN or infinite position drops that joint's sample only; efforts are
+optional per joint (``joint_state_broadcaster`` fills missing interfaces with NaN) and velocities
+are not used.
 
 Times: each message's header stamp in seconds, unless it is missing (zero) or on another clock
 than the recorder's log time (e.g. time since a device powered on, detected by comparison with

@@ -39,7 +39,7 @@ from fsw_ident.recording import (PlateauStatistics, Recording, SourceFile, Topic
                                  TopicSummary, check_joint_group, clock_choice, clock_mismatches,
                                  joint_series, transform_series, vector_series)
 
-_ATTEMPTS = 4
+_ATTEMPTS = 6
 
 
 class _Again(Exception):
@@ -53,7 +53,7 @@ class _Hints:
 
     clock: dict[str, bool] = field(default_factory=dict)
     held: set[str] = field(default_factory=set)
-    bins: dict[tuple, tuple[int, int]] = field(default_factory=dict)
+    bins: dict[tuple, tuple[int, int] | str] = field(default_factory=dict)
 
 
 def _quantile(hints: _Hints, key: tuple, probability: float) -> StreamQuantile:
@@ -519,7 +519,7 @@ def _plateaus(paths: list[Path], topics: TopicNames, check_crc: bool, survey: _S
         for t in read.values():
             t.last = -np.inf
         for path in paths:
-            with LogStream(path, topics.types(), check_crc) as stream:
+            with LogStream(path, topics.types(), check_crc, digest=False) as stream:
                 for batch in stream.batches():
                     for topic, decoded in batch.items():
                         if topic in streamed:

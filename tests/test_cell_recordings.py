@@ -296,3 +296,26 @@ def test_a_nan_position_drops_that_joint_sample_only(tmp_path, robot, topics, co
     assert recording.joint_states.count == len(position)    # the other joints' samples
     assert observations.count == contract.count          # joint_3 interpolated where it dropped
     np.testing.assert_allclose(observations.poses, contract.poses, rtol=0, atol=1e-6)
+
+
+def test_files_given_out_of_time_order_read_as_one_recording(tmp_path, robot, topics,
+                                                              contract):
+    """The later half first: its topics' batches run back in time, so they are held whole and
+    sorted as before (the same observations as one file)."""
+    middle = np.median(next(t for t in topics if t.topic == "/joint_states").stamp_ns)
+
+    def part(early):
+        out = []
+        for t in topics:
+            rows = (t.stamp_ns < middle) if early else (t.stamp_ns >= middle)
+            out.append(replace(t, stamp_ns=t.stamp_ns[rows],
+                               arrays={k: v[rows] for k, v in t.arrays.items()}))
+        return out
+
+    late = write_log(tmp_path / "late.mcap", part(False))
+    early = write_log(tmp_path / "early.mcap", part(True))
+    recording = read_recording([late, early], robot_joints=robot.joint_names,
+                               robot_name=robot.name)
+    framed, _ = recording_frames(robot, recording, "tracker_target")
+    assert_same_observations(build_observations(recording, framed, "tracker_target"), contract)
+    assert [s.path for s in recording.sources] == [late, early]

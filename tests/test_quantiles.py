@@ -35,7 +35,7 @@ def test_streamed_quantiles_are_numpys(kind):
                                       (0.98, np.quantile(values, 0.98))):
             quantile = _streamed(values, pieces, probability, budget)
             result = quantile.result()
-            if result is None:                   # the window lost the rank: read again
+            while result is None:                # the window lost the rank: read again
                 second_readings += 1
                 quantile = _streamed(values, pieces, probability, budget, quantile.hint)
                 result = quantile.result()
