@@ -176,6 +176,14 @@ class LogStream:
     def warnings(self) -> list[str]:
         return self._reader.warnings
 
+    def first_log_time(self) -> int | None:
+        """The log time its first chunk starts at (ns), from the summary; None for a file
+        without one (cut off)."""
+        if bytes(self._map[:len(MAGIC)]) != MAGIC:
+            return None
+        self._reader._summary()
+        return self._reader.first_log_time
+
     def batches(self):
         """The wanted topics' messages, a batch of chunks at a time in the chunks' time order:
         ``{topic: DecodedTopic}`` of each batch (groups in file order within it)."""
@@ -219,6 +227,7 @@ class _Reader:
         self.channels: dict[int, TopicInfo] = {}
         self.decoded: dict[str, DecodedTopic] = {}
         self.warnings: list[str] = []
+        self.first_log_time: int | None = None      # of the first chunk, ns (from the summary)
 
     def batches(self):
         """``(decoded topics of a batch, the file offset it read up to)`` in turn."""
@@ -286,6 +295,8 @@ class _Reader:
         if chunk_indexes:
             self._data_end(summary_start - 13)
         chunk_indexes.sort(key=lambda index: index[0])         # in time order
+        if chunk_indexes:
+            self.first_log_time = chunk_indexes[0][0]
         return [index[1:] for index in chunk_indexes] or None
 
     def _chunk_index(self, start: int, end: int, data_end: int

@@ -93,7 +93,7 @@ class _Topic:
         self.held = topic in hints.held
         self.use_log = hints.clock.get(topic)
         self.hints = hints
-        self.groups: list[cdr.DecodedGroup] = []          # held: every message
+        self.groups: list[tuple[int, list]] = []          # held: (file, messages) in turn
         self.zero = self.total = 0
         self.offset = _quantile(hints, ("offset", topic), 0.5)
         self.frames: set[str] = set()
@@ -106,8 +106,9 @@ class _Topic:
         self.hints.held.add(self.topic)
         raise _Again
 
-    def survey(self, groups: list[cdr.DecodedGroup]):
-        """Count and check a batch's messages; its sorted block, or None if held."""
+    def survey(self, groups: list[cdr.DecodedGroup], file: int):
+        """Count and check a batch's messages (of the ``file``-th file given); its sorted
+        block, or None if held."""
         header = np.concatenate([g.stamp for g in groups])
         log = np.concatenate([g.log_time for g in groups])
         zero = int(np.count_nonzero(header <= 0))
@@ -123,7 +124,7 @@ class _Topic:
             self.use_log = self.mode == "log" or (self.mode == "auto" and (
                 zero > 0 or abs(float(np.median(header - log))) > 5.0))
         if self.held:
-            self.groups.extend(groups)
+            self.groups.append((file, groups))
             return None
         block = self.block(groups)
         stamp = block[0]
@@ -269,26 +270,28 @@ def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode,
     wrench_trim = [_quantile(hints, ("trim", k), 1 - TRIM) for k in range(6)]
     steps = {topic: _Differences(1) for topic in periods}
     seconds = _Differences(2)
-    infos: list[dict[str, TopicInfo]] = []
-    warnings: list[str] = []
-    sources = []
-    for path in paths:
-        with LogStream(path, wanted, check_crc) as stream:
+    infos: list[dict[str, TopicInfo]] = [{} for _ in paths]
+    warnings: list[list[str]] = [[] for _ in paths]
+    sources: list[SourceFile | None] = [None] * len(paths)
+    for number in _time_order(paths, wanted, check_crc):
+        with LogStream(paths[number], wanted, check_crc) as stream:
             for batch in stream.batches():
                 for topic, decoded in batch.items():
                     if topic in tf_groups:
-                        tf_groups[topic].extend(decoded.groups)
+                        tf_groups[topic].append((number, decoded.groups))
                         continue
-                    block = state[topic].survey(decoded.groups)
+                    block = state[topic].survey(decoded.groups, number)
                     if block is None:
                         continue
                     if topic in periods:
                         periods[topic].add(steps[topic].add(block[0]))
                     if topic == topics.wrench:
                         _noise_statistics(seconds.add(block[1][0]), wrench_median, wrench_trim)
-            infos.append(stream.topics)
-            warnings += stream.warnings
-            sources.append(SourceFile(stream.path, stream.sha256, stream.size))
+            infos[number] = stream.topics
+            warnings[number] = stream.warnings
+            sources[number] = SourceFile(stream.path, stream.sha256, stream.size)
+    warnings = [warning for file_warnings in warnings for warning in file_warnings]
+    tf_groups = {topic: _in_file_order(parts) for topic, parts in tf_groups.items()}
     present: dict[str, tuple[str, int]] = {}
     for info in infos:
         for name, topic_info in info.items():
@@ -373,6 +376,22 @@ def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode,
                    pose_topic, columns, pose_joints, step, (count, first, last), noise)
 
 
+def _time_order(paths: list[Path], wanted: dict[str, str], check_crc: bool) -> list[int]:
+    """The files' numbers in the order of their first log times (files without a summary
+    last, in the order given)."""
+    starts = []
+    for path in paths:
+        with LogStream(path, wanted, check_crc, digest=False) as stream:
+            starts.append(stream.first_log_time())
+    return sorted(range(len(paths)), key=lambda k: (starts[k] is None, starts[k] or 0, k))
+
+
+def _in_file_order(parts: list[tuple[int, list]]) -> list:
+    """Groups read file by file in time order, put in the order the files were given (as the
+    reader that held whole recordings concatenated them)."""
+    return [group for _, groups in sorted(parts, key=lambda part: part[0]) for group in groups]
+
+
 def _noise_statistics(second: np.ndarray, medians, trims) -> None:
     """Feed the wrench's absolute second differences (N, 6) to the noise statistics."""
     for k in range(6):
@@ -382,13 +401,14 @@ def _noise_statistics(second: np.ndarray, medians, trims) -> None:
 
 def _held(t: _Topic, dropped: dict[str, int]):
     """A held topic's whole sorted block and summary, as the in-memory reader made them."""
-    stamps = [g.log_time if t.use_log else g.stamp for g in t.groups]
+    groups = _in_file_order(t.groups)
+    stamps = [g.log_time if t.use_log else g.stamp for g in groups]
     if t.payload is None:
-        series = joint_series(t.topic, t.groups, stamps, dropped)
+        series = joint_series(t.topic, groups, stamps, dropped)
         return ("joints", series), TopicSummary(t.topic, "", len(series.stamp),
                                                 float(series.stamp[0]), float(series.stamp[-1]),
                                                 series.names)
-    series = vector_series(t.topic, t.groups, stamps, t.payload, dropped)
+    series = vector_series(t.topic, groups, stamps, t.payload, dropped)
     return ((series.stamp, (series.values,)),
             TopicSummary(t.topic, series.frame_id, len(series.stamp), float(series.stamp[0]),
                          float(series.stamp[-1])))
@@ -518,8 +538,8 @@ def _plateaus(paths: list[Path], topics: TopicNames, check_crc: bool, survey: _S
     if streamed:
         for t in read.values():
             t.last = -np.inf
-        for path in paths:
-            with LogStream(path, topics.types(), check_crc, digest=False) as stream:
+        for number in _time_order(paths, topics.types(), check_crc):
+            with LogStream(paths[number], topics.types(), check_crc, digest=False) as stream:
                 for batch in stream.batches():
                     for topic, decoded in batch.items():
                         if topic in streamed:

@@ -300,8 +300,8 @@ def test_a_nan_position_drops_that_joint_sample_only(tmp_path, robot, topics, co
 
 def test_files_given_out_of_time_order_read_as_one_recording(tmp_path, robot, topics,
                                                               contract):
-    """The later half first: its topics' batches run back in time, so they are held whole and
-    sorted as before (the same observations as one file)."""
+    """The later half given first: the files are read in the order of their first log times
+    (the same observations as one file), their sources listed in the order given."""
     middle = np.median(next(t for t in topics if t.topic == "/joint_states").stamp_ns)
 
     def part(early):
