@@ -2,7 +2,7 @@
 (``tests/data/reference_fits.json``, computed by the reader that held whole recordings in
 memory; ``reference_fits.py`` makes it): to 1e-12 relative on the shipped sample and the test
 recordings, a file cut off mid-chunk included (read to its last complete chunk, with the
-warning)."""
+warning). The Type B budget's numbers are left out: they are that module's, not the reader's."""
 
 import json
 import re
@@ -11,6 +11,8 @@ import pytest
 
 from reference_fits import REFERENCE, results
 
+#: What the Type B budget gives (``systematic_uncertainty.py``, not the reading): not compared.
+TYPE_B = ("k_theta_std_type_b", "k_theta_std_combined", "interval95")
 #: The cases checked here (the reference holds more; all of them: ``reference_fits.py``).
 FITTED = ("sample", "name order in every message", "device clock", "registered tracker",
           "short holds", "cut off", "two files")
@@ -50,6 +52,8 @@ def test_fits_and_inspections_are_those_of_the_in_memory_reader(tmp_path):
     assert set(computed) == set(FITTED)
     for name, result in computed.items():
         expected = {key: value for key, value in reference[name].items() if key in result}
+        for document in (result, expected):
+            document["fit"] = {k: v for k, v in document["fit"].items() if k not in TYPE_B}
         assert_same(_without_folder(result), _without_folder(expected), name)
     cut = computed["cut off"]["warnings"][0]
     assert "the recording is cut off (no end of data); recovered" in cut
