@@ -140,18 +140,20 @@ class _Rows:
     def used(self) -> np.ndarray:
         return np.concatenate(self.blocks) if self.blocks else np.zeros(0, dtype=int)
 
+    def factors(self, scale: float):
+        """Per block: its rows and the Cholesky factor of its covariance times ``scale^2``."""
+        for rows in self.blocks:
+            covariance = np.diag(self.se_loaded[rows] ** 2) + self.se_reference[rows[0]] ** 2
+            yield rows, np.linalg.cholesky(covariance) * scale
+
     def whiten(self, values: np.ndarray, scale: float) -> np.ndarray:
         """``values`` (one row per row of the set-up, any columns) with unit, uncorrelated
         errors (generalized least squares): each block multiplied by the inverse Cholesky factor
         of its covariance (times ``scale^2``); the rows in block order (:attr:`used`)."""
-        parts = []
-        for rows in self.blocks:
-            covariance = np.diag(self.se_loaded[rows] ** 2) + self.se_reference[rows[0]] ** 2
-            factor = np.linalg.cholesky(covariance) * scale
-            # numpy's solve, not scipy's solve_triangular: for these small blocks the latter's
-            # BLAS threads cost about 10 ms a call on a busy machine (the result is the same)
-            parts.append(np.linalg.solve(factor, values[rows]))
-        return np.concatenate(parts)
+        # numpy's solve, not scipy's solve_triangular: for these small blocks the latter's
+        # BLAS threads cost about 10 ms a call on a busy machine (the result is the same)
+        return np.concatenate([np.linalg.solve(factor, values[rows])
+                               for rows, factor in self.factors(scale)])
 
     def whitened(self, scale: float) -> tuple[np.ndarray, np.ndarray]:
         """Rows and targets whitened (:meth:`whiten`)."""

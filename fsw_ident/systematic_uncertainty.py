@@ -132,17 +132,20 @@ def systematic_budget(observations: Observations, result: FitResult,
     if equipment.encoder_resolution_rad is not None and any(r.name == "joint_deflection"
                                                             for r in rows):
         per_change = equipment.encoder_resolution_rad / np.sqrt(6.0)
-        offsets = np.cumsum([0] + [len(w) for w in whitened])
-        covariance = np.zeros((len(pairs), len(pairs)))
-        for k, r in enumerate(rows):
-            if r.name != "joint_deflection":
-                continue
-            # each raw row's own error, whitened as the fit whitens the row
-            errors = r.whiten(per_change * np.eye(len(r.target)), result.noise_scale[r.name])
-            shifts = np.zeros((len(pairs), errors.shape[1]))
-            shifts[free] = solve[:, offsets[k]:offsets[k + 1]] @ errors
-            covariance += shifts @ shifts.T
-        covariances["encoder_resolution"] = covariance
+        offset = 0
+        covariance = np.zeros((len(free), len(free)))
+        for r in rows:
+            for block_rows, factor in r.factors(result.noise_scale[r.name]):
+                # each raw row's own error of per_change, whitened as the fit whitens its block
+                # (L^-1), then through the solve: the block's share of the shifts
+                columns = solve[:, offset:offset + len(block_rows)]
+                offset += len(block_rows)
+                if r.name == "joint_deflection":
+                    shifts = per_change * np.linalg.solve(factor.T, columns.T).T
+                    covariance += shifts @ shifts.T
+        full = np.zeros((len(pairs), len(pairs)))
+        full[np.ix_(free, free)] = covariance
+        covariances["encoder_resolution"] = full
     if equipment.gravity_model is not None and observations.gravity_change is not None:
         covariances["gravity_model"] = outer(equipment.gravity_model
                                              * from_torque(-gravity_change))
