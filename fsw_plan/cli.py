@@ -102,8 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
     verify.add_argument("--compensate", type=Path, metavar="MODEL.json",
                         help="the stiffness the compensation believes (e.g. a fitted one; "
                              "default: the true stiffness)")
-    verify.add_argument("--cell", type=Path, default=DEFAULT_CELL,
-                        help="the cell the plan was made for (default: the shipped cell)")
+    verify.add_argument("--cell", type=Path,
+                        help="the cell the plan was made for (default: the plan's own cell "
+                             "file, summary.json's cell_file)")
     verify.add_argument("--out", type=Path,
                         help="new folder for the results (default: PLAN_DIR/verify)")
     verify.add_argument("--fluctuation", type=number_in(float, 0.0, 0.99),
@@ -220,19 +221,20 @@ def plan_command(args: argparse.Namespace) -> int:
                          f"is more than the {MAX_EVALUATIONS:g} evaluations per seam point "
                          "accepted")
     weights = parse_numbers(args.weights, 3, "--weights")
-    if np.any(weights < 0) or not np.any(weights > 0):
-        raise InputError(f"--weights: expected 3 non-negative weights (travel, lateral, normal), "
-                         f"not all zero, got {args.weights}")
     cell = load_cell(args.cell)
     stiffness, stiffness_path = load_stiffness_for(cell.robot, args.stiffness)
     seam = read_seam(args.seam)
     for warning in seam_warnings(seam):
         print(f"{PROGRAM}: warning: {warning}", file=sys.stderr)
-    problem = WeldProblem(cell, stiffness, seam, ProblemSettings(
-        objective=args.objective, weights=tuple(weights.tolist()), kfd=args.plan_kfd,
-        vf_variant=args.plan_vf,
-        spindle_range=np.radians(args.spindle_range), min_wrist_angle=np.radians(args.min_wrist),
-        limit_margin=np.radians(args.limit_margin), clearance=1e-3 * args.clearance))
+    try:
+        problem_settings = ProblemSettings(
+            objective=args.objective, weights=tuple(weights.tolist()), kfd=args.plan_kfd,
+            vf_variant=args.plan_vf, spindle_range=np.radians(args.spindle_range),
+            min_wrist_angle=np.radians(args.min_wrist),
+            limit_margin=np.radians(args.limit_margin), clearance=1e-3 * args.clearance)
+    except ValueError as error:     # the weights: argparse has checked the other choices
+        raise InputError(f"--weights {args.weights}: {error}") from None
+    problem = WeldProblem(cell, stiffness, seam, problem_settings)
     for warning in cell.warnings:
         print(f"{PROGRAM}: warning: {warning}", file=sys.stderr)
     settings = PlanSettings(solver=args.solver, seed=args.seed,
@@ -247,11 +249,12 @@ def plan_command(args: argparse.Namespace) -> int:
     plan = plan_seam(problem, settings, Progress(f"{PROGRAM}: planning", every_s=2.0))
     blind = None
     if problem.checks_collisions and not args.no_blind_comparison:
-        blind_problem = dataclasses.replace(problem, settings=dataclasses.replace(
-            problem.settings, clearance=None))
-        blind = plan_seam(blind_problem, dataclasses.replace(settings, skip_unreachable=True),
-                          Progress(f"{PROGRAM}: planning without collision checks, to compare",
-                                   every_s=2.0))
+        # where no pose came too close, planning without the checks takes the same steps
+        blind = plan if plan.colliding_poses == 0 else plan_seam(
+            dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
+                                                                      clearance=None)),
+            dataclasses.replace(settings, skip_unreachable=True),
+            Progress(f"{PROGRAM}: planning without collision checks, to compare", every_s=2.0))
     summary = write_plan(args.out, plan, {
         "cell_file": path_seen_from(args.out, cell.source),
         "cell_sha256": file_sha256(cell.source),
@@ -396,11 +399,12 @@ def verify_command(args: argparse.Namespace) -> int:
     """Simulate the welds of a plan folder and write the results; a summary on stdout."""
     from fsw_ident.calibration import file_sha256
     from fsw_plan.cell import load_cell
-    from fsw_plan.verify import read_plan_folder, verify_plan, write_verification
+    from fsw_plan.verify import (plan_cell_file, read_plan_folder, verify_plan,
+                                 write_verification)
     folder = args.plan_dir
     out = args.out if args.out is not None else folder / "verify"
-    cell = load_cell(args.cell)
     table, summary = read_plan_folder(folder)
+    cell = load_cell(args.cell if args.cell is not None else plan_cell_file(folder, summary))
     if summary.get("cell") != cell.name:
         raise InputError(f"plan folder {folder} was planned in cell {summary.get('cell')!r}, "
                          f"not in {cell.name!r} ({cell.source}): give its cell file with --cell")

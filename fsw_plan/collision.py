@@ -73,7 +73,8 @@ class CellGeometry:
     """The cell's collision model (see the module docstring).
 
     ``names[i]`` is body ``i``'s name (``robot/link_3:forearm``, ``workpiece/panel``, ``floor``),
-    ``pairs`` the checked pairs ``(P, 2)`` of body indices.
+    ``pairs`` the checked pairs ``(P, 2)`` of body indices. :attr:`colliding_found` counts
+    the configurations :meth:`clear` has found too close, over the model's life.
     """
 
     model: pin.Model
@@ -81,6 +82,11 @@ class CellGeometry:
     names: tuple[str, ...]
     pairs: np.ndarray
     _pools: dict = field(default_factory=dict, repr=False)
+    _found: list = field(default_factory=lambda: [0], repr=False)
+
+    @property
+    def colliding_found(self) -> int:
+        return self._found[0]
 
     def pair_name(self, index: int) -> str:
         first, second = self.pairs[index]
@@ -93,9 +99,10 @@ class CellGeometry:
         flat = joints.reshape(-1, joints.shape[-1])
         if flat.shape[0] == 0:
             return np.ones(joints.shape[:-1], dtype=bool)
-        hit = pin.computeCollisionsInParallel(THREADS, self._pool(clearance),
-                                              np.asfortranarray(flat.T), True, False)
-        return ~np.asarray(hit, dtype=bool).reshape(joints.shape[:-1])
+        hit = np.asarray(pin.computeCollisionsInParallel(
+            THREADS, self._pool(clearance), np.asfortranarray(flat.T), True, False), dtype=bool)
+        self._found[0] += int(hit.sum())
+        return ~hit.reshape(joints.shape[:-1])
 
     def distances(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Smallest distance (m, negative: penetration) over the checked pairs at each of

@@ -59,7 +59,9 @@ class Plan:
     ``default_outside_margins`` are the seam indices where the default path uses the joints'
     range beyond the planner's margins, because within them it cannot stay smooth
     (:func:`default_path`); ``default_step_within_margins`` is then the largest joint step
-    (rad) the default path would have within the margins.
+    (rad) the default path would have within the margins. ``colliding_poses`` counts the
+    poses the planner found too close to a collision (None without collision checks): with
+    none, planning without the checks takes the same steps and gives the same plan.
     """
 
     problem: WeldProblem
@@ -73,26 +75,27 @@ class Plan:
     seconds: float
     default_outside_margins: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     default_step_within_margins: float | None = None
+    colliding_poses: int | None = None
 
 
 def reachable_points(problem: WeldProblem) -> tuple[np.ndarray, np.ndarray]:
     """Which points some candidate of a coarse grid (:data:`REACH_GRID` positioner angles, with
     :data:`REACH_SPINDLE` spindle angles when the spindle is free) reaches (IK inside the limits
-    less the margin, away from the wrist singularity), and one such candidate per point
-    ``(N, d)`` (the default where none). A feasible region narrower than the grid is missed."""
+    less the margin, away from the wrist singularity, clear of collisions), and one such
+    candidate per point ``(N, d)``: the first of the grid, which starts with the default
+    angles (the default where none). A feasible region narrower than the grid is missed."""
     axes = [np.linspace(lo, hi, count)
             for lo, hi, count in zip(problem.lower[:2], problem.upper[:2], REACH_GRID)]
     if problem.dimension == 3:
         axes.append(np.linspace(problem.lower[2], problem.upper[2], REACH_SPINDLE))
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, problem.dimension)
     grid = np.concatenate([problem.default_candidate()[None], grid])
-    feasible = np.zeros((problem.seam.count, len(grid)), dtype=bool)
+    first = np.full(problem.seam.count, -1)
     for start in range(0, problem.seam.count, BATCH_POINTS):
         rows = np.arange(start, min(problem.seam.count, start + BATCH_POINTS))
         batch = np.broadcast_to(grid, (len(rows),) + grid.shape)
-        feasible[rows] = problem.at_points(rows).feasible(batch)
-    witness = grid[np.argmax(feasible, axis=1)]
-    return feasible.any(axis=1), witness
+        first[rows] = problem.at_points(rows).first_feasible(batch)
+    return first >= 0, grid[np.maximum(first, 0)]
 
 
 def plan_seam(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
@@ -100,6 +103,8 @@ def plan_seam(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
     """Plan every reachable point of ``problem``'s seam (InputError if some are unreachable and
     ``skip_unreachable`` is off)."""
     started = time.perf_counter()
+    geometry = problem.cell.geometry if problem.checks_collisions else None
+    found_before = geometry.colliding_found if geometry is not None else 0
     reachable, witness = reachable_points(problem)
     unreachable = np.flatnonzero(~reachable)
     if unreachable.size and not settings.skip_unreachable:
@@ -135,7 +140,8 @@ def plan_seam(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
     progress(1.0)
     return Plan(problem, settings, rows, unreachable, planned, result, default,
                 np.flatnonzero(default_rows), time.perf_counter() - started,
-                rows[np.flatnonzero(default_rows)[outside]], step_within)
+                rows[np.flatnonzero(default_rows)[outside]], step_within,
+                geometry.colliding_found - found_before if geometry is not None else None)
 
 
 def largest_step(path: SeamPath) -> float:

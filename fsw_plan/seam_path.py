@@ -103,9 +103,8 @@ def track_positions(problem: WeldProblem, seeds: np.ndarray, seed_rows: np.ndarr
             if not moving.any():
                 continue
             trial = np.clip(current[moving][:, None, :] + offsets, problem.lower, problem.upper)
-            fitness = problem.at_points(np.full(moving.sum(), i)).evaluate(trial).fitness
-            best = np.argmax(fitness, axis=1)
-            found = fitness[np.arange(len(best)), best] > 0
+            best, fitness = problem.at_points(np.full(moving.sum(), i)).best(trial)
+            found = fitness > 0
             index = np.flatnonzero(moving)
             current[index[found]] = trial[found, best[found]]
             tracks[i, index[found]] = trial[found, best[found]]
@@ -201,18 +200,21 @@ def _states(evaluation: Evaluation, feasible: np.ndarray, rows: np.ndarray, best
 
 
 def _joint_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Squared joint steps (deg^2) summed over the joints."""
-    return np.sum(np.degrees(b - a) ** 2, axis=-1)
+    """``(A, B)`` squared joint steps (deg^2, summed over the joints) from each of the joint
+    vectors ``a (A, n)`` to each of ``b (B, n)`` (deg): ``|a|^2 + |b|^2 - 2 a.b``, by one
+    matrix product."""
+    return np.maximum((a * a).sum(-1)[:, None] + (b * b).sum(-1)[None, :] - 2.0 * (a @ b.T), 0.0)
 
 
 def _dynamic_programme(joints, mask, cost, start) -> np.ndarray:
-    """Indices ``(N,)`` of the states of the cheapest path (Viterbi over points)."""
+    """Indices ``(N,)`` of the states of the cheapest path (Viterbi over points); ``joints``
+    and ``start`` in rad."""
     n = len(joints)
-    total = np.where(mask[0], cost[0] + _joint_distance(start, joints[0]), np.inf)
+    joints, start = np.degrees(joints), np.degrees(start)
+    total = np.where(mask[0], cost[0] + _joint_distance(start[None], joints[0])[0], np.inf)
     back = np.zeros(mask.shape, dtype=int)
     for i in range(1, n):
-        through = total[:, None] + _joint_distance(joints[i - 1][:, None, :],
-                                                    joints[i][None, :, :])
+        through = total[:, None] + _joint_distance(joints[i - 1], joints[i])
         back[i] = np.argmin(through, axis=0)
         total = np.where(mask[i], through[back[i], np.arange(through.shape[1])] + cost[i],
                          np.inf)

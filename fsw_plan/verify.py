@@ -99,6 +99,20 @@ def read_plan_folder(folder: Path) -> tuple[pd.DataFrame, dict]:
     return table, summary
 
 
+def plan_cell_file(folder: Path, summary: dict) -> Path:
+    """The cell file a plan folder was planned with (``summary.json``'s ``cell_file``, relative
+    to the folder unless absolute); InputError when it is not recorded or not there."""
+    recorded = summary.get("cell_file")
+    if not isinstance(recorded, str) or not recorded:
+        raise InputError(f"plan folder {folder}: summary.json records no cell_file; give the "
+                         "cell with --cell")
+    path = folder / recorded
+    if not path.is_file():
+        raise InputError(f"plan folder {folder}: its cell file {path} (summary.json's "
+                         "cell_file) is not there; give the cell with --cell")
+    return path
+
+
 def plan_poses(cell: Cell, table: pd.DataFrame, which: str, folder: Path) -> PlanPoses:
     """The planned (``which="plan"``) or default poses of a plan table in ``cell``; InputError
     when the joints do not put the tool on the seam there (a plan of another cell)."""

@@ -22,13 +22,14 @@ once.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from functools import cached_property, partial
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from fsw_ident.stiffness_file import JointStiffness
 from fsw_plan.cartesian import KFD_READINGS, cartesian_compliance
-from fsw_plan.deflection import in_seam_axes, process_force, tool_deflection
+from fsw_plan.deflection import in_seam_axes, process_force
 from fsw_plan.evaluate import stiffness_of_compliance
 from fsw_plan.stiffness_index import VF_VARIANTS
 
@@ -81,22 +82,28 @@ class ProblemSettings:
 class Evaluation:
     """Every IK branch of ``(M, P)`` candidates: ``S`` solutions each.
 
-    ``q (M, P, S, 6)`` rad, ``valid (M, P, S)``, ``vf (M, P, S)`` N/mm, ``deviation (M, P, S, 3)``
-    m in seam axes (travel, lateral, normal), ``fitness (M, P, S)``; invalid branches have
-    fitness 0 and NaN values. With collision checks, the branches ranked above a candidate's
-    best clear one are invalid (they collide); the branches below it are not checked.
+    ``q (M, P, S, 6)`` rad, ``valid (M, P, S)``, ``deviation (M, P, S, 3)`` m in seam axes
+    (travel, lateral, normal), ``fitness (M, P, S)``, ``vf (M, P, S)`` N/mm; invalid branches
+    have fitness 0 and NaN values. With collision checks, the branches ranked above a
+    candidate's best clear one are invalid (they collide); the branches below it are not
+    checked. ``vf`` is computed when first asked for (``vf_of``) unless the objective needs it:
+    the solvers of the deflection objective never do.
     """
 
     x: np.ndarray
     q: np.ndarray
     valid: np.ndarray
-    vf: np.ndarray
     deviation: np.ndarray
     fitness_by_branch: np.ndarray
+    vf_of: Callable[[], np.ndarray] = field(repr=False)
     best_branch: np.ndarray = field(init=False)
 
     def __post_init__(self):
         object.__setattr__(self, "best_branch", np.argmax(self.fitness_by_branch, axis=-1))
+
+    @cached_property
+    def vf(self) -> np.ndarray:
+        return self.vf_of()
 
     @property
     def fitness(self) -> np.ndarray:
@@ -200,14 +207,19 @@ class WeldProblem:
             found[tuple(r[ok] for r in rows)] = entry[ok]
             pending[at] = False
 
-    def feasible(self, x: np.ndarray) -> np.ndarray:
-        """``(M, P)``: whether some IK branch of each candidate is feasible (no stiffness)."""
+    def first_feasible(self, x: np.ndarray) -> np.ndarray:
+        """``(M,)`` index of the first of candidates ``x (M, P, d)`` with a feasible IK branch
+        (no stiffness), -1 where none is: collisions are checked only until one is found."""
         x = np.asarray(x, dtype=float)
         _, _, q, valid = self._solutions(x)
+        m, p, branches = valid.shape
         if not self.checks_collisions:
-            return valid.any(axis=-1)
+            found = valid.any(axis=-1)
+            return np.where(found.any(axis=-1), np.argmax(found, axis=-1), -1)
         x_branches = np.broadcast_to(x[..., None, :], q.shape[:-1] + x.shape[-1:])
-        return self.first_clear(x_branches, q, valid) >= 0
+        first = self.first_clear(x_branches.reshape(m, p * branches, -1),
+                                 q.reshape(m, p * branches, 6), valid.reshape(m, -1))
+        return np.where(first >= 0, first // branches, -1)
 
     def evaluate(self, x: np.ndarray) -> Evaluation:
         """All branches of candidates ``x (M, P, d)`` (rad) at the problem's ``M`` points."""
@@ -225,26 +237,25 @@ class WeldProblem:
             used = pairs.any(axis=-1)
         else:
             q_used, used = q, valid
-        vf = np.full(used.shape, np.nan)
+        chosen = np.nonzero(used)
+        at = chosen[:-1]
         deviation = np.full(used.shape + (3,), np.nan)
-        if used.any():
-            chosen = np.nonzero(used)
-            jacobian = self.cell.robot.jacobian(q_used[chosen], self.cell.ik.frame)
-            compliance = cartesian_compliance(jacobian, self.stiffness.compliance())
-            at = chosen[:-1]
-            stiffness = stiffness_of_compliance(compliance, normal[at], self.settings.kfd,
-                                                self.settings.vf_variant,
-                                                self.cell.process.forward_to_normal,
-                                                travel=tangent[at])
-            vf[chosen] = stiffness.vf
+        jacobian = self.cell.robot.jacobian(q_used[chosen], self.cell.ik.frame)
+        if chosen[0].size:
+            # J C J^T F from right to left: the 6 x 6 compliance only where V_f is asked for
             force = process_force(normal[at], tangent[at], self.cell.process)
-            deviation[chosen] = in_seam_axes(tool_deflection(compliance, force), normal[at],
-                                             tangent[at])
+            linear = jacobian[:, :3]
+            joint_load = np.swapaxes(linear, -1, -2) @ force[..., None]
+            displacement = (linear @ (self.stiffness.compliance() @ joint_load))[..., 0]
+            deviation[chosen] = in_seam_axes(displacement, normal[at], tangent[at])
+        vf_of = partial(self._vf, jacobian, chosen, normal[at], tangent[at], used.shape,
+                        valid if twins else None)
         if twins:
-            vf = np.where(valid, np.repeat(vf, 2, axis=-1), np.nan)
             deviation = np.where(valid[..., None], np.repeat(deviation, 2, axis=-2), np.nan)
         if self.settings.objective == "vf":
+            vf = vf_of()
             fitness = np.where(valid, vf, 0.0)
+            vf_of = partial(np.copy, vf)
         else:
             weighted_mm = 1e3 * weighted_deviation(deviation, self.settings.weights)
             fitness = np.where(valid, 1.0 / (weighted_mm + DEVIATION_FLOOR_MM), 0.0)
@@ -260,7 +271,45 @@ class WeldProblem:
             collides = (rank < np.where(best < 0, order.shape[-1], best)[..., None]) & valid
             valid = valid & ~collides
             fitness = np.where(collides, 0.0, fitness)
-        return Evaluation(x, q, valid, vf, deviation, fitness)
+        return Evaluation(x, q, valid, deviation, fitness, vf_of)
+
+    def best(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The best of candidates ``x (M, P, d)`` at each point, as :meth:`evaluate`'s fitness
+        ranks them (the first of equals): index ``(M,)`` and fitness ``(M,)`` (0 where none is
+        feasible). Collisions are checked down the ranking of all branches until a clear one,
+        not at every candidate."""
+        x = np.asarray(x, dtype=float)
+        evaluation = replace(self, settings=replace(self.settings, clearance=None)).evaluate(x)
+        m, p, branches = evaluation.fitness_by_branch.shape
+        flat = evaluation.fitness_by_branch.reshape(m, p * branches)
+        order = np.argsort(-flat, axis=-1, kind="stable")
+        if self.checks_collisions:
+            x_flat = np.broadcast_to(x[:, :, None, :], (m, p, branches, x.shape[-1]))
+            first = self.first_clear(
+                np.take_along_axis(x_flat.reshape(m, p * branches, -1), order[..., None], 1),
+                np.take_along_axis(evaluation.q.reshape(m, p * branches, 6), order[..., None],
+                                   1),
+                np.take_along_axis(flat > 0, order, -1))
+        else:
+            first = np.where(flat.max(axis=-1) > 0, 0, -1)
+        entry = order[np.arange(m), np.maximum(first, 0)]
+        return (np.where(first >= 0, entry // branches, 0),
+                np.where(first >= 0, flat[np.arange(m), entry], 0.0))
+
+    def _vf(self, jacobian, chosen, normal, tangent, shape, twins_valid) -> np.ndarray:
+        """V_f (N/mm) of the evaluated branches ``chosen`` (indices into ``shape``; their
+        Jacobians ``(n, 6, 6)``, normal and travel directions ``(n, 3)``), NaN elsewhere;
+        ``twins_valid``: the branch mask when one of each wrist twin was evaluated (see
+        :meth:`evaluate`), None otherwise."""
+        vf = np.full(shape, np.nan)
+        if chosen[0].size:
+            compliance = cartesian_compliance(jacobian, self.stiffness.compliance())
+            vf[chosen] = stiffness_of_compliance(
+                compliance, normal, self.settings.kfd, self.settings.vf_variant,
+                self.cell.process.forward_to_normal, travel=tangent).vf
+        if twins_valid is None:
+            return vf
+        return np.where(twins_valid, np.repeat(vf, 2, axis=-1), np.nan)
 
     def attitude_jacobian(self, x: np.ndarray) -> np.ndarray:
         """``(M, P, 3, d)``: rotation of the tool (rad, about its own x, y, z) per unit of ``x``.

@@ -81,6 +81,40 @@ def test_the_planner_moves_away_from_an_obstacle_at_the_blind_optimum_forearm(ce
                    for item in close_pairs(blocked_cell.geometry, joints, 0.02))
 
 
+def test_the_lazy_queries_agree_with_checking_every_candidate(cell, point_problem):
+    """``best`` (collisions checked down the ranking) picks what ``evaluate``'s fitness picks,
+    and ``first_feasible`` the first candidate with a clear branch, where an obstacle makes
+    the best blind poses collide; the geometry counts what it found colliding."""
+    blind = dataclasses.replace(point_problem, settings=ProblemSettings(clearance=None))
+    x_blind, _, joints_blind, _ = best_pose(blind)
+    forearm = cell.geometry.names.index("robot/link_3:forearm")
+    _, centre = cell.geometry.placements(joints_blind)[forearm]
+    table_rotation, table_origin = cell.positioner.table_pose(x_blind[:2])
+    obstacle = CellBody("obstacle", "fixture", "sphere", (0.2,), np.eye(3),
+                        table_rotation.T @ (centre - table_origin))
+    blocked = dataclasses.replace(point_problem, cell=with_bodies(cell, [obstacle]))
+    rng = np.random.default_rng(4)
+    x = np.clip(x_blind + rng.normal(0.0, np.radians(4.0), (3, 200, 2)), blocked.lower,
+                blocked.upper)
+    x[1, :5] = x_blind                           # equal candidates: the first one is taken
+    problem = blocked.at_points([0, 0, 0])
+    before = problem.cell.geometry.colliding_found
+    fitness = problem.evaluate(x).fitness
+    assert problem.cell.geometry.colliding_found > before
+    blind_fitness = dataclasses.replace(problem, settings=ProblemSettings(
+        clearance=None)).evaluate(x).fitness
+    assert np.sum(fitness < blind_fitness) > 10          # the obstacle matters here
+    index, best = problem.best(x)
+    np.testing.assert_array_equal(index, np.argmax(fitness, axis=1))
+    np.testing.assert_array_equal(best, fitness.max(axis=1))
+    feasible = fitness > 0
+    np.testing.assert_array_equal(problem.first_feasible(x), np.where(
+        feasible.any(axis=1), np.argmax(feasible, axis=1), -1))
+    nowhere = np.broadcast_to(x_blind, (3, 4, 2)).copy()
+    assert np.all(problem.first_feasible(nowhere) == -1)
+    assert np.all(problem.best(nowhere)[1] == 0.0)
+
+
 def test_a_fixture_touching_the_part_and_the_tool_at_its_tip_are_no_collision(cell,
                                                                              point_problem):
     _, _, joints, fitness = best_pose(point_problem)

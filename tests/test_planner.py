@@ -493,6 +493,19 @@ def test_the_fitness_is_the_inverse_weighted_deviation_and_a_zero_weight_frees_i
         ProblemSettings(weights=(0.0, 0.0, 0.0))
 
 
+@pytest.mark.parametrize("weights, expected", [("0,0,0", "--weights 0,0,0: the deviation "
+                                                 "weights must be 3 non-negative"),
+                                                ("1,-1,1", "not all zero; got (1.0, -1.0, 1.0)"),
+                                                ("1,inf,1", "--weights: values must be finite")])
+def test_bad_weights_are_one_line_naming_the_option(weights, expected, capsys, tmp_path):
+    out = tmp_path / "plan"
+    assert cli.main(["--weights", weights, "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and len(captured.err.strip().splitlines()) == 1
+    assert expected in captured.err
+    assert not out.exists()
+
+
 def test_the_default_poses_are_one_smooth_path_and_say_where_they_leave_the_margins(cell,
                                                                                       problem):
     """On the shipped seam the default poses' elbow passes the planner's margin at about

@@ -218,3 +218,35 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(plan_folder, capsys, t
     assert code == 2 and stdout == ""
     assert len(err.strip().splitlines()) == 1 and expected in err and "Traceback" not in err
     assert not out.exists() and not (plan_folder / "verify").exists()
+
+
+def _plan_copy(plan_folder, tmp_path, cell_file):
+    """``plan_folder`` copied with its summary's cell file (and the cell's name) replaced."""
+    import shutil
+    copy = tmp_path / "plan"
+    shutil.copytree(plan_folder, copy, ignore=shutil.ignore_patterns("verify"))
+    summary = json.loads((copy / "summary.json").read_text())
+    summary["cell_file"] = str(cell_file)
+    summary["cell"] = "cell B"
+    (copy / "summary.json").write_text(json.dumps(summary))
+    return copy
+
+
+def test_verify_uses_the_plans_own_cell_file_by_default(plan_folder, capsys, tmp_path):
+    """The plan's cell is the shipped one under another name: without --cell, verify welds it
+    in that cell (the shipped cell would be refused by its name)."""
+    variant = _cell_variant(tmp_path, 'name = "zk3000_500 + 2-axis positioner"',
+                            'name = "cell B"')
+    copy = _plan_copy(plan_folder, tmp_path, variant)
+    code, stdout, err = _verify(capsys, copy, "--stiffness", NOMINAL_STIFFNESS)
+    assert code == 0, err
+    result = json.loads((copy / "verify" / "verify.json").read_text())
+    assert (copy / "verify" / result["cell_file"]).resolve() == variant.resolve()
+
+
+def test_a_plan_whose_cell_file_is_gone_asks_for_cell(plan_folder, capsys, tmp_path):
+    copy = _plan_copy(plan_folder, tmp_path, tmp_path / "moved.toml")
+    code, stdout, err = _verify(capsys, copy, "--stiffness", NOMINAL_STIFFNESS)
+    assert code == 2 and stdout == "" and len(err.strip().splitlines()) == 1
+    assert "moved.toml" in err and "give the cell with --cell" in err
+    assert not (copy / "verify").exists()
