@@ -18,8 +18,18 @@ Prints, in one run:
 - ``fsw-plan verify``'s simulated weld of the default plan: time, error with and without
   compensation, and the first-order check.
 
+Against a previous version of the toolkit (``--baseline DIR``, a checkout of it, e.g. a second
+git worktree of ``main``), instead of the above: the whole ``fsw-plan --out DIR`` (default
+options: the collision checks, the collision-blind comparison, the files) run with DIR's code
+and with this one, interleaved ``--repeats`` times (each a fresh process, its own PYTHONPATH),
+the medians and their ratio, the two plans' figures side by side and at how many points their
+joints differ; unless ``--plans-only``, the solver comparison above for both codes
+(``--solvers``, by default the two GAs), each run by this script under that code.
+
 Usage: python benchmarks/bench_planner.py [--seeds 3] [--every 1] [--cell CELL.toml]
                                           [--seam SEAM.csv] [--plans-only] [--repeats 3]
+                                          [--solvers ga,ga-improved,de,grid]
+                                          [--baseline DIR] [--solvers-only]
 
 ``--plans-only`` skips the solver comparison; ``--repeats`` times the default plan with its
 collision checks (20 mm clearance) against the same plan without them that many times,
@@ -30,7 +40,13 @@ pair of times can mislead).
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -43,6 +59,9 @@ from fsw_plan.seam import read_seam
 from fsw_plan.solvers import GaSettings, differential_evolution, genetic, grid_search
 from fsw_plan.verify import error_stats, verify_plan
 from fsw_plan.weld_problem import DEFAULT_WEIGHTS, ProblemSettings, WeldProblem
+
+
+SOLVER_NAMES = ("ga", "ga-improved", "de", "grid")
 
 
 def reference_optimum(problem: WeldProblem) -> np.ndarray:
@@ -75,8 +94,19 @@ def main() -> None:
     parser.add_argument("--plans-only", action="store_true",
                         help="skip the solver comparison")
     parser.add_argument("--repeats", type=int, default=3,
-                        help="interleaved timings of the default objective against V_f")
+                        help="interleaved timings (with and without collision checks; with "
+                             "--baseline: the baseline's fsw-plan and this one's)")
+    parser.add_argument("--solvers", default=",".join(SOLVER_NAMES),
+                        help="solvers of the comparison (comma separated)")
+    parser.add_argument("--baseline", type=Path, metavar="DIR",
+                        help="a checkout of a previous version to compare fsw-plan with")
+    parser.add_argument("--solvers-only", action="store_true",
+                        help="only the solver comparison (used under --baseline)")
     args = parser.parse_args()
+    solvers = [name for name in args.solvers.split(",") if name]
+    if args.baseline is not None:
+        compare_with_baseline(args, solvers)
+        return
     cell = load_cell(args.cell)
     seam = read_seam(args.seam)
     stiffness = read_stiffness(data_path("robots/zk3000_500.stiffness.json"))
@@ -87,11 +117,12 @@ def main() -> None:
           f"V_f paper; budget {GaSettings().budget} evaluations per point")
 
     if not args.plans_only:
-        compare_solvers(problem, args.seeds)
-    compare_objectives(cell, stiffness, problem.seam, args.repeats)
+        compare_solvers(problem, args.seeds, solvers)
+    if not args.solvers_only:
+        compare_objectives(cell, stiffness, problem.seam, args.repeats)
 
 
-def compare_solvers(problem: WeldProblem, seeds: int) -> None:
+def compare_solvers(problem: WeldProblem, seeds: int, solvers=SOLVER_NAMES) -> None:
     """The solvers against the reference optimum, convergence, batched evaluation."""
     count = problem.seam.count
     started = time.perf_counter()
@@ -104,7 +135,7 @@ def compare_solvers(problem: WeldProblem, seeds: int) -> None:
     print(f"\n{'solver':<12} {'>=99% of ref':>13} {'median ratio':>13} {'worst ratio':>12} "
           f"{'ms/point':>9}   (median over {seeds} seeds; time: median run)")
     histories = {}
-    for name in ("ga", "ga-improved", "de", "grid"):
+    for name in solvers:
         shares, medians, worst, times = [], [], [], []
         for seed in range(seeds if name != "grid" else 1):
             rng = np.random.default_rng(seed)
@@ -126,6 +157,8 @@ def compare_solvers(problem: WeldProblem, seeds: int) -> None:
               + (f"   shares per seed {', '.join(f'{100 * s:.1f}%' for s in shares)}"
                  if len(shares) > 1 else ""))
 
+    if not {"ga", "ga-improved"} <= set(solvers):
+        return
     print("\ngenerations to reach 99 % of the reference (points both GAs reach, all seeds):")
     target = 0.99 * ref
     plain = np.concatenate([first_generation_reaching(h, target) for h in histories["ga"]])
@@ -220,6 +253,67 @@ def compare_objectives(cell, stiffness, seam, repeats: int) -> None:
         errors = error_stats(weld.error)
         print(f"  {weld.name:<20} across max {errors['across_seam']['max']:.3g} mm, total max "
               f"{errors['total']['max']:.3g} mm, RMS {errors['total']['rms']:.3g} mm")
+
+
+def run_with(root: Path, argv: list[str], folder: Path) -> subprocess.CompletedProcess:
+    """Run ``python argv`` in ``folder`` with the toolkit of ``root`` first on the path."""
+    env = dict(os.environ, PYTHONPATH=str(root))
+    return subprocess.run([sys.executable, *argv], cwd=folder, env=env, check=True,
+                          capture_output=True, text=True)
+
+
+def plan_figures(folder: Path) -> dict:
+    """The figures of a plan folder: deviation means (mm), largest step (deg), joints."""
+    import pandas as pd
+    summary = json.loads((folder / "summary.json").read_text())
+    table = pd.read_csv(folder / "plan.csv")
+    joints = [f"theta_p{i}_deg" for i in (1, 2)] + [f"theta_{i}_deg" for i in range(1, 7)]
+    return {"across": table["dev_across_mm"].mean(), "along": table["dev_travel_mm"].abs().mean(),
+            "total": table["dev_mm"].mean(),
+            "step": summary["largest_joint_step_deg"]["value"],
+            "blind_other_joints": summary["collision_blind_plan"]["points_with_other_joints"],
+            "joints": table[joints].to_numpy()}
+
+
+def compare_with_baseline(args, solvers) -> None:
+    """``fsw-plan`` of the baseline's code against this one's (see the module docstring)."""
+    here = Path(__file__).resolve().parents[1]
+    roots = {"baseline": args.baseline.resolve(), "this version": here}
+    plan = ["-c", "import sys; from fsw_plan.cli import main; sys.exit(main())",
+            "--cell", str(args.cell), "--seam", str(args.seam)]
+    times = {name: [] for name in roots}
+    with tempfile.TemporaryDirectory() as scratch:
+        scratch = Path(scratch)
+        for repeat in range(args.repeats):
+            for name, root in roots.items():
+                out = scratch / f"{name.replace(' ', '-')}-{repeat}"
+                started = time.perf_counter()
+                run_with(root, plan + ["--out", str(out)], scratch)
+                times[name].append(time.perf_counter() - started)
+        figures = {name: plan_figures(scratch / f"{name.replace(' ', '-')}-0")
+                   for name in roots}
+    old, new = (np.median(times[name]) for name in roots)
+    print(f"fsw-plan --out DIR (default options, {args.seam}), median of {args.repeats} "
+          f"interleaved runs: baseline {old:.1f} s, this version {new:.1f} s: {old / new:.2f}x "
+          "faster (all: " + "; ".join(f"{k} " + " ".join(f"{t:.1f}" for t in v)
+                                      for k, v in times.items()) + ")")
+    print(f"  {'':<14} {'across':>7} {'along':>7} {'total':>7} {'step':>6}  (means, mm; "
+          "largest joint step, deg)")
+    for name, f in figures.items():
+        print(f"  {name:<14} {f['across']:7.3f} {f['along']:7.3f} {f['total']:7.3f} "
+              f"{f['step']:6.2f}  collision-blind plan: other joints at "
+              f"{f['blind_other_joints']} points")
+    moved = np.abs(figures["baseline"]["joints"] - figures["this version"]["joints"]).max(axis=1)
+    print(f"  joints differ by more than 1e-6 deg at {int(np.sum(moved > 1e-6))} of "
+          f"{len(moved)} points (largest difference {moved.max():.2g} deg)")
+    if args.plans_only:
+        return
+    quality = [str(Path(__file__).resolve()), "--solvers-only", "--seeds", str(args.seeds),
+               "--every", str(args.every), "--solvers", ",".join(solvers),
+               "--cell", str(args.cell), "--seam", str(args.seam)]
+    for name, root in roots.items():
+        print(f"\nsolver comparison, {name} ({root}):")
+        print(run_with(root, quality, Path(tempfile.gettempdir())).stdout.rstrip())
 
 
 if __name__ == "__main__":
