@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,6 +10,7 @@ import numpy as np
 
 from fsw_ident import __version__
 from fsw_ident.effort_check import effort_consistency
+from fsw_ident.cli_support import file_sha256
 from fsw_ident.errors import CheckFailed, InputError
 from fsw_ident.frames import recording_frames
 from fsw_ident.ft_calibration import SensorCalibration
@@ -113,11 +113,6 @@ def json_numbers(values: np.ndarray) -> list:
     """Nested lists of floats with NaN and infinity as null (JSON has neither)."""
     return [json_numbers(v) if np.ndim(v) else (float(v) if np.isfinite(v) else None)
             for v in values]
-
-
-def file_sha256(path: Path) -> str:
-    """The SHA-256 of a file's bytes (hex), as recorded for sources and compared files."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 #: What the fit assumes of the equipment unless told (docs/identification.md, the uncertainty

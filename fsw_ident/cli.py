@@ -26,8 +26,8 @@ import numpy as np
 
 from fsw_ident import __version__, cdr, netcan
 from fsw_ident.atomic_write import atomic_output, check_output_path, os_error, write_text_atomic
-from fsw_ident.cli_support import (Progress, check_readable, non_negative_int, number_in,
-                                  quiet_library_logs, run_command)
+from fsw_ident.cli_support import (Progress, check_readable, file_sha256, non_negative_int,
+                                  number_in, quiet_library_logs, run_command)
 from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
 from fsw_ident.ft_calibration import SensorCalibration, read_calibration
 from fsw_ident.history import append_calibration, read_history
@@ -708,7 +708,7 @@ def _recorded(recording: Recording) -> str:
 
 
 def recalibrate_command(args: argparse.Namespace) -> int:
-    from fsw_ident.calibration import calibrate, file_sha256, json_numbers
+    from fsw_ident.calibration import calibrate, json_numbers
     from fsw_ident.reports import fit_table
     from fsw_ident.robot import load_robot
     robot = load_robot(args.robot)

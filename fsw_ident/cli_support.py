@@ -5,6 +5,7 @@ and values out of range, and comma-separated lists)."""
 from __future__ import annotations
 
 import argparse
+import hashlib
 import logging
 import math
 import os
@@ -68,6 +69,11 @@ def check_readable(paths: Sequence[Path], what: str) -> None:
             raise InputError(f"{what} {path}: is a folder, not a file")
         if not os.access(path, os.R_OK):
             raise InputError(f"{what} {path}: cannot be read (permission denied)")
+
+
+def file_sha256(path: Path) -> str:
+    """The SHA-256 of a file's bytes (hex), as recorded for sources and compared files."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def path_seen_from(folder: Path, path: Path) -> str:

@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fsw_ident.atomic_write import check_new_folder, check_output_path
-from fsw_ident.cli_support import (Progress, join_number_lists, non_negative_int, number_in,
-                                  parse_numbers, path_seen_from, run_command)
+from fsw_ident.cli_support import (Progress, file_sha256, join_number_lists, non_negative_int,
+                                  number_in, parse_numbers, path_seen_from, run_command)
 from fsw_ident.errors import InputError
 from fsw_ident.shipped import DEFAULT_ROBOT, data_path
 from fsw_ident.stiffness_file import JointStiffness, nominal_stiffness_path, read_stiffness
@@ -210,7 +210,6 @@ def main(argv: list[str] | None = None) -> int:
 
 def plan_command(args: argparse.Namespace) -> int:
     """Plan the seam and write the plan folder; a summary on stdout, progress on stderr."""
-    from fsw_ident.calibration import file_sha256
     from fsw_plan.cell import load_cell
     from fsw_plan.plan_output import write_plan
     from fsw_plan.planning import SMOOTH_STEP_DEG, PlanSettings, plan_seam
@@ -397,7 +396,6 @@ def check_cell_command(args: argparse.Namespace) -> int:
 
 def verify_command(args: argparse.Namespace) -> int:
     """Simulate the welds of a plan folder and write the results; a summary on stdout."""
-    from fsw_ident.calibration import file_sha256
     from fsw_plan.cell import load_cell
     from fsw_plan.verify import (plan_cell_file, read_plan_folder, verify_plan,
                                  write_verification)

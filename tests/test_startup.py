@@ -30,3 +30,16 @@ def test_a_command_still_finds_its_modules(capsys):
     from fsw_ident.cli import main
     assert main(["robot", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["robot"] == "zk3000_500"
+
+
+def test_planning_and_verifying_do_not_load_the_fit(tmp_path):
+    """fsw-plan and fsw-plan verify record file hashes but need none of the fit's solvers
+    (cvxpy costs seconds of every start): refused inputs, so that each stops after its set-up."""
+    missing = tmp_path / "missing"
+    code = ("import sys\nfrom fsw_plan.cli import main\n"
+            f"codes = [main(['--out', {str(tmp_path / 'plan')!r}, '--seam', {str(missing)!r}]), "
+            f"main(['verify', {str(missing)!r}, '--stiffness', {str(missing)!r}])]\n"
+            "print(codes, 'cvxpy' in sys.modules)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True)
+    assert result.stdout.strip() == "[2, 2] False"
