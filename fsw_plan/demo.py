@@ -90,6 +90,7 @@ class Step:
     output: str
     expected: tuple[int, ...] = (0,)
     quiet: bool = False          # its stderr (an expected refusal) is not shown
+    beside: bool = False         # runs at the same time as its neighbours marked so
 
     @property
     def command(self) -> str:
@@ -180,7 +181,7 @@ def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
                       *seam, "--out", folder, "--seed", str(seed),
                       "--generations", str(settings.generations),
                       "--population", str(settings.population), "--no-blind-comparison"],
-              f"{folder}.txt")
+              f"{folder}.txt", beside=True)
          for folder, label in PLANS.items()
          ] + [Step(f"verify: {plan_folder}/ welded on the simulated robot (truth.json), "
                    f"compensated with the {label} stiffness",
@@ -206,9 +207,13 @@ def _run_steps(steps: list[Step], settings: DemoSettings, args: argparse.Namespa
         lines = SEAM.read_text().splitlines()
         Path(QUICK_SEAM).write_text("\n".join(lines[:1] + lines[1::settings.seam_every]) + "\n")
     records = []
-    for number, step in enumerate(steps, 1):
-        print(f"[{number}/{len(steps)}] {step.title}", file=sys.stderr, flush=True)
-        records.append(run_step(step))
+    for group in step_groups(steps):
+        for number in group:
+            print(f"[{number + 1}/{len(steps)}] {steps[number].title}"
+                  + (" (at the same time as the steps beside it)" if len(group) > 1 else ""),
+                  file=sys.stderr, flush=True)
+        records += (run_steps_beside([steps[number] for number in group]) if len(group) > 1
+                    else [run_step(steps[group[0]])])
     demo = {"tool": f"fsw-toolkit {__version__}", "seed": args.seed, "quick": args.quick,
             "protocol": settings.protocol, "held_out_protocol": settings.held_out_protocol,
             "held_out_seed": args.seed + 1, "truth_file": "truth.json",
@@ -220,6 +225,45 @@ def _run_steps(steps: list[Step], settings: DemoSettings, args: argparse.Namespa
     Path("demo.json").write_text(json.dumps(demo, indent=2) + "\n")
     print("[report] report.html", file=sys.stderr, flush=True)
     write_report(Path("."))
+
+
+def step_groups(steps: list[Step]) -> list[list[int]]:
+    """Indices of the steps in the order they run: each neighbouring run of steps marked
+    ``beside`` (independent of each other) as one group, every other step alone."""
+    groups: list[list[int]] = []
+    for number, step in enumerate(steps):
+        if step.beside and groups and steps[groups[-1][-1]].beside:
+            groups[-1].append(number)
+        else:
+            groups.append([number])
+    return groups
+
+
+def run_steps_beside(steps: list[Step]) -> list[dict]:
+    """Run independent steps at the same time, one process each (the machine's cores: the
+    planner computes on one core at a time outside its collision checks); their progress is
+    not shown, a failing step's messages are. The results do not depend on it: each step is
+    seeded and reads only files written before."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(len(steps), mp_context=multiprocessing.get_context("spawn")) as pool:
+        outcomes = list(pool.map(_run_quietly, steps))
+    for record, messages, failure in outcomes:
+        if failure is not None:
+            sys.stderr.write(messages)
+            raise StepFailed(*failure)
+    return [record for record, _, _ in outcomes]
+
+
+def _run_quietly(step: Step):
+    """:func:`run_step` with its stderr kept: the record, the messages and, if it failed, the
+    failure's message and exit code (else None)."""
+    stderr = io.StringIO()
+    with contextlib.redirect_stderr(stderr):
+        try:
+            return run_step(step), "", None
+        except StepFailed as failure:
+            return None, stderr.getvalue(), (str(failure), failure.exit_code)
 
 
 def run_step(step: Step) -> dict:

@@ -1,6 +1,7 @@
 """``fsw-demo`` end to end with the quick settings, and its refusals."""
 
 import contextlib
+import dataclasses
 import io
 import json
 from html.parser import HTMLParser
@@ -9,6 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from fsw_ident import cli as ident_cli
+from fsw_plan import cli as plan_cli
 from fsw_plan import demo
 from fsw_plan.demo_results import FILES
 
@@ -176,3 +179,26 @@ def test_a_failing_step_leaves_nothing(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err
     assert "step failed (exit 2): fsw-ident simulate" in err and "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["truth.json"]
+
+
+def test_steps_beside_each_other_run_at_once_and_a_failure_is_reported(tmp_path, capsys,
+                                                                       monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    robot = demo.Step("robot", "fsw-ident", ident_cli.main, ["robot", "--json"], "robot.txt",
+                      beside=True)
+    steps = [demo.Step("first", "fsw-ident", ident_cli.main, ["robot"], "first.txt"), robot,
+             dataclasses.replace(robot, output="again.txt"),
+             demo.Step("last", "fsw-ident", ident_cli.main, ["robot"], "last.txt")]
+    assert demo.step_groups(steps) == [[0], [1, 2], [3]]
+    records = demo.run_steps_beside(steps[1:3])
+    assert [r["output"] for r in records] == ["robot.txt", "again.txt"]
+    assert json.loads((tmp_path / "again.txt").read_text())["robot"] == "zk3000_500"
+    failing = demo.Step("plan", "fsw-plan", plan_cli.main,
+                        ["--weights", "0,0,0", "--out", "plan"], "plan.txt", beside=True)
+    with pytest.raises(demo.StepFailed) as failure:
+        demo.run_steps_beside([robot, failing])
+    assert failure.value.exit_code == 2
+    assert "step failed (exit 2): fsw-plan --weights 0,0,0" in str(failure.value)
+    err = capsys.readouterr().err
+    assert "--weights 0,0,0: the deviation weights" in err and "Traceback" not in err
+    assert not (tmp_path / "plan").exists()
