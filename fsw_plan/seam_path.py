@@ -199,25 +199,25 @@ def _states(evaluation: Evaluation, feasible: np.ndarray, rows: np.ndarray, best
     return _States(padded(0, 0.0), mask, padded(1, np.inf), padded(2, 0), padded(3, 0))
 
 
-def _joint_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(A, B)`` squared joint steps (deg^2, summed over the joints) from each of the joint
-    vectors ``a (A, n)`` to each of ``b (B, n)`` (deg): ``|a|^2 + |b|^2 - 2 a.b``, by one
-    matrix product."""
-    return np.maximum((a * a).sum(-1)[:, None] + (b * b).sum(-1)[None, :] - 2.0 * (a @ b.T), 0.0)
-
-
 def _dynamic_programme(joints, mask, cost, start) -> np.ndarray:
     """Indices ``(N,)`` of the states of the cheapest path (Viterbi over points); ``joints``
-    and ``start`` in rad."""
+    and ``start`` in rad, the steps' cost in deg^2.
+
+    The squared step from state ``a`` to state ``b`` is ``|a|^2 - 2 a.b + |b|^2`` (deg): one
+    matrix product per point, and ``|b|^2`` is added after the choice of the best predecessor,
+    which it does not change.
+    """
     n = len(joints)
     joints, start = np.degrees(joints), np.degrees(start)
-    total = np.where(mask[0], cost[0] + _joint_distance(start[None], joints[0])[0], np.inf)
+    squares = np.sum(joints * joints, axis=-1)
+    total = np.where(mask[0], cost[0] + np.sum((joints[0] - start) ** 2, axis=-1), np.inf)
     back = np.zeros(mask.shape, dtype=int)
     for i in range(1, n):
-        through = total[:, None] + _joint_distance(joints[i - 1], joints[i])
+        through = (-2.0 * joints[i - 1]) @ joints[i].T
+        through += (total + squares[i - 1])[:, None]
         back[i] = np.argmin(through, axis=0)
-        total = np.where(mask[i], through[back[i], np.arange(through.shape[1])] + cost[i],
-                         np.inf)
+        best = through[back[i], np.arange(through.shape[1])] + squares[i]
+        total = np.where(mask[i], best + cost[i], np.inf)
     chosen = np.zeros(n, dtype=int)
     chosen[-1] = int(np.argmin(total))
     for i in range(n - 1, 0, -1):

@@ -296,6 +296,30 @@ def test_dynamic_programme_prefers_the_smooth_path_over_greedy_jumps():
     assert chosen[3] == 1
 
 
+def test_dynamic_programme_finds_the_cheapest_path_of_all():
+    """Against every path, enumerated: joints of a few degrees around a few hundred (the
+    squares the programme expands are large against the steps)."""
+    import itertools
+    rng = np.random.default_rng(7)
+    for trial in range(20):
+        n, s = 5, 3
+        joints = np.radians(rng.uniform(150, 400) + rng.normal(0, 3, (n, s, 8)))
+        mask = rng.random((n, s)) < 0.8
+        mask[:, 0] = True
+        cost = rng.uniform(0, 20, (n, s))
+        start = np.radians(rng.uniform(150, 400) + rng.normal(0, 3, 8))
+
+        def price(path):
+            q = np.degrees(np.concatenate([start[None], joints[np.arange(n), path]]))
+            return np.sum(np.diff(q, axis=0) ** 2) + cost[np.arange(n), path].sum()
+
+        paths = [p for p in itertools.product(range(s), repeat=n)
+                 if all(mask[i, p[i]] for i in range(n))]
+        best = min(paths, key=lambda p: price(np.array(p)))
+        chosen = _dynamic_programme(joints, mask, cost, start)
+        assert price(chosen) == pytest.approx(price(np.array(best)), rel=1e-9)
+
+
 @pytest.fixture(scope="module")
 def small_plan(problem):
     rows = np.arange(0, problem.seam.count, 6)
