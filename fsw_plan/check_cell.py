@@ -18,16 +18,11 @@ from fsw_ident.plots import save_png
 from fsw_plan.collision import CellGeometry
 
 
-def close_pairs(geometry: CellGeometry, joints: np.ndarray, clearance: float) -> list[dict]:
-    """Every checked pair closer than ``clearance`` (m) at ``joints (8,)``, nearest first."""
-    import pinocchio as pin
-    data, geometry_data = geometry.model.createData(), geometry.geometry.createData()
-    pin.updateGeometryPlacements(geometry.model, data, geometry.geometry, geometry_data,
-                                 np.asarray(joints, dtype=float))
-    pin.computeDistances(geometry.geometry, geometry_data)
-    found = [{"pair": geometry.pair_name(i), "distance_mm": 1e3 * result.min_distance}
-             for i, result in enumerate(geometry_data.distanceResults)
-             if result.min_distance < clearance]
+def close_pairs(geometry: CellGeometry, distances: np.ndarray, clearance: float) -> list[dict]:
+    """Every checked pair closer than ``clearance`` (m), nearest first, from the ``(P,)``
+    distances of the pairs at one configuration (:meth:`CellGeometry.pair_distances`)."""
+    found = [{"pair": geometry.pair_name(i), "distance_mm": 1e3 * distance}
+             for i, distance in enumerate(distances) if distance < clearance]
     return sorted(found, key=lambda item: item["distance_mm"])
 
 

@@ -355,6 +355,7 @@ def check_cell_command(args: argparse.Namespace) -> int:
     """Report the clearances of a cell at given joints (or home and default) and draw it."""
     from fsw_plan.cell import load_cell
     from fsw_plan.check_cell import close_pairs, plot_bodies
+    from fsw_plan.collision import smallest_pair
     png = args.png if args.png is not None else Path("cell_check.png")
     check_output_path(png, "--png")
     if png.suffix.lower() != ".png":
@@ -379,8 +380,9 @@ def check_cell_command(args: argparse.Namespace) -> int:
                 raise InputError(f"--deg: {name} = {np.degrees(value):g} deg is outside its "
                                  f"limits {np.degrees(low):g} .. {np.degrees(high):g} deg")
     clearance = 1e-3 * args.clearance
-    distance, pair = cell.geometry.distances(joints[None])
-    close = close_pairs(cell.geometry, joints, clearance)
+    distances = cell.geometry.pair_distances(joints[None])
+    distance, pair = smallest_pair(distances)
+    close = close_pairs(cell.geometry, distances[0], clearance)
     print(f"{cell.name}: {len(cell.geometry.names)} bodies, {len(cell.geometry.pairs)} pairs "
           f"checked, at {where}")
     print(f"  smallest distance {1e3 * distance[0]:.1f} mm: {cell.geometry.pair_name(pair[0])}")

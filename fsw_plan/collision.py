@@ -104,20 +104,23 @@ class CellGeometry:
         self._found[0] += int(hit.sum())
         return ~hit.reshape(joints.shape[:-1])
 
-    def distances(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Smallest distance (m, negative: penetration) over the checked pairs at each of
-        ``joints (N, 8)`` rad, and the pair that has it ``(N,)`` (index into :attr:`pairs`)."""
+    def pair_distances(self, joints: np.ndarray) -> np.ndarray:
+        """``(N, P)`` distance (m, negative: penetration) of every checked pair (in the order
+        of :attr:`pairs`) at each of ``joints (N, 8)`` rad."""
         data, geometry_data = self.model.createData(), self.geometry.createData()
-        smallest = np.full(len(joints), np.inf)
-        which = np.zeros(len(joints), dtype=int)
-        for row, q in enumerate(np.asarray(joints, dtype=float)):
+        joints = np.asarray(joints, dtype=float)
+        result = np.zeros((len(joints), len(self.pairs)))
+        for row, q in enumerate(joints):
             pin.updateGeometryPlacements(self.model, data, self.geometry, geometry_data, q)
             pin.computeDistances(self.geometry, geometry_data)
-            values = np.array([result.min_distance for result in geometry_data.distanceResults])
-            if values.size:
-                which[row] = int(np.argmin(values))
-                smallest[row] = values[which[row]]
-        return smallest, which
+            result[row] = [pair.min_distance for pair in geometry_data.distanceResults]
+        return result
+
+    def distances(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Smallest distance (m, negative: penetration) over the checked pairs at each of
+        ``joints (N, 8)`` rad, and the pair that has it ``(N,)`` (index into :attr:`pairs`;
+        infinite distance and pair 0 without pairs)."""
+        return smallest_pair(self.pair_distances(joints))
 
     def placements(self, joints: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """``(rotation, translation)`` of every body in the cell frame at ``joints (8,)``."""
@@ -137,6 +140,15 @@ class CellGeometry:
             pool.update(geometry_data)
             self._pools[key] = pool
         return self._pools[key]
+
+
+def smallest_pair(distances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The smallest of ``(N, P)`` pair distances per row and its pair ``(N,)`` (infinite and 0
+    where there are no pairs)."""
+    if distances.shape[-1] == 0:
+        return np.full(len(distances), np.inf), np.zeros(len(distances), dtype=int)
+    which = np.argmin(distances, axis=-1)
+    return np.take_along_axis(distances, which[:, None], -1)[:, 0], which
 
 
 def collision_names(urdf: Path) -> dict[str, list[str]]:

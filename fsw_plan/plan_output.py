@@ -205,6 +205,7 @@ def plan_summary(plan: Plan, table: pd.DataFrame, sources: dict,
                 None if plan.default_step_within_margins is None
                 else float(np.degrees(plan.default_step_within_margins))},
         "clearance": clearance_summary(plan, table),
+        "colliding_poses": plan.colliding_poses,
         "collision_blind_plan": None if blind is None else blind_comparison(plan, blind),
         "cell_warnings": list(problem.cell.warnings),
         "path_fitness_share_min": float(np.min(planned.fitness / planned.best_fitness)),

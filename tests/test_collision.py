@@ -15,7 +15,8 @@ from fsw_plan.cell import load_cell
 from fsw_plan.check_cell import close_pairs
 from fsw_plan.collision import CellBody, build_cell_geometry
 from fsw_plan.seam import read_seam
-from fsw_plan.solvers import grid_search
+from fsw_plan.planning import PlanSettings, plan_seam
+from fsw_plan.solvers import GaSettings, grid_search
 from fsw_plan.weld_problem import ProblemSettings, WeldProblem
 
 
@@ -74,17 +75,17 @@ def test_the_planner_moves_away_from_an_obstacle_at_the_blind_optimum_forearm(ce
     assert fitness > 0
     distance, pair = blocked_cell.geometry.distances(joints[None])
     assert distance[0] >= 0.02 - 1e-9
-    at_blind = close_pairs(blocked_cell.geometry, joints_blind, 0.0)
+    geometry = blocked_cell.geometry
+    at_blind = close_pairs(geometry, geometry.pair_distances(joints_blind[None])[0], 0.0)
     assert any("fixture/obstacle" in item["pair"] and "link_3:forearm" in item["pair"]
                for item in at_blind)
-    assert not any("fixture/obstacle" in item["pair"]
-                   for item in close_pairs(blocked_cell.geometry, joints, 0.02))
+    at_plan = close_pairs(geometry, geometry.pair_distances(joints[None])[0], 0.02)
+    assert not any("fixture/obstacle" in item["pair"] for item in at_plan)
 
 
-def test_the_lazy_queries_agree_with_checking_every_candidate(cell, point_problem):
-    """``best`` (collisions checked down the ranking) picks what ``evaluate``'s fitness picks,
-    and ``first_feasible`` the first candidate with a clear branch, where an obstacle makes
-    the best blind poses collide; the geometry counts what it found colliding."""
+def blocked_at_the_blind_optimum(cell, point_problem):
+    """``point_problem`` with a sphere (r 0.2 m) where the forearm is at the collision-blind
+    optimum, and that optimum's candidate."""
     blind = dataclasses.replace(point_problem, settings=ProblemSettings(clearance=None))
     x_blind, _, joints_blind, _ = best_pose(blind)
     forearm = cell.geometry.names.index("robot/link_3:forearm")
@@ -92,7 +93,14 @@ def test_the_lazy_queries_agree_with_checking_every_candidate(cell, point_proble
     table_rotation, table_origin = cell.positioner.table_pose(x_blind[:2])
     obstacle = CellBody("obstacle", "fixture", "sphere", (0.2,), np.eye(3),
                         table_rotation.T @ (centre - table_origin))
-    blocked = dataclasses.replace(point_problem, cell=with_bodies(cell, [obstacle]))
+    return dataclasses.replace(point_problem, cell=with_bodies(cell, [obstacle])), x_blind
+
+
+def test_the_lazy_queries_agree_with_checking_every_candidate(cell, point_problem):
+    """``best`` (collisions checked down the ranking) picks what ``evaluate``'s fitness picks,
+    and ``first_feasible`` the first candidate with a clear branch, where an obstacle makes
+    the best blind poses collide; the geometry counts what it found colliding."""
+    blocked, x_blind = blocked_at_the_blind_optimum(cell, point_problem)
     rng = np.random.default_rng(4)
     x = np.clip(x_blind + rng.normal(0.0, np.radians(4.0), (3, 200, 2)), blocked.lower,
                 blocked.upper)
@@ -113,6 +121,23 @@ def test_the_lazy_queries_agree_with_checking_every_candidate(cell, point_proble
     nowhere = np.broadcast_to(x_blind, (3, 4, 2)).copy()
     assert np.all(problem.first_feasible(nowhere) == -1)
     assert np.all(problem.best(nowhere)[1] == 0.0)
+
+
+def test_without_a_pose_too_close_the_blind_plan_is_the_plan(cell, point_problem):
+    """With no colliding pose found, planning without the checks takes the same steps (what
+    fsw-plan relies on to skip the second plan); an obstacle in the way is counted."""
+    problem = WeldProblem(cell, read_stiffness(NOMINAL_STIFFNESS), read_seam(SEAM)).at_points(
+        np.arange(100, 160, 12))
+    settings = PlanSettings(ga=GaSettings(population=12, generations=6), seed=5, tracks=2)
+    checked = plan_seam(problem, settings)
+    assert checked.colliding_poses == 0
+    blind = plan_seam(dataclasses.replace(problem, settings=ProblemSettings(clearance=None)),
+                      settings)
+    assert blind.colliding_poses is None
+    np.testing.assert_array_equal(checked.planned.joints, blind.planned.joints)
+    np.testing.assert_array_equal(checked.solver.archive_fitness, blind.solver.archive_fitness)
+    blocked, _ = blocked_at_the_blind_optimum(cell, point_problem)
+    assert plan_seam(blocked, settings).colliding_poses > 0
 
 
 def test_a_fixture_touching_the_part_and_the_tool_at_its_tip_are_no_collision(cell,
@@ -158,9 +183,15 @@ def test_the_clearance_margin_is_the_smallest_distance(cell, point_problem):
         origin[2] - 0.05, abs=1e-9)
 
 
-def test_the_shipped_default_pose_is_clear_and_check_cell_draws_it(tmp_path, capsys):
+def test_the_shipped_default_pose_is_clear_and_check_cell_draws_it(tmp_path, capsys,
+                                                                   monkeypatch):
     png = tmp_path / "cell.png"
+    queries = []
+    distances = pin.computeDistances
+    monkeypatch.setattr(pin, "computeDistances", lambda *a: queries.append(1) or distances(*a))
     assert cli.main(["check-cell", str(CELL), "--png", str(png)]) == 0
+    assert len(queries) == 1                     # the distances are computed once
+    monkeypatch.undo()
     assert png.stat().st_size > 10_000
     assert "smallest distance" in capsys.readouterr().out
     # the tool pushed into the floor
