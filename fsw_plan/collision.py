@@ -73,7 +73,8 @@ class CellGeometry:
     """The cell's collision model (see the module docstring).
 
     ``names[i]`` is body ``i``'s name (``robot/link_3:forearm``, ``workpiece/panel``, ``floor``),
-    ``pairs`` the checked pairs ``(P, 2)`` of body indices.
+    ``pairs`` the checked pairs ``(P, 2)`` of body indices. :attr:`colliding_found` counts
+    the configurations :meth:`clear` has found too close, over the model's life.
     """
 
     model: pin.Model
@@ -81,6 +82,11 @@ class CellGeometry:
     names: tuple[str, ...]
     pairs: np.ndarray
     _pools: dict = field(default_factory=dict, repr=False)
+    _found: list = field(default_factory=lambda: [0], repr=False)
+
+    @property
+    def colliding_found(self) -> int:
+        return self._found[0]
 
     def pair_name(self, index: int) -> str:
         first, second = self.pairs[index]
@@ -93,24 +99,28 @@ class CellGeometry:
         flat = joints.reshape(-1, joints.shape[-1])
         if flat.shape[0] == 0:
             return np.ones(joints.shape[:-1], dtype=bool)
-        hit = pin.computeCollisionsInParallel(THREADS, self._pool(clearance),
-                                              np.asfortranarray(flat.T), True, False)
-        return ~np.asarray(hit, dtype=bool).reshape(joints.shape[:-1])
+        hit = np.asarray(pin.computeCollisionsInParallel(
+            THREADS, self._pool(clearance), np.asfortranarray(flat.T), True, False), dtype=bool)
+        self._found[0] += int(hit.sum())
+        return ~hit.reshape(joints.shape[:-1])
+
+    def pair_distances(self, joints: np.ndarray) -> np.ndarray:
+        """``(N, P)`` distance (m, negative: penetration) of every checked pair (in the order
+        of :attr:`pairs`) at each of ``joints (N, 8)`` rad."""
+        data, geometry_data = self.model.createData(), self.geometry.createData()
+        joints = np.asarray(joints, dtype=float)
+        result = np.zeros((len(joints), len(self.pairs)))
+        for row, q in enumerate(joints):
+            pin.updateGeometryPlacements(self.model, data, self.geometry, geometry_data, q)
+            pin.computeDistances(self.geometry, geometry_data)
+            result[row] = [pair.min_distance for pair in geometry_data.distanceResults]
+        return result
 
     def distances(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Smallest distance (m, negative: penetration) over the checked pairs at each of
-        ``joints (N, 8)`` rad, and the pair that has it ``(N,)`` (index into :attr:`pairs`)."""
-        data, geometry_data = self.model.createData(), self.geometry.createData()
-        smallest = np.full(len(joints), np.inf)
-        which = np.zeros(len(joints), dtype=int)
-        for row, q in enumerate(np.asarray(joints, dtype=float)):
-            pin.updateGeometryPlacements(self.model, data, self.geometry, geometry_data, q)
-            pin.computeDistances(self.geometry, geometry_data)
-            values = np.array([result.min_distance for result in geometry_data.distanceResults])
-            if values.size:
-                which[row] = int(np.argmin(values))
-                smallest[row] = values[which[row]]
-        return smallest, which
+        ``joints (N, 8)`` rad, and the pair that has it ``(N,)`` (index into :attr:`pairs`;
+        infinite distance and pair 0 without pairs)."""
+        return smallest_pair(self.pair_distances(joints))
 
     def placements(self, joints: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """``(rotation, translation)`` of every body in the cell frame at ``joints (8,)``."""
@@ -130,6 +140,15 @@ class CellGeometry:
             pool.update(geometry_data)
             self._pools[key] = pool
         return self._pools[key]
+
+
+def smallest_pair(distances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The smallest of ``(N, P)`` pair distances per row and its pair ``(N,)`` (infinite and 0
+    where there are no pairs)."""
+    if distances.shape[-1] == 0:
+        return np.full(len(distances), np.inf), np.zeros(len(distances), dtype=int)
+    which = np.argmin(distances, axis=-1)
+    return np.take_along_axis(distances, which[:, None], -1)[:, 0], which
 
 
 def collision_names(urdf: Path) -> dict[str, list[str]]:

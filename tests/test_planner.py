@@ -296,6 +296,30 @@ def test_dynamic_programme_prefers_the_smooth_path_over_greedy_jumps():
     assert chosen[3] == 1
 
 
+def test_dynamic_programme_finds_the_cheapest_path_of_all():
+    """Against every path, enumerated: joints of a few degrees around a few hundred (the
+    squares the programme expands are large against the steps)."""
+    import itertools
+    rng = np.random.default_rng(7)
+    for trial in range(20):
+        n, s = 5, 3
+        joints = np.radians(rng.uniform(150, 400) + rng.normal(0, 3, (n, s, 8)))
+        mask = rng.random((n, s)) < 0.8
+        mask[:, 0] = True
+        cost = rng.uniform(0, 20, (n, s))
+        start = np.radians(rng.uniform(150, 400) + rng.normal(0, 3, 8))
+
+        def price(path):
+            q = np.degrees(np.concatenate([start[None], joints[np.arange(n), path]]))
+            return np.sum(np.diff(q, axis=0) ** 2) + cost[np.arange(n), path].sum()
+
+        paths = [p for p in itertools.product(range(s), repeat=n)
+                 if all(mask[i, p[i]] for i in range(n))]
+        best = min(paths, key=lambda p: price(np.array(p)))
+        chosen = _dynamic_programme(joints, mask, cost, start)
+        assert price(chosen) == pytest.approx(price(np.array(best)), rel=1e-9)
+
+
 @pytest.fixture(scope="module")
 def small_plan(problem):
     rows = np.arange(0, problem.seam.count, 6)
@@ -491,6 +515,19 @@ def test_the_fitness_is_the_inverse_weighted_deviation_and_a_zero_weight_frees_i
     assert np.all(np.linalg.norm(best[1.0], axis=1) <= np.linalg.norm(best[0.0], axis=1) + 1e-12)
     with pytest.raises(ValueError, match="not all zero"):
         ProblemSettings(weights=(0.0, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("weights, expected", [("0,0,0", "--weights 0,0,0: the deviation "
+                                                 "weights must be 3 non-negative"),
+                                                ("1,-1,1", "not all zero; got (1.0, -1.0, 1.0)"),
+                                                ("1,inf,1", "--weights: values must be finite")])
+def test_bad_weights_are_one_line_naming_the_option(weights, expected, capsys, tmp_path):
+    out = tmp_path / "plan"
+    assert cli.main(["--weights", weights, "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and len(captured.err.strip().splitlines()) == 1
+    assert expected in captured.err
+    assert not out.exists()
 
 
 def test_the_default_poses_are_one_smooth_path_and_say_where_they_leave_the_margins(cell,
