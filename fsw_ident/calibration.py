@@ -201,15 +201,15 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
     settings); ``observations``: those built from it already, if any."""
     robot, frame_notes = recording_frames(robot, recording, target_frame)
     if observations is None:
-        observations = build_observations(recording, robot, target_frame)
+        observations = first_observations(recording, robot, target_frame)
     if observations.count == 0:
         segmentation = observations.segmentation
         raise InputError(f"found {len(segmentation.poses)} pose(s) but no loaded plateau of at "
                          f"least {segmentation.min_hold_s:.2f} s (--min-hold): each pose needs "
                          "an unloaded hold and at least one loaded one; steady segments seen: "
                          + segmentation.steady_summary())
-    if observations.registered and observations.joint_deflection is None:
-        # register again with the gravity sag the first fit predicts at each pose
+    if sag_unknown(recording):
+        # register (or check the labelled frame) with the gravity sag a first fit predicts
         first = fit_stiffness(observations, fit_settings)
         observations = build_observations(recording, robot, target_frame,
                                           first.supported_compliance)
@@ -231,6 +231,21 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
     if not accept_residuals:
         check_residuals(calibration)
     return calibration
+
+
+def sag_unknown(recording: Recording) -> bool:
+    """A tracker without joint-side deflections: the unloaded poses' gravity sag, which the
+    tracker frame's check needs, is known only after a first fit."""
+    return recording.tracker is not None and recording.joint_deflection is None
+
+
+def first_observations(recording: Recording, robot: RobotModel,
+                       target_frame: str | None) -> Observations:
+    """The observations a first fit starts from: the tracker frame checked only where the
+    gravity sag is measured (a softer arm's sag alone can exceed the registration's tolerance;
+    :func:`calibrate_recording` checks it again with the sag)."""
+    return build_observations(recording, robot, target_frame,
+                              check_tracker_frame=not sag_unknown(recording))
 
 
 def check_residuals(calibration: Calibration) -> None:

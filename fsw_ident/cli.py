@@ -811,10 +811,9 @@ def history_command(args: argparse.Namespace) -> int:
 
 
 def inspect_command(args: argparse.Namespace) -> int:
-    from fsw_ident.calibration import calibrate_recording, check_residuals
+    from fsw_ident.calibration import calibrate_recording, check_residuals, first_observations
     from fsw_ident.effort_check import effort_summary
     from fsw_ident.frames import recording_frames
-    from fsw_ident.observations import build_observations
     from fsw_ident.reports import recording_table
     from fsw_ident.robot import load_robot
     settings = _plateau_settings(args)
@@ -838,7 +837,7 @@ def inspect_command(args: argparse.Namespace) -> int:
         if complete and args.target_frame is not None:
             robot, frame_notes = recording_frames(robot, recording, args.target_frame)
             notes += frame_notes
-            observations = build_observations(recording, robot, args.target_frame)
+            observations = first_observations(recording, robot, args.target_frame)
             notes += observations.notes
             if observations.count and (recording.tracker or recording.joint_deflection):
                 calibration = calibrate_recording(recording, robot, args.target_frame,

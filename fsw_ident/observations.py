@@ -170,13 +170,16 @@ def _delta(means: RobustMean, loaded: np.ndarray, reference: np.ndarray) -> Delt
 
 
 def build_observations(recording: Recording, robot: RobotModel, target_frame: str | None = None,
-                       sag_compliance: np.ndarray | None = None) -> Observations:
+                       sag_compliance: np.ndarray | None = None,
+                       check_tracker_frame: bool = True) -> Observations:
     """Turn a recording's loaded plateaus (read with ``robot``'s joints) into observations for
     the fit.
 
     ``robot`` must know the recording's frames (:func:`fsw_ident.frames.recording_frames`); a
     tracker frame it does not know is registered from the unloaded plateaus, with the gravity
-    sag of ``sag_compliance`` (n, n) where no joint-side deflection is logged.
+    sag of ``sag_compliance`` (n, n) where no joint-side deflection is logged. Without
+    ``check_tracker_frame`` the registration's residual and a labelled frame's rotation are not
+    checked (for a first fit, before the sag is known: see :func:`first_observations`).
     """
     if recording.joint_states is None:
         raise InputError("no messages on the joint states topic: poses cannot be found")
@@ -227,7 +230,8 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
         means = statistics.tracker
         rotation, note = _tracker_rotation(robot, tracker.topic, tracker.frame_id,
                                            target_frame, segmentation, poses, means,
-                                           at_references, sag_compliance)
+                                           at_references, sag_compliance,
+                                           check_tracker_frame)
         notes += [note] if note else []
         registered = note is not None
         means = replace(means, mean=means.mean @ rotation.T,
@@ -254,13 +258,13 @@ def build_observations(recording: Recording, robot: RobotModel, target_frame: st
 
 def _tracker_rotation(robot: RobotModel, topic: str, frame_id: str, target_frame: str,
                       segmentation: Segmentation, poses: np.ndarray, means: RobustMean,
-                      at_references: np.ndarray | None, sag_compliance: np.ndarray | None
-                      ) -> tuple[np.ndarray, str | None]:
+                      at_references: np.ndarray | None, sag_compliance: np.ndarray | None,
+                      check: bool = True) -> tuple[np.ndarray, str | None]:
     """The rotation from the tracker's frame to the robot base's axes, and a note.
 
     A frame of the model (or one tf connects to it) must be fixed to the base; it is checked
-    against a registration of the unloaded plateaus when there are enough poses. A frame the
-    model does not know is registered (see :mod:`fsw_ident.frames`).
+    against a registration of the unloaded plateaus when there are enough poses (and
+    ``check``). A frame the model does not know is registered (see :mod:`fsw_ident.frames`).
     """
     where = f"topic {topic}: frame '{frame_id}'"
     known = robot.frames.get(frame_id)
@@ -279,7 +283,7 @@ def _tracker_rotation(robot: RobotModel, topic: str, frame_id: str, target_frame
     scatter = float(np.median(means.se[references][finite])) if finite.any() else 0.0
     if known is not None:
         labelled = points[finite] @ known.rotation.T
-        if len(expected) >= 3:
+        if check and len(expected) >= 3:
             try:
                 registration = register_points(labelled, expected, where)
             except CheckFailed:
@@ -287,7 +291,8 @@ def _tracker_rotation(robot: RobotModel, topic: str, frame_id: str, target_frame
             check_registration(registration, frame_id, where, scatter)
         return known.rotation, None
     registration = register_points(points[finite], expected, where)
-    check_registration(registration, None, where, scatter)
+    if check:
+        check_registration(registration, None, where, scatter)
     return registration.rotation, (
         f"tracker frame '{frame_id}' is neither in robot {robot.name} nor in /tf: registered "
         f"on the target {target_frame} from the unloaded plateaus of {registration.points} "

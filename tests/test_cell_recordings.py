@@ -167,6 +167,19 @@ def test_tracker_frame_without_transform_is_registered(capsys, tmp_path, topics)
     assert any("registered" in warning for warning in document["warnings"])
 
 
+def test_a_softer_arms_gravity_sag_does_not_fail_the_registration(capsys, tmp_path, robot):
+    # k / 10: the unloaded poses' sag alone leaves 7.6 mm RMS of registration residual, beyond
+    # the tolerance; registered with the sag of a first fit it is 0.08 mm
+    softer = TRUE_K / 10
+    topics = simulate_static_test(robot, TINY, softer, np.random.default_rng(11),
+                                  target_frame="tracker_target")
+    code, out, err, document = fit(capsys, tmp_path, cell.tracker_in_own_frame(
+        topics, with_tf=False), "--setup", "tracker")
+    assert code == 0, err
+    k, std = np.array(document["k_theta"]), np.array(document["k_theta_std"])
+    assert np.all(np.abs(k - softer) < 4 * std), (k - softer) / std
+
+
 def test_tracker_registration_needs_three_poses_off_a_line(capsys, tmp_path, robot):
     two_poses = simulate_static_test(robot, replace(TINY, poses=TINY.poses[:2]), TRUE_K,
                                      np.random.default_rng(3), target_frame="tracker_target")
