@@ -311,13 +311,17 @@ class PoseFinder:
             self.pending = None
 
     def keep_from(self) -> float:
-        """The earliest time a pose that is not final yet can start at, s."""
+        """The earliest time a pose that is not final yet can start at, s: before any sample
+        came, any time (-inf: another topic's samples read first are all kept); after, no
+        earlier than the last sample seen."""
         times = [self.pending.start] if self.pending is not None else []
         if self.run_first is not None:
             times.append(float(self.stamp[self.run_first - self.base]))
         if self.decided - self.base < len(self.stamp):
             times.append(float(self.stamp[self.decided - self.base]))
-        return min(times) if times else np.inf
+        if not times:
+            return float(self.stamp[-1]) if len(self.stamp) else -np.inf
+        return min(times)
 
     def _decide(self, final: bool) -> None:
         available = self.base + len(self.stamp)

@@ -39,11 +39,17 @@ from fsw_ident.recording import (PlateauStatistics, Recording, SourceFile, Topic
                                  TopicSummary, check_joint_group, clock_choice, clock_mismatches,
                                  joint_series, transform_series, vector_series)
 
-_ATTEMPTS = 6
+#: Readings the survey may take: one, one more for the topics found to need holding, two for
+#: the clocks (a lost median offset, then a changed clock) and two for the lost statistics.
+_ATTEMPTS = 8
 
 
 class _Again(Exception):
     """The survey's first look was wrong: read again with what it learnt."""
+
+
+class _Held(Exception):
+    """A topic found to need holding whole: the rest of this reading skips it."""
 
 
 @dataclass
@@ -61,13 +67,15 @@ def _quantile(hints: _Hints, key: tuple, probability: float) -> StreamQuantile:
     return StreamQuantile(probability, hints.bins.get(key))
 
 
-def _result(quantile: StreamQuantile, key: tuple, hints: _Hints) -> float:
-    """The statistic's value, or a new survey with the bins its rank lies in."""
-    value = quantile.result()
-    if value is None:
-        hints.bins[key] = quantile.hint
+def _results(quantiles: dict[tuple, StreamQuantile], hints: _Hints) -> dict[tuple, float]:
+    """The statistics' values; if the window lost any of their ranks, a new survey with the
+    bins of every one lost (all found in one reading, not one reading each)."""
+    values = {key: quantile.result() for key, quantile in quantiles.items()}
+    lost = {key: quantiles[key].hint for key, value in values.items() if value is None}
+    if lost:
+        hints.bins.update(lost)
         raise _Again
-    return value
+    return values
 
 
 class _Differences:
@@ -101,10 +109,11 @@ class _Topic:
         self.efforts = set()          # "none" (a message without), "finite", "not finite"
         self.last = -np.inf
         self.count, self.first, self.final, self.zero_steps, self.dropped = 0, np.inf, -np.inf, 0, 0
+        self.newly_held = False       # found in this reading: its samples so far are not kept
 
     def _hold(self) -> None:
         self.hints.held.add(self.topic)
-        raise _Again
+        raise _Held
 
     def survey(self, groups: list[cdr.DecodedGroup], file: int):
         """Count and check a batch's messages (of the ``file``-th file given); its sorted
@@ -126,7 +135,13 @@ class _Topic:
         if self.held:
             self.groups.append((file, groups))
             return None
-        block = self.block(groups)
+        if self.newly_held:
+            return None
+        try:
+            block = self.block(groups)
+        except _Held:
+            self.newly_held = True
+            return None
         stamp = block[0]
         if len(stamp):
             self.zero_steps += int(np.count_nonzero(np.diff(stamp) == 0)) + int(
@@ -178,18 +193,20 @@ class _Topic:
     def has_effort(self) -> bool:
         return self.efforts == {"finite"}
 
-    def choose_clock(self, warnings: list[str], offsets: dict[str, float]) -> None:
-        """Check the clock taken from the first batch against the whole topic's."""
-        offset = _result(self.offset, ("offset", self.topic), self.hints)
+    def choose_clock(self, offset: float, warnings: list[str],
+                     offsets: dict[str, float]) -> bool:
+        """Check the clock taken from the first batch against the whole topic's (its median
+        offset of header stamps from log times, s); False if it was the wrong one."""
         self.offset = None                    # its values are not needed any more
         use_log, warning = clock_choice(self.mode, self.topic, self.zero, self.total, offset)
         if use_log != self.use_log:
             self.hints.clock[self.topic] = use_log
-            raise _Again
+            return False
         if warning:
             warnings.append(warning)
         if not use_log:
             offsets[self.topic] = offset
+        return True
 
     def check(self) -> None:
         """Refuse a streamed topic with no finite sample or whose times do not advance."""
@@ -238,7 +255,9 @@ def read_streamed(paths: list[Path], topics: TopicNames, require_deflection: boo
         except _Again:
             continue
     else:
-        raise RuntimeError(f"{paths[0]}: the survey of the recording did not settle")
+        raise InputError(f"{paths[0]}: the recording's statistics did not settle in "
+                         f"{_ATTEMPTS} readings (its topics change their clocks, order or "
+                         "noise too often)")
     statistics = _plateaus(paths, topics, check_crc, survey, robot_joints, robot_name,
                            settings)
     summaries = survey.summaries
@@ -314,9 +333,14 @@ def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode,
     if require_deflection and not (has(topics.joint_deflection) or has(topics.tracker)):
         require(topics.joint_deflection)
     read = {topic: t for topic, t in state.items() if has(topic)}
+    if any(t.newly_held for t in read.values()):
+        raise _Again                  # read again, holding them from the start
     offsets: dict[str, float] = {}
-    for t in read.values():
-        t.choose_clock(warnings, offsets)
+    found = _results({("offset", topic): t.offset for topic, t in read.items()}, hints)
+    chosen = [t.choose_clock(found[("offset", topic)], warnings, offsets)
+              for topic, t in read.items()]
+    if not all(chosen):
+        raise _Again
     held, summaries, dropped = {}, {}, {}
     for topic, t in read.items():
         if t.held:
@@ -358,15 +382,19 @@ def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode,
     pose_summary = summaries[pose_topic]
     count, first, last = ((len(stamp), stamp[0], stamp[-1]) if stamp is not None else
                           (pose_summary.count, pose_summary.first, pose_summary.last))
-    step = _result(period, ("period", pose_topic), hints) if count > 1 else 1.0
-    window_samples(step, count, settings.still_window_s, first, last)     # refuses, if so
+    wanted = {("period", pose_topic): period} if count > 1 else {}
     wrench_count = summaries[topics.wrench].count
+    if wrench_count >= 4:
+        wanted.update({("median", k): q for k, q in enumerate(wrench_median)})
+        wanted.update({("trim", k): q for k, q in enumerate(wrench_trim)})
+    found = _results(wanted, hints)
+    step = found[("period", pose_topic)] if count > 1 else 1.0
+    window_samples(step, count, settings.still_window_s, first, last)     # refuses, if so
     if wrench_count < 4:
         noise = np.full(6, np.inf)
     else:
-        medians = np.array([_result(q, ("median", k), hints)
-                            for k, q in enumerate(wrench_median)])
-        limits = [_result(q, ("trim", k), hints) for k, q in enumerate(wrench_trim)]
+        medians = np.array([found[("median", k)] for k in range(6)])
+        limits = [found[("trim", k)] for k in range(6)]
         trimmed = [q.square_sum_at_most(limit) for q, limit in zip(wrench_trim, limits)]
         noise = noise_from(medians, np.array([t[0] for t in trimmed]),
                            np.array([t[1] for t in trimmed]))

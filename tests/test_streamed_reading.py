@@ -1,0 +1,81 @@
+"""The streamed reading of recordings (fsw_ident.recording_stream) on what a single pass over
+the chunks can get wrong: a topic's file read before the joint states' file, and statistics
+whose values drift through the recording, found again in further readings."""
+
+import json
+import tempfile
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fsw_ident import cdr
+from fsw_ident.cli import main
+from fsw_ident.load_test import simulate_static_test
+from fsw_ident.mcap_log import TopicData, write_log
+from fsw_ident.plateaus import noise_level
+from synthetic import TINY, TRUE_K
+
+
+@pytest.fixture(scope="module")
+def topics(robot):
+    return simulate_static_test(robot, TINY, TRUE_K, np.random.default_rng(11),
+                                target_frame="tracker_target")
+
+
+def _part(topic, first_ns, last_ns):
+    keep = (topic.stamp_ns >= first_ns) & (topic.stamp_ns < last_ns)
+    return replace(topic, stamp_ns=topic.stamp_ns[keep],
+                   arrays={k: v[keep] for k, v in topic.arrays.items()})
+
+
+def _fit(capsys, *logs):
+    out = Path(tempfile.mkdtemp()) / "k.json"
+    code = main(["fit", *map(str, logs), "--target-frame", "tracker_target", "-o", str(out)])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    return json.loads(out.read_text())
+
+
+def test_a_wrench_file_read_before_the_joint_states_loses_no_sample(capsys, tmp_path, topics):
+    # the F/T computer's recorder starts first and splits its bag; the robot's starts later
+    start = min(int(t.stamp_ns[0]) for t in topics)
+    wrench = [t for t in topics if t.topic == "/ft_sensor/wrench"]
+    split = start + 30 * 10 ** 9
+    first = write_log(tmp_path / "wrench-0.mcap", [_part(t, 0, split) for t in wrench])
+    second = write_log(tmp_path / "wrench-1.mcap", [_part(t, split, 2 ** 62) for t in wrench])
+    robot_side = write_log(tmp_path / "robot.mcap", [
+        _part(t, start + 2 * 10 ** 8, 2 ** 62) for t in topics
+        if t.topic != "/ft_sensor/wrench"])
+    whole = write_log(tmp_path / "whole.mcap", [
+        t if t.topic == "/ft_sensor/wrench" else _part(t, start + 2 * 10 ** 8, 2 ** 62)
+        for t in topics])
+    split_fit, whole_fit = _fit(capsys, first, second, robot_side), _fit(capsys, whole)
+    assert split_fit["plateaus"] == whole_fit["plateaus"]
+    np.testing.assert_allclose(split_fit["k_theta"], whole_fit["k_theta"], rtol=1e-12)
+
+
+def test_a_wrench_noise_that_changes_midway_is_found_exactly(capsys, tmp_path):
+    # 10 min, the sensor's noise ten times larger after 4 min: the survey's first reading loses
+    # the ranks of its medians and trims; further readings find them, all in the same ones
+    rng = np.random.default_rng(0)
+    t0, seconds = 1_700_000_000 * 10 ** 9, 600.0
+    joint_time = np.arange(0, seconds, 1 / 100)
+    pose = np.floor(joint_time / 60.0)
+    q = np.radians(10.0) * (pose + np.clip((joint_time % 60.0) / 5.0, 0, 1))[:, None] * np.ones(6)
+    wrench_time = np.arange(0, seconds, 1 / 1000)
+    noise = np.where(wrench_time < 240.0, 1.0, 10.0)
+    wrench = (100.0 * ((wrench_time % 60.0) > 30.0))[:, None] \
+        + noise[:, None] * rng.normal(size=(len(wrench_time), 6))
+    names = tuple(f"joint_{k}" for k in range(1, 7))
+    log = write_log(tmp_path / "drift.mcap", [
+        TopicData("/joint_states", cdr.JOINT_STATE, (t0 + joint_time * 1e9).astype(np.int64), "",
+                  {"position": q, "velocity": np.zeros((len(q), 0)),
+                   "effort": np.zeros((len(q), 0))}, names),
+        TopicData("/ft_sensor/wrench", cdr.WRENCH_STAMPED,
+                  (t0 + wrench_time * 1e9).astype(np.int64), "ft_sensor", {"wrench": wrench})])
+    code = main(["inspect", str(log), "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    np.testing.assert_allclose(json.loads(out)["wrench_noise"], noise_level(wrench), rtol=1e-12)
