@@ -185,7 +185,8 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
     recording = select_setup(read_recording(paths, topics, time_source=time_source,
                                             check_crc=check_crc,
                                             robot_joints=robot.joint_names,
-                                            robot_name=robot.name, settings=plateau_settings),
+                                            robot_name=robot.name, settings=plateau_settings,
+                                            robot_frames=frozenset(robot.frames)),
                              setup, topics)
     return calibrate_recording(recording, robot, target_frame, fit_settings, prior, prior_path,
                                equipment, accept_residuals)

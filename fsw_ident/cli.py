@@ -516,7 +516,8 @@ def validate_command(args: argparse.Namespace) -> int:
     plot = args.plot or default_validation_plot(args.stiffness, args.logs[0])
     check_output_path(plot, "--plot")
     recording = select_setup(_read(args, robot_joints=robot.joint_names,
-                                   robot_name=robot.name, settings=_plateau_settings(args)),
+                                   robot_name=robot.name, settings=_plateau_settings(args),
+                                   robot_frames=frozenset(robot.frames)),
                              args.setup, topics)
     _warn(recording.warnings)
     fitted = {source.get("sha256") for source in stiffness.metadata.get("sources", [])
@@ -820,7 +821,7 @@ def inspect_command(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     recording = _read(args, require_deflection=False, require_joints=False,
                       robot_joints=robot.joint_names, robot_name=robot.name, settings=settings,
-                      other_joints=True)
+                      other_joints=True, robot_frames=frozenset(robot.frames))
     states = recording.joint_states
     segmentation = recording.plateaus.segmentation
     ignored: list[str] = []

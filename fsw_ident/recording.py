@@ -221,7 +221,8 @@ def read_recording(paths: list[str | Path], topics: TopicNames = TopicNames(),
                    time_source: str = "auto", check_crc: bool = True,
                    robot_joints: tuple[str, ...] | None = None, robot_name: str = "",
                    settings: PlateauSettings = PlateauSettings(),
-                   other_joints: bool = False) -> Recording:
+                   other_joints: bool = False,
+                   robot_frames: frozenset[str] = frozenset()) -> Recording:
     """Read the log contract's topics from one or more MCAP files, a batch of chunks at a time
     (see :mod:`fsw_ident.recording_stream`), and find the poses and plateaus of the test.
 
@@ -229,14 +230,16 @@ def read_recording(paths: list[str | Path], topics: TopicNames = TopicNames(),
     joint the joint states lack is refused, unless ``other_joints``: then poses are found on
     the joints there are. ``time_source``: ``auto`` (header stamps unless missing or on another
     clock), ``header`` or ``log`` (see the module docstring). ``check_crc``: a file whose CRCs
-    do not match is refused (default), or read with a warning.
+    do not match is refused (default), or read with a warning. ``robot_frames``: the robot
+    model's frames; tf transforms between two of them (the robot's own motion, as
+    robot_state_publisher broadcasts it) are not kept, as nothing reads them.
     """
     from fsw_ident.recording_stream import read_streamed
     if not paths:
         raise InputError("no log files given")
     return read_streamed([Path(path) for path in paths], topics, require_deflection,
                          require_joints, time_source, check_crc, robot_joints, robot_name,
-                         settings, other_joints)
+                         settings, other_joints, robot_frames)
 
 
 def clock_choice(mode: str, topic: str, zero: int, total: int, offset: float
@@ -393,14 +396,28 @@ def vector_series(topic: str, groups: list[cdr.DecodedGroup], stamps: list[np.nd
     return VectorSeries(topic, frames[0], stamp, values)
 
 
-def transform_series(topic: str, groups: list[cdr.DecodedGroup]) -> list[TransformSeries]:
-    """The transforms of a tf topic, per (parent, child) pair, at their log times."""
+def transform_series(topic: str, groups: list[cdr.DecodedGroup],
+                     skipped: frozenset[str] = frozenset()) -> list[TransformSeries]:
+    """The transforms of a tf topic, per (parent, child) pair, at their log times; a pair of
+    two ``skipped`` frames is left out."""
     pairs: dict[tuple[str, str], tuple[list, list]] = {}
     for group in groups:
         for k, pair in enumerate(group.layout.transforms):
+            if pair[0] in skipped and pair[1] in skipped:
+                continue
             stamps, values = pairs.setdefault(pair, ([], []))
             stamps.append(group.log_time)
             values.append(group.arrays[f"transform_{k}"])
     return [TransformSeries(topic, parent, child, np.concatenate(stamps),
                             np.concatenate(values)) for (parent, child), (stamps, values)
             in pairs.items()]
+
+
+def joined_series(parts: list[TransformSeries]) -> list[TransformSeries]:
+    """The series of each pair among ``parts`` (read in turn) as one, in their order."""
+    pairs: dict[tuple[str, str, str], list[TransformSeries]] = {}
+    for series in parts:
+        pairs.setdefault((series.topic, series.parent, series.child), []).append(series)
+    return [TransformSeries(topic, parent, child, np.concatenate([s.stamp for s in run]),
+                            np.concatenate([s.values for s in run]))
+            for (topic, parent, child), run in pairs.items()]

@@ -37,7 +37,8 @@ from fsw_ident.plateaus import (TRIM, PlateauSettings, Pose, PoseFinder, RobustM
 from fsw_ident.quantiles import StreamQuantile
 from fsw_ident.recording import (PlateauStatistics, Recording, SourceFile, TopicNames,
                                  TopicSummary, check_joint_group, clock_choice, clock_mismatches,
-                                 joint_series, transform_series, vector_series)
+                                 joined_series, joint_series, transform_series,
+                                 vector_series)
 
 #: Readings the survey may take: one, one more for the topics found to need holding, two for
 #: the clocks (a lost median offset, then a changed clock) and two for the lost statistics.
@@ -242,7 +243,8 @@ class _Survey:
 def read_streamed(paths: list[Path], topics: TopicNames, require_deflection: bool,
                   require_joints: bool, time_source: str, check_crc: bool,
                   robot_joints: tuple[str, ...] | None, robot_name: str,
-                  settings: PlateauSettings, other_joints: bool) -> Recording:
+                  settings: PlateauSettings, other_joints: bool,
+                  robot_frames: frozenset[str] = frozenset()) -> Recording:
     """:func:`fsw_ident.recording.read_recording` (see the module docstring)."""
     if time_source not in ("auto", "header", "log"):
         raise ValueError(f"time source {time_source!r} is not one of auto, header, log")
@@ -250,7 +252,8 @@ def read_streamed(paths: list[Path], topics: TopicNames, require_deflection: boo
     for _ in range(_ATTEMPTS):
         try:
             survey = _survey(paths, topics, require_deflection, require_joints, time_source,
-                             check_crc, robot_joints, robot_name, other_joints, settings, hints)
+                             check_crc, robot_joints, robot_name, other_joints, settings, hints,
+                             robot_frames)
             break
         except _Again:
             continue
@@ -277,7 +280,8 @@ def read_streamed(paths: list[Path], topics: TopicNames, require_deflection: boo
 
 
 def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode, check_crc,
-            robot_joints, robot_name, other_joints, settings, hints: _Hints) -> _Survey:
+            robot_joints, robot_name, other_joints, settings, hints: _Hints,
+            robot_frames: frozenset[str]) -> _Survey:
     wanted = topics.types()
     payloads = {topics.joint_states: None, topics.wrench: "wrench",
                 topics.joint_deflection: None, topics.tracker: "point"}
@@ -296,8 +300,9 @@ def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode,
         with LogStream(paths[number], wanted, check_crc) as stream:
             for batch in stream.batches():
                 for topic, decoded in batch.items():
-                    if topic in tf_groups:
-                        tf_groups[topic].append((number, decoded.groups))
+                    if topic in tf_groups:       # kept as compact series, batch by batch
+                        tf_groups[topic].append((number, transform_series(
+                            topic, decoded.groups, robot_frames)))
                         continue
                     block = state[topic].survey(decoded.groups, number)
                     if block is None:
@@ -399,7 +404,7 @@ def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode,
         noise = noise_from(medians, np.array([t[0] for t in trimmed]),
                            np.array([t[1] for t in trimmed]))
     transforms = [series for topic in (topics.tf, topics.tf_static) if has(topic)
-                  for series in transform_series(topic, tf_groups[topic])]
+                  for series in joined_series(tf_groups[topic])]
     return _Survey(read, present, warnings, sources, transforms, held, summaries, dropped,
                    pose_topic, columns, pose_joints, step, (count, first, last), noise)
 

@@ -15,6 +15,7 @@ from fsw_ident.cli import main
 from fsw_ident.load_test import simulate_static_test
 from fsw_ident.mcap_log import TopicData, write_log
 from fsw_ident.plateaus import noise_level
+from fsw_ident.recording import read_recording
 from synthetic import TINY, TRUE_K
 
 
@@ -79,3 +80,20 @@ def test_a_wrench_noise_that_changes_midway_is_found_exactly(capsys, tmp_path):
     out, err = capsys.readouterr()
     assert code == 0, err
     np.testing.assert_allclose(json.loads(out)["wrench_noise"], noise_level(wrench), rtol=1e-12)
+
+
+def test_tf_between_two_model_frames_is_not_kept(tmp_path, topics, robot):
+    # robot_state_publisher's /tf at the joint states' rate: the robot's own links, which
+    # nothing reads; a transform to a frame the model does not have is kept
+    stamps = topics[0].stamp_ns[::10]
+    message = cdr.encode_tf_message(int(stamps[0]), [
+        ("link_1", "link_2", (0.0, 0.0, 0.1), (0.0, 0.0, 0.0, 1.0)),
+        ("base_link", "laser_tracker", (1.0, 2.0, 0.5), (0.0, 0.0, 0.0, 1.0))])
+    log = write_log(tmp_path / "tf.mcap", list(topics) + [TopicData(
+        "/tf", cdr.TF_MESSAGE, stamps, "", {}, encoded=[message] * len(stamps))])
+    recording = read_recording([log], robot_joints=robot.joint_names, robot_name=robot.name,
+                               robot_frames=frozenset(robot.frames))
+    assert [(t.parent, t.child, len(t.stamp)) for t in recording.transforms] == [
+        ("base_link", "laser_tracker", len(stamps))]
+    everything = read_recording([log], robot_joints=robot.joint_names, robot_name=robot.name)
+    assert len(everything.transforms) == 2
