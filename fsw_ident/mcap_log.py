@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import mmap
 import os
+import stat
 import struct
 import zlib
 from concurrent.futures import ThreadPoolExecutor
@@ -151,7 +152,11 @@ class LogStream:
         self.path = Path(path)
         try:
             with open(self.path, "rb") as stream:
-                size = os.fstat(stream.fileno()).st_size
+                status = os.fstat(stream.fileno())
+                size = status.st_size
+                if not stat.S_ISREG(status.st_mode) and not stat.S_ISDIR(status.st_mode):
+                    raise InputError(f"{self.path}: not a regular file (a pipe or a device): "
+                                     "the log is read twice, give the file itself")
                 if size < len(MAGIC):
                     raise InputError(f"{self.path}: not an MCAP file (only {size} bytes)")
                 self._map = mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ)

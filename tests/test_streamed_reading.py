@@ -97,3 +97,10 @@ def test_tf_between_two_model_frames_is_not_kept(tmp_path, topics, robot):
         ("base_link", "laser_tracker", len(stamps))]
     everything = read_recording([log], robot_joints=robot.joint_names, robot_name=robot.name)
     assert len(everything.transforms) == 2
+
+
+def test_a_log_that_is_not_a_regular_file_is_one_line(capsys):
+    code = main(["inspect", "/dev/null"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert "/dev/null: not a regular file (a pipe or a device)" in err
