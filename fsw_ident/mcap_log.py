@@ -185,12 +185,14 @@ class LogStream:
         return self._reader.warnings
 
     def first_log_time(self) -> int | None:
-        """The log time its first chunk starts at (ns), from the summary; None for a file
-        without one (cut off)."""
+        """The log time its first chunk starts at (ns), from the summary; for a file without
+        one (cut off), the first chunk's or message's in the file; None if it has neither."""
         if bytes(self._map[:len(MAGIC)]) != MAGIC:
             return None
         self._reader._summary()
-        return self._reader.first_log_time
+        if self._reader.first_log_time is not None:
+            return self._reader.first_log_time
+        return self._reader.first_record_time()
 
     def batches(self):
         """The wanted topics' messages, a batch of chunks at a time in the chunks' time order:
@@ -417,6 +419,24 @@ class _Reader:
                                 f"{chunk} points beyond the chunk's {size} bytes of records")
 
     # -- linear scan (files without a summary or without chunk indexes) ----------------------
+
+    def first_record_time(self) -> int | None:
+        """The log time (ns) of the first chunk's start or loose message in file order, read
+        from its record header alone; None if the file has none (or is cut off before)."""
+        position, size = len(MAGIC), len(self.buffer)
+        while position + 9 <= size:
+            opcode, length = struct.unpack_from("<BQ", self.buffer, position)
+            start, end = position + 9, position + 9 + length
+            if opcode == 0 or opcode in (_DATA_END, _FOOTER):
+                return None
+            if opcode == _CHUNK and start + 8 <= size:
+                return struct.unpack_from("<Q", self.buffer, start)[0]
+            if opcode == _MESSAGE and start + 14 <= size:
+                return struct.unpack_from("<Q", self.buffer, start + 6)[0]
+            if end > size:
+                return None
+            position = end
+        return None
 
     def _scan(self):
         """Read the records in file order; yields the offset read up to every

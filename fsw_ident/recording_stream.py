@@ -410,8 +410,8 @@ def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode,
 
 
 def _time_order(paths: list[Path], wanted: dict[str, str], check_crc: bool) -> list[int]:
-    """The files' numbers in the order of their first log times (files without a summary
-    last, in the order given)."""
+    """The files' numbers in the order of their first log times (a file with neither a summary
+    nor a complete chunk last, in the order given)."""
     starts = []
     for path in paths:
         with LogStream(path, wanted, check_crc, digest=False) as stream:

@@ -13,7 +13,7 @@ import pytest
 from fsw_ident import cdr
 from fsw_ident.cli import main
 from fsw_ident.load_test import simulate_static_test
-from fsw_ident.mcap_log import TopicData, write_log
+from fsw_ident.mcap_log import LogStream, LogWriter, TopicData, write_log
 from fsw_ident.plateaus import noise_level
 from fsw_ident.recording import read_recording
 from synthetic import TINY, TRUE_K
@@ -104,3 +104,20 @@ def test_a_log_that_is_not_a_regular_file_is_one_line(capsys):
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1
     assert "/dev/null: not a regular file (a pipe or a device)" in err
+
+
+def test_a_file_cut_off_before_its_summary_is_still_placed_by_its_first_log_time(tmp_path,
+                                                                                topics):
+    # a recorder that crashed and was restarted: the cut file comes first in time
+    with LogWriter(tmp_path / "whole.mcap", chunk_size=4096) as writer:
+        writer.write_interleaved(list(topics))
+    data = (tmp_path / "whole.mcap").read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[:int(len(data) * 0.97)])
+    first = min(int(t.stamp_ns[0]) for t in topics)
+    for path in (tmp_path / "whole.mcap", cut):
+        with LogStream(path, {}) as stream:
+            assert stream.first_log_time() == first
+    (tmp_path / "header-only.mcap").write_bytes(data[:20])
+    with LogStream(tmp_path / "header-only.mcap", {}) as stream:
+        assert stream.first_log_time() is None
