@@ -461,10 +461,11 @@ def _joint_block(series, joints: tuple[str, ...]):
 
 
 class _Buffer:
-    """A topic's samples from the start of the earliest pose not done yet."""
+    """A topic's samples from the start of the earliest pose not done yet; ``final``: the time
+    of the topic's last sample (s, from the survey), after which it has nothing more to give."""
 
-    def __init__(self, width: int):
-        self.width = width
+    def __init__(self, width: int, final: float = np.inf):
+        self.width, self.final = width, final
         self.stamps: list[np.ndarray] = []
         self.values: list[np.ndarray] = []
         self.last = -np.inf
@@ -484,7 +485,7 @@ class _Buffer:
         return self.stamps[0], self.values[0]
 
     def passed(self, time: float) -> bool:
-        return self.finished or self.last > time
+        return self.finished or self.last > time or self.last >= self.final
 
     def trim(self, time: float) -> None:
         """Drop the samples before ``time``."""
@@ -503,7 +504,10 @@ def _plateaus(paths: list[Path], topics: TopicNames, check_crc: bool, survey: _S
         if count > 1 else 3
     finder = PoseFinder(window, count, settings)
     joints = survey.pose_joints
-    buffers = {topics.wrench: _Buffer(6)}
+    def last(topic):
+        return survey.summaries[topic].last
+
+    buffers = {topics.wrench: _Buffer(6, last(topics.wrench))}
     columns: dict[str, list[int] | None] = {}
     deflection_error = None
     if topics.joint_deflection in read:
@@ -516,13 +520,13 @@ def _plateaus(paths: list[Path], topics: TopicNames, check_crc: bool, survey: _S
                                 f"{', '.join(names) or 'none'})")
         else:
             columns[topics.joint_deflection] = [names.index(name) for name in wanted]
-            buffers[topics.joint_deflection] = _Buffer(len(wanted))
+            buffers[topics.joint_deflection] = _Buffer(len(wanted), last(topics.joint_deflection))
             if topics.joint_deflection in held:
                 held[topics.joint_deflection] = _joint_block(held[topics.joint_deflection][1],
                                                              wanted)
                 columns[topics.joint_deflection] = list(range(len(wanted)))
     if topics.tracker in read:
-        buffers[topics.tracker] = _Buffer(3)
+        buffers[topics.tracker] = _Buffer(3, last(topics.tracker))
     effort = None
     pose_js = survey.pose_columns is not None
     if pose_js:
@@ -530,7 +534,7 @@ def _plateaus(paths: list[Path], topics: TopicNames, check_crc: bool, survey: _S
         has_effort = (held[topics.joint_states][1][1] is not None
                       if topics.joint_states in held else states.has_effort)
         if has_effort:
-            effort = _Buffer(len(joints))
+            effort = _Buffer(len(joints), last(topics.joint_states))
     pose_columns = (list(range(len(joints))) if topics.joint_states in held
                     else survey.pose_columns)
 
