@@ -64,6 +64,7 @@ class StreamQuantile:
         self.probability, self.budget = probability, budget
         self.hint_bins = hint if isinstance(hint, tuple) else None
         self.total = 0
+        self.nan = False                                      # a NaN came: the result is NaN
         self.counts = (np.zeros(_BINS, dtype=np.int64)        # every value, coarsely
                        if hint is not None else None)
         self.low, self.high = -np.inf, np.inf                 # the window, inclusive
@@ -83,6 +84,9 @@ class StreamQuantile:
         values = np.asarray(values, dtype=np.float64).ravel()
         if not len(values):
             return
+        if np.isnan(values).any():             # as numpy: a NaN makes the quantile NaN
+            self.nan = True
+            values = values[~np.isnan(values)]
         self.total += len(values)
         if self.counts is not None:
             bins = _bins(values)
@@ -139,7 +143,7 @@ class StreamQuantile:
         """The quantile (NaN for no values), or None when the window lost the rank (then
         :attr:`hint` holds the bins that a second reading keeps)."""
         total = self.count
-        if total == 0:
+        if total == 0 or self.nan:
             return float("nan")
         values, weights = self._merged()
         cumulative = np.cumsum(weights)

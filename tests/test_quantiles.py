@@ -67,3 +67,11 @@ def test_equal_values_are_kept_once():
         quantile.add(piece)
         assert quantile.kept_count <= 1000 + len(piece)
     assert quantile.kept_count < 1000 and quantile.result() == np.median(values)
+
+
+def test_a_nan_makes_the_quantile_nan_as_in_numpy():
+    quantile = StreamQuantile(0.5, budget=8)
+    quantile.add(np.arange(20.0))
+    quantile.add(np.array([np.nan, 3.0]))
+    quantile.add(np.arange(30.0))
+    assert np.isnan(quantile.result()) and np.isnan(np.median([1.0, np.nan, 3.0]))
