@@ -309,9 +309,14 @@ def relinearized(observations: Observations, robot: RobotModel,
 def deflected_configuration(observations: Observations, compliance: np.ndarray,
                             robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
     """Link-side offsets of each loaded plateau: at its reference, and the load's deflection
-    (rad), measured where joint-side deflection is logged, else predicted with ``compliance``
-    (n, n; a joint the data do not determine should have zeros there)."""
+    (rad), measured where joint-side deflection is logged (a plateau without a sample of it:
+    predicted), else predicted with ``compliance`` (n, n; a joint the data do not determine
+    should have zeros there)."""
+    sag = gravity_sag(robot, observations.q, compliance)
+    load = predicted_joint_deflection(compliance, observations.torque)
     if observations.reference_deflection is not None:
-        return observations.reference_deflection, observations.joint_deflection.value
-    return (gravity_sag(robot, observations.q, compliance),
-            predicted_joint_deflection(compliance, observations.torque))
+        measured_sag = observations.reference_deflection
+        measured_load = observations.joint_deflection.value
+        return (np.where(np.isfinite(measured_sag), measured_sag, sag),
+                np.where(np.isfinite(measured_load), measured_load, load))
+    return sag, load

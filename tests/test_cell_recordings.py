@@ -229,6 +229,15 @@ def test_wrench_stamps_one_second_ahead_are_named(capsys, tmp_path, topics):
                    "time stamps disagree", "/ft_sensor/wrench: header stamps are 1 s ahead")
 
 
+def test_deflection_stamps_behind_leave_plateaus_without_a_sample_and_are_named(
+        capsys, tmp_path, topics):
+    # 4 s behind: some plateaus have no joint-side sample at all; the fit linearizes those at
+    # the predicted deflection and the residual check names the clocks (it crashed before)
+    recording = cell.shifted_stamps(topics, "/joint_deflection", -4.0)
+    assert_refused(*_drop_out(fit(capsys, tmp_path, recording)), 3, "time stamps disagree",
+                   "/joint_deflection: header stamps are 4 s behind")
+
+
 def test_header_time_refuses_zero_stamps(capsys, tmp_path, topics):
     code, out, err, document = fit(capsys, tmp_path, cell.zero_stamps(topics), "--time",
                                    "header")
