@@ -25,6 +25,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from fsw_plan.clearance_bounds import ClearanceBounds, cell_bounds
+
 #: Joints along one machine's chain below which two of its bodies are not checked: the robot's
 #: neighbouring links and their neighbours overlap at the joints by design (the wrist links
 #: around the wrist centre); on the positioner, the tilting beam sits in the pedestals.
@@ -73,14 +75,17 @@ class CellGeometry:
     """The cell's collision model (see the module docstring).
 
     ``names[i]`` is body ``i``'s name (``robot/link_3:forearm``, ``workpiece/panel``, ``floor``),
-    ``pairs`` the checked pairs ``(P, 2)`` of body indices. :attr:`colliding_found` counts
-    the configurations :meth:`clear` has found too close, over the model's life.
+    ``pairs`` the checked pairs ``(P, 2)`` of body indices, ``bounds`` their cheap distance
+    bounds (:mod:`fsw_plan.clearance_bounds`; None: every pair is queried).
+    :attr:`colliding_found` counts the configurations :meth:`clear` has found too close, over
+    the model's life.
     """
 
     model: pin.Model
     geometry: pin.GeometryModel
     names: tuple[str, ...]
     pairs: np.ndarray
+    bounds: ClearanceBounds | None = None
     _pools: dict = field(default_factory=dict, repr=False)
     _found: list = field(default_factory=lambda: [0], repr=False)
 
@@ -94,13 +99,21 @@ class CellGeometry:
 
     def clear(self, joints: np.ndarray, clearance: float) -> np.ndarray:
         """``(...)`` whether configurations ``joints (..., 8)`` (rad) keep every checked pair at
-        least ``clearance`` (m) apart; batched in coal (no distances computed)."""
+        least ``clearance`` (m) apart; batched in coal (no distances computed), which queries
+        only the configurations and the pairs the :attr:`bounds` do not prove clear (the same
+        answers as querying all: the bounds never prove a pair that is too close)."""
         joints = np.asarray(joints, dtype=float)
         flat = joints.reshape(-1, joints.shape[-1])
-        if flat.shape[0] == 0:
-            return np.ones(joints.shape[:-1], dtype=bool)
-        hit = np.asarray(pin.computeCollisionsInParallel(
-            THREADS, self._pool(clearance), np.asfortranarray(flat.T), True, False), dtype=bool)
+        hit = np.zeros(len(flat), dtype=bool)
+        if self.bounds is None or not len(flat):
+            rows, active = np.ones(len(flat), dtype=bool), np.ones(len(self.pairs), dtype=bool)
+        else:
+            unproven = self.bounds.unproven(flat, clearance)
+            rows, active = unproven.any(axis=1), unproven.any(axis=0)
+        if rows.any():
+            hit[rows] = pin.computeCollisionsInParallel(
+                THREADS, self._pool(clearance, active), np.asfortranarray(flat[rows].T), True,
+                False)
         self._found[0] += int(hit.sum())
         return ~hit.reshape(joints.shape[:-1])
 
@@ -130,16 +143,25 @@ class CellGeometry:
         return [(placement.rotation.copy(), placement.translation.copy())
                 for placement in geometry_data.oMg]
 
-    def _pool(self, clearance: float) -> pin.GeometryPool:
+    def _pool(self, clearance: float, active: np.ndarray) -> pin.GeometryPool:
+        """The query pool of ``clearance`` (m) with the pairs ``active (P,)`` switched on."""
         key = round(float(clearance), 9)
         if key not in self._pools:
-            pool = pin.GeometryPool(self.model, self.geometry, THREADS)
             geometry_data = self.geometry.createData()
             geometry_data.setSecurityMargins(self.geometry, np.full(
                 (self.geometry.ngeoms, self.geometry.ngeoms), float(clearance)))
+            self._pools[key] = (pin.GeometryPool(self.model, self.geometry, THREADS),
+                                geometry_data, None)
+        pool, geometry_data, switched = self._pools[key]
+        if switched is None or not np.array_equal(switched, active):
+            for index, on in enumerate(active):
+                if on:
+                    geometry_data.activateCollisionPair(index)
+                else:
+                    geometry_data.deactivateCollisionPair(index)
             pool.update(geometry_data)
-            self._pools[key] = pool
-        return self._pools[key]
+            self._pools[key] = (pool, geometry_data, active.copy())
+        return pool
 
 
 def smallest_pair(distances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -210,7 +232,7 @@ def build_cell_geometry(robot: pin.Model, robot_urdf: Path, robot_placement: pin
     # the order of the query results is the geometry model's own
     pairs = np.array([(pair.first, pair.second) for pair in geometry.collisionPairs],
                      dtype=int).reshape(-1, 2)
-    return CellGeometry(model, geometry, names, pairs)
+    return CellGeometry(model, geometry, names, pairs, cell_bounds(model, geometry, pairs))
 
 
 def checked_pairs(names: tuple[str, ...], joints: list[int], robot_joints: int,

@@ -254,3 +254,63 @@ def test_points_without_a_collision_free_pose_are_reported_as_unreachable(cell):
     plan = plan_seam(covered, PlanSettings(skip_unreachable=True, ga=dataclasses.replace(
         PlanSettings().ga, population=10, generations=5)))
     assert list(plan.unreachable) == [0] and list(plan.rows) == [1, 2]
+
+
+def random_configurations(geometry, count, seed):
+    """``(count, 8)`` configurations drawn uniformly inside the cell model's joint limits (a
+    full turn where a joint has none): many collide, many are near contact."""
+    rng = np.random.default_rng(seed)
+    lower, upper = geometry.model.lowerPositionLimit, geometry.model.upperPositionLimit
+    bounded = np.isfinite(lower) & np.isfinite(upper) & (upper - lower < 2 * np.pi)
+    lower, upper = np.where(bounded, lower, -np.pi), np.where(bounded, upper, np.pi)
+    return lower + (upper - lower) * rng.random((count, len(lower)))
+
+
+@pytest.fixture(scope="module")
+def cell_with_ball(cell):
+    """The shipped cell and a ball on the table near the weld (boxes, cylinders, a mesh, a
+    sphere and the floor's half space among the bodies)."""
+    return with_bodies(cell, [CellBody("ball", "fixture", "sphere", (0.06,), np.eye(3),
+                                       np.array([0.1, 0.05, 0.15]))])
+
+
+@pytest.mark.parametrize("clearance", [0.0, 0.02, 0.1])
+def test_the_bounds_never_prove_a_pair_closer_than_the_clearance(cell_with_ball, clearance):
+    """Where the cheap bounds call a pair clear, its exact distance (coal) is larger than the
+    clearance; and they do prove most pairs, or they would spare nothing."""
+    geometry = cell_with_ball.geometry
+    joints = random_configurations(geometry, 1500, 7)
+    distances = geometry.pair_distances(joints)
+    unproven = geometry.bounds.unproven(joints, clearance)
+    assert np.all(distances[~unproven] > clearance)
+    assert (distances <= clearance).any() and (distances > clearance).any()
+    assert np.mean(~unproven) > 0.5
+
+
+def test_the_bounds_place_the_bodies_where_pinocchio_does(cell_with_ball):
+    geometry = cell_with_ball.geometry
+    bounds = geometry.bounds
+    joints = random_configurations(geometry, 5, 3)
+    rotation, origin = bounds.frames(joints)
+    for row, q in enumerate(joints):
+        for body, (body_rotation, body_translation) in enumerate(geometry.placements(q)):
+            joint = bounds.joint[body]
+            if np.isnan(bounds.plane[body, 0]):
+                shape = geometry.geometry.geometryObjects[body].geometry
+                local = (np.asarray(shape.aabb_local.min_) + np.asarray(shape.aabb_local.max_)) / 2
+                np.testing.assert_allclose(
+                    origin[row, joint] + rotation[row, joint] @ bounds.center[body],
+                    body_translation + body_rotation @ local, atol=1e-12)
+            np.testing.assert_allclose(rotation[row, joint] @ bounds.rotation[body],
+                                       body_rotation, atol=1e-12)
+
+
+@pytest.mark.parametrize("clearance", [0.0, 0.02, 0.09])
+def test_clear_with_the_bounds_answers_as_querying_every_pair(cell_with_ball, clearance):
+    geometry = cell_with_ball.geometry
+    every_pair = dataclasses.replace(geometry, bounds=None, _pools={}, _found=[0])
+    joints = random_configurations(geometry, 3000, 11)
+    expected = every_pair.clear(joints, clearance)
+    assert expected.any() and not expected.all()
+    np.testing.assert_array_equal(geometry.clear(joints, clearance), expected)
+    assert geometry.clear(joints[:0], clearance).shape == (0,)
