@@ -93,16 +93,14 @@ class ClearanceBounds:
                 <= reach[on_plane]
         # pairs the spheres leave open at most configurations are left to the exact query
         columns, rows = np.nonzero((unproven & (unproven.mean(axis=0) <= REFINE_SHARE)).T)
-        rank = np.arange(columns.size) - np.searchsorted(columns, columns)
-        first = rank < SAMPLE
-        for part in (first, ~first):
-            if part is not first:       # the rest, of the pairs the sample did not settle
-                part = part & ~np.isin(columns, np.nonzero(unproven_sampled)[0])
-            r, c = rows[part], columns[part]
-            unproven[r, c] = ~(self._box_bound(at, origin, center, r, c) > needed)
-            if part is first:
-                unproven_sampled = np.zeros(len(self.pairs), dtype=bool)
-                unproven_sampled[c[unproven[r, c]]] = True
+        sample = np.arange(columns.size) - np.searchsorted(columns, columns) < SAMPLE
+        r, c = rows[sample], columns[sample]
+        proven = self._box_bound(at, origin, center, r, c) > needed
+        unproven[r, c] = ~proven
+        # the rest, of the pairs the boxes proved at every configuration of the sample
+        rest = ~sample & ~np.isin(columns, c[~proven])
+        r, c = rows[rest], columns[rest]
+        unproven[r, c] = ~(self._box_bound(at, origin, center, r, c) > needed)
         return unproven
 
     @property
