@@ -154,7 +154,7 @@ class LogStream:
             with open(self.path, "rb") as stream:
                 status = os.fstat(stream.fileno())
                 size = status.st_size
-                if not stat.S_ISREG(status.st_mode) and not stat.S_ISDIR(status.st_mode):
+                if not stat.S_ISREG(status.st_mode):
                     raise InputError(f"{self.path}: not a regular file (a pipe or a device): "
                                      "the log is read twice, give the file itself")
                 if size < len(MAGIC):

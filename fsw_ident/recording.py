@@ -111,11 +111,9 @@ class JointSeries:
         """The joints ``names`` on one time base: the stamps of the one sampled most often,
         the others interpolated linearly (within the span all of them cover). Efforts only if
         every one of them has some."""
-        missing = [name for name in names if name not in self.names]
-        if missing:
-            raise InputError(f"topic {self.topic}: no samples of joint(s) {', '.join(missing)} "
-                             f"of robot {robot_name} (joints present: "
-                             f"{', '.join(self.names) or 'none'})")
+        error = missing_joints(self.topic, names, self.names, robot_name)
+        if error:
+            raise InputError(error)
         if self._matrix is not None:
             m = self._matrix
             order = [m.names.index(name) for name in names]
@@ -131,6 +129,16 @@ class JointSeries:
         if all(len(j.effort) for j in samples):
             effort = np.column_stack([_on(stamp, j.effort_stamp, j.effort) for j in samples])
         return JointMatrix(self.topic, tuple(names), stamp, position, effort)
+
+
+def missing_joints(topic: str, wanted, present, robot_name: str) -> str | None:
+    """The error for a joint topic lacking some of the robot's joints ``wanted`` (None if it
+    has them all), listing the joints ``present``."""
+    missing = [name for name in wanted if name not in present]
+    if not missing:
+        return None
+    return (f"topic {topic}: no samples of joint(s) {', '.join(missing)} of robot {robot_name} "
+            f"(joints present: {', '.join(present) or 'none'})")
 
 
 def _on(stamp: np.ndarray, own_stamp: np.ndarray, values: np.ndarray) -> np.ndarray:

@@ -35,10 +35,10 @@ from fsw_ident.plateaus import (TRIM, PlateauSettings, Pose, PoseFinder, RobustM
                                 robust_means, second_differences, shortest_hold,
                                 steady_segments, window_samples)
 from fsw_ident.quantiles import StreamQuantile
-from fsw_ident.recording import (PlateauStatistics, Recording, SourceFile, TopicNames,
-                                 TopicSummary, check_joint_group, clock_choice, clock_mismatches,
-                                 joined_series, joint_series, transform_series,
-                                 vector_series)
+from fsw_ident.recording import (TIME_SOURCES, PlateauStatistics, Recording, SourceFile,
+                                 TopicNames, TopicSummary, check_joint_group, clock_choice,
+                                 clock_mismatches, joined_series, joint_series, missing_joints,
+                                 transform_series, vector_series)
 
 #: Readings the survey may take: one, one more for the topics found to need holding, two for
 #: the clocks (a lost median offset, then a changed clock) and two for the lost statistics.
@@ -56,11 +56,12 @@ class _Held(Exception):
 @dataclass
 class _Hints:
     """What a survey learnt for the next: clocks (topic -> log time), topics to hold whole,
-    the bins of the statistics' ranks."""
+    the bins of the statistics' ranks, the files (with their SHA-256, from the first)."""
 
     clock: dict[str, bool] = field(default_factory=dict)
     held: set[str] = field(default_factory=set)
     bins: dict[tuple, tuple[int, int] | str] = field(default_factory=dict)
+    sources: list[SourceFile] | None = None
 
 
 def _quantile(hints: _Hints, key: tuple, probability: float) -> StreamQuantile:
@@ -246,14 +247,15 @@ def read_streamed(paths: list[Path], topics: TopicNames, require_deflection: boo
                   settings: PlateauSettings, other_joints: bool,
                   robot_frames: frozenset[str] = frozenset()) -> Recording:
     """:func:`fsw_ident.recording.read_recording` (see the module docstring)."""
-    if time_source not in ("auto", "header", "log"):
-        raise ValueError(f"time source {time_source!r} is not one of auto, header, log")
+    if time_source not in TIME_SOURCES:
+        raise ValueError(f"time source {time_source!r} is not one of {TIME_SOURCES}")
     hints = _Hints()
+    order = _time_order(paths, topics.types(), check_crc)
     for _ in range(_ATTEMPTS):
         try:
-            survey = _survey(paths, topics, require_deflection, require_joints, time_source,
-                             check_crc, robot_joints, robot_name, other_joints, settings, hints,
-                             robot_frames)
+            survey = _survey(paths, order, topics, require_deflection, require_joints,
+                             time_source, check_crc, robot_joints, robot_name, other_joints,
+                             settings, hints, robot_frames)
             break
         except _Again:
             continue
@@ -261,7 +263,7 @@ def read_streamed(paths: list[Path], topics: TopicNames, require_deflection: boo
         raise InputError(f"{paths[0]}: the recording's statistics did not settle in "
                          f"{_ATTEMPTS} readings (its topics change their clocks, order or "
                          "noise too often)")
-    statistics = _plateaus(paths, topics, check_crc, survey, robot_joints, robot_name,
+    statistics = _plateaus(paths, order, topics, check_crc, survey, robot_joints, robot_name,
                            settings)
     summaries = survey.summaries
     recording = Recording(
@@ -279,7 +281,7 @@ def read_streamed(paths: list[Path], topics: TopicNames, require_deflection: boo
     return recording
 
 
-def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode, check_crc,
+def _survey(paths, order: list[int], topics: TopicNames, require_deflection, require_joints, mode, check_crc,
             robot_joints, robot_name, other_joints, settings, hints: _Hints,
             robot_frames: frozenset[str]) -> _Survey:
     wanted = topics.types()
@@ -296,8 +298,9 @@ def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode,
     infos: list[dict[str, TopicInfo]] = [{} for _ in paths]
     warnings: list[list[str]] = [[] for _ in paths]
     sources: list[SourceFile | None] = [None] * len(paths)
-    for number in _time_order(paths, wanted, check_crc):
-        with LogStream(paths[number], wanted, check_crc) as stream:
+    digest = hints.sources is None          # the files' SHA-256 in the first reading only
+    for number in order:
+        with LogStream(paths[number], wanted, check_crc, digest=digest) as stream:
             for batch in stream.batches():
                 for topic, decoded in batch.items():
                     if topic in tf_groups:       # kept as compact series, batch by batch
@@ -313,7 +316,9 @@ def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode,
                         _noise_statistics(seconds.add(block[1][0]), wrench_median, wrench_trim)
             infos[number] = stream.topics
             warnings[number] = stream.warnings
-            sources[number] = SourceFile(stream.path, stream.sha256, stream.size)
+            sources[number] = (SourceFile(stream.path, stream.sha256, stream.size) if digest
+                               else hints.sources[number])
+    hints.sources = sources
     warnings = [warning for file_warnings in warnings for warning in file_warnings]
     tf_groups = {topic: _in_file_order(parts) for topic, parts in tf_groups.items()}
     present: dict[str, tuple[str, int]] = {}
@@ -355,24 +360,20 @@ def _survey(paths, topics: TopicNames, require_deflection, require_joints, mode,
             dropped[topic] = t.dropped
             summaries[topic] = TopicSummary(topic, next(iter(sorted(t.frames)), ""), t.count,
                                             float(t.first), float(t.final), t.names or ())
-    if len(read[topics.wrench].frames) > 1:
-        raise InputError(f"{topics.wrench}: header.frame_id changes within the recording "
-                         f"({', '.join(sorted(read[topics.wrench].frames))})")
-    if topics.tracker in read and len(read[topics.tracker].frames) > 1:
-        raise InputError(f"{topics.tracker}: header.frame_id changes within the recording "
-                         f"({', '.join(sorted(read[topics.tracker].frames))})")
+    for topic in (topics.wrench, topics.tracker):
+        if topic in read and len(read[topic].frames) > 1:
+            raise InputError(f"{topic}: header.frame_id changes within the recording "
+                             f"({', '.join(sorted(read[topic].frames))})")
     warnings += clock_mismatches(offsets)
     pose_topic = topics.joint_states if topics.joint_states in read else topics.wrench
     pose_joints, columns = (), None
     if pose_topic == topics.joint_states:
         names = summaries[pose_topic].names
         pose_joints = tuple(robot_joints) if robot_joints is not None else names
-        missing = [name for name in pose_joints if name not in names]
-        if missing and not other_joints:
-            raise InputError(f"topic {pose_topic}: no samples of joint(s) {', '.join(missing)} "
-                             f"of robot {robot_name} (joints present: "
-                             f"{', '.join(names) or 'none'})")
-        if missing:
+        error = missing_joints(pose_topic, pose_joints, names, robot_name)
+        if error and not other_joints:
+            raise InputError(error)
+        if error:
             pose_joints = names
         columns = [names.index(name) for name in pose_joints]
     # the statistics of held topics: from their whole blocks
@@ -495,8 +496,9 @@ class _Buffer:
             self.stamps, self.values = [stamp[first:]], [values[first:]]
 
 
-def _plateaus(paths: list[Path], topics: TopicNames, check_crc: bool, survey: _Survey,
-              robot_joints, robot_name: str, settings: PlateauSettings) -> PlateauStatistics:
+def _plateaus(paths: list[Path], order: list[int], topics: TopicNames, check_crc: bool,
+              survey: _Survey, robot_joints, robot_name: str,
+              settings: PlateauSettings) -> PlateauStatistics:
     """The second reading: poses, their steady segments and the robust means on them."""
     read, held = survey.topics, survey.held
     count, first, last = survey.pose_samples
@@ -513,12 +515,8 @@ def _plateaus(paths: list[Path], topics: TopicNames, check_crc: bool, survey: _S
     if topics.joint_deflection in read:
         names = survey.summaries[topics.joint_deflection].names
         wanted = tuple(robot_joints) if robot_joints is not None else joints
-        missing = [name for name in wanted if name not in names]
-        if missing:
-            deflection_error = (f"topic {topics.joint_deflection}: no samples of joint(s) "
-                                f"{', '.join(missing)} of robot {robot_name} (joints present: "
-                                f"{', '.join(names) or 'none'})")
-        else:
+        deflection_error = missing_joints(topics.joint_deflection, wanted, names, robot_name)
+        if not deflection_error:
             columns[topics.joint_deflection] = [names.index(name) for name in wanted]
             buffers[topics.joint_deflection] = _Buffer(len(wanted), last(topics.joint_deflection))
             if topics.joint_deflection in held:
@@ -575,7 +573,7 @@ def _plateaus(paths: list[Path], topics: TopicNames, check_crc: bool, survey: _S
     if streamed:
         for t in read.values():
             t.last = -np.inf
-        for number in _time_order(paths, topics.types(), check_crc):
+        for number in order:
             with LogStream(paths[number], topics.types(), check_crc, digest=False) as stream:
                 for batch in stream.batches():
                     for topic, decoded in batch.items():
