@@ -17,6 +17,7 @@ with a joint other than a revolute one has no bounds (every pair is queried).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import coal
 import numpy as np
@@ -103,20 +104,20 @@ class ClearanceBounds:
         unproven[r, c] = ~(self._box_bound(at, origin, center, r, c) > needed)
         return unproven
 
-    @property
+    @cached_property
     def _solid(self) -> np.ndarray:
         """``(P,)`` each pair's body that is not a half space (no pair has two)."""
         return np.where(self._swap, self.pairs[:, 1], self.pairs[:, 0])
 
-    @property
+    @cached_property
     def _other(self) -> np.ndarray:
         return np.where(self._swap, self.pairs[:, 0], self.pairs[:, 1])
 
-    @property
+    @cached_property
     def _swap(self) -> np.ndarray:
         return ~np.isnan(self.plane[self.pairs[:, 0], 0])
 
-    @property
+    @cached_property
     def _on_plane(self) -> np.ndarray:
         return ~np.isnan(self.plane[self._other, 0])
 
@@ -132,7 +133,6 @@ class ClearanceBounds:
         ``rows`` from the boxes: the smaller body's sphere to the larger one's box, or the box
         to the half space."""
         a, b = self._solid[columns], self._other[columns]
-        at_a = at[rows, a]
         plane = self._on_plane[columns]
         bound = np.empty(rows.size)
         pair = ~plane
@@ -146,7 +146,7 @@ class ClearanceBounds:
                                      self.half[large], self.radius[small])
         r, ar = rows[plane], a[plane]
         normal, offset = self._plane(at, origin, r, b[plane])
-        extent = np.abs(_in_frame(self.rotation[ar], _in_frame(at_a[plane], normal)))
+        extent = np.abs(_in_frame(self.rotation[ar], _in_frame(at[r, ar], normal)))
         bound[plane] = np.einsum("ki,ki->k", normal, center[r, ar]) - offset \
             - np.einsum("ki,ki->k", extent, self.half[ar])
         return bound
