@@ -144,11 +144,13 @@ class LogStream:
 
     The file is mapped, not read whole: the pages of the chunks decoded are given back after
     each batch, so the memory does not grow with the file. With ``digest``, its SHA-256 is
-    computed on the way (:attr:`sha256`, once :meth:`batches` has run to the end).
+    computed on the way (:attr:`sha256`, once :meth:`batches` has run to the end). With
+    ``crc_checked`` (an earlier reading of the file compared its CRCs already), the CRCs are
+    not computed again.
     """
 
     def __init__(self, path: str | Path, wanted: dict[str, str], check_crc: bool = True,
-                 digest: bool = True):
+                 digest: bool = True, crc_checked: bool = False):
         self.path = Path(path)
         try:
             with open(self.path, "rb") as stream:
@@ -170,7 +172,7 @@ class LogStream:
             raise InputError(f"{str(self.path)[:80]}: cannot be read "
                              f"({os.strerror(error.errno or 0).lower()})") from None
         self.size = size
-        self._reader = _Reader(self.path, self._map, wanted, check_crc)
+        self._reader = _Reader(self.path, self._map, wanted, check_crc, crc_checked)
         self._digest = hashlib.sha256() if digest else None
         self._hashed = 0
         self.sha256: str | None = None
@@ -184,6 +186,12 @@ class LogStream:
     def warnings(self) -> list[str]:
         return self._reader.warnings
 
+    @property
+    def indexed(self) -> bool | None:
+        """Whether the file is read by its summary's chunk index (False: scanned record by
+        record); None before :meth:`batches` has begun."""
+        return self._reader.indexed
+
     def first_log_time(self) -> int | None:
         """The log time its first chunk starts at (ns), from the summary; for a file without
         one (cut off), the first chunk's or message's in the file; None if it has neither."""
@@ -194,10 +202,12 @@ class LogStream:
             return self._reader.first_log_time
         return self._reader.first_record_time()
 
-    def batches(self):
+    def batches(self, skip: int = 0):
         """The wanted topics' messages, a batch of chunks at a time in the chunks' time order:
-        ``{topic: DecodedTopic}`` of each batch (groups in file order within it)."""
-        for batch, end in self._reader.batches():
+        ``{topic: DecodedTopic}`` of each batch (groups in file order within it). ``skip``:
+        the first ``skip`` batches (of a file read by its chunk index) are passed over without
+        decompressing their chunks (their messages are counted all the same)."""
+        for batch, end in self._reader.batches(skip):
             yield batch
             self._release(end)
         self._release(self.size)
@@ -230,8 +240,11 @@ class LogStream:
 
 
 class _Reader:
-    def __init__(self, path: Path, buffer, wanted: dict[str, str], check_crc: bool):
+    def __init__(self, path: Path, buffer, wanted: dict[str, str], check_crc: bool,
+                 crc_checked: bool = False):
         self.path, self.buffer, self.wanted, self.check_crc = path, buffer, wanted, check_crc
+        self.crc_checked = crc_checked
+        self.indexed: bool | None = None
         self.bytes = np.frombuffer(buffer, dtype=np.uint8)
         self.schemas: dict[int, str] = {}
         self.channels: dict[int, TopicInfo] = {}
@@ -239,12 +252,17 @@ class _Reader:
         self.warnings: list[str] = []
         self.first_log_time: int | None = None      # of the first chunk, ns (from the summary)
 
-    def batches(self):
-        """``(decoded topics of a batch, the file offset it read up to)`` in turn."""
+    def batches(self, skip: int = 0):
+        """``(decoded topics of a batch, the file offset it read up to)`` in turn, after the
+        first ``skip`` (of an indexed file)."""
         if bytes(self.buffer[:len(MAGIC)]) != MAGIC:
             raise InputError(f"{self.path}: not an MCAP file (no MCAP magic at the start)")
         chunk_indexes = self._summary()
-        steps = self._read_indexed(chunk_indexes) if chunk_indexes else self._scan()
+        self.indexed = bool(chunk_indexes)
+        if skip and not self.indexed:
+            raise ValueError(f"{self.path}: batches can be skipped only in a file with a "
+                             "chunk index")
+        steps = self._read_indexed(chunk_indexes, skip) if chunk_indexes else self._scan()
         for end in steps:
             if self.decoded:
                 yield self.decoded, end
@@ -270,7 +288,7 @@ class _Reader:
         """Check the data section's CRC, if the DataEnd record at ``position`` has one."""
         if position + 13 <= len(self.buffer) and self.buffer[position] == _DATA_END:
             stored = struct.unpack_from("<I", self.buffer, position + 9)[0]
-            if stored:
+            if stored and not self.crc_checked:
                 self._crc("the data section", stored,
                           zlib.crc32(memoryview(self.buffer)[:position]))
 
@@ -290,7 +308,7 @@ class _Reader:
         if not len(MAGIC) + 13 <= summary_start < footer:
             raise self._corrupt(f"the footer puts the summary at byte {summary_start}, outside "
                                 f"the file's {size} bytes")
-        if summary_crc:
+        if summary_crc and not self.crc_checked:
             self._crc("the summary", summary_crc,
                       zlib.crc32(memoryview(self.buffer)[summary_start:footer + 9 + 16]))
         chunk_indexes = []
@@ -332,10 +350,11 @@ class _Reader:
             entries[channel] = offset
         return struct.unpack_from("<Q", self.buffer, start)[0], chunk_start, entries
 
-    def _read_indexed(self, chunk_indexes: list[tuple[int, dict[int, int]]]):
+    def _read_indexed(self, chunk_indexes: list[tuple[int, dict[int, int]]], skip: int = 0):
         """Count every channel's messages from the chunks' indexes; decompress the chunks that
-        hold wanted messages, a batch at a time on all cores, and decode those messages.
-        Yields after each batch the file offset read up to."""
+        hold wanted messages, a batch at a time on all cores (after the first ``skip``
+        batches), and decode those messages. Yields after each batch the file offset read up
+        to."""
         pending = []   # (chunk content start, [(channel, message index offset)])
         sizes = []     # their uncompressed sizes
         for number, (chunk_start, message_indexes) in enumerate(chunk_indexes):
@@ -354,8 +373,11 @@ class _Reader:
                 pending.append((chunk_start + 9, wanted))
                 sizes.append(self._uncompressed_size(chunk_start + 9))
         self._forget()
-        for group in _batches(list(zip(pending, sizes)), sizes):
+        for number, group in enumerate(_batches(list(zip(pending, sizes)), sizes)):
             end = max(offset for (_, wanted), _ in group for _, offset in wanted)
+            if number < skip:
+                yield end
+                continue
             group = [((start, [(channel, self._message_index(offset, channel)[:, 1]
                                 .astype(np.int64)) for channel, offset in wanted]), size)
                      for (start, wanted), size in group]
@@ -585,6 +607,8 @@ class _Reader:
             if len(records) != payloads[k][1]:
                 raise self._corrupt(f"the chunk at byte {starts[k] - 9} decompresses to "
                                     f"{len(records)} bytes instead of {payloads[k][1]}")
+        if self.crc_checked:
+            return out
         crcs = _crc32s([records if payload[2] else b"" for payload, records in zip(payloads, out)])
         for start, payload, crc in zip(starts, payloads, crcs):
             self._crc(f"the chunk at byte {start - 9}", payload[2], crc)
