@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d, median_filter, minimum_filter1d
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from fsw_ident.errors import InputError
 
@@ -116,21 +116,14 @@ def _rolling_range(values: np.ndarray, window: int) -> np.ndarray:
 
 
 def find_poses(stamp: np.ndarray, q: np.ndarray, settings: PlateauSettings) -> list[Pose]:
-    """Stretches where the joints stand still (see the module docstring)."""
+    """Stretches where the joints stand still (see the module docstring): a
+    :class:`PoseFinder` given the whole recording as one block."""
     if len(stamp) < 3:
         return []
-    window = _window(stamp, settings.still_window_s)
-    still = np.all(_rolling_range(q, window) < settings.pose_tolerance_rad, axis=1)
-    poses: list[Pose] = []
-    for first, last in _runs(still):
-        if stamp[last - 1] - stamp[first] < settings.min_pose_s:
-            continue
-        angles = np.median(q[first:last], axis=0)
-        if poses and np.all(np.abs(angles - poses[-1].q) < settings.pose_tolerance_rad):
-            poses[-1].end = float(stamp[last - 1])
-            continue
-        poses.append(Pose(float(stamp[first]), float(stamp[last - 1]), angles))
-    return poses
+    finder = PoseFinder(_window(stamp, settings.still_window_s), len(stamp), settings)
+    finder.add(stamp, q)
+    finder.finish()
+    return finder.poses
 
 
 #: Share of the largest second differences a trimmed RMS leaves out (steps, spikes, the
@@ -170,6 +163,27 @@ def noise_from(median: np.ndarray, trimmed_squares: np.ndarray, trimmed_count: n
     return np.maximum(1.4826 * np.asarray(median), trimmed) / np.sqrt(6.0)
 
 
+#: A sorting network of 7 inputs: 16 compare-exchanges (the tests check that it sorts).
+_SORT_7 = ((0, 6), (2, 3), (4, 5), (0, 2), (1, 4), (3, 6), (0, 1), (2, 5), (3, 4), (1, 2),
+           (4, 6), (2, 3), (4, 5), (1, 2), (3, 4), (5, 6))
+
+
+def running_median_7(values: np.ndarray) -> np.ndarray:
+    """The median of each sample's 7-sample window down the columns of ``values`` (N, d), the
+    ends padded with the first and last rows: the numbers of ``scipy.ndimage.median_filter(
+    values, (7, 1), mode="nearest")``, a few times faster (:data:`_SORT_7` on shifted copies
+    of a column). The values must not be NaN."""
+    smooth = np.empty_like(values)
+    for column in range(values.shape[1]):
+        x = values[:, column]
+        padded = np.concatenate([np.repeat(x[:1], 3), x, np.repeat(x[-1:], 3)])
+        rows = [padded[k:k + len(x)] for k in range(7)]
+        for i, j in _SORT_7:
+            rows[i], rows[j] = np.minimum(rows[i], rows[j]), np.maximum(rows[i], rows[j])
+        smooth[:, column] = rows[3]
+    return smooth
+
+
 def steady_segments(stamp: np.ndarray, wrench: np.ndarray, start: float, end: float,
                     noise: np.ndarray, settings: PlateauSettings) -> list[tuple[float, float]]:
     """Every steady stretch ``(start, end)`` (s) of the wrench between two times, untrimmed,
@@ -178,7 +192,7 @@ def steady_segments(stamp: np.ndarray, wrench: np.ndarray, start: float, end: fl
     if last - first < 5:
         return []
     t, w = stamp[first:last], wrench[first:last]
-    smooth = median_filter(w, size=(7, 1), mode="nearest")
+    smooth = running_median_7(w)
     tolerance = np.maximum(settings.steady_sigma * noise,
                            settings.steady_relative * np.abs(smooth))
     window = _window(t, settings.steady_window_s)
@@ -279,9 +293,10 @@ def plateau_rows(poses: list[Pose], steady: list[list[tuple[float, float]]], min
 
 
 class PoseFinder:
-    """:func:`find_poses` on samples that arrive in time order, a block at a time, with the
-    sliding window known beforehand (``window`` samples, from the whole recording's median
-    sample period): the same poses, holding only the samples of the current still stretch.
+    """The poses (see the module docstring) of samples that arrive in time order, a block at a
+    time, with the sliding window known beforehand (``window`` samples, from the whole
+    recording's median sample period; ``count`` samples in all): the same poses however the
+    samples are cut into blocks, holding only those of the current still stretch.
 
     :attr:`poses` grows by each pose once it is final (the next still stretch is another pose,
     or the samples ended); :meth:`keep_from` is the earliest time a pose not final yet can

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from fsw_ident.plateaus import PlateauSettings, find_poses, noise_level, robust_means, segment
 
@@ -107,9 +108,32 @@ def test_holds_of_a_gauge_signal_rounded_to_counts_below_its_noise_are_found(gau
                                + np.abs(matrix[2]).sum())
 
 
+def _poses_of_the_whole(stamp, q, settings):
+    """The poses as the module docstring defines them, from whole arrays at once: still runs
+    of the joints' range over the centred window, at least min_pose_s long, one held again
+    within the tolerance merged into the one before."""
+    from fsw_ident.plateaus import Pose, _window
+    window = _window(stamp, settings.still_window_s)
+    still = np.all(maximum_filter1d(q, window, axis=0, mode="nearest")
+                   - minimum_filter1d(q, window, axis=0, mode="nearest")
+                   < settings.pose_tolerance_rad, axis=1)
+    edges = np.diff(np.concatenate([[0], still.astype(np.int8), [0]]))
+    poses = []
+    for first, last in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        if stamp[last - 1] - stamp[first] < settings.min_pose_s:
+            continue
+        angles = np.median(q[first:last], axis=0)
+        if poses and np.all(np.abs(angles - poses[-1].q) < settings.pose_tolerance_rad):
+            poses[-1].end = float(stamp[last - 1])
+        else:
+            poses.append(Pose(float(stamp[first]), float(stamp[last - 1]), angles))
+    return poses
+
+
 def test_poses_found_a_block_at_a_time_are_those_of_the_whole_recording():
-    """PoseFinder, fed blocks of any size, finds find_poses' poses (a pose held again after a
-    small move is merged into the one before, a short stop is none)."""
+    """PoseFinder, fed blocks of any size (find_poses: one block), finds the poses of the whole
+    arrays (a pose held again after a small move is merged into the one before, a short stop
+    is none)."""
     from fsw_ident.plateaus import PoseFinder, _window
     rng = np.random.default_rng(5)
     times = [0.0, 4.0, 4.5, 9.0, 9.2, 13.0, 13.5, 14.5, 15.0, 20.0, 21.0, 30.0]
@@ -118,8 +142,10 @@ def test_poses_found_a_block_at_a_time_are_those_of_the_whole_recording():
     q = np.column_stack([np.interp(stamp, times, angles), -np.interp(stamp, times, angles)])
     q += rng.normal(scale=2e-6, size=q.shape)
     settings = PlateauSettings()
-    expected = find_poses(stamp, q, settings)
+    expected = _poses_of_the_whole(stamp, q, settings)
     assert len(expected) == 4
+    found = find_poses(stamp, q, settings)
+    assert [(p.start, p.end) for p in found] == [(p.start, p.end) for p in expected]
     for _ in range(5):
         finder = PoseFinder(_window(stamp, settings.still_window_s), len(stamp), settings)
         cuts = np.sort(rng.integers(0, len(stamp), size=int(rng.integers(1, 40))))
@@ -129,3 +155,21 @@ def test_poses_found_a_block_at_a_time_are_those_of_the_whole_recording():
         assert [(p.start, p.end) for p in finder.poses] == [(p.start, p.end) for p in expected]
         for found, pose in zip(finder.poses, expected):
             np.testing.assert_array_equal(found.q, pose.q)
+
+
+def test_the_running_median_of_7_is_scipys_median_filter():
+    import itertools
+    from scipy.ndimage import median_filter
+    from fsw_ident.plateaus import _SORT_7, running_median_7
+    for bits in itertools.product([0, 1], repeat=7):       # the 0-1 principle: it sorts
+        x = list(bits)
+        for i, j in _SORT_7:
+            x[i], x[j] = min(x[i], x[j]), max(x[i], x[j])
+        assert x == sorted(bits)
+    rng = np.random.default_rng(4)
+    for count in (1, 2, 5, 7, 8, 1000):
+        values = rng.normal(size=(count, 6))
+        values[rng.random(size=values.shape) < 0.3] = 1.0      # ties
+        values[:, 5] = np.round(values[:, 5])                    # an ADC's counts
+        np.testing.assert_array_equal(running_median_7(values),
+                                      median_filter(values, size=(7, 1), mode="nearest"))
