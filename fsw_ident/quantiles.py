@@ -48,20 +48,32 @@ def _lerp(a: float, b: float, t: float) -> float:
     return float(b - difference * (1 - t)) if t >= 0.5 else float(a + difference * t)
 
 
+def _merge(values: np.ndarray, weights: np.ndarray, more: np.ndarray, counts: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Two sorted arrays of distinct values, with how many times each came, as one (a stable
+    sort of two sorted runs merges them in linear time)."""
+    both = np.concatenate([values, more])
+    order = np.argsort(both, kind="stable")
+    both, weights = both[order], np.concatenate([weights, counts])[order]
+    first = np.flatnonzero(np.concatenate([[True], both[1:] != both[:-1]]))
+    return both[first], np.add.reduceat(weights, first) if len(first) else weights
+
+
 class StreamQuantile:
     """The exact quantile ``probability`` of every value :meth:`add` is given (see the module
     docstring; 0.5 as ``np.median`` computes it).
 
     ``hint``: a previous reading's :attr:`hint` when it lost the rank: ``"count"`` (count the
     values in coarse bins too, to know where the rank lies if it is lost again) or the bins to
-    keep (then every value of them is kept); ``budget``: distinct values kept before the window narrows (equal values
-    are kept once, with a count). The sum of the squares of the values below the window is kept
-    too (:meth:`square_sum_at_most`, a trimmed RMS).
+    keep (then every value of them is kept); ``budget``: distinct values kept before the
+    window narrows (equal values are kept once, with a count). With ``squares``, the sum of the
+    squares of the values below the window is kept too (:meth:`square_sum_at_most`, a trimmed
+    RMS).
     """
 
     def __init__(self, probability: float, hint: tuple[int, int] | str | None = None,
-                 budget: int = BUDGET):
-        self.probability, self.budget = probability, budget
+                 budget: int = BUDGET, squares: bool = False):
+        self.probability, self.budget, self.squares = probability, budget, squares
         self.hint_bins = hint if isinstance(hint, tuple) else None
         self.total = 0
         self.nan = False                                      # a NaN came: the result is NaN
@@ -69,10 +81,10 @@ class StreamQuantile:
                        if hint is not None else None)
         self.low, self.high = -np.inf, np.inf                 # the window, inclusive
         self.below = self.above = 0                           # values outside it
-        self.below_squares = 0.0
-        self.kept: list[np.ndarray] = []                      # values in the window
-        self.weights: list[np.ndarray] = []                   # how many times each
-        self.merged = False                                   # kept as one sorted array
+        self.below_squares = 0.0                              # with squares
+        self.values = np.zeros(0)                             # in the window: sorted, distinct
+        self.weights = np.zeros(0, dtype=np.int64)            # how many times each came
+        self.fresh: list[np.ndarray] = []                     # in the window, not merged yet
         self.kept_count = 0
         self.hint: tuple[int, int] | str | None = None    # set by result(): the rank was lost
 
@@ -98,26 +110,21 @@ class StreamQuantile:
         inside = ~(lower | higher)
         self.below += int(np.count_nonzero(lower))
         self.above += int(np.count_nonzero(higher))
-        self.below_squares += float(np.sum(values[lower] ** 2))
-        self.kept.append(values[inside])
-        self.weights.append(np.ones(int(np.count_nonzero(inside)), dtype=np.int64))
-        self.merged = False
-        self.kept_count += int(np.count_nonzero(inside))
+        if self.squares:
+            self.below_squares += float(np.sum(values[lower] ** 2))
+        self.fresh.append(values[inside])
+        self.kept_count += len(self.fresh[-1])
         if self.kept_count > self.budget:
             self._narrow()
 
     def _merged(self) -> tuple[np.ndarray, np.ndarray]:
         """The values kept, sorted and distinct, and how many times each came."""
-        if not self.merged:
-            self.merged = True
-            values = np.concatenate(self.kept) if self.kept else np.zeros(0)
-            weights = (np.concatenate(self.weights) if self.weights
-                       else np.zeros(0, dtype=np.int64))
-            values, inverse = np.unique(values, return_inverse=True)
-            weights = np.bincount(inverse.ravel(), weights=weights,
-                                  minlength=len(values)).astype(np.int64)
-            self.kept, self.weights = [values], [weights]
-        return self.kept[0], self.weights[0]
+        if self.fresh:
+            fresh, counts = np.unique(np.concatenate(self.fresh), return_counts=True)
+            self.fresh = []
+            self.values, self.weights = _merge(self.values, self.weights, fresh,
+                                               counts.astype(np.int64))
+        return self.values, self.weights
 
     def _narrow(self) -> None:
         """Merge equal values; if more than half the budget are left, keep those within a
@@ -134,9 +141,11 @@ class StreamQuantile:
         last = int(min(max(at) + reach, len(values) - 1))
         self.low, self.high = float(values[first]), float(values[last])
         self.below += int(cumulative[first - 1]) if first else 0
-        self.below_squares += float(np.sum(values[:first] ** 2 * weights[:first]))
+        if self.squares:
+            self.below_squares += float(np.sum(values[:first] ** 2 * weights[:first]))
         self.above += int(cumulative[-1] - cumulative[last])
-        self.kept, self.weights = [values[first:last + 1]], [weights[first:last + 1]]
+        self.values = values[first:last + 1].copy()         # not views: the rest goes
+        self.weights = weights[first:last + 1].copy()
         self.kept_count = last + 1 - first
 
     def result(self) -> float | None:
@@ -165,7 +174,9 @@ class StreamQuantile:
 
     def square_sum_at_most(self, limit: float) -> tuple[float, int]:
         """The sum of the squares of the values at or below ``limit`` (the quantile
-        :meth:`result` found, or above it), and how many there are."""
+        :meth:`result` found, or above it), and how many there are (made with ``squares``)."""
+        if not self.squares:
+            raise ValueError("square_sum_at_most needs a StreamQuantile made with squares")
         values, weights = self._merged()
         mine = int(np.searchsorted(values, limit, side="right"))
         return (self.below_squares + float(np.sum(values[:mine] ** 2 * weights[:mine])),

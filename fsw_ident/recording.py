@@ -260,14 +260,20 @@ def clock_choice(mode: str, topic: str, zero: int, total: int, offset: float
     if mode == "header" and zero:
         raise InputError(f"topic {topic}: header.stamp is zero in {zero} of {total} "
                          "messages (--time log reads the log time instead)")
+    use_log = uses_log_time(mode, zero, offset)
     if mode == "auto" and zero:
-        return True, (f"{topic}: header.stamp is zero in {zero} of {total} messages; the log "
-                      "time is used instead")
-    if mode == "auto" and abs(offset) > OTHER_CLOCK_S:
-        return True, (f"{topic}: header.stamp is {offset:+.4g} s from the log time, on another "
-                      "clock (e.g. the device's time since power-on); the log time is used "
-                      "instead (--time header keeps the stamps)")
-    return mode == "log", None
+        return use_log, (f"{topic}: header.stamp is zero in {zero} of {total} messages; the "
+                         "log time is used instead")
+    if mode == "auto" and use_log:
+        return use_log, (f"{topic}: header.stamp is {offset:+.4g} s from the log time, on "
+                         "another clock (e.g. the device's time since power-on); the log time "
+                         "is used instead (--time header keeps the stamps)")
+    return use_log, None
+
+
+def uses_log_time(mode: str, zero: int, offset: float) -> bool:
+    """:func:`clock_choice`'s choice alone (no refusal, no warning)."""
+    return mode == "log" or (mode == "auto" and (zero > 0 or abs(offset) > OTHER_CLOCK_S))
 
 
 def clock_mismatches(offsets: dict[str, float]) -> list[str]:

@@ -38,11 +38,17 @@ from fsw_ident.quantiles import StreamQuantile
 from fsw_ident.recording import (TIME_SOURCES, PlateauStatistics, Recording, SourceFile,
                                  TopicNames, TopicSummary, check_joint_group, clock_choice,
                                  clock_mismatches, joined_series, joint_series, missing_joints,
-                                 transform_series, vector_series)
+                                 transform_series, uses_log_time, vector_series)
 
 #: Readings the survey may take: one, one more for the topics found to need holding, two for
 #: the clocks (a lost median offset, then a changed clock) and two for the lost statistics.
 _ATTEMPTS = 8
+
+#: Bytes of sorted blocks the survey keeps for the plateau reading, which then starts after
+#: them: their chunks are decompressed and decoded once. At the static-full rates (139 kB of
+#: blocks per second of recording) that is the first 12.5 min; the memory comes on top of the
+#: survey's own, and stays the same for longer recordings.
+KEPT_BYTES = 100 << 20
 
 
 class _Again(Exception):
@@ -64,9 +70,10 @@ class _Hints:
     sources: list[SourceFile] | None = None
 
 
-def _quantile(hints: _Hints, key: tuple, probability: float) -> StreamQuantile:
+def _quantile(hints: _Hints, key: tuple, probability: float,
+              squares: bool = False) -> StreamQuantile:
     """The statistic ``key``'s quantile, with the bins a previous survey found for it."""
-    return StreamQuantile(probability, hints.bins.get(key))
+    return StreamQuantile(probability, hints.bins.get(key), squares=squares)
 
 
 def _results(quantiles: dict[tuple, StreamQuantile], hints: _Hints) -> dict[tuple, float]:
@@ -94,6 +101,18 @@ class _Differences:
         return np.diff(rows, axis=0) if self.order == 1 else second_differences(rows)
 
 
+def _effort_kind(effort: np.ndarray) -> str:
+    """What a group of JointState messages carry as efforts: ``"none"`` (no effort array),
+    ``"finite"``, ``"not finite"`` (all NaN or infinite) or ``"partly"`` finite. As the reader
+    that held whole topics: a topic with some messages without efforts has no efforts, one
+    whose efforts are all finite has them, and one with some finite efforts and some not (and
+    none missing) is held whole (its joints' efforts are then read one by one)."""
+    if not effort.shape[1]:
+        return "none"
+    finite = np.isfinite(effort)
+    return "finite" if finite.all() else "not finite" if not finite.any() else "partly"
+
+
 class _Topic:
     """One topic as it is read: its clock, order and checks, and its samples as sorted
     blocks (``(stamp, values)``; a JointState topic's values are ``(position, effort)``)."""
@@ -108,7 +127,7 @@ class _Topic:
         self.offset = _quantile(hints, ("offset", topic), 0.5)
         self.frames: set[str] = set()
         self.names: tuple[str, ...] | None = None
-        self.efforts = set()          # "none" (a message without), "finite", "not finite"
+        self.efforts: set[str] = set()    # of its messages' efforts: see _effort_kind
         self.last = -np.inf
         self.count, self.first, self.final, self.zero_steps, self.dropped = 0, np.inf, -np.inf, 0, 0
         self.newly_held = False       # found in this reading: its samples so far are not kept
@@ -132,8 +151,7 @@ class _Topic:
             else:
                 self.frames.add(group.layout.frame_id)
         if self.use_log is None:
-            self.use_log = self.mode == "log" or (self.mode == "auto" and (
-                zero > 0 or abs(float(np.median(header - log))) > 5.0))
+            self.use_log = uses_log_time(self.mode, zero, float(np.median(header - log)))
         if self.held:
             self.groups.append((file, groups))
             return None
@@ -163,16 +181,13 @@ class _Topic:
             position = np.concatenate([g.arrays["position"] for g in groups])
             if not np.all(np.isfinite(position)):
                 self._hold()
-            effort = None
-            if all(g.arrays["effort"].shape[1] for g in groups):
-                effort = np.concatenate([g.arrays["effort"] for g in groups])
-                finite = np.isfinite(effort)
-                self.efforts |= ({"finite"} if finite.all() else set()) | (
-                    {"not finite"} if not finite.any() else set())
-                if not (finite.all() or not finite.any()) or len(self.efforts) > 1:
-                    self._hold()
-            else:
-                self.efforts.add("none")
+            kinds = {_effort_kind(g.arrays["effort"]) for g in groups}
+            self.efforts |= kinds
+            if "none" not in self.efforts and ("partly" in kinds
+                                               or self.efforts == {"finite", "not finite"}):
+                self._hold()
+            effort = (np.concatenate([g.arrays["effort"] for g in groups])
+                      if self.efforts == {"finite"} else None)
             values = (position, effort)
         else:
             values = np.concatenate([g.arrays[self.payload] for g in groups])
@@ -194,6 +209,12 @@ class _Topic:
     @property
     def has_effort(self) -> bool:
         return self.efforts == {"finite"}
+
+    def replay(self, block) -> None:
+        """A block the survey kept, given again in the plateau reading: the order check goes
+        on from its end."""
+        if len(block[0]):
+            self.last = block[0][-1]
 
     def choose_clock(self, offset: float, warnings: list[str],
                      offsets: dict[str, float]) -> bool:
@@ -221,6 +242,40 @@ class _Topic:
                              "(--time header or --time log reads the other clock)")
 
 
+class _Kept:
+    """The sorted blocks of the survey's first batches, up to ``budget`` bytes, for the
+    plateau reading: ``files[number]``: those of the ``number``-th file given, a dict
+    ``{topic: block}`` per batch in turn; ``complete``: the files all of whose batches are kept.
+    Only batches from the start of the reading are kept, up to the first that does not fit or
+    that comes from a file without a chunk index (the plateau reading skips the kept batches'
+    chunks, which only a chunk index allows)."""
+
+    def __init__(self, budget: int):
+        self.budget, self.size, self.open = budget, 0, True
+        self.files: dict[int, list[dict[str, tuple]]] = {}
+        self.complete: set[int] = set()
+
+    def add(self, number: int, blocks: dict[str, tuple], indexed: bool | None) -> None:
+        size = sum(block[0].nbytes + sum(v.nbytes for v in block[1] if v is not None)
+                   for block in blocks.values())
+        if not (self.open and indexed and self.size + size <= self.budget):
+            self.open = False
+            return
+        self.size += size
+        self.files.setdefault(number, []).append(blocks)
+
+    def file_read(self, number: int) -> None:
+        """The ``number``-th file's batches have all come."""
+        if self.open:
+            self.complete.add(number)
+
+    def take(self, number: int):
+        """The file's kept batches in turn, each let go once taken."""
+        batches = self.files.pop(number, [])[::-1]
+        while batches:
+            yield batches.pop()
+
+
 @dataclass
 class _Survey:
     """What the first reading found."""
@@ -236,9 +291,10 @@ class _Survey:
     pose_topic: str
     pose_columns: list[int] | None      # columns of the pose joints (None: wrench only)
     pose_joints: tuple[str, ...]
-    period: float
-    pose_samples: tuple[int, float, float]    # how many, the first and last time
+    window: int                         # of the pose search, samples of the pose topic
+    pose_count: int                     # samples of the pose topic
     noise: np.ndarray
+    kept: _Kept
 
 
 def read_streamed(paths: list[Path], topics: TopicNames, require_deflection: bool,
@@ -292,28 +348,35 @@ def _survey(paths, order: list[int], topics: TopicNames, require_deflection, req
     periods = {topic: _quantile(hints, ("period", topic), 0.5)
                for topic in (topics.joint_states, topics.wrench)}
     wrench_median = [_quantile(hints, ("median", k), 0.5) for k in range(6)]
-    wrench_trim = [_quantile(hints, ("trim", k), 1 - TRIM) for k in range(6)]
+    wrench_trim = [_quantile(hints, ("trim", k), 1 - TRIM, squares=True) for k in range(6)]
     steps = {topic: _Differences(1) for topic in periods}
     seconds = _Differences(2)
     infos: list[dict[str, TopicInfo]] = [{} for _ in paths]
     warnings: list[list[str]] = [[] for _ in paths]
     sources: list[SourceFile | None] = [None] * len(paths)
     digest = hints.sources is None          # the files' SHA-256 in the first reading only
+    kept = _Kept(KEPT_BYTES)
     for number in order:
         with LogStream(paths[number], wanted, check_crc, digest=digest) as stream:
             for batch in stream.batches():
+                blocks = {}
                 for topic, decoded in batch.items():
                     if topic in tf_groups:       # kept as compact series, batch by batch
                         tf_groups[topic].append((number, transform_series(
                             topic, decoded.groups, robot_frames)))
                         continue
                     block = state[topic].survey(decoded.groups, number)
+                    if topic == topics.joint_states:
+                        periods.pop(topics.wrench, None)    # the poses' topic: not the wrench
                     if block is None:
                         continue
+                    blocks[topic] = block
                     if topic in periods:
                         periods[topic].add(steps[topic].add(block[0]))
                     if topic == topics.wrench:
                         _noise_statistics(seconds.add(block[1][0]), wrench_median, wrench_trim)
+                kept.add(number, blocks, stream.indexed)
+            kept.file_read(number)
             infos[number] = stream.topics
             warnings[number] = stream.warnings
             sources[number] = (SourceFile(stream.path, stream.sha256, stream.size) if digest
@@ -395,7 +458,7 @@ def _survey(paths, order: list[int], topics: TopicNames, require_deflection, req
         wanted.update({("trim", k): q for k, q in enumerate(wrench_trim)})
     found = _results(wanted, hints)
     step = found[("period", pose_topic)] if count > 1 else 1.0
-    window_samples(step, count, settings.still_window_s, first, last)     # refuses, if so
+    window = window_samples(step, count, settings.still_window_s, first, last)  # or refuses
     if wrench_count < 4:
         noise = np.full(6, np.inf)
     else:
@@ -407,7 +470,7 @@ def _survey(paths, order: list[int], topics: TopicNames, require_deflection, req
     transforms = [series for topic in (topics.tf, topics.tf_static) if has(topic)
                   for series in joined_series(tf_groups[topic])]
     return _Survey(read, present, warnings, sources, transforms, held, summaries, dropped,
-                   pose_topic, columns, pose_joints, step, (count, first, last), noise)
+                   pose_topic, columns, pose_joints, window, count, noise, kept)
 
 
 def _time_order(paths: list[Path], wanted: dict[str, str], check_crc: bool) -> list[int]:
@@ -501,10 +564,7 @@ def _plateaus(paths: list[Path], order: list[int], topics: TopicNames, check_crc
               settings: PlateauSettings) -> PlateauStatistics:
     """The second reading: poses, their steady segments and the robust means on them."""
     read, held = survey.topics, survey.held
-    count, first, last = survey.pose_samples
-    window = window_samples(survey.period, count, settings.still_window_s, first, last) \
-        if count > 1 else 3
-    finder = PoseFinder(window, count, settings)
+    finder = PoseFinder(survey.window, survey.pose_count, settings)
     joints = survey.pose_joints
     def last(topic):
         return survey.summaries[topic].last
@@ -573,9 +633,19 @@ def _plateaus(paths: list[Path], order: list[int], topics: TopicNames, check_crc
     if streamed:
         for t in read.values():
             t.last = -np.inf
+        kept = survey.kept
         for number in order:
-            with LogStream(paths[number], topics.types(), check_crc, digest=False) as stream:
-                for batch in stream.batches():
+            skip = len(kept.files.get(number, ()))
+            for blocks in kept.take(number):
+                for topic, block in blocks.items():
+                    read[topic].replay(block)
+                    feed(topic, block)
+                process(final=False)
+            if number in kept.complete:
+                continue
+            with LogStream(paths[number], topics.types(), check_crc, digest=False,
+                           crc_checked=True) as stream:
+                for batch in stream.batches(skip):
                     for topic, decoded in batch.items():
                         if topic in streamed:
                             feed(topic, read[topic].block(decoded.groups))

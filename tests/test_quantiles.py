@@ -16,7 +16,7 @@ DISTRIBUTIONS = {
 
 
 def _streamed(values, pieces, probability, budget, hint=None):
-    quantile = StreamQuantile(probability, hint=hint, budget=budget)
+    quantile = StreamQuantile(probability, hint=hint, budget=budget, squares=True)
     for piece in np.split(values, pieces):
         quantile.add(piece)
     return quantile

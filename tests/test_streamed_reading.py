@@ -121,3 +121,105 @@ def test_a_file_cut_off_before_its_summary_is_still_placed_by_its_first_log_time
     (tmp_path / "header-only.mcap").write_bytes(data[:20])
     with LogStream(tmp_path / "header-only.mcap", {}) as stream:
         assert stream.first_log_time() is None
+
+
+def _same(a, b, where=""):
+    """Equal to the last bit: dataclasses field by field, arrays element by element."""
+    if hasattr(a, "__dataclass_fields__"):
+        assert type(a) is type(b), where
+        for name in a.__dataclass_fields__:
+            _same(getattr(a, name), getattr(b, name), f"{where}.{name}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for k, (x, y) in enumerate(zip(a, b)):
+            _same(x, y, f"{where}[{k}]")
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for key in a:
+            _same(a[key], b[key], f"{where}[{key}]")
+    elif isinstance(a, np.ndarray):
+        np.testing.assert_array_equal(a, b, err_msg=where)
+    else:
+        assert a == b, where
+
+
+def _small_batches(monkeypatch):
+    """Batches of a few 4 kB chunks: a short recording is read in many."""
+    from fsw_ident import mcap_log
+    monkeypatch.setattr(mcap_log, "_BATCH_BYTES", 32 << 10)
+
+
+def _written(path, topics):
+    with LogWriter(path, chunk_size=4096) as writer:
+        writer.write_interleaved(list(topics))
+    return path
+
+
+def test_the_plateau_reading_goes_on_where_the_blocks_the_survey_kept_end(
+        tmp_path, topics, robot, monkeypatch):
+    # the blocks kept end in the first file, in the second, or hold all: the same recording,
+    # with fewer batches decoded again
+    from fsw_ident import mcap_log, recording_stream
+    _small_batches(monkeypatch)
+    middle = int(np.median(np.concatenate([t.stamp_ns for t in topics])))
+    paths = [_written(tmp_path / "a.mcap", [_part(t, 0, middle) for t in topics]),
+             _written(tmp_path / "b.mcap", [_part(t, middle, 2 ** 62) for t in topics])]
+    decoded, kept = [], []
+    original = mcap_log._Reader._decode_batch
+    monkeypatch.setattr(mcap_log._Reader, "_decode_batch",
+                        lambda self, group: decoded.append(1) or original(self, group))
+
+    class Kept(recording_stream._Kept):
+        def __init__(self, budget):
+            super().__init__(budget)
+            kept.append(self)
+
+    monkeypatch.setattr(recording_stream, "_Kept", Kept)
+
+    def read(budget):
+        monkeypatch.setattr(recording_stream, "KEPT_BYTES", budget)
+        decoded.clear()
+        recording = read_recording(paths, robot_joints=robot.joint_names,
+                                   robot_name=robot.name)
+        return recording, len(decoded)
+
+    alone, twice = read(0)                 # nothing kept: every batch decoded twice
+    assert twice % 2 == 0 and twice >= 20
+    read(1 << 40)
+    everything = kept[-1].size
+    counts = []
+    for budget in (everything // 4, 3 * everything // 4, everything):
+        recording, count = read(budget)
+        _same(recording.plateaus, alone.plateaus)
+        _same(recording.joint_states, alone.joint_states)
+        assert recording.warnings == alone.warnings
+        counts.append(count)
+    assert len(kept[-1].complete) == 2
+    assert twice > counts[0] > counts[1] > counts[2] == twice // 2
+
+
+def test_joint_states_some_of_whose_messages_have_no_efforts_are_not_held_whole(
+        tmp_path, topics, robot, monkeypatch):
+    # the first half of the messages without efforts, the rest with: no efforts, as the reader
+    # that held whole topics read them, and read a batch at a time
+    from fsw_ident import recording_stream
+    _small_batches(monkeypatch)
+    states = next(t for t in topics if t.topic == "/joint_states")
+    middle = int(states.stamp_ns[len(states.stamp_ns) // 2])
+
+    def without_efforts(part):
+        return replace(part, arrays={**part.arrays, "effort": np.zeros((len(part.stamp_ns), 0))})
+
+    others = [t for t in topics if t is not states]
+    some = _written(tmp_path / "some.mcap", others + [
+        without_efforts(_part(states, 0, middle)), _part(states, middle, 2 ** 62)])
+    none = _written(tmp_path / "none.mcap", others + [without_efforts(states)])
+    held = []
+    original = recording_stream._held
+    monkeypatch.setattr(recording_stream, "_held",
+                        lambda t, dropped: held.append(t.topic) or original(t, dropped))
+    found = [read_recording([path], robot_joints=robot.joint_names, robot_name=robot.name)
+             for path in (some, none)]
+    assert held == []
+    assert found[0].plateaus.effort is None
+    _same(found[0].plateaus, found[1].plateaus)
