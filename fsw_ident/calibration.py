@@ -10,8 +10,8 @@ import numpy as np
 
 from fsw_ident import __version__
 from fsw_ident.effort_check import effort_consistency
-from fsw_ident.cli_support import file_sha256
 from fsw_ident.errors import CheckFailed, InputError
+from fsw_ident.file_digest import file_sha256
 from fsw_ident.frames import recording_frames
 from fsw_ident.ft_calibration import SensorCalibration
 from fsw_ident.observations import (Observations, build_observations, gravity_sag,

@@ -26,9 +26,10 @@ import numpy as np
 
 from fsw_ident import __version__, cdr, netcan
 from fsw_ident.atomic_write import atomic_output, check_output_path, os_error, write_text_atomic
-from fsw_ident.cli_support import (Progress, check_readable, file_sha256, non_negative_int,
-                                  number_in, quiet_library_logs, run_command)
+from fsw_ident.cli_support import (Progress, check_readable, non_negative_int, number_in,
+                                  quiet_library_logs, run_command)
 from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
+from fsw_ident.file_digest import file_sha256
 from fsw_ident.ft_calibration import SensorCalibration, read_calibration
 from fsw_ident.history import append_calibration, read_history
 from fsw_ident.recalibration import (DRIFTED, NOT_IDENTIFIED, change_table, compare_calibrations,

@@ -5,7 +5,6 @@ and values out of range, and comma-separated lists)."""
 from __future__ import annotations
 
 import argparse
-import hashlib
 import logging
 import math
 import os
@@ -17,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from fsw_ident.errors import InputError, UserError
+from fsw_ident.file_digest import file_sha256  # noqa: F401 (the command lines' import)
 
 #: Options whose value is a comma-separated list of numbers that may start with a minus sign.
 NUMBER_LIST_OPTIONS = ("--q", "--normal", "--wrench")
@@ -69,11 +69,6 @@ def check_readable(paths: Sequence[Path], what: str) -> None:
             raise InputError(f"{what} {path}: is a folder, not a file")
         if not os.access(path, os.R_OK):
             raise InputError(f"{what} {path}: cannot be read (permission denied)")
-
-
-def file_sha256(path: Path) -> str:
-    """The SHA-256 of a file's bytes (hex), as recorded for sources and compared files."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def path_seen_from(folder: Path, path: Path) -> str:

@@ -9,7 +9,10 @@ The files are read twice, each time a batch of chunks at a time in time order
    wrench's noise level, both exact (:mod:`fsw_ident.quantiles`);
 2. the plateaus: poses are found as the joint states go by (:class:`PoseFinder`); the samples
    of every topic are kept from the start of a pose to its end only, the pose's steady
-   segments and the robust means on them are computed, and its samples dropped.
+   segments and the robust means on them are computed, and its samples dropped. The survey
+   keeps the sorted blocks of its first batches, up to :data:`KEPT_BYTES`: this reading takes
+   those and decodes only the chunks after them (of files with a chunk index), without
+   comparing their CRCs again. A short recording is decoded once.
 
 Each batch's samples are put in time order (a stable sort, as the reader that held whole topics
 sorted them): the same order, as long as no batch of a topic starts before the previous one
