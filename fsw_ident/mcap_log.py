@@ -186,12 +186,6 @@ class LogStream:
     def warnings(self) -> list[str]:
         return self._reader.warnings
 
-    @property
-    def indexed(self) -> bool | None:
-        """Whether the file is read by its summary's chunk index (False: scanned record by
-        record); None before :meth:`batches` has begun."""
-        return self._reader.indexed
-
     def first_log_time(self) -> int | None:
         """The log time its first chunk starts at (ns), from the summary; for a file without
         one (cut off), the first chunk's or message's in the file; None if it has neither."""
@@ -202,12 +196,10 @@ class LogStream:
             return self._reader.first_log_time
         return self._reader.first_record_time()
 
-    def batches(self, skip: int = 0):
+    def batches(self):
         """The wanted topics' messages, a batch of chunks at a time in the chunks' time order:
-        ``{topic: DecodedTopic}`` of each batch (groups in file order within it). ``skip``:
-        the first ``skip`` batches (of a file read by its chunk index) are passed over without
-        decompressing their chunks (their messages are counted all the same)."""
-        for batch, end in self._reader.batches(skip):
+        ``{topic: DecodedTopic}`` of each batch (groups in file order within it)."""
+        for batch, end in self._reader.batches():
             yield batch
             self._release(end)
         self._release(self.size)
@@ -244,7 +236,6 @@ class _Reader:
                  crc_checked: bool = False):
         self.path, self.buffer, self.wanted, self.check_crc = path, buffer, wanted, check_crc
         self.crc_checked = crc_checked
-        self.indexed: bool | None = None
         self.bytes = np.frombuffer(buffer, dtype=np.uint8)
         self.schemas: dict[int, str] = {}
         self.channels: dict[int, TopicInfo] = {}
@@ -252,17 +243,12 @@ class _Reader:
         self.warnings: list[str] = []
         self.first_log_time: int | None = None      # of the first chunk, ns (from the summary)
 
-    def batches(self, skip: int = 0):
-        """``(decoded topics of a batch, the file offset it read up to)`` in turn, after the
-        first ``skip`` (of an indexed file)."""
+    def batches(self):
+        """``(decoded topics of a batch, the file offset it read up to)`` in turn."""
         if bytes(self.buffer[:len(MAGIC)]) != MAGIC:
             raise InputError(f"{self.path}: not an MCAP file (no MCAP magic at the start)")
         chunk_indexes = self._summary()
-        self.indexed = bool(chunk_indexes)
-        if skip and not self.indexed:
-            raise ValueError(f"{self.path}: batches can be skipped only in a file with a "
-                             "chunk index")
-        steps = self._read_indexed(chunk_indexes, skip) if chunk_indexes else self._scan()
+        steps = self._read_indexed(chunk_indexes) if chunk_indexes else self._scan()
         for end in steps:
             if self.decoded:
                 yield self.decoded, end
@@ -350,11 +336,10 @@ class _Reader:
             entries[channel] = offset
         return struct.unpack_from("<Q", self.buffer, start)[0], chunk_start, entries
 
-    def _read_indexed(self, chunk_indexes: list[tuple[int, dict[int, int]]], skip: int = 0):
+    def _read_indexed(self, chunk_indexes: list[tuple[int, dict[int, int]]]):
         """Count every channel's messages from the chunks' indexes; decompress the chunks that
-        hold wanted messages, a batch at a time on all cores (after the first ``skip``
-        batches), and decode those messages. Yields after each batch the file offset read up
-        to."""
+        hold wanted messages, a batch at a time on all cores, and decode those messages.
+        Yields after each batch the file offset read up to."""
         pending = []   # (chunk content start, [(channel, message index offset)])
         sizes = []     # their uncompressed sizes
         for number, (chunk_start, message_indexes) in enumerate(chunk_indexes):
@@ -373,11 +358,8 @@ class _Reader:
                 pending.append((chunk_start + 9, wanted))
                 sizes.append(self._uncompressed_size(chunk_start + 9))
         self._forget()
-        for number, group in enumerate(_batches(list(zip(pending, sizes)), sizes)):
+        for group in _batches(list(zip(pending, sizes)), sizes):
             end = max(offset for (_, wanted), _ in group for _, offset in wanted)
-            if number < skip:
-                yield end
-                continue
             group = [((start, [(channel, self._message_index(offset, channel)[:, 1]
                                 .astype(np.int64)) for channel, offset in wanted]), size)
                      for (start, wanted), size in group]

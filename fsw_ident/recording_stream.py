@@ -9,10 +9,10 @@ The files are read twice, each time a batch of chunks at a time in time order
    wrench's noise level, both exact (:mod:`fsw_ident.quantiles`);
 2. the plateaus: poses are found as the joint states go by (:class:`PoseFinder`); the samples
    of every topic are kept from the start of a pose to its end only, the pose's steady
-   segments and the robust means on them are computed, and its samples dropped. The survey
-   keeps the sorted blocks of its first batches, up to :data:`KEPT_BYTES`: this reading takes
-   those and decodes only the chunks after them (of files with a chunk index), without
-   comparing their CRCs again. A short recording is decoded once.
+   segments and the robust means on them are computed, and its samples dropped. If the
+   sorted blocks of the whole recording take at most :data:`KEPT_BYTES`, the survey keeps them
+   and this reading takes them instead of the files: a short recording is decoded once. A
+   longer one is read again, without comparing its CRCs again.
 
 Each batch's samples are put in time order (a stable sort, as the reader that held whole topics
 sorted them): the same order, as long as no batch of a topic starts before the previous one
@@ -47,11 +47,12 @@ from fsw_ident.recording import (TIME_SOURCES, PlateauStatistics, Recording, Sou
 #: the clocks (a lost median offset, then a changed clock) and two for the lost statistics.
 _ATTEMPTS = 8
 
-#: Bytes of sorted blocks the survey keeps for the plateau reading, which then starts after
-#: them: their chunks are decompressed and decoded once. At the static-full rates (139 kB of
-#: blocks per second of recording) that is the first 12.5 min; the memory comes on top of the
-#: survey's own, and stays the same for longer recordings.
-KEPT_BYTES = 100 << 20
+#: The most bytes of sorted blocks the survey keeps for the plateau reading, which then reads
+#: no file again: a recording of up to 16 min at the static-full rates (139 kB of blocks per
+#: second of recording) is decompressed and decoded once. A longer one is read twice, and its
+#: blocks are let go as soon as they pass this: they do not add to the memory a long survey
+#: takes later (its statistics' windows).
+KEPT_BYTES = 128 << 20
 
 
 class _Again(Exception):
@@ -213,12 +214,6 @@ class _Topic:
     def has_effort(self) -> bool:
         return self.efforts == {"finite"}
 
-    def replay(self, block) -> None:
-        """A block the survey kept, given again in the plateau reading: the order check goes
-        on from its end."""
-        if len(block[0]):
-            self.last = block[0][-1]
-
     def choose_clock(self, offset: float, warnings: list[str],
                      offsets: dict[str, float]) -> bool:
         """Check the clock taken from the first batch against the whole topic's (its median
@@ -246,35 +241,26 @@ class _Topic:
 
 
 class _Kept:
-    """The sorted blocks of the survey's first batches, up to ``budget`` bytes, for the
-    plateau reading: ``files[number]``: those of the ``number``-th file given, a dict
-    ``{topic: block}`` per batch in turn; ``complete``: the files all of whose batches are kept.
-    Only batches from the start of the reading are kept, up to the first that does not fit or
-    that comes from a file without a chunk index (the plateau reading skips the kept batches'
-    chunks, which only a chunk index allows)."""
+    """The sorted blocks of every batch the survey reads, ``{topic: block}`` in turn, while
+    they add up to at most ``budget`` bytes; once they pass it, none (``batches`` None)."""
 
     def __init__(self, budget: int):
-        self.budget, self.size, self.open = budget, 0, True
-        self.files: dict[int, list[dict[str, tuple]]] = {}
-        self.complete: set[int] = set()
+        self.budget, self.size = budget, 0
+        self.batches: list[dict[str, tuple]] | None = []
 
-    def add(self, number: int, blocks: dict[str, tuple], indexed: bool | None) -> None:
-        size = sum(block[0].nbytes + sum(v.nbytes for v in block[1] if v is not None)
-                   for block in blocks.values())
-        if not (self.open and indexed and self.size + size <= self.budget):
-            self.open = False
+    def add(self, blocks: dict[str, tuple]) -> None:
+        if self.batches is None:
             return
-        self.size += size
-        self.files.setdefault(number, []).append(blocks)
+        self.size += sum(block[0].nbytes + sum(v.nbytes for v in block[1] if v is not None)
+                         for block in blocks.values())
+        if self.size > self.budget:
+            self.batches = None
+        else:
+            self.batches.append(blocks)
 
-    def file_read(self, number: int) -> None:
-        """The ``number``-th file's batches have all come."""
-        if self.open:
-            self.complete.add(number)
-
-    def take(self, number: int):
-        """The file's kept batches in turn, each let go once taken."""
-        batches = self.files.pop(number, [])[::-1]
+    def take(self):
+        """The kept batches in turn, each let go once taken."""
+        batches, self.batches = self.batches[::-1], []
         while batches:
             yield batches.pop()
 
@@ -378,8 +364,7 @@ def _survey(paths, order: list[int], topics: TopicNames, require_deflection, req
                         periods[topic].add(steps[topic].add(block[0]))
                     if topic == topics.wrench:
                         _noise_statistics(seconds.add(block[1][0]), wrench_median, wrench_trim)
-                kept.add(number, blocks, stream.indexed)
-            kept.file_read(number)
+                kept.add(blocks)
             infos[number] = stream.topics
             warnings[number] = stream.warnings
             sources[number] = (SourceFile(stream.path, stream.sha256, stream.size) if digest
@@ -633,22 +618,18 @@ def _plateaus(paths: list[Path], order: list[int], topics: TopicNames, check_crc
             if buffer is not None:
                 buffer.finished = True
     streamed = {topic for topic in read if topic not in held}
-    if streamed:
+    if streamed and survey.kept.batches is not None:     # the whole recording, from the survey
+        for blocks in survey.kept.take():
+            for topic, block in blocks.items():
+                feed(topic, block)
+            process(final=False)
+    elif streamed:
         for t in read.values():
             t.last = -np.inf
-        kept = survey.kept
         for number in order:
-            skip = len(kept.files.get(number, ()))
-            for blocks in kept.take(number):
-                for topic, block in blocks.items():
-                    read[topic].replay(block)
-                    feed(topic, block)
-                process(final=False)
-            if number in kept.complete:
-                continue
             with LogStream(paths[number], topics.types(), check_crc, digest=False,
                            crc_checked=True) as stream:
-                for batch in stream.batches(skip):
+                for batch in stream.batches():
                     for topic, decoded in batch.items():
                         if topic in streamed:
                             feed(topic, read[topic].block(decoded.groups))

@@ -332,47 +332,14 @@ def test_fit_refuses_a_crc_mismatch_and_no_crc_check_writes_the_warning(tmp_path
     assert any(f"the chunk at byte {chunk} fails its CRC check" in w for w in warnings)
 
 
-def test_batches_skipped_are_not_decompressed_and_crcs_checked_before_are_not_again(
-        tmp_path, monkeypatch):
-    from fsw_ident import mcap_log
-    from fsw_ident.mcap_log import LogStream, LogWriter
-    monkeypatch.setattr(mcap_log, "_BATCH_BYTES", 64 << 10)       # many batches
-    path = tmp_path / "log.mcap"
-    with LogWriter(path, chunk_size=4096) as writer:
-        writer.write_interleaved(_topics(30_000))
 
-    def stamps(stream, skip=0):
-        return [np.concatenate([g.stamp for g in batch["/ft_sensor/wrench"].groups])
-                for batch in stream.batches(skip)]
-
-    with LogStream(path, WANTED) as stream:
-        every = stamps(stream)
-    assert len(every) > 4
-    decompressed = []
-    original = mcap_log._Reader._decompress
-    monkeypatch.setattr(mcap_log._Reader, "_decompress",
-                        lambda self, starts: decompressed.append(len(starts))
-                        or original(self, starts))
-    with LogStream(path, WANTED) as stream:
-        rest = stamps(stream, skip=3)
-        assert stream.topics["/ft_sensor/wrench"].count == 30_000     # counted all the same
-    assert len(rest) == len(every) - 3
-    for found, expected in zip(rest, every[3:]):
-        np.testing.assert_array_equal(found, expected)
-    with LogStream(path, WANTED) as stream:
-        stamps(stream)
-    assert sum(decompressed[:len(rest)]) < sum(decompressed[len(rest):])
-    # a chunk's stored CRC changed: refused, unless an earlier reading compared the CRCs
+def test_crcs_an_earlier_reading_compared_are_not_compared_again(tmp_path):
+    from fsw_ident.mcap_log import LogStream
+    path = write_log(tmp_path / "log.mcap", _topics(30_000))
     data, chunks, _ = _layout(path)
-    damaged = _damaged(tmp_path, data, chunks[1].chunk_start_offset + 9 + 24)
+    damaged = _damaged(tmp_path, data, chunks[1].chunk_start_offset + 9 + 24)   # stored CRC
     with pytest.raises(InputError, match="fails its CRC check"):
-        with LogStream(damaged, WANTED) as stream:
-            stamps(stream)
+        read_log(damaged, WANTED)
     with LogStream(damaged, WANTED, crc_checked=True) as stream:
-        assert len(stamps(stream)) == len(every) and not stream.warnings
-    # a file without a summary is scanned: no chunk index to skip by
-    cut = tmp_path / "cut.mcap"
-    cut.write_bytes(data[:len(data) // 2])
-    with LogStream(cut, WANTED) as stream:
-        with pytest.raises(ValueError, match="only in a file with a chunk index"):
-            stamps(stream, skip=1)
+        count = sum(batch["/ft_sensor/wrench"].count for batch in stream.batches())
+        assert count == 30_000 and not stream.warnings

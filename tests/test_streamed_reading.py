@@ -155,10 +155,10 @@ def _written(path, topics):
     return path
 
 
-def test_the_plateau_reading_goes_on_where_the_blocks_the_survey_kept_end(
+def test_a_recording_whose_blocks_the_survey_kept_is_not_read_again(
         tmp_path, topics, robot, monkeypatch):
-    # the blocks kept end in the first file, in the second, or hold all: the same recording,
-    # with fewer batches decoded again
+    # two files in many batches: kept whole (decoded once) or, a byte over the budget, read
+    # twice; the same recording either way
     from fsw_ident import mcap_log, recording_stream
     _small_batches(monkeypatch)
     middle = int(np.median(np.concatenate([t.stamp_ns for t in topics])))
@@ -183,19 +183,16 @@ def test_the_plateau_reading_goes_on_where_the_blocks_the_survey_kept_end(
                                    robot_name=robot.name)
         return recording, len(decoded)
 
-    alone, twice = read(0)                 # nothing kept: every batch decoded twice
-    assert twice % 2 == 0 and twice >= 20
-    read(1 << 40)
+    once, batches = read(1 << 40)
+    assert batches >= 10 and kept[-1].batches == []        # taken, and let go
     everything = kept[-1].size
-    counts = []
-    for budget in (everything // 4, 3 * everything // 4, everything):
-        recording, count = read(budget)
-        _same(recording.plateaus, alone.plateaus)
-        _same(recording.joint_states, alone.joint_states)
-        assert recording.warnings == alone.warnings
-        counts.append(count)
-    assert len(kept[-1].complete) == 2
-    assert twice > counts[0] > counts[1] > counts[2] == twice // 2
+    for budget in (0, everything - 1):
+        twice, count = read(budget)
+        assert count == 2 * batches and kept[-1].batches is None
+        _same(once.plateaus, twice.plateaus)
+        _same(once.joint_states, twice.joint_states)
+        assert once.warnings == twice.warnings
+    assert read(everything)[1] == batches
 
 
 def test_joint_states_some_of_whose_messages_have_no_efforts_are_not_held_whole(
