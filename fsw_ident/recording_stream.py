@@ -49,10 +49,14 @@ _ATTEMPTS = 8
 
 #: The most bytes of sorted blocks the survey keeps for the plateau reading, which then reads
 #: no file again: a recording of up to 16 min at the static-full rates (139 kB of blocks per
-#: second of recording) is decompressed and decoded once. A longer one is read twice, and its
-#: blocks are let go as soon as they pass this: they do not add to the memory a long survey
-#: takes later (its statistics' windows).
+#: second of recording) is decompressed and decoded once. A longer one is read twice, its
+#: blocks let go as soon as they pass this.
 KEPT_BYTES = 128 << 20
+#: Files larger than this in all are read twice from the start, nothing kept: blocks kept until
+#: they pass :data:`KEPT_BYTES` would raise the memory's high-water mark for nothing (the 1 h
+#: fit's peak: 442 MB, against 362 MB without; the static-full recordings take 1.26 bytes of
+#: file per byte of blocks, the 15 min one 156 MB).
+KEPT_FILES_BYTES = 2 * KEPT_BYTES
 
 
 class _Again(Exception):
@@ -242,11 +246,13 @@ class _Topic:
 
 class _Kept:
     """The sorted blocks of every batch the survey reads, ``{topic: block}`` in turn, while
-    they add up to at most ``budget`` bytes; once they pass it, none (``batches`` None)."""
+    they add up to at most ``budget`` bytes; once they pass it, or if the files take more than
+    :data:`KEPT_FILES_BYTES` (``files_bytes``), none (``batches`` None)."""
 
-    def __init__(self, budget: int):
+    def __init__(self, budget: int, files_bytes: int):
         self.budget, self.size = budget, 0
-        self.batches: list[dict[str, tuple]] | None = []
+        self.batches: list[dict[str, tuple]] | None = (
+            [] if files_bytes <= KEPT_FILES_BYTES else None)
 
     def add(self, blocks: dict[str, tuple]) -> None:
         if self.batches is None:
@@ -344,7 +350,7 @@ def _survey(paths, order: list[int], topics: TopicNames, require_deflection, req
     warnings: list[list[str]] = [[] for _ in paths]
     sources: list[SourceFile | None] = [None] * len(paths)
     digest = hints.sources is None          # the files' SHA-256 in the first reading only
-    kept = _Kept(KEPT_BYTES)
+    kept = _Kept(KEPT_BYTES, sum(Path(path).stat().st_size for path in paths))
     for number in order:
         with LogStream(paths[number], wanted, check_crc, digest=digest) as stream:
             for batch in stream.batches():

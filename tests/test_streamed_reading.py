@@ -157,8 +157,8 @@ def _written(path, topics):
 
 def test_a_recording_whose_blocks_the_survey_kept_is_not_read_again(
         tmp_path, topics, robot, monkeypatch):
-    # two files in many batches: kept whole (decoded once) or, a byte over the budget, read
-    # twice; the same recording either way
+    # two files in many batches: kept whole (decoded once) or, a byte over the budget or the
+    # files' size, read twice; the same recording either way
     from fsw_ident import mcap_log, recording_stream
     _small_batches(monkeypatch)
     middle = int(np.median(np.concatenate([t.stamp_ns for t in topics])))
@@ -170,14 +170,15 @@ def test_a_recording_whose_blocks_the_survey_kept_is_not_read_again(
                         lambda self, group: decoded.append(1) or original(self, group))
 
     class Kept(recording_stream._Kept):
-        def __init__(self, budget):
-            super().__init__(budget)
+        def __init__(self, budget, files_bytes):
+            super().__init__(budget, files_bytes)
             kept.append(self)
 
     monkeypatch.setattr(recording_stream, "_Kept", Kept)
 
-    def read(budget):
+    def read(budget, files_bytes=1 << 40):
         monkeypatch.setattr(recording_stream, "KEPT_BYTES", budget)
+        monkeypatch.setattr(recording_stream, "KEPT_FILES_BYTES", files_bytes)
         decoded.clear()
         recording = read_recording(paths, robot_joints=robot.joint_names,
                                    robot_name=robot.name)
@@ -186,13 +187,14 @@ def test_a_recording_whose_blocks_the_survey_kept_is_not_read_again(
     once, batches = read(1 << 40)
     assert batches >= 10 and kept[-1].batches == []        # taken, and let go
     everything = kept[-1].size
-    for budget in (0, everything - 1):
-        twice, count = read(budget)
+    files = sum(path.stat().st_size for path in paths)
+    for budget, files_bytes in ((0, files), (everything - 1, files), (everything, files - 1)):
+        twice, count = read(budget, files_bytes)
         assert count == 2 * batches and kept[-1].batches is None
         _same(once.plateaus, twice.plateaus)
         _same(once.joint_states, twice.joint_states)
         assert once.warnings == twice.warnings
-    assert read(everything)[1] == batches
+    assert read(everything, files)[1] == batches
 
 
 def test_joint_states_some_of_whose_messages_have_no_efforts_are_not_held_whole(
