@@ -79,19 +79,24 @@ def joint_frames(chain: Chain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     q = np.asarray(q, dtype=float)
     if q.shape[-1] != chain.n_joints:
         raise ValueError(f"expected {chain.n_joints} joint angles, got {q.shape[-1]}")
-    batch = q.shape[:-1]
-    sin, cos = np.sin(q), np.cos(q)
+    batch, n = q.shape[:-1], chain.n_joints
+    sin, versine = np.sin(q), 1.0 - np.cos(q)
+    rotations, origins = np.empty(batch + (n, 3, 3)), np.empty(batch + (n, 3))
+    local, term = np.empty(batch + (3, 3)), np.empty(batch + (3, 3))
     rotation = np.broadcast_to(np.eye(3), batch + (3, 3))
     origin = np.zeros(batch + (3,))
-    rotations, origins = [], []
-    for i in range(chain.n_joints):
-        origin = origin + rotation @ chain.placement_translation[i]
+    for i in range(n):
+        # each frame written in place (no list of frames stacked at the end), the same
+        # operations in the same order as origin + R t_i and R (a + sin b + (1 - cos) c)
+        np.add(origin, rotation @ chain.placement_translation[i], out=origins[..., i, :])
         a, b, c = chain._rodrigues[i]
-        local = a + sin[..., i, None, None] * b + (1.0 - cos[..., i, None, None]) * c
-        rotation = rotation @ local
-        rotations.append(rotation)
-        origins.append(origin)
-    return np.stack(rotations, axis=-3), np.stack(origins, axis=-2)
+        np.multiply(sin[..., i, None, None], b, out=local)
+        np.add(a, local, out=local)
+        np.multiply(versine[..., i, None, None], c, out=term)
+        local += term
+        np.matmul(rotation, local, out=rotations[..., i, :, :])
+        rotation, origin = rotations[..., i, :, :], origins[..., i, :]
+    return rotations, origins
 
 
 def frame_pose(chain: Chain, q: np.ndarray, parent: int, rotation: np.ndarray,
