@@ -42,7 +42,8 @@ import pinocchio as pin
 from fsw_ident import kinematics
 from fsw_ident.errors import InputError
 
-_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+#: Pinocchio's revolute joint models, the only joints of the toolkit's chains.
+REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 
 
 @dataclass(frozen=True)
@@ -156,9 +157,10 @@ def robot_from_pinocchio(model: pin.Model, source: Path, tcp_frame: str | None) 
     rotations, translations, axes = [], [], []
     for index in range(1, model.njoints):
         joint, name = model.joints[index], model.names[index]
-        kind = joint.shortname()
-        if kind not in _REVOLUTE:
-            raise InputError(f"robot {source}: joint '{name}' is {kind.removeprefix('JointModel')}; "
+        axis = revolute_axis(joint)
+        if axis is None:
+            raise InputError(f"robot {source}: joint '{name}' is "
+                             f"{joint.shortname().removeprefix('JointModel')}; "
                              "only limited revolute joints are supported")
         if model.parents[index] != index - 1:
             raise InputError(f"robot {source}: joint '{name}' branches off the chain; "
@@ -166,7 +168,7 @@ def robot_from_pinocchio(model: pin.Model, source: Path, tcp_frame: str | None) 
         placement = model.jointPlacements[index]
         rotations.append(placement.rotation.copy())
         translations.append(placement.translation.copy())
-        axes.append(_revolute_axis(joint))
+        axes.append(axis)
     lower = np.array(model.lowerPositionLimit, dtype=float)
     upper = np.array(model.upperPositionLimit, dtype=float)
     for name, low, high in zip(names, lower, upper):
@@ -189,8 +191,12 @@ def robot_from_pinocchio(model: pin.Model, source: Path, tcp_frame: str | None) 
                       frames, tcp_frame)
 
 
-def _revolute_axis(joint) -> np.ndarray:
+def revolute_axis(joint: pin.JointModel) -> np.ndarray | None:
+    """Unit axis ``(3,)`` of a Pinocchio revolute joint in its own frame; None for a joint of
+    another kind."""
     kind = joint.shortname()
+    if kind not in REVOLUTE:
+        return None
     if kind == "JointModelRevoluteUnaligned":
         axis = np.array(joint.extract().axis, dtype=float)
     else:

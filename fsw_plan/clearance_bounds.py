@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from fsw_ident.kinematics import Chain, joint_frames
+from fsw_ident.robot import revolute_axis
 
 #: m added to the clearance a bound must exceed: far more than coal's tolerance on a distance,
 #: so that a pair the bounds prove clear is one coal finds clear too.
@@ -33,8 +34,9 @@ SAMPLE = 64
 #: A pair the spheres leave open at a larger share of a batch's configurations is queried
 #: without trying the boxes: refining one costs about as much as querying it.
 REFINE_SHARE = 0.5
-_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
-         "JointModelRZ": (0.0, 0.0, 1.0)}
+#: Configurations whose sphere bounds are computed together: the pairs' gaps of a block stay in
+#: the processor's cache (a whole batch's do not; about 4x the time).
+BLOCK = 128
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,14 +61,16 @@ class ClearanceBounds:
     pairs: np.ndarray
 
     def frames(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World rotation ``(N, J, 3, 3)`` and origin ``(N, J, 3)`` of every joint of the model
-        (index 0: the world) at configurations ``joints (N, nq)`` rad."""
+        """World rotation ``(J, 3, 3, N)`` and origin ``(J, 3, N)`` of every joint of the model
+        (index 0: the world) at configurations ``joints (N, nq)`` rad, the configurations last
+        (each joint's and each coordinate's values side by side, as the bounds gather them)."""
         n = len(joints)
         count = 1 + sum(len(ids) for ids, _, _ in self.chains)
-        rotation = np.broadcast_to(np.eye(3), (n, count, 3, 3)).copy()
-        origin = np.zeros((n, count, 3))
+        rotation, origin = np.empty((count, 3, 3, n)), np.empty((count, 3, n))
+        rotation[0], origin[0] = np.eye(3)[..., None], 0.0
         for ids, entries, chain in self.chains:
-            rotation[:, ids], origin[:, ids] = joint_frames(chain, joints[:, entries])
+            turned, moved = joint_frames(chain, joints[:, entries])
+            rotation[ids], origin[ids] = np.moveaxis(turned, 0, -1), np.moveaxis(moved, 0, -1)
         return rotation, origin
 
     def unproven(self, joints: np.ndarray, clearance: float) -> np.ndarray:
@@ -78,31 +82,38 @@ class ClearanceBounds:
         some of the first :data:`SAMPLE` configurations it needs them at is not refined at the
         rest (it will be queried anyway)."""
         rotation, origin = self.frames(np.asarray(joints, dtype=float))
-        at = rotation[:, self.joint]                                   # (N, B, 3, 3)
-        center = origin[:, self.joint] + np.einsum("nbij,bj->nbi", at, self.center)
+        at = np.take(rotation, self.joint, axis=0)                     # (B, 3, 3, N)
+        center = np.take(origin, self.joint, axis=0) + np.einsum("bkln,bl->bkn", at,
+                                                                  self.center)
         needed = clearance + GUARD
-        solid, other, on_plane = self._solid, self._other, self._on_plane
-        spheres = ~on_plane
-        reach = needed + self.radius[solid] + np.where(on_plane, 0.0, self.radius[other])
-        gap = np.take(center, solid[spheres], axis=1) - np.take(center, other[spheres], axis=1)
-        unproven = np.zeros((len(joints), len(self.pairs)), dtype=bool)
-        unproven[:, spheres] = np.einsum("npi,npi->np", gap, gap) <= reach[spheres] ** 2
-        if on_plane.any():
-            normal, offset = self._plane(at, origin, slice(None), other[on_plane])
-            unproven[:, on_plane] = np.einsum("npi,npi->np", normal,
-                                              center[:, solid[on_plane]]) - offset \
-                <= reach[on_plane]
+        solid, other = self._solid, self._other
+        spheres, planes = self._sphere_pairs, self._plane_pairs
+        unproven = np.empty((len(self.pairs), len(joints)), dtype=bool)      # (P, N)
+        reach = (needed + self.radius[solid[spheres]] + self.radius[other[spheres]]) ** 2
+        for start in range(0, len(joints), BLOCK):
+            block = center[..., start:start + BLOCK]
+            gap = np.take(block, solid[spheres], axis=0)
+            gap -= np.take(block, other[spheres], axis=0)
+            unproven[spheres, start:start + BLOCK] = \
+                np.einsum("pkn,pkn->pn", gap, gap) <= reach[:, None]
+        if planes.size:
+            bodies, which = np.unique(other[planes], return_inverse=True)
+            normal, offset = self._plane(at, origin, bodies)
+            height = np.einsum("pkn,pkn->pn", np.take(normal, which, axis=0),
+                               np.take(center, solid[planes], axis=0))
+            unproven[planes] = height - np.take(offset, which, axis=0) \
+                <= (needed + self.radius[solid[planes]])[:, None]
         # pairs the spheres leave open at most configurations are left to the exact query
-        columns, rows = np.nonzero((unproven & (unproven.mean(axis=0) <= REFINE_SHARE)).T)
+        columns, rows = np.nonzero(unproven & (unproven.mean(axis=1) <= REFINE_SHARE)[:, None])
         sample = np.arange(columns.size) - np.searchsorted(columns, columns) < SAMPLE
         r, c = rows[sample], columns[sample]
         proven = self._box_bound(at, origin, center, r, c) > needed
-        unproven[r, c] = ~proven
+        unproven[c, r] = ~proven
         # the rest, of the pairs the boxes proved at every configuration of the sample
         rest = ~sample & ~np.isin(columns, c[~proven])
         r, c = rows[rest], columns[rest]
-        unproven[r, c] = ~(self._box_bound(at, origin, center, r, c) > needed)
-        return unproven
+        unproven[c, r] = ~(self._box_bound(at, origin, center, r, c) > needed)
+        return unproven.T
 
     @cached_property
     def _solid(self) -> np.ndarray:
@@ -121,12 +132,24 @@ class ClearanceBounds:
     def _on_plane(self) -> np.ndarray:
         return ~np.isnan(self.plane[self._other, 0])
 
-    def _plane(self, at, origin, rows, bodies):
-        """World normals and offsets of the half spaces ``bodies`` at configurations ``rows``."""
-        normal = np.einsum("...ij,...j->...i", at[rows, bodies], self.plane[bodies, :3])
-        offset = self.plane[bodies, 3] + np.einsum("...i,...i->...", normal,
-                                                   origin[rows, self.joint[bodies]])
-        return normal, offset
+    @cached_property
+    def _sphere_pairs(self) -> np.ndarray:
+        """Indices of the pairs of two solid bodies."""
+        return np.nonzero(~self._on_plane)[0]
+
+    @cached_property
+    def _plane_pairs(self) -> np.ndarray:
+        """Indices of the pairs of a solid body and a half space."""
+        return np.nonzero(self._on_plane)[0]
+
+    def _plane(self, at, origin, bodies, rows=slice(None)):
+        """World normals ``(k, 3, ...)`` and offsets ``(k, ...)`` of the half spaces ``bodies
+        (k,)`` at configurations ``rows`` (all of them, the configurations last; or one per
+        body)."""
+        normal = np.einsum("kij...,kj->ki...", at[bodies, :, :, rows], self.plane[bodies, :3])
+        offset = self.plane[bodies, 3, None] if isinstance(rows, slice) else self.plane[bodies, 3]
+        return normal, offset + np.einsum("ki...,ki...->k...", normal,
+                                          origin[self.joint[bodies], :, rows])
 
     def _box_bound(self, at, origin, center, rows, columns) -> np.ndarray:
         """``(k,)`` lower bound (m) of the distance of pairs ``columns`` at configurations
@@ -141,13 +164,14 @@ class ClearanceBounds:
         turn = self.radius[small] > self.radius[large]
         small, large = np.where(turn, large, small), np.where(turn, small, large)
         r = rows[pair]
-        gap = center[r, small] - center[r, large]
-        bound[pair] = _sphere_to_box(_in_frame(self.rotation[large], _in_frame(at[r, large], gap)),
+        gap = center[small, :, r] - center[large, :, r]
+        bound[pair] = _sphere_to_box(_in_frame(self.rotation[large],
+                                               _in_frame(at[large, :, :, r], gap)),
                                      self.half[large], self.radius[small])
         r, ar = rows[plane], a[plane]
-        normal, offset = self._plane(at, origin, r, b[plane])
-        extent = np.abs(_in_frame(self.rotation[ar], _in_frame(at[r, ar], normal)))
-        bound[plane] = np.einsum("ki,ki->k", normal, center[r, ar]) - offset \
+        normal, offset = self._plane(at, origin, b[plane], r)
+        extent = np.abs(_in_frame(self.rotation[ar], _in_frame(at[ar, :, :, r], normal)))
+        bound[plane] = np.einsum("ki,ki->k", normal, center[ar, :, r]) - offset \
             - np.einsum("ki,ki->k", extent, self.half[ar])
         return bound
 
@@ -170,13 +194,8 @@ def cell_bounds(model: pin.Model, geometry: pin.GeometryModel,
     is not revolute or the joints are not serial chains from the world."""
     chains, ids = [], []
     for index in range(1, model.njoints):
-        joint = model.joints[index]
-        kind = joint.shortname()
-        if kind == "JointModelRevoluteUnaligned":
-            axis = np.array(joint.extract().axis, dtype=float)
-        elif kind in _AXES:
-            axis = np.array(_AXES[kind])
-        else:
+        axis = revolute_axis(model.joints[index])
+        if axis is None:
             return None
         parent = model.parents[index]
         if parent == 0 and ids:

@@ -299,9 +299,9 @@ def test_the_bounds_place_the_bodies_where_pinocchio_does(cell_with_ball):
                 shape = geometry.geometry.geometryObjects[body].geometry
                 local = (np.asarray(shape.aabb_local.min_) + np.asarray(shape.aabb_local.max_)) / 2
                 np.testing.assert_allclose(
-                    origin[row, joint] + rotation[row, joint] @ bounds.center[body],
+                    origin[joint, :, row] + rotation[joint, :, :, row] @ bounds.center[body],
                     body_translation + body_rotation @ local, atol=1e-12)
-            np.testing.assert_allclose(rotation[row, joint] @ bounds.rotation[body],
+            np.testing.assert_allclose(rotation[joint, :, :, row] @ bounds.rotation[body],
                                        body_rotation, atol=1e-12)
 
 
