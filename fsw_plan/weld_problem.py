@@ -191,10 +191,13 @@ class WeldProblem:
             np.concatenate([q[mask], x[mask][:, :2]], -1), self.settings.clearance)
         return result
 
-    def first_clear(self, x: np.ndarray, q: np.ndarray, ranked: np.ndarray) -> np.ndarray:
+    def first_clear(self, x: np.ndarray, q: np.ndarray, ranked: np.ndarray,
+                    order: np.ndarray | None = None) -> np.ndarray:
         """Index ``(...)`` of the first collision-free entry along the last axis of ``ranked
-        (..., R)`` (entries to try, in order; ``q (..., R, 6)``, ``x (..., R, d)``), -1 if
-        none: each round checks one entry per row, so mostly one check per row."""
+        (..., R)`` (entries to try, in order; -1 if none): entry ``k`` is configuration ``q[...,
+        order[..., k], :]`` (6 joints) at candidate ``x[..., order[..., k], :]`` (``q (..., R,
+        6)``, ``x (..., R, d)``; without ``order`` entry ``k`` is the ``k``-th). Each round
+        checks one entry per row, so mostly one check per row."""
         found = np.full(ranked.shape[:-1], -1)
         pending = ranked.copy()
         while True:
@@ -203,9 +206,19 @@ class WeldProblem:
                 return found
             entry = np.argmax(pending[rows], axis=-1)
             at = rows + (entry,)
-            ok = self.clear(x[at], q[at], np.ones(entry.shape, dtype=bool))
+            where = at if order is None else rows + (order[at],)
+            ok = self.clear(x[where], q[where], np.ones(entry.shape, dtype=bool))
             found[tuple(r[ok] for r in rows)] = entry[ok]
             pending[at] = False
+
+    def best_clear(self, x: np.ndarray, q: np.ndarray,
+                   fitness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The ranking of entries ``fitness (..., R)`` (configurations ``q (..., R, 6)`` at
+        candidates ``x (..., R, d)``, rad), best first and the first of equals first: ``order
+        (..., R)`` (indices into R), and the rank ``(...)`` in it of the best collision-free
+        entry of a positive fitness, -1 if none (:meth:`first_clear`)."""
+        order = np.argsort(-fitness, axis=-1, kind="stable")
+        return order, self.first_clear(x, q, np.take_along_axis(fitness > 0, order, -1), order)
 
     def first_feasible(self, x: np.ndarray) -> np.ndarray:
         """``(M,)`` index of the first of candidates ``x (M, P, d)`` with a feasible IK branch
@@ -261,11 +274,8 @@ class WeldProblem:
             fitness = np.where(valid, 1.0 / (weighted_mm + DEVIATION_FLOOR_MM), 0.0)
         fitness = np.nan_to_num(fitness)
         if self.checks_collisions:
-            order = np.argsort(-fitness, axis=-1, kind="stable")
-            ranked_q = np.take_along_axis(q, order[..., None], -2)
-            ranked_x = np.broadcast_to(x[..., None, :], ranked_q.shape[:-1] + x.shape[-1:])
-            best = self.first_clear(ranked_x, ranked_q,
-                                    np.take_along_axis(fitness > 0, order, -1))
+            order, best = self.best_clear(
+                np.broadcast_to(x[..., None, :], q.shape[:-1] + x.shape[-1:]), q, fitness)
             # every branch ranked before the first clear one collides
             rank = np.argsort(order, axis=-1)
             collides = (rank < np.where(best < 0, order.shape[-1], best)[..., None]) & valid
@@ -282,15 +292,12 @@ class WeldProblem:
         evaluation = replace(self, settings=replace(self.settings, clearance=None)).evaluate(x)
         m, p, branches = evaluation.fitness_by_branch.shape
         flat = evaluation.fitness_by_branch.reshape(m, p * branches)
-        order = np.argsort(-flat, axis=-1, kind="stable")
         if self.checks_collisions:
             x_flat = np.broadcast_to(x[:, :, None, :], (m, p, branches, x.shape[-1]))
-            first = self.first_clear(
-                np.take_along_axis(x_flat.reshape(m, p * branches, -1), order[..., None], 1),
-                np.take_along_axis(evaluation.q.reshape(m, p * branches, 6), order[..., None],
-                                   1),
-                np.take_along_axis(flat > 0, order, -1))
+            order, first = self.best_clear(x_flat.reshape(m, p * branches, -1),
+                                           evaluation.q.reshape(m, p * branches, 6), flat)
         else:
+            order = np.argsort(-flat, axis=-1, kind="stable")
             first = np.where(flat.max(axis=-1) > 0, 0, -1)
         entry = order[np.arange(m), np.maximum(first, 0)]
         return (np.where(first >= 0, entry // branches, 0),
