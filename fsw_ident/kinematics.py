@@ -87,8 +87,11 @@ def joint_frames(chain: Chain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     origin = np.zeros(batch + (3,))
     for i in range(n):
         # each frame written in place (no list of frames stacked at the end), the same
-        # operations in the same order as origin + R t_i and R (a + sin b + (1 - cos) c)
-        np.add(origin, rotation @ chain.placement_translation[i], out=origins[..., i, :])
+        # operations in the same order as origin + R t_i and R (a + sin b + (1 - cos) c);
+        # R t_i as one product of all the rows of the batch's R with t_i (the same dot
+        # products, without a product call per matrix)
+        lever = rotation.reshape(-1, 3) @ chain.placement_translation[i]
+        np.add(origin, lever.reshape(batch + (3,)), out=origins[..., i, :])
         a, b, c = chain._rodrigues[i]
         np.multiply(sin[..., i, None, None], b, out=local)
         np.add(a, local, out=local)
