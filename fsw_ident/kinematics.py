@@ -122,7 +122,14 @@ def _frame_pose(frames, q, parent, rotation, translation):
 
 
 def _world_axes(chain, frames):
-    return (frames[0] @ chain.axis[:, :, None])[..., 0]
+    """``(..., n, 3)`` world axis ``R_j a_j`` of every joint: one matrix-vector product per
+    joint over the batch's rows (the same dot products as one product per matrix)."""
+    rotation = frames[0]
+    axes = np.empty(rotation.shape[:-1])
+    for j in range(chain.n_joints):
+        axes[..., j, :] = (rotation[..., j, :, :].reshape(-1, 3) @ chain.axis[j]).reshape(
+            rotation.shape[:-3] + (3,))
+    return axes
 
 
 def jacobian(chain: Chain, q: np.ndarray, parent: int, translation: np.ndarray) -> np.ndarray:
