@@ -108,9 +108,18 @@ def opw_inverse(params: OpwParameters, rotation: np.ndarray,
     arm = np.stack([theta1, theta2, theta3], -1)
     theta = np.concatenate([np.repeat(arm, 2, axis=-2), wrist], -1)
     q = (theta + np.asarray(params.offsets)) * np.asarray(params.signs)
-    q = np.pi - (np.pi - q) % (2 * np.pi)          # wrapped to (-pi, pi]
+    q = np.pi - _turns_off(np.pi - q)              # wrapped to (-pi, pi]
     reachable = np.all(np.isfinite(q), axis=-1)
     return q, reachable
+
+
+def _turns_off(angle):
+    """``angle % 2 pi`` (rad, in ``[0, 2 pi)``), computed only where ``angle`` is outside that
+    range (the remainder of an angle inside it is the angle itself); ``angle`` is overwritten."""
+    turn = 2 * np.pi
+    outside = (angle < 0.0) | (angle >= turn)
+    angle[outside] %= turn
+    return angle
 
 
 def _clip_reach(cosine):
