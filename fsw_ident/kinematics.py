@@ -70,6 +70,14 @@ def skew_matrix(vector: np.ndarray) -> np.ndarray:
                      np.stack([-y, x, zero], -1)], -2)
 
 
+def rows_times(matrices: np.ndarray, constant: np.ndarray) -> np.ndarray:
+    """``matrices (..., r, k) @ constant`` (``(k, m)`` or ``(k,)``) as one product of all the
+    stack's rows with ``constant``: the same dot products as numpy's product of each matrix,
+    bit for bit, without a product call per matrix (several times faster on small matrices)."""
+    flat = matrices.reshape(-1, matrices.shape[-1]) @ constant
+    return flat.reshape(matrices.shape[:-1] + np.shape(constant)[1:])
+
+
 def joint_frames(chain: Chain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World placement of every joint frame after its motion.
 
@@ -87,11 +95,9 @@ def joint_frames(chain: Chain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     origin = np.zeros(batch + (3,))
     for i in range(n):
         # each frame written in place (no list of frames stacked at the end), the same
-        # operations in the same order as origin + R t_i and R (a + sin b + (1 - cos) c);
-        # R t_i as one product of all the rows of the batch's R with t_i (the same dot
-        # products, without a product call per matrix)
-        lever = rotation.reshape(-1, 3) @ chain.placement_translation[i]
-        np.add(origin, lever.reshape(batch + (3,)), out=origins[..., i, :])
+        # operations in the same order as origin + R t_i and R (a + sin b + (1 - cos) c)
+        np.add(origin, rows_times(rotation, chain.placement_translation[i]),
+               out=origins[..., i, :])
         a, b, c = chain._rodrigues[i]
         np.multiply(sin[..., i, None, None], b, out=local)
         np.add(a, local, out=local)
@@ -118,17 +124,16 @@ def _frame_pose(frames, q, parent, rotation, translation):
         return (np.broadcast_to(rotation, batch + (3, 3)).copy(),
                 np.broadcast_to(translation, batch + (3,)).copy())
     joint_rotation, joint_origin = frames[0][..., parent, :, :], frames[1][..., parent, :]
-    return joint_rotation @ rotation, joint_origin + joint_rotation @ translation
+    return (rows_times(joint_rotation, rotation),
+            joint_origin + rows_times(joint_rotation, translation))
 
 
 def _world_axes(chain, frames):
-    """``(..., n, 3)`` world axis ``R_j a_j`` of every joint: one matrix-vector product per
-    joint over the batch's rows (the same dot products as one product per matrix)."""
+    """``(..., n, 3)`` world axis ``R_j a_j`` of every joint."""
     rotation = frames[0]
     axes = np.empty(rotation.shape[:-1])
     for j in range(chain.n_joints):
-        axes[..., j, :] = (rotation[..., j, :, :].reshape(-1, 3) @ chain.axis[j]).reshape(
-            rotation.shape[:-3] + (3,))
+        axes[..., j, :] = rows_times(rotation[..., j, :, :], chain.axis[j])
     return axes
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fsw_ident.errors import InputError
+from fsw_ident.kinematics import rows_times
 from fsw_ident.robot import RobotModel
 from fsw_plan.opw import OpwParameters, opw_forward, opw_inverse
 
@@ -53,8 +54,8 @@ class RobotIk:
         whole turn when that brings it inside).
         """
         if self.closed_form:
-            flange_rotation = rotation @ self.tool_rotation.T
-            flange_position = position - flange_rotation @ self.tool_translation
+            flange_rotation = rows_times(rotation, self.tool_rotation.T)
+            flange_position = position - rows_times(flange_rotation, self.tool_translation)
             q, valid = opw_inverse(self.opw, flange_rotation, flange_position)
         else:
             q, valid = self._numerical(rotation, position)

@@ -103,3 +103,19 @@ def test_wrench_torque_map_is_j_transpose_of_the_world_wrench(robot):
     expected = np.einsum("kji,kj->ki", robot.jacobian(q, "ft_sensor"), world)
     got = np.einsum("kir,kr->ki", robot.wrench_torque_map(q, "ft_sensor"), wrench)
     np.testing.assert_allclose(got, expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("batch", [(), (0,), (1,), (5,), (4, 7), (3000,)])
+def test_rows_times_is_numpys_product_of_each_matrix_bit_for_bit(batch):
+    """The planner's plans are compared byte for byte across versions: one product over the
+    stack's rows must give exactly the numbers of a product per matrix, for a constant matrix
+    (also a transposed view) and a constant vector."""
+    rng = np.random.default_rng(len(batch) + sum(batch))
+    matrices = rng.standard_normal(batch + (3, 3)) * 10.0 ** rng.integers(-3, 4, batch + (3, 3))
+    constant = rng.standard_normal((3, 3))
+    for right in (constant, constant.T, constant[:, 1], np.eye(3)):
+        expected = matrices @ right
+        result = kinematics.rows_times(matrices, right)
+        assert result.shape == expected.shape and result.tobytes() == expected.tobytes()
+    view = matrices[..., ::-1, :]                       # not a contiguous stack
+    assert kinematics.rows_times(view, constant).tobytes() == (view @ constant).tobytes()
