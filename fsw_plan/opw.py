@@ -117,7 +117,7 @@ def _turns_off(angle):
     """``angle % 2 pi`` (rad, in ``[0, 2 pi)``), computed only where ``angle`` is outside that
     range (the remainder of an angle inside it is the angle itself); ``angle`` is overwritten."""
     turn = 2 * np.pi
-    outside = (angle < 0.0) | (angle >= turn)
+    outside = np.signbit(angle) | (angle >= turn)     # -0.0 too: its remainder is +0.0
     angle[outside] %= turn
     return angle
 

@@ -102,3 +102,13 @@ def test_angles_move_by_whole_turns_into_the_limits():
     moved, valid = inside_limits(q, np.array([True, True]), lower, upper)
     assert np.allclose(np.degrees(moved[0]), [300.0, 90.0]) and valid[0]
     assert not valid[1]             # 170 deg on a +-100 deg joint has no turn that helps
+
+
+def test_the_wrap_of_the_angles_is_numpys_remainder_bit_for_bit():
+    """The IK wraps only the angles outside one turn; the numbers are those of ``%`` on all."""
+    from fsw_plan.opw import _turns_off
+    rng = np.random.default_rng(4)
+    angle = rng.uniform(-4 * np.pi, 4 * np.pi, 5000)
+    angle[:9] = [0.0, -0.0, np.pi, -np.pi, 2 * np.pi, -2 * np.pi, np.nan, np.nextafter(0, -1),
+                 np.nextafter(2 * np.pi, 0)]
+    assert _turns_off(angle.copy()).tobytes() == (angle % (2 * np.pi)).tobytes()
