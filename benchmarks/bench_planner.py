@@ -40,7 +40,6 @@ pair of times can mislead).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -57,7 +56,7 @@ from fsw_plan.planning import PlanSettings, plan_seam
 from fsw_plan.plan_output import plan_table
 from fsw_plan.seam import read_seam
 from fsw_plan.solvers import GaSettings, differential_evolution, genetic, grid_search
-from fsw_plan.verify import error_stats, verify_plan
+from fsw_plan.verify import error_stats, read_plan_folder, verify_plan
 from fsw_plan.weld_problem import DEFAULT_WEIGHTS, ProblemSettings, WeldProblem
 
 
@@ -264,9 +263,7 @@ def run_with(root: Path, argv: list[str], folder: Path) -> subprocess.CompletedP
 
 def plan_figures(folder: Path) -> dict:
     """The figures of a plan folder: deviation means (mm), largest step (deg), joints."""
-    import pandas as pd
-    summary = json.loads((folder / "summary.json").read_text())
-    table = pd.read_csv(folder / "plan.csv")
+    table, summary = read_plan_folder(folder)
     joints = [f"theta_p{i}_deg" for i in (1, 2)] + [f"theta_{i}_deg" for i in range(1, 7)]
     return {"across": table["dev_across_mm"].mean(), "along": table["dev_travel_mm"].abs().mean(),
             "total": table["dev_mm"].mean(),
