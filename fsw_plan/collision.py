@@ -31,8 +31,18 @@ from fsw_plan.clearance_bounds import ClearanceBounds, cell_bounds
 #: neighbouring links and their neighbours overlap at the joints by design (the wrist links
 #: around the wrist centre); on the positioner, the tilting beam sits in the pedestals.
 KINEMATIC_GAP = {"robot": 3, "positioner": 2}
-#: Threads of the batched collision checks: the cores this process may use, at most 4.
+#: Threads of the batched collision checks: the cores this process may use, at most 4
+#: (:func:`share_cores` lowers it in processes that run side by side).
 THREADS = max(1, min(4, len(os.sched_getaffinity(0))))
+
+
+def share_cores(processes: int) -> None:
+    """Give this process's collision checks its share of the cores when ``processes``
+    processes that check collisions run at the same time (at least one thread each): more
+    threads than cores only wait for each other. Called before the first check (a query pool
+    keeps the threads it was made with); the answers do not depend on it."""
+    global THREADS
+    THREADS = max(1, min(4, len(os.sched_getaffinity(0)) // processes))
 
 
 @dataclass(frozen=True)

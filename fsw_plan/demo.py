@@ -242,17 +242,26 @@ def step_groups(steps: list[Step]) -> list[list[int]]:
 def run_steps_beside(steps: list[Step]) -> list[dict]:
     """Run independent steps at the same time, one process each (the machine's cores: the
     planner computes on one core at a time outside its collision checks); their progress is
-    not shown, a failing step's messages are. The results do not depend on it: each step is
+    not shown, a failing step's messages are; their collision checks share the cores
+    (:func:`fsw_plan.collision.share_cores`). The results do not depend on it: each step is
     seeded and reads only files written before."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
-    with ProcessPoolExecutor(len(steps), mp_context=multiprocessing.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(len(steps), mp_context=multiprocessing.get_context("spawn"),
+                             initializer=_share_cores, initargs=(len(steps),)) as pool:
         outcomes = list(pool.map(_run_quietly, steps))
     for record, messages, failure in outcomes:
         if failure is not None:
             sys.stderr.write(messages)
             raise StepFailed(*failure)
     return [record for record, _, _ in outcomes]
+
+
+def _share_cores(processes: int) -> None:
+    """A step process's share of the cores for its collision checks (the steps beside each
+    other are plans)."""
+    from fsw_plan.collision import share_cores
+    share_cores(processes)
 
 
 def _run_quietly(step: Step):

@@ -314,3 +314,15 @@ def test_clear_with_the_bounds_answers_as_querying_every_pair(cell_with_ball, cl
     assert expected.any() and not expected.all()
     np.testing.assert_array_equal(geometry.clear(joints, clearance), expected)
     assert geometry.clear(joints[:0], clearance).shape == (0,)
+
+
+def test_processes_side_by_side_share_the_cores_of_the_collision_checks(monkeypatch):
+    from fsw_plan import collision
+    monkeypatch.setattr(collision, "THREADS", collision.THREADS)
+    monkeypatch.setattr(collision.os, "sched_getaffinity", lambda pid: set(range(8)))
+    collision.share_cores(2)
+    assert collision.THREADS == 4
+    collision.share_cores(3)
+    assert collision.THREADS == 2
+    collision.share_cores(16)
+    assert collision.THREADS == 1
