@@ -11,10 +11,18 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+# numpy's BLAS on one thread, unless the user chose (read when numpy is first loaded, so only
+# where this module is, as for fsw-plan and the plans fsw-demo starts): the planner's matrix
+# products are small, OpenBLAS's threads took longer to wake than to compute them (the path's
+# 424 x 8 x 424 products 4x) and waited for the collision checks' threads; the products are the
+# same numbers on any number of threads
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
