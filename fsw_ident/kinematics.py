@@ -70,6 +70,14 @@ def skew_matrix(vector: np.ndarray) -> np.ndarray:
                      np.stack([-y, x, zero], -1)], -2)
 
 
+def rows_times(matrices: np.ndarray, constant: np.ndarray) -> np.ndarray:
+    """``matrices (..., r, k) @ constant`` (``(k, m)`` or ``(k,)``) as one product of all the
+    stack's rows with ``constant``: the same dot products as numpy's product of each matrix,
+    bit for bit, without a product call per matrix (several times faster on small matrices)."""
+    flat = matrices.reshape(-1, matrices.shape[-1]) @ constant
+    return flat.reshape(matrices.shape[:-1] + np.shape(constant)[1:])
+
+
 def joint_frames(chain: Chain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World placement of every joint frame after its motion.
 
@@ -79,19 +87,25 @@ def joint_frames(chain: Chain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     q = np.asarray(q, dtype=float)
     if q.shape[-1] != chain.n_joints:
         raise ValueError(f"expected {chain.n_joints} joint angles, got {q.shape[-1]}")
-    batch = q.shape[:-1]
-    sin, cos = np.sin(q), np.cos(q)
+    batch, n = q.shape[:-1], chain.n_joints
+    sin, versine = np.sin(q), 1.0 - np.cos(q)
+    rotations, origins = np.empty(batch + (n, 3, 3)), np.empty(batch + (n, 3))
+    local, term = np.empty(batch + (3, 3)), np.empty(batch + (3, 3))
     rotation = np.broadcast_to(np.eye(3), batch + (3, 3))
     origin = np.zeros(batch + (3,))
-    rotations, origins = [], []
-    for i in range(chain.n_joints):
-        origin = origin + rotation @ chain.placement_translation[i]
+    for i in range(n):
+        # each frame written in place (no list of frames stacked at the end), the same
+        # operations in the same order as origin + R t_i and R (a + sin b + (1 - cos) c)
+        np.add(origin, rows_times(rotation, chain.placement_translation[i]),
+               out=origins[..., i, :])
         a, b, c = chain._rodrigues[i]
-        local = a + sin[..., i, None, None] * b + (1.0 - cos[..., i, None, None]) * c
-        rotation = rotation @ local
-        rotations.append(rotation)
-        origins.append(origin)
-    return np.stack(rotations, axis=-3), np.stack(origins, axis=-2)
+        np.multiply(sin[..., i, None, None], b, out=local)
+        np.add(a, local, out=local)
+        np.multiply(versine[..., i, None, None], c, out=term)
+        local += term
+        np.matmul(rotation, local, out=rotations[..., i, :, :])
+        rotation, origin = rotations[..., i, :, :], origins[..., i, :]
+    return rotations, origins
 
 
 def frame_pose(chain: Chain, q: np.ndarray, parent: int, rotation: np.ndarray,
@@ -110,11 +124,17 @@ def _frame_pose(frames, q, parent, rotation, translation):
         return (np.broadcast_to(rotation, batch + (3, 3)).copy(),
                 np.broadcast_to(translation, batch + (3,)).copy())
     joint_rotation, joint_origin = frames[0][..., parent, :, :], frames[1][..., parent, :]
-    return joint_rotation @ rotation, joint_origin + joint_rotation @ translation
+    return (rows_times(joint_rotation, rotation),
+            joint_origin + rows_times(joint_rotation, translation))
 
 
 def _world_axes(chain, frames):
-    return (frames[0] @ chain.axis[:, :, None])[..., 0]
+    """``(..., n, 3)`` world axis ``R_j a_j`` of every joint."""
+    rotation = frames[0]
+    axes = np.empty(rotation.shape[:-1])
+    for j in range(chain.n_joints):
+        axes[..., j, :] = rows_times(rotation[..., j, :, :], chain.axis[j])
+    return axes
 
 
 def jacobian(chain: Chain, q: np.ndarray, parent: int, translation: np.ndarray) -> np.ndarray:

@@ -299,9 +299,9 @@ def test_the_bounds_place_the_bodies_where_pinocchio_does(cell_with_ball):
                 shape = geometry.geometry.geometryObjects[body].geometry
                 local = (np.asarray(shape.aabb_local.min_) + np.asarray(shape.aabb_local.max_)) / 2
                 np.testing.assert_allclose(
-                    origin[row, joint] + rotation[row, joint] @ bounds.center[body],
+                    origin[joint, :, row] + rotation[joint, :, :, row] @ bounds.center[body],
                     body_translation + body_rotation @ local, atol=1e-12)
-            np.testing.assert_allclose(rotation[row, joint] @ bounds.rotation[body],
+            np.testing.assert_allclose(rotation[joint, :, :, row] @ bounds.rotation[body],
                                        body_rotation, atol=1e-12)
 
 
@@ -314,3 +314,15 @@ def test_clear_with_the_bounds_answers_as_querying_every_pair(cell_with_ball, cl
     assert expected.any() and not expected.all()
     np.testing.assert_array_equal(geometry.clear(joints, clearance), expected)
     assert geometry.clear(joints[:0], clearance).shape == (0,)
+
+
+def test_processes_side_by_side_share_the_cores_of_the_collision_checks(monkeypatch):
+    from fsw_plan import collision
+    monkeypatch.setattr(collision, "THREADS", collision.THREADS)
+    monkeypatch.setattr(collision.os, "sched_getaffinity", lambda pid: set(range(8)))
+    collision.share_cores(2)
+    assert collision.THREADS == 4
+    collision.share_cores(3)
+    assert collision.THREADS == 2
+    collision.share_cores(16)
+    assert collision.THREADS == 1
