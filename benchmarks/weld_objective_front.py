@@ -30,7 +30,7 @@ import numpy as np
 from fsw_ident.shipped import data_path
 from fsw_ident.stiffness_file import read_stiffness
 from fsw_plan.cell import load_cell
-from fsw_plan.planning import PlanSettings, default_path, plan_seam
+from fsw_plan.planning import default_path, plan_seam
 from fsw_plan.seam import read_seam
 from fsw_plan.weld_problem import DEFAULT_WEIGHTS, ProblemSettings, WeldProblem
 

@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from fsw_ident.errors import InputError, UserError
-from fsw_ident.file_digest import file_sha256  # noqa: F401 (the command lines' import)
 
 #: Options whose value is a comma-separated list of numbers that may start with a minus sign.
 NUMBER_LIST_OPTIONS = ("--q", "--normal", "--wrench")

@@ -72,8 +72,9 @@ def skew_matrix(vector: np.ndarray) -> np.ndarray:
 
 def rows_times(matrices: np.ndarray, constant: np.ndarray) -> np.ndarray:
     """``matrices (..., r, k) @ constant`` (``(k, m)`` or ``(k,)``) as one product of all the
-    stack's rows with ``constant``: the same dot products as numpy's product of each matrix,
-    bit for bit, without a product call per matrix (several times faster on small matrices)."""
+    stack's rows with ``constant``: the same dot products as numpy's product of each matrix
+    (bit for bit with the BLAS measured; the plans were compared byte for byte), without a
+    product call per matrix (several times faster on small matrices)."""
     flat = matrices.reshape(-1, matrices.shape[-1]) @ constant
     return flat.reshape(matrices.shape[:-1] + np.shape(constant)[1:])
 

@@ -373,18 +373,18 @@ class _Reader:
 
     def _decode_batch(self, group) -> None:
         decompressed = self._decompress([start for (start, _), _ in group])
-        for ((start, wanted), _), records in zip(group, decompressed):
+        for ((start, wanted), _), content in zip(group, decompressed):
             for channel, offsets in wanted:
-                self._check_bounds(records, channel, offsets, start - 9)
+                self._check_bounds(content, channel, offsets, start - 9)
         if sum(size for _, size in group) >= len(group) * _SMALL_CHUNK:
-            for ((start, wanted), _), records in zip(group, decompressed):
+            for ((start, wanted), _), content in zip(group, decompressed):
                 for channel, offsets in wanted:
-                    self._gather(records, channel, offsets, len(records),
+                    self._gather(content, channel, offsets, len(content),
                                  f"the chunk at byte {start - 9}")
             return
         # many small chunks: their messages are decoded together, as one buffer
-        bases = np.cumsum([0] + [len(records) for records in decompressed])
-        records = np.concatenate(decompressed)
+        bases = np.cumsum([0] + [len(content) for content in decompressed])
+        content = np.concatenate(decompressed)
         by_channel: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
         for base, end, ((_, wanted), _) in zip(bases, bases[1:], group):
             for channel, offsets in wanted:
@@ -394,7 +394,7 @@ class _Reader:
         where = (f"one of the chunks at bytes {group[0][0][0] - 9} to "
                  f"{group[-1][0][0] - 9}")
         for channel, (starts, ends) in by_channel.items():
-            self._gather(records, channel, np.concatenate(starts), np.concatenate(ends),
+            self._gather(content, channel, np.concatenate(starts), np.concatenate(ends),
                          where)
 
     def _message_index_length(self, offset: int, channel: int) -> int:
@@ -490,8 +490,8 @@ class _Reader:
                 f"{size} bytes were incomplete and are skipped")
         yield position
 
-    def _scan_chunk(self, records: np.ndarray, chunk: int) -> int:
-        buffer = records.data
+    def _scan_chunk(self, content: np.ndarray, chunk: int) -> int:
+        buffer = content.data
         offsets: dict[int, list[int]] = {}
         for opcode, start, end in self._records(buffer, 0, len(buffer), chunk):
             if opcode == _MESSAGE:
@@ -507,8 +507,8 @@ class _Reader:
         for channel, positions in offsets.items():
             self._count(channel, len(positions))
             if self._is_wanted(channel):
-                self._gather(records, channel, np.array(positions, dtype=np.int64),
-                             len(records), f"the chunk at byte {chunk}")
+                self._gather(content, channel, np.array(positions, dtype=np.int64),
+                             len(content), f"the chunk at byte {chunk}")
         return sum(len(positions) for positions in offsets.values())
 
     # -- records ------------------------------------------------------------------------------
@@ -585,13 +585,13 @@ class _Reader:
             where = (f"the chunk at byte {starts[0] - 9}" if len(starts) == 1 else
                      f"one of the chunks at bytes {starts[0] - 9} to {starts[-1] - 9}")
             raise self._corrupt(f"{where} cannot be decompressed ({error})") from None
-        for k, records in enumerate(out):
-            if len(records) != payloads[k][1]:
+        for k, content in enumerate(out):
+            if len(content) != payloads[k][1]:
                 raise self._corrupt(f"the chunk at byte {starts[k] - 9} decompresses to "
-                                    f"{len(records)} bytes instead of {payloads[k][1]}")
+                                    f"{len(content)} bytes instead of {payloads[k][1]}")
         if self.crc_checked:
             return out
-        crcs = _crc32s([records if payload[2] else b"" for payload, records in zip(payloads, out)])
+        crcs = _crc32s([content if payload[2] else b"" for payload, content in zip(payloads, out)])
         for start, payload, crc in zip(starts, payloads, crcs):
             self._crc(f"the chunk at byte {start - 9}", payload[2], crc)
         return out

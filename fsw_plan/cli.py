@@ -27,9 +27,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 from fsw_ident.atomic_write import check_new_folder, check_output_path
-from fsw_ident.cli_support import (Progress, file_sha256, join_number_lists, non_negative_int,
-                                  number_in, parse_numbers, path_seen_from, run_command)
+from fsw_ident.cli_support import (Progress, join_number_lists, non_negative_int, number_in,
+                                  parse_numbers, path_seen_from, run_command)
 from fsw_ident.errors import InputError
+from fsw_ident.file_digest import file_sha256
 from fsw_ident.shipped import DEFAULT_ROBOT, data_path
 from fsw_ident.stiffness_file import JointStiffness, nominal_stiffness_path, read_stiffness
 from fsw_plan.cartesian import KFD_READINGS, complementary_stiffness
