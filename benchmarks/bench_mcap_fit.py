@@ -39,6 +39,8 @@ from fsw_ident.mcap_log import LogWriter, read_log
 from fsw_ident.robot import load_robot
 from fsw_ident.shipped import DEFAULT_ROBOT
 
+from checkout import check_imports_from, environment
+
 TOPICS = {"/ft_sensor/wrench": cdr.WRENCH_STAMPED, "/joint_states": cdr.JOINT_STATE}
 TRUE_K = np.array([1.25e7, 9.8e6, 9.0e6, 8.2e6, 4.0e6, 2.6e6])
 RATES = {"joint_states": 500.0, "wrench": 1000.0, "joint_deflection": 500.0, "tracker": 100.0}
@@ -119,15 +121,13 @@ def command_run(command: str, path: Path, out: Path, code: Path | None) -> tuple
     """Wall time (s) and peak resident memory (MB) of one ``fsw-ident fit`` (or ``inspect``,
     with the residual checks) in a fresh interpreter, with the code of the checkout ``code``
     (None: this one)."""
-    environment = dict(os.environ)
-    if code is not None:
-        environment["PYTHONPATH"] = str(code)
+    env = dict(os.environ) if code is None else environment(code)
     out.unlink(missing_ok=True)
     arguments = ["-o", str(out)] if command == "fit" else ["--json"]
     start = time.perf_counter()
     process = subprocess.run(
         [sys.executable, "-c", _PEAK_REPORTING, command, str(path), "--target-frame",
-         "tracker_target", *arguments], env=environment, cwd=out.parent,
+         "tracker_target", *arguments], env=env, cwd=out.parent,
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     seconds = time.perf_counter() - start
     *lines, peak = process.stderr.rstrip("\n").split("\n")
@@ -148,15 +148,6 @@ from fsw_ident.cli import main
 sys.exit(main(sys.argv[1:]))"""
 
 
-def check_baseline_code(code: Path) -> None:
-    """The baseline checkout's fsw_ident must be the one the interpreter imports."""
-    found = subprocess.run([sys.executable, "-c", "import fsw_ident; print(fsw_ident.__file__)"],
-                           env={**os.environ, "PYTHONPATH": str(code)}, cwd=code.parent,
-                           capture_output=True, text=True, check=True).stdout.strip()
-    if not Path(found).resolve().is_relative_to(code.resolve()):
-        raise SystemExit(f"--baseline {code}: python imports fsw_ident from {found}")
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--minutes", type=float, nargs="+", default=[15.0, 60.0, 240.0])
@@ -170,7 +161,7 @@ def main():
     args = parser.parse_args()
     args.cache.mkdir(parents=True, exist_ok=True)
     if args.baseline is not None:
-        check_baseline_code(args.baseline)
+        check_imports_from(args.baseline, "fsw_ident")
     paths = {minutes: recording(args.cache, minutes) for minutes in args.minutes}
     hour = paths.get(60.0, paths[max(paths)])
     rate, count = ours(hour, args.repeats)

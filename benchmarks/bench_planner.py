@@ -40,7 +40,6 @@ pair of times can mislead).
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -58,6 +57,8 @@ from fsw_plan.seam import read_seam
 from fsw_plan.solvers import GaSettings, differential_evolution, genetic, grid_search
 from fsw_plan.verify import error_stats, read_plan_folder, verify_plan
 from fsw_plan.weld_problem import DEFAULT_WEIGHTS, ProblemSettings, WeldProblem
+
+from checkout import check_imports_from, environment
 
 
 SOLVER_NAMES = ("ga", "ga-improved", "de", "grid")
@@ -256,8 +257,7 @@ def compare_objectives(cell, stiffness, seam, repeats: int) -> None:
 
 def run_with(root: Path, argv: list[str], folder: Path) -> subprocess.CompletedProcess:
     """Run ``python argv`` in ``folder`` with the toolkit of ``root`` first on the path."""
-    env = dict(os.environ, PYTHONPATH=str(root))
-    return subprocess.run([sys.executable, *argv], cwd=folder, env=env, check=True,
+    return subprocess.run([sys.executable, *argv], cwd=folder, env=environment(root), check=True,
                           capture_output=True, text=True)
 
 
@@ -276,6 +276,7 @@ def compare_with_baseline(args, solvers) -> None:
     """``fsw-plan`` of the baseline's code against this one's (see the module docstring)."""
     here = Path(__file__).resolve().parents[1]
     roots = {"baseline": args.baseline.resolve(), "this version": here}
+    check_imports_from(roots["baseline"], "fsw_plan")
     plan = ["-c", "import sys; from fsw_plan.cli import main; sys.exit(main())",
             "--cell", str(args.cell), "--seam", str(args.seam)]
     times = {name: [] for name in roots}
