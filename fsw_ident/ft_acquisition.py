@@ -283,6 +283,12 @@ def wrench_of(gauges: np.ndarray, bias: np.ndarray, to_si: np.ndarray) -> np.nda
     return (gauges - bias) @ to_si.T
 
 
+def pipelines(rate_hz: float, bitrate: float) -> bool:
+    """Whether polling at ``rate_hz`` asks for more than the bus (``bitrate``, bit/s) carries:
+    then the stream pipelines its requests, as fast as the bus allows."""
+    return rate_hz * netcan.GAUGE_READING_BITS >= bitrate
+
+
 def stream_wrench(client: SensorClient, info: SensorInfo, bias: np.ndarray, clock,
                   rate_hz: float, duration_s: float,
                   sink: Callable[[np.ndarray, np.ndarray], None], epoch_s: float = 0.0,
@@ -311,7 +317,7 @@ def stream_wrench(client: SensorClient, info: SensorInfo, bias: np.ndarray, cloc
             progress((last_report - start) / duration_s)
 
     try:
-        if rate_hz * netcan.GAUGE_READING_BITS >= clock.bitrate:      # as fast as the bus allows: pipeline
+        if pipelines(rate_hz, clock.bitrate):          # as fast as the bus allows: pipeline
             for status, gauges in client.pipelined_gauges(lambda: clock.now() < end):
                 if not client.flag(status, gauges):
                     stamps.append(clock.now())

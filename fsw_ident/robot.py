@@ -43,7 +43,7 @@ from fsw_ident import kinematics
 from fsw_ident.errors import InputError
 
 #: Pinocchio's revolute joint models, the only joints of the toolkit's chains.
-REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+_REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 
 
 @dataclass(frozen=True)
@@ -195,7 +195,7 @@ def revolute_axis(joint: pin.JointModel) -> np.ndarray | None:
     """Unit axis ``(3,)`` of a Pinocchio revolute joint in its own frame; None for a joint of
     another kind."""
     kind = joint.shortname()
-    if kind not in REVOLUTE:
+    if kind not in _REVOLUTE:
         return None
     if kind == "JointModelRevoluteUnaligned":
         axis = np.array(joint.extract().axis, dtype=float)

@@ -23,7 +23,7 @@ import numpy as np
 
 from fsw_ident import netcan
 from fsw_ident.can_bus import BusClock
-from fsw_ident.ft_acquisition import SensorClient, SensorInfo, wrench_of
+from fsw_ident.ft_acquisition import SensorClient, SensorInfo, pipelines, wrench_of
 from fsw_ident.ft_sensor import SimulatedSensor
 
 
@@ -31,7 +31,6 @@ from fsw_ident.ft_sensor import SimulatedSensor
 class PollSchedule:
     """When the readings of a polled stream happen on the bus (s of bus time)."""
 
-    start_s: float            # the stream's start: its first request is due
     read_s: np.ndarray        # (N,) the board reads its gauges (the samples' stamps)
     end_s: float              # the last reply ends
 
@@ -41,7 +40,7 @@ def poll_schedule(clock: BusClock, rate_hz: float, duration_s: float) -> PollSch
     for ``duration_s`` from ``clock.now()``; None where there is no closed form: wall time, a
     rate the stream pipelines (as fast as the bus allows), or a reading that would end after the
     next one is due."""
-    if clock.realtime or not rate_hz * netcan.GAUGE_READING_BITS < clock.bitrate:
+    if clock.realtime or pipelines(rate_hz, clock.bitrate):
         return None
     period = 1.0 / rate_hz
     start = clock.now()
@@ -57,7 +56,7 @@ def poll_schedule(clock: BusClock, rate_hz: float, duration_s: float) -> PollSch
     done = (read + netcan.frame_bits(8) / clock.bitrate) + netcan.frame_bits(6) / clock.bitrate
     if np.any(asked[1:count + 1] < done):
         return None
-    return PollSchedule(start, read, float(done[-1]) if count else start)
+    return PollSchedule(read, float(done[-1]) if count else start)
 
 
 def stream_polled(schedule: PollSchedule, client: SensorClient, sensor: SimulatedSensor,

@@ -119,10 +119,10 @@ def systematic_budget(observations: Observations, result: FitResult,
               "encoder_resolution": equipment.encoder_resolution_rad,
               "gravity_model": equipment.gravity_model}
     covariances: dict[str, np.ndarray | None] = dict.fromkeys(TERMS)
-    gravity_change = (np.zeros_like(observations.torque) if observations.gravity_change is None
-                      else observations.gravity_change)
     if equipment.ft_scale is not None:
-        load_torque = observations.torque + gravity_change        # J^T W, before gravity
+        # J^T W, the load's torque before gravity's change is taken off
+        load_torque = (observations.torque if observations.gravity_change is None
+                       else observations.torque + observations.gravity_change)
         covariances["ft_calibration"] = outer(equipment.ft_scale * from_torque(load_torque))
     tracker = [k for k, r in enumerate(rows) if r.name == "tracker"]
     if equipment.tracker_scale is not None and tracker:
@@ -132,23 +132,24 @@ def systematic_budget(observations: Observations, result: FitResult,
     if equipment.encoder_resolution_rad is not None and any(r.name == "joint_deflection"
                                                             for r in rows):
         per_change = equipment.encoder_resolution_rad / np.sqrt(6.0)
-        offset = 0
         covariance = np.zeros((len(free), len(free)))
-        for r in rows:
+        starts = np.cumsum([0] + [len(w) for w in whitened])      # each row set's first row
+        for offset, r in zip(starts, rows):
+            if r.name != "joint_deflection":
+                continue
             for block_rows, factor in r.factors(result.noise_scale[r.name]):
                 # each raw row's own error of per_change, whitened as the fit whitens its block
                 # (L^-1), then through the solve: the block's share of the shifts
                 columns = solve[:, offset:offset + len(block_rows)]
                 offset += len(block_rows)
-                if r.name == "joint_deflection":
-                    shifts = per_change * np.linalg.solve(factor.T, columns.T).T
-                    covariance += shifts @ shifts.T
+                shifts = per_change * np.linalg.solve(factor.T, columns.T).T
+                covariance += shifts @ shifts.T
         full = np.zeros((len(pairs), len(pairs)))
         full[np.ix_(free, free)] = covariance
         covariances["encoder_resolution"] = full
     if equipment.gravity_model is not None and observations.gravity_change is not None:
         covariances["gravity_model"] = outer(equipment.gravity_model
-                                             * from_torque(-gravity_change))
+                                             * from_torque(-observations.gravity_change))
     total = sum((c for c in covariances.values() if c is not None),
                 np.zeros((len(pairs), len(pairs))))
     k_std = {name: (_k_uncertainty(result, c)[0] if c is not None else np.full(n, np.nan))
