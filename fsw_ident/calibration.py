@@ -312,11 +312,19 @@ def deflected_configuration(observations: Observations, compliance: np.ndarray,
     (rad), measured where joint-side deflection is logged (a plateau without a sample of it:
     predicted), else predicted with ``compliance`` (n, n; a joint the data do not determine
     should have zeros there)."""
-    sag = gravity_sag(robot, observations.q, compliance)
-    load = predicted_joint_deflection(compliance, observations.torque)
-    if observations.reference_deflection is not None:
-        measured_sag = observations.reference_deflection
-        measured_load = observations.joint_deflection.value
-        return (np.where(np.isfinite(measured_sag), measured_sag, sag),
-                np.where(np.isfinite(measured_load), measured_load, load))
-    return sag, load
+    def sag():
+        return gravity_sag(robot, observations.q, compliance)
+
+    def load():
+        return predicted_joint_deflection(compliance, observations.torque)
+
+    if observations.reference_deflection is None:
+        return sag(), load()
+    return (_measured_else(observations.reference_deflection, sag),
+            _measured_else(observations.joint_deflection.value, load))
+
+
+def _measured_else(measured: np.ndarray, predicted) -> np.ndarray:
+    """``measured`` where it is finite, else ``predicted()`` (computed only if needed)."""
+    finite = np.isfinite(measured)
+    return measured.copy() if finite.all() else np.where(finite, measured, predicted())

@@ -255,8 +255,6 @@ def clock_choice(mode: str, topic: str, zero: int, total: int, offset: float
     """Whether ``topic`` is read on its log time (else its header stamps), and the warning
     that says why: ``zero`` of its ``total`` header stamps are zero, ``offset`` is the median
     of header stamp minus log time (s)."""
-    if mode not in TIME_SOURCES:
-        raise ValueError(f"time source {mode!r} is not one of {TIME_SOURCES}")
     if mode == "header" and zero:
         raise InputError(f"topic {topic}: header.stamp is zero in {zero} of {total} "
                          "messages (--time log reads the log time instead)")
@@ -311,15 +309,19 @@ def sorted_finite(stamp, arrays):
 
 
 def check_stamps(topic: str, stamp: np.ndarray, left_out: int) -> None:
-    """Refuse a topic with no finite sample, or whose times (sorted) do not advance: most
-    samples at the time of the one before leave no sample period to search plateaus with."""
-    if len(stamp) == 0:
+    """:func:`check_advancing` of a topic's sorted stamps (``left_out`` samples not finite)."""
+    check_advancing(topic, len(stamp), left_out, int(np.count_nonzero(np.diff(stamp) == 0)))
+
+
+def check_advancing(topic: str, count: int, left_out: int, repeated: int) -> None:
+    """Refuse a topic with no finite sample (``count`` finite, ``left_out`` not), or whose
+    times do not advance: most of its sorted samples (``repeated`` of them) at the time of the
+    one before (a median step of zero) leave no sample period to search plateaus with."""
+    if count == 0:
         raise InputError(f"topic {topic}: none of its {left_out} samples has finite values "
                          "(all NaN or infinite)")
-    steps = np.diff(stamp)
-    if len(steps) and not np.median(steps) > 0:
-        repeated = int(np.count_nonzero(steps == 0))
-        raise InputError(f"topic {topic}: {repeated} of {len(stamp)} samples have the time of "
+    if repeated > (count - 1) // 2:
+        raise InputError(f"topic {topic}: {repeated} of {count} samples have the time of "
                          "the one before: its times do not advance (--time header or --time "
                          "log reads the other clock)")
 

@@ -39,9 +39,9 @@ from fsw_ident.plateaus import (TRIM, PlateauSettings, Pose, PoseFinder, RobustM
                                 steady_segments, window_samples)
 from fsw_ident.quantiles import StreamQuantile
 from fsw_ident.recording import (TIME_SOURCES, PlateauStatistics, Recording, SourceFile,
-                                 TopicNames, TopicSummary, check_joint_group, clock_choice,
-                                 clock_mismatches, joined_series, joint_series, missing_joints,
-                                 transform_series, uses_log_time, vector_series)
+                                 TopicNames, TopicSummary, check_advancing, check_joint_group,
+                                 clock_choice, clock_mismatches, joined_series, joint_series,
+                                 missing_joints, transform_series, uses_log_time, vector_series)
 
 #: Readings the survey may take: one, one more for the topics found to need holding, two for
 #: the clocks (a lost median offset, then a changed clock) and two for the lost statistics.
@@ -235,13 +235,7 @@ class _Topic:
 
     def check(self) -> None:
         """Refuse a streamed topic with no finite sample or whose times do not advance."""
-        if self.count == 0:
-            raise InputError(f"topic {self.topic}: none of its {self.dropped} samples has "
-                             "finite values (all NaN or infinite)")
-        if self.zero_steps > (self.count - 1) // 2:
-            raise InputError(f"topic {self.topic}: {self.zero_steps} of {self.count} samples "
-                             "have the time of the one before: its times do not advance "
-                             "(--time header or --time log reads the other clock)")
+        check_advancing(self.topic, self.count, self.dropped, self.zero_steps)
 
 
 class _Kept:
@@ -470,6 +464,8 @@ def _survey(paths, order: list[int], topics: TopicNames, require_deflection, req
 def _time_order(paths: list[Path], wanted: dict[str, str], check_crc: bool) -> list[int]:
     """The files' numbers in the order of their first log times (a file with neither a summary
     nor a complete chunk last, in the order given)."""
+    if len(paths) == 1:
+        return [0]
     starts = []
     for path in paths:
         with LogStream(path, wanted, check_crc, digest=False) as stream:
