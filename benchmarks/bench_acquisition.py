@@ -1,7 +1,7 @@
 """Sustained acquisition on the virtual CAN bus with real-time bus pacing.
 
 A simulated sensor board answers on python-can's virtual bus; every frame takes the time its bits
-take at the bitrate (``fsw_ident.can_bus``), in wall time. The host polls as fast as the bus
+take at the bitrate (``fsw_ident.rig.can_bus``), in wall time. The host polls as fast as the bus
 allows for 60 s and counts good samples and lost ones. Prints the achieved rate beside the
 bitrate-limited maximum (305 bits per gauge reading). Issue 4 asks for at least 95 % of that
 maximum with zero lost samples.
@@ -15,12 +15,12 @@ import time
 import can
 import numpy as np
 
-from fsw_ident import netcan
-from fsw_ident.can_bus import BusClock, PacedBus
-from fsw_ident.ft_acquisition import SensorClient, stream_wrench
-from fsw_ident.ft_calibration import read_calibration
-from fsw_ident.ft_sensor import SimulatedSensor
-from fsw_ident.shipped import DEFAULT_SENSOR
+from fsw_ident.rig import netcan
+from fsw_ident.rig.can_bus import BusClock, PacedBus
+from fsw_ident.rig.ft_acquisition import SensorClient, stream_wrench
+from fsw_ident.rig.ft_calibration import read_calibration
+from fsw_ident.rig.ft_sensor import SimulatedSensor
+from fsw_ident.files.shipped import DEFAULT_SENSOR
 
 
 def main():

@@ -33,11 +33,11 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from fsw_ident import cdr
-from fsw_ident.load_test import LoadProtocol, simulate_static_test
-from fsw_ident.mcap_log import LogWriter, read_log
-from fsw_ident.robot import load_robot
-from fsw_ident.shipped import DEFAULT_ROBOT
+from fsw_ident.logs import cdr
+from fsw_ident.rig.load_test import LoadProtocol, simulate_static_test
+from fsw_ident.logs.mcap_log import LogWriter, read_log
+from fsw_ident.model.robot import load_robot
+from fsw_ident.files.shipped import DEFAULT_ROBOT
 
 from checkout import check_imports_from, environment
 

@@ -27,12 +27,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from fsw_ident.shipped import data_path
-from fsw_ident.stiffness_file import read_stiffness
-from fsw_plan.cell import load_cell
-from fsw_plan.planning import default_path, plan_seam
-from fsw_plan.seam import read_seam
-from fsw_plan.weld_problem import DEFAULT_WEIGHTS, ProblemSettings, WeldProblem
+from fsw_ident.files.shipped import data_path
+from fsw_ident.model.stiffness_file import read_stiffness
+from fsw_plan.cell.cell_file import load_cell
+from fsw_plan.search.planning import default_path, plan_seam
+from fsw_plan.cell.seam import read_seam
+from fsw_plan.search.weld_problem import DEFAULT_WEIGHTS, ProblemSettings, WeldProblem
 
 #: mu of the scalarization ``total + mu * across`` (0: total only; large: across only).
 MUS = np.concatenate([[0.0], np.geomspace(0.02, 50.0, 40)])

@@ -28,16 +28,16 @@ from pathlib import Path
 
 from fsw_ident import __version__
 from fsw_ident import cli as ident_cli
-from fsw_ident.atomic_write import build_folder_atomic, check_new_folder
-from fsw_ident.cli_support import non_negative_int, run_command
+from fsw_ident.files.atomic_write import build_folder_atomic, check_new_folder
+from fsw_ident.cli.arguments import non_negative_int, run_command
 from fsw_ident.errors import UserError
-from fsw_ident.shipped import data_path, protocol_path
+from fsw_ident.files.shipped import data_path, protocol_path
 from fsw_plan import cli as plan_cli
-from fsw_plan.demo_results import (AGREEMENT_STD, PLANS, WELDS, DemoResults, design_verdict,
+from fsw_plan.output.demo_results import (AGREEMENT_STD, PLANS, WELDS, DemoResults, design_verdict,
                                    get, joint_results, plan_comparison, read_results,
                                    validation_rows, weld_rows)
-from fsw_plan.report import write_report
-from fsw_plan.solvers import GaSettings
+from fsw_plan.output.report import write_report
+from fsw_plan.search.solvers import GaSettings
 
 PROGRAM = "fsw-demo"
 DEFAULT_OUT = Path("demo")
@@ -243,7 +243,7 @@ def run_steps_beside(steps: list[Step]) -> list[dict]:
     """Run independent steps at the same time, one process each (the machine's cores: the
     planner computes on one core at a time outside its collision checks); their progress is
     not shown, a failing step's messages are; their collision checks share the cores
-    (:func:`fsw_plan.collision.share_cores`). The results do not depend on it: each step is
+    (:func:`fsw_plan.cell.collision.share_cores`). The results do not depend on it: each step is
     seeded and reads only files written before."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
@@ -260,7 +260,7 @@ def run_steps_beside(steps: list[Step]) -> list[dict]:
 def _share_cores(processes: int) -> None:
     """A step process's share of the cores for its collision checks (the steps beside each
     other are plans)."""
-    from fsw_plan.collision import share_cores
+    from fsw_plan.cell.collision import share_cores
     share_cores(processes)
 
 

@@ -6,9 +6,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from fsw_ident import cdr
-from fsw_ident.frames import quaternion_matrix
-from fsw_ident.mcap_log import TopicData
+from fsw_ident.logs import cdr
+from fsw_ident.logs.frames import quaternion_matrix
+from fsw_ident.logs.mcap_log import TopicData
 
 OTHER_JOINTS = ("positioner_tilt", "positioner_rotate", "gripper_finger")
 

@@ -3,7 +3,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fsw_ident.robot import load_robot
+from fsw_ident.model.robot import load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
 ROBOT_URDF = ROOT / "data" / "robots" / "zk3000_500.urdf"
@@ -36,7 +36,7 @@ REPEATED_SEEDS = range(100, 120)
 def repeated_fits(tmp_path_factory, robot):
     """20 recordings of the tiny protocol on a robot of stiffness TRUE_K, each fitted from the
     tracker alone and from the joint-side deflection alone: set-up -> list of Calibration."""
-    from fsw_ident.calibration import calibrate
+    from fsw_ident.lifecycle.calibration import calibrate
     from synthetic import TINY, write_synthetic_log
     folder = tmp_path_factory.mktemp("repeated")
     fits = {"tracker": [], "joint": []}

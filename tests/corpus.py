@@ -132,8 +132,8 @@ def run_case(case: Case, folder: Path) -> tuple[str, str]:
 # -- the kinds ---------------------------------------------------------------------------------
 
 def _history(folder: Path) -> Path:
-    from fsw_ident.history import append_calibration
-    from fsw_ident.stiffness_file import read_stiffness
+    from fsw_ident.lifecycle.history import append_calibration
+    from fsw_ident.model.stiffness_file import read_stiffness
     nominal = read_stiffness(NOMINAL)
     k = nominal.k_theta.tolist()
     append_calibration(folder / "history", nominal, "zk3000_500",
@@ -398,7 +398,7 @@ def _seam_cases(rng) -> list[Case]:
 
             def check():
                 from fsw_ident.errors import InputError
-                from fsw_plan.seam import read_seam, seam_warnings
+                from fsw_plan.cell.seam import read_seam, seam_warnings
                 try:
                     return seam_warnings(read_seam(folder / "seam.csv"))
                 except InputError as error:
@@ -492,8 +492,8 @@ def _small_recording(folder: Path, joint_stamps=None, wrench=None, joint_type=No
                      wrench_topic="/ft_sensor/wrench") -> tuple[str, list[str]]:
     """A short recording of /joint_states, a wrench topic and /joint_deflection (100 samples
     at 100 Hz unless changed), and the fit of it."""
-    from fsw_ident import cdr
-    from fsw_ident.mcap_log import TopicData, write_log
+    from fsw_ident.logs import cdr
+    from fsw_ident.logs.mcap_log import TopicData, write_log
     count = 100
     stamps = np.arange(count, dtype=np.int64) * 10_000_000 + 10 ** 18
     joint_stamps = stamps if joint_stamps is None else joint_stamps
@@ -512,14 +512,14 @@ def _small_recording(folder: Path, joint_stamps=None, wrench=None, joint_type=No
 
 
 def _schema_cases(rng) -> list[Case]:
-    from fsw_ident import cdr
+    from fsw_ident.logs import cdr
 
     def point_as_joint_states(folder):
         return _small_recording(folder, joint_type=cdr.POINT_STAMPED)
 
     def json_encoding(folder):
         from mcap.writer import Writer
-        from fsw_ident.mcap_log import MESSAGE_DEFINITIONS
+        from fsw_ident.logs.mcap_log import MESSAGE_DEFINITIONS
         with (folder / "log.mcap").open("wb") as stream:
             writer = Writer(stream)
             writer.start(profile="ros2")

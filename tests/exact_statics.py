@@ -1,6 +1,6 @@
-"""Static load test logs from exact statics, independent of :mod:`fsw_ident.load_test`.
+"""Static load test logs from exact statics, independent of :mod:`fsw_ident.rig.load_test`.
 
-The virtual rig and the fit share ``fsw_ident.load_test``'s physics; a test of the fit's
+The virtual rig and the fit share ``fsw_ident.rig.load_test``'s physics; a test of the fit's
 uncertainty against it alone could pass with a shared mistake. This generator solves the
 equilibrium ``K (theta - q) = J(theta)^T W - g(theta)`` with Pinocchio's exact gravity at the
 link-side angles (no linearisation) to machine precision, at every level of the schedule, and
@@ -18,10 +18,10 @@ interpolated linearly.
 
 import numpy as np
 
-from fsw_ident import cdr
-from fsw_ident.gravity import gravity_torque
-from fsw_ident.load_test import LoadProtocol, MeasurementNoise
-from fsw_ident.mcap_log import TopicData
+from fsw_ident.logs import cdr
+from fsw_ident.model.gravity import gravity_torque
+from fsw_ident.rig.load_test import LoadProtocol, MeasurementNoise
+from fsw_ident.logs.mcap_log import TopicData
 
 
 def equilibrium(robot, q: np.ndarray, wrench: np.ndarray, k_theta: np.ndarray,
@@ -49,7 +49,7 @@ def exact_statics_topics(robot, protocol: LoadProtocol, k_theta: np.ndarray,
                          noise: MeasurementNoise = MeasurementNoise(),
                          start_s: float = 1.7e9) -> list[TopicData]:
     """The log contract's topics of ``protocol`` on joints of diagonal stiffness ``k_theta``
-    (n,) N*m/rad, ready for :func:`fsw_ident.mcap_log.write_log`."""
+    (n,) N*m/rad, ready for :func:`fsw_ident.logs.mcap_log.write_log`."""
     times, poses, loads = protocol.schedule
     knots = equilibrium(robot, poses, loads, np.asarray(k_theta, float), wrench_frame)
     n = robot.n_joints

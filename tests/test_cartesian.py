@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import NOMINAL_K, random_poses
-from fsw_plan.cartesian import (cartesian_compliance, cartesian_stiffness,
+from fsw_plan.index.cartesian import (cartesian_compliance, cartesian_stiffness,
                                 complementary_stiffness, force_displacement_compliance,
                                 force_displacement_stiffness)
 

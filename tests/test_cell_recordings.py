@@ -12,12 +12,12 @@ import pytest
 
 import cell_recordings as cell
 from fsw_ident.cli import main
-from fsw_ident.frames import recording_frames
-from fsw_ident.observations import build_observations
-from fsw_ident.recording import read_recording
-from fsw_ident.load_test import simulate_static_test
-from fsw_ident.mcap_log import LogWriter, write_log
-from fsw_ident.robot import Frame
+from fsw_ident.logs.frames import recording_frames
+from fsw_ident.fit.observations import build_observations
+from fsw_ident.logs.recording import read_recording
+from fsw_ident.rig.load_test import simulate_static_test
+from fsw_ident.logs.mcap_log import LogWriter, write_log
+from fsw_ident.model.robot import Frame
 from synthetic import TINY, TRUE_K, protocol
 
 

@@ -13,7 +13,7 @@ import pytest
 from conftest import NOMINAL_K, ROBOT_MDH
 from fsw_ident.cli import main as ident_main
 from fsw_plan.cli import main as plan_main
-from fsw_plan.evaluate import pose_stiffness
+from fsw_plan.index.evaluate import pose_stiffness
 
 POSE = "-1.75,-15.77,48.52,-4.09,37.36,8.13"
 

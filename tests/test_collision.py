@@ -9,15 +9,15 @@ import pytest
 
 from conftest import CELL, NOMINAL_STIFFNESS, SEAM
 from fsw_ident.errors import InputError
-from fsw_ident.stiffness_file import read_stiffness
+from fsw_ident.model.stiffness_file import read_stiffness
 from fsw_plan import cli
-from fsw_plan.cell import load_cell
-from fsw_plan.check_cell import close_pairs
-from fsw_plan.collision import CellBody, build_cell_geometry
-from fsw_plan.seam import read_seam
-from fsw_plan.planning import PlanSettings, plan_seam
-from fsw_plan.solvers import GaSettings, grid_search
-from fsw_plan.weld_problem import ProblemSettings, WeldProblem
+from fsw_plan.cell.cell_file import load_cell
+from fsw_plan.cell.check_cell import close_pairs
+from fsw_plan.cell.collision import CellBody, build_cell_geometry
+from fsw_plan.cell.seam import read_seam
+from fsw_plan.search.planning import PlanSettings, plan_seam
+from fsw_plan.search.solvers import GaSettings, grid_search
+from fsw_plan.search.weld_problem import ProblemSettings, WeldProblem
 
 
 @pytest.fixture(scope="module")
@@ -242,7 +242,7 @@ def test_a_urdf_without_collision_elements_plans_without_checks_and_says_so(tmp_
 
 
 def test_points_without_a_collision_free_pose_are_reported_as_unreachable(cell):
-    from fsw_plan.planning import PlanSettings, plan_seam
+    from fsw_plan.search.planning import PlanSettings, plan_seam
     seam = read_seam(SEAM)
     # a cover over the left end of the panel: the tool cannot get at the seam there
     cover = CellBody("cover", "fixture", "box", (0.2, 0.5, 0.3), np.eye(3),
@@ -317,7 +317,7 @@ def test_clear_with_the_bounds_answers_as_querying_every_pair(cell_with_ball, cl
 
 
 def test_processes_side_by_side_share_the_cores_of_the_collision_checks(monkeypatch):
-    from fsw_plan import collision
+    from fsw_plan.cell import collision
     monkeypatch.setattr(collision, "THREADS", collision.THREADS)
     monkeypatch.setattr(collision.os, "sched_getaffinity", lambda pid: set(range(8)))
     collision.share_cores(2)

@@ -13,7 +13,7 @@ import pytest
 from fsw_ident import cli as ident_cli
 from fsw_plan import cli as plan_cli
 from fsw_plan import demo
-from fsw_plan.demo_results import FILES
+from fsw_plan.output.demo_results import FILES
 
 #: How far (in standard deviations) the fitted stiffness may lie from the truth.
 TOLERANCE_STD = 4.0

@@ -7,9 +7,9 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from fsw_plan.ellipsoid import ellipsoid_axes, tangent_plane_basis, tangent_section, unit_normal
-from fsw_plan.small_linalg import symmetric_2x2_eigen
-from fsw_plan.stiffness_index import VF_VARIANTS, stiffness_index
+from fsw_plan.index.ellipsoid import ellipsoid_axes, tangent_plane_basis, tangent_section, unit_normal
+from fsw_plan.index.small_linalg import symmetric_2x2_eigen
+from fsw_plan.index.stiffness_index import VF_VARIANTS, stiffness_index
 
 stiffness_values = st.floats(min_value=2e5, max_value=5e7)
 unit_vectors = arrays(float, 3, elements=st.floats(-1, 1)).filter(

@@ -5,8 +5,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from conftest import NOMINAL_K, random_poses
-from fsw_ident import kinematics
-from fsw_plan.evaluate import pose_stiffness
+from fsw_ident.model import kinematics
+from fsw_plan.index.evaluate import pose_stiffness
 
 
 @pytest.mark.parametrize("reading", ["block", "compliance"])

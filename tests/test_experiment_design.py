@@ -9,11 +9,11 @@ import pytest
 
 from conftest import NOMINAL_K, ROOT
 from fsw_ident.cli import main
-from fsw_ident.experiment_design import (_score, candidate_poses, choose_poses, evaluate_design,
+from fsw_ident.fit.experiment_design import (_score, candidate_poses, choose_poses, evaluate_design,
                                          expected_observations, information_matrix,
                                          pose_informations, protocol_plateaus, sensor_noise)
-from fsw_ident.ft_calibration import read_calibration
-from fsw_ident.ft_sensor import SimulatedSensor
+from fsw_ident.rig.ft_calibration import read_calibration
+from fsw_ident.rig.ft_sensor import SimulatedSensor
 from synthetic import TINY, TRUE_K, design_noise
 
 NANO17 = ROOT / "data" / "sensors" / "nano17_si-25-0.25.cal"

@@ -1,4 +1,4 @@
-"""Frames from tf and the registration of a tracker (fsw_ident.frames), and the TFMessage codec."""
+"""Frames from tf and the registration of a tracker (fsw_ident.logs.frames), and the TFMessage codec."""
 
 import numpy as np
 import pytest
@@ -6,12 +6,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cell_recordings import _quaternion, _rotation
-from fsw_ident import cdr
+from fsw_ident.logs import cdr
 from fsw_ident.errors import CheckFailed, InputError
-from fsw_ident.frames import (quaternion_matrix, register_points, rotation_angle,
+from fsw_ident.logs.frames import (quaternion_matrix, register_points, rotation_angle,
                               with_tf_frames)
-from fsw_ident.mcap_log import TopicData, read_log, write_log
-from fsw_ident.recording import TransformSeries
+from fsw_ident.logs.mcap_log import TopicData, read_log, write_log
+from fsw_ident.logs.recording import TransformSeries
 
 angles = st.tuples(*[st.floats(-179, 179)] * 3)
 vectors = st.tuples(*[st.floats(-5, 5)] * 3).map(np.array)

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from fsw_ident.calibration import calibrate
+from fsw_ident.lifecycle.calibration import calibrate
 from fsw_ident.errors import CheckFailed
-from fsw_ident.stiffness_file import JointStiffness
-from fsw_ident.stiffness_fit import FitSettings
+from fsw_ident.model.stiffness_file import JointStiffness
+from fsw_ident.fit.stiffness_fit import FitSettings
 from synthetic import LOADS, TRUE_K, protocol, write_synthetic_log
 
 #: |estimate - truth| allowed, in reported standard deviations.

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from conftest import SEAM
-from fsw_ident.plots import history_figure, history_plot, validation_figure, validation_plot
-from fsw_ident.validation import SetupComparison
-from fsw_plan.seam import read_seam, seam_warnings
+from fsw_ident.cli.plots import history_figure, history_plot, validation_figure, validation_plot
+from fsw_ident.fit.validation import SetupComparison
+from fsw_plan.cell.seam import read_seam, seam_warnings
 
 NAMES = [f"joint_{i}" for i in range(1, 7)]
 

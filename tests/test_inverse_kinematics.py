@@ -9,9 +9,9 @@ from hypothesis import given, settings, strategies as st
 
 from conftest import CELL, random_poses
 from fsw_ident.errors import InputError
-from fsw_plan.cell import load_cell
-from fsw_plan.opw import N_BRANCHES, opw_forward, opw_inverse
-from fsw_plan.robot_ik import build_ik, inside_limits
+from fsw_plan.cell.cell_file import load_cell
+from fsw_plan.kinematics.opw import N_BRANCHES, opw_forward, opw_inverse
+from fsw_plan.kinematics.robot_ik import build_ik, inside_limits
 
 
 @lru_cache(maxsize=1)
@@ -106,7 +106,7 @@ def test_angles_move_by_whole_turns_into_the_limits():
 
 def test_the_wrap_of_the_angles_is_numpys_remainder_bit_for_bit():
     """The IK wraps only the angles outside one turn; the numbers are those of ``%`` on all."""
-    from fsw_plan.opw import _turns_off
+    from fsw_plan.kinematics.opw import _turns_off
     rng = np.random.default_rng(4)
     angle = rng.uniform(-4 * np.pi, 4 * np.pi, 5000)
     angle[:9] = [0.0, -0.0, np.pi, -np.pi, 2 * np.pi, -2 * np.pi, np.nan, np.nextafter(0, -1),

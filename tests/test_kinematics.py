@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from conftest import random_poses
-from fsw_ident import kinematics
+from fsw_ident.model import kinematics
 
 FRAMES = ["link_3", "flange", "ft_sensor", "tcp"]
 

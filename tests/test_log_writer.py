@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from reference_mcap import ReferenceWriter
 
-from fsw_ident import cdr
-from fsw_ident.mcap_log import LogWriter, TopicData, read_log
+from fsw_ident.logs import cdr
+from fsw_ident.logs.mcap_log import LogWriter, TopicData, read_log
 
 NAMES = ("joint_1", "joint_2", "joint_3")
 

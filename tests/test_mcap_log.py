@@ -9,9 +9,9 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer as Ros2Writer
 
-from fsw_ident import cdr
+from fsw_ident.logs import cdr
 from fsw_ident.errors import InputError
-from fsw_ident.mcap_log import MESSAGE_DEFINITIONS, TopicData, read_log, write_log
+from fsw_ident.logs.mcap_log import MESSAGE_DEFINITIONS, TopicData, read_log, write_log
 
 NAMES = tuple(f"joint_{i}" for i in range(1, 7))
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
@@ -186,7 +186,7 @@ def test_a_topic_of_another_type_is_refused(tmp_path):
 
 
 def test_a_writer_that_dies_loses_at_most_the_chunk_it_was_filling(tmp_path):
-    from fsw_ident.mcap_log import LogWriter
+    from fsw_ident.logs.mcap_log import LogWriter
     path = tmp_path / "crash.mcap"
     writer = LogWriter(path, chunk_size=64 * 1024)
     wrench = np.random.default_rng(2).normal(size=(20_000, 6))
@@ -297,7 +297,7 @@ def test_a_damaged_complete_chunk_of_a_cut_off_recording_is_refused_not_skipped(
 
 
 def test_stamps_that_do_not_advance_are_refused_with_the_topic(tmp_path):
-    from fsw_ident.recording import read_recording
+    from fsw_ident.logs.recording import read_recording
     topics = _topics(3000)
     topics[0].stamp_ns = np.full(3000, topics[0].stamp_ns[0])
     topics[0].log_time_ns = np.full(3000, topics[0].stamp_ns[0])
@@ -310,7 +310,7 @@ def test_stamps_that_do_not_advance_are_refused_with_the_topic(tmp_path):
 
 
 def test_the_plateau_search_refuses_windows_on_stamps_that_do_not_advance():
-    from fsw_ident.plateaus import PlateauSettings, find_poses
+    from fsw_ident.logs.plateaus import PlateauSettings, find_poses
     with pytest.raises(InputError, match="do not advance"):
         find_poses(np.zeros(50), np.zeros((50, 6)), PlateauSettings())
 
@@ -334,7 +334,7 @@ def test_fit_refuses_a_crc_mismatch_and_no_crc_check_writes_the_warning(tmp_path
 
 
 def test_crcs_an_earlier_reading_compared_are_not_compared_again(tmp_path):
-    from fsw_ident.mcap_log import LogStream
+    from fsw_ident.logs.mcap_log import LogStream
     path = write_log(tmp_path / "log.mcap", _topics(30_000))
     data, chunks, _ = _layout(path)
     damaged = _damaged(tmp_path, data, chunks[1].chunk_start_offset + 9 + 24)   # stored CRC

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fsw_ident import netcan
+from fsw_ident.rig import netcan
 
 base_ids = st.integers(0, 0x7F)
 int16 = st.integers(-32768, 32767)

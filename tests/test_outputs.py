@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 
 from conftest import NOMINAL_STIFFNESS, ROOT
-from fsw_ident import atomic_write
-from fsw_ident.atomic_write import (atomic_output, build_folder_atomic, check_new_folder,
+from fsw_ident.files import atomic_write
+from fsw_ident.files.atomic_write import (atomic_output, build_folder_atomic, check_new_folder,
                                     open_new_file, write_text_atomic)
 from fsw_ident.cli import default_stiffness_name, main as ident
 from fsw_ident.errors import InputError
-from fsw_ident.history import append_calibration
-from fsw_ident.mcap_log import LogWriter
-from fsw_ident.stiffness_file import JointStiffness
+from fsw_ident.lifecycle.history import append_calibration
+from fsw_ident.logs.mcap_log import LogWriter
+from fsw_ident.model.stiffness_file import JointStiffness
 from fsw_plan.cli import main as plan
 from fsw_plan.demo import main as demo
 

@@ -8,9 +8,9 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from conftest import CELL
-from fsw_plan.cell import load_cell
-from fsw_ident.mcap_log import LogWriter
-from fsw_plan.plan_scene import DEFINITIONS, TF_MESSAGE, WORLD, scene_messages
+from fsw_plan.cell.cell_file import load_cell
+from fsw_ident.logs.mcap_log import LogWriter
+from fsw_plan.output.scene import DEFINITIONS, TF_MESSAGE, WORLD, scene_messages
 
 
 @pytest.fixture(scope="module")

@@ -12,18 +12,18 @@ from hypothesis import given, settings, strategies as st
 
 from conftest import CELL, NOMINAL_STIFFNESS, SEAM
 from fsw_ident.errors import InputError
-from fsw_ident.mcap_log import read_log
-from fsw_ident.stiffness_file import JointStiffness, read_stiffness
+from fsw_ident.logs.mcap_log import read_log
+from fsw_ident.model.stiffness_file import JointStiffness, read_stiffness
 from fsw_plan import cli
-from fsw_plan.cartesian import cartesian_stiffness
-from fsw_plan.evaluate import pose_stiffness
-from fsw_plan.cell import Cell, Positioner, load_cell, rotation_rpy
-from fsw_plan.planning import PlanSettings, default_path, plan_seam
-from fsw_plan.plan_output import write_plan
-from fsw_plan.seam import COLUMNS, Seam, read_seam
-from fsw_plan.seam_path import _dynamic_programme
-from fsw_plan.solvers import GaSettings, genetic, grid_search
-from fsw_plan.weld_problem import ProblemSettings, WeldProblem
+from fsw_plan.index.cartesian import cartesian_stiffness
+from fsw_plan.index.evaluate import pose_stiffness
+from fsw_plan.cell.cell_file import Cell, Positioner, load_cell, rotation_rpy
+from fsw_plan.search.planning import PlanSettings, default_path, plan_seam
+from fsw_plan.output.plan_folder import write_plan
+from fsw_plan.cell.seam import COLUMNS, Seam, read_seam
+from fsw_plan.search.seam_path import _dynamic_programme
+from fsw_plan.search.solvers import GaSettings, genetic, grid_search
+from fsw_plan.search.weld_problem import ProblemSettings, WeldProblem
 
 SMALL_GA = GaSettings(population=20, generations=25)
 
@@ -204,7 +204,7 @@ def test_deflection_equals_the_deflected_arm_and_the_stiffness_matrix(problem):
     q = evaluation.q[0, 0, branch]
     robot = problem.cell.robot
     _, normal, tangent = sub.points(x)
-    from fsw_plan.deflection import process_force, seam_axes
+    from fsw_plan.index.deflection import process_force, seam_axes
     force = process_force(normal[0, 0], tangent[0, 0], problem.cell.process)
     jacobian = robot.jacobian(q, "tcp")
     c_theta = problem.stiffness.compliance()
@@ -553,7 +553,7 @@ def test_the_default_poses_are_one_smooth_path_and_say_where_they_leave_the_marg
 
 
 def test_a_seam_too_dense_to_plan_is_refused_up_front(tmp_path):
-    from fsw_plan.seam import MAX_SEAM_POINTS
+    from fsw_plan.cell.seam import MAX_SEAM_POINTS
     seam = tmp_path / "dense.csv"
     rows = [",".join(COLUMNS)] + [f"{i * 0.001},0,0,0,0,1,1,0,0"
                                   for i in range(MAX_SEAM_POINTS + 1)]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
-from fsw_ident.plateaus import PlateauSettings, find_poses, noise_level, robust_means, segment
+from fsw_ident.logs.plateaus import PlateauSettings, find_poses, noise_level, robust_means, segment
 
 
 def _staircase(rng, levels, hold=2.0, ramp=0.5, rate=1000.0, noise=0.5):
@@ -112,7 +112,7 @@ def _poses_of_the_whole(stamp, q, settings):
     """The poses as the module docstring defines them, from whole arrays at once: still runs
     of the joints' range over the centred window, at least min_pose_s long, one held again
     within the tolerance merged into the one before."""
-    from fsw_ident.plateaus import Pose, _window
+    from fsw_ident.logs.plateaus import Pose, _window
     window = _window(stamp, settings.still_window_s)
     still = np.all(maximum_filter1d(q, window, axis=0, mode="nearest")
                    - minimum_filter1d(q, window, axis=0, mode="nearest")
@@ -134,7 +134,7 @@ def test_poses_found_a_block_at_a_time_are_those_of_the_whole_recording():
     """PoseFinder, fed blocks of any size (find_poses: one block), finds the poses of the whole
     arrays (a pose held again after a small move is merged into the one before, a short stop
     is none)."""
-    from fsw_ident.plateaus import PoseFinder, _window
+    from fsw_ident.logs.plateaus import PoseFinder, _window
     rng = np.random.default_rng(5)
     times = [0.0, 4.0, 4.5, 9.0, 9.2, 13.0, 13.5, 14.5, 15.0, 20.0, 21.0, 30.0]
     angles = [0.0, 0.0, 0.3, 0.3, 0.30005, 0.30005, -0.2, -0.2, 0.5, 0.5, 0.1, 0.1]
@@ -160,7 +160,7 @@ def test_poses_found_a_block_at_a_time_are_those_of_the_whole_recording():
 def test_the_running_median_of_7_is_scipys_median_filter():
     import itertools
     from scipy.ndimage import median_filter
-    from fsw_ident.plateaus import _SORT_7, running_median_7
+    from fsw_ident.logs.plateaus import _SORT_7, running_median_7
     for bits in itertools.product([0, 1], repeat=7):       # the 0-1 principle: it sorts
         x = list(bits)
         for i, j in _SORT_7:

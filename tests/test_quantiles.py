@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fsw_ident.quantiles import StreamQuantile
+from fsw_ident.logs.quantiles import StreamQuantile
 
 DISTRIBUTIONS = {
     "normal": lambda rng, n: rng.normal(size=n),

@@ -9,8 +9,8 @@ import pytest
 from matplotlib.figure import Figure
 
 from fsw_ident.errors import InputError
-from fsw_plan.demo_results import joint_results, plan_comparison, read_results
-from fsw_plan.report import render_report, write_report
+from fsw_plan.output.demo_results import joint_results, plan_comparison, read_results
+from fsw_plan.output.report import render_report, write_report
 
 NAMES = ["joint_1", "joint_2"]
 

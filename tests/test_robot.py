@@ -5,7 +5,7 @@ import pytest
 
 from conftest import ROBOT_MDH, ROBOT_URDF, random_poses
 from fsw_ident.errors import InputError
-from fsw_ident.robot import load_robot
+from fsw_ident.model.robot import load_robot
 
 # NOTES.md section 5, written out again here on purpose: (alpha rad, a m, d m, offset rad, sign)
 MDH = [(0.0, 0.0, 1.045, 0.0, -1), (-np.pi / 2, 0.5, 0.0, 0.0, 1),

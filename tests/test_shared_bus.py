@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from fsw_ident import netcan
-from fsw_ident.can_bus import BusClock, PacedBus, to_message
+from fsw_ident.rig import netcan
+from fsw_ident.rig.can_bus import BusClock, PacedBus, to_message
 from fsw_ident.cli import main
-from fsw_ident.ft_acquisition import SensorClient, stream_wrench
-from fsw_ident.ft_calibration import read_calibration
-from fsw_ident.ft_sensor import SimulatedSensor
+from fsw_ident.rig.ft_acquisition import SensorClient, stream_wrench
+from fsw_ident.rig.ft_calibration import read_calibration
+from fsw_ident.rig.ft_sensor import SimulatedSensor
 
 OMEGA = ROOT / "data" / "sensors" / "omega160_si-2500-400.cal"
 _CHANNELS = itertools.count()

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from conftest import NOMINAL_K, NOMINAL_STIFFNESS, ROBOT_MDH, ROBOT_URDF
 from fsw_ident.errors import InputError
-from fsw_ident.stiffness_file import (JointStiffness, nominal_stiffness_path, parse_stiffness,
+from fsw_ident.model.stiffness_file import (JointStiffness, nominal_stiffness_path, parse_stiffness,
                                       read_stiffness, write_stiffness)
 
 NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
@@ -98,7 +98,7 @@ def test_write_never_overwrites_and_leaves_no_temporary_file(tmp_path):
 
 
 def test_reordering_takes_the_per_joint_metadata_along():
-    from fsw_ident.stiffness_file import JointStiffness
+    from fsw_ident.model.stiffness_file import JointStiffness
     names = ("a", "b", "c")
     stiffness = JointStiffness(names, np.array([1.0, 2.0, 3.0]),
                                {"k_theta_std": [0.1, 0.2, 0.3], "identified": [True, False, True],

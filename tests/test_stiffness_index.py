@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from fsw_plan.evaluate import stiffness_of_compliance
-from fsw_plan.stiffness_index import stiffness_index
+from fsw_plan.index.evaluate import stiffness_of_compliance
+from fsw_plan.index.stiffness_index import stiffness_index
 
 
 def test_paper_form_by_hand():

@@ -1,4 +1,4 @@
-"""The streamed reading of recordings (fsw_ident.recording_stream) on what a single pass over
+"""The streamed reading of recordings (fsw_ident.logs.recording_stream) on what a single pass over
 the chunks can get wrong: a topic's file read before the joint states' file, and statistics
 whose values drift through the recording, found again in further readings."""
 
@@ -10,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fsw_ident import cdr
+from fsw_ident.logs import cdr
 from fsw_ident.cli import main
-from fsw_ident.load_test import simulate_static_test
-from fsw_ident.mcap_log import LogStream, LogWriter, TopicData, write_log
-from fsw_ident.plateaus import noise_level
-from fsw_ident.recording import read_recording
+from fsw_ident.rig.load_test import simulate_static_test
+from fsw_ident.logs.mcap_log import LogStream, LogWriter, TopicData, write_log
+from fsw_ident.logs.plateaus import noise_level
+from fsw_ident.logs.recording import read_recording
 from synthetic import TINY, TRUE_K
 
 
@@ -145,7 +145,7 @@ def _same(a, b, where=""):
 
 def _small_batches(monkeypatch):
     """Batches of a few 4 kB chunks: a short recording is read in many."""
-    from fsw_ident import mcap_log
+    from fsw_ident.logs import mcap_log
     monkeypatch.setattr(mcap_log, "_BATCH_BYTES", 32 << 10)
 
 
@@ -159,7 +159,7 @@ def test_a_recording_whose_blocks_the_survey_kept_is_not_read_again(
         tmp_path, topics, robot, monkeypatch):
     # two files in many batches: kept whole (decoded once) or, a byte over the budget or the
     # files' size, read twice; the same recording either way
-    from fsw_ident import mcap_log, recording_stream
+    from fsw_ident.logs import mcap_log, recording_stream
     _small_batches(monkeypatch)
     middle = int(np.median(np.concatenate([t.stamp_ns for t in topics])))
     paths = [_written(tmp_path / "a.mcap", [_part(t, 0, middle) for t in topics]),
@@ -201,7 +201,7 @@ def test_joint_states_some_of_whose_messages_have_no_efforts_are_not_held_whole(
         tmp_path, topics, robot, monkeypatch):
     # the first half of the messages without efforts, the rest with: no efforts, as the reader
     # that held whole topics read them, and read a batch at a time
-    from fsw_ident import recording_stream
+    from fsw_ident.logs import recording_stream
     _small_batches(monkeypatch)
     states = next(t for t in topics if t.topic == "/joint_states")
     middle = int(states.stamp_ns[len(states.stamp_ns) // 2])

@@ -10,15 +10,15 @@ import pytest
 
 from conftest import ROOT
 from exact_statics import equilibrium, exact_statics_topics
-from fsw_ident.calibration import calibrate
+from fsw_ident.lifecycle.calibration import calibrate
 from fsw_ident.cli import main
-from fsw_ident.gravity import gravity_and_slope, gravity_torque
-from fsw_ident.load_test import link_deflection
-from fsw_ident.mcap_log import write_log
-from fsw_ident.recalibration import compare_calibrations, same_sensor
-from fsw_ident.stiffness_file import JointStiffness
-from fsw_ident.stiffness_fit import FitSettings, fit_stiffness
-from fsw_ident.systematic_uncertainty import Equipment, systematic_budget
+from fsw_ident.model.gravity import gravity_and_slope, gravity_torque
+from fsw_ident.rig.load_test import link_deflection
+from fsw_ident.logs.mcap_log import write_log
+from fsw_ident.lifecycle.recalibration import compare_calibrations, same_sensor
+from fsw_ident.model.stiffness_file import JointStiffness
+from fsw_ident.fit.stiffness_fit import FitSettings, fit_stiffness
+from fsw_ident.fit.systematic_uncertainty import Equipment, systematic_budget
 from synthetic import TINY, TRUE_K
 
 SAMPLE = ROOT / "data" / "samples" / "sample.mcap"

@@ -7,11 +7,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from fsw_ident import cdr
+from fsw_ident.logs import cdr
 from fsw_ident.cli import main
-from fsw_ident.load_test import simulate_static_test
-from fsw_ident.mcap_log import write_log
-from fsw_ident.stiffness_file import JointStiffness, write_stiffness
+from fsw_ident.rig.load_test import simulate_static_test
+from fsw_ident.logs.mcap_log import write_log
+from fsw_ident.model.stiffness_file import JointStiffness, write_stiffness
 from synthetic import TINY, TRUE_K, write_synthetic_log
 
 
@@ -139,7 +139,7 @@ def test_bad_input_gives_one_line_and_exit_2(capsys, tmp_path, robot, fitted, lo
 
 
 def test_plateaus_without_a_finite_measurement_are_left_out_and_counted():
-    from fsw_ident.validation import SetupComparison, summarize
+    from fsw_ident.fit.validation import SetupComparison, summarize
     measured = np.array([[1.0, 2.0, 3.0], [np.nan, 2.0, 3.0], [1.5, 2.5, 3.5]])
     noise = np.full((3, 3), 0.1)
     comparison = SetupComparison.of_finite("tracker", np.array([0, 0, 1]), measured,

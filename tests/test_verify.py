@@ -1,4 +1,4 @@
-"""The simulated weld (``fsw_plan.weld_simulation``) and ``fsw-plan verify`` end to end."""
+"""The simulated weld (``fsw_plan.weld.simulation``) and ``fsw-plan verify`` end to end."""
 
 import json
 
@@ -8,12 +8,12 @@ import pytest
 import scipy.optimize
 
 from conftest import CELL, NOMINAL_STIFFNESS, SEAM, random_poses
-from fsw_ident.mcap_log import read_log
-from fsw_ident.stiffness_file import read_stiffness
+from fsw_ident.logs.mcap_log import read_log
+from fsw_ident.model.stiffness_file import read_stiffness
 from fsw_plan import cli
-from fsw_plan.cell import load_cell
-from fsw_plan.seam import COLUMNS, read_seam
-from fsw_plan.weld_simulation import (PHASES, ForceProfile, compensated_command, loaded_joints,
+from fsw_plan.cell.cell_file import load_cell
+from fsw_plan.cell.seam import COLUMNS, read_seam
+from fsw_plan.weld.simulation import (PHASES, ForceProfile, compensated_command, loaded_joints,
                                       weld_schedule)
 
 FORCE = np.array([-7500.0, 500.0, 10000.0])        # the shipped process forces, N

@@ -1,0 +1,330 @@
+"""A calibration run: logs and a robot in, an identified stiffness and its file document out."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fsw_ident import __version__
+from fsw_ident.logs.effort_check import effort_consistency
+from fsw_ident.errors import CheckFailed, InputError
+from fsw_ident.files.digest import file_sha256
+from fsw_ident.logs.frames import recording_frames
+from fsw_ident.rig.ft_calibration import SensorCalibration
+from fsw_ident.fit.observations import (Observations, build_observations, gravity_sag,
+                                    predicted_joint_deflection)
+from fsw_ident.logs.plateaus import PlateauSettings
+from fsw_ident.logs.recording import Recording, TopicNames, read_recording
+from fsw_ident.model.robot import RobotModel
+from fsw_ident.model.stiffness_file import JointStiffness
+from fsw_ident.fit.stiffness_fit import SCATTER_WARNING, FitResult, FitSettings, fit_stiffness
+from fsw_ident.fit.systematic_uncertainty import (Budget, Equipment, combined_uncertainty,
+                                              systematic_budget)
+
+SETUPS = ("auto", "joint", "tracker")
+
+#: Fits after the first, each with the Jacobians re-taken at the deflected arm.
+RELINEARIZATIONS = 2
+
+
+@dataclass
+class Calibration:
+    """Everything one fit knows: its inputs, observations (``linear_observations`` with the
+    Jacobians at the commanded angles, ``observations`` at the deflected arm), result and the
+    effort check."""
+
+    robot: RobotModel
+    recording: Recording
+    linear_observations: Observations
+    observations: Observations
+    result: FitResult
+    effort_check: dict | None
+    prior_path: Path | None
+    equipment: Equipment
+    budget: Budget
+    frame_notes: list[str]
+
+    def combined(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) combined (statistical and Type B) standard deviation of each k_ii and its
+        (n, 2) 95 % interval, N*m/rad."""
+        return combined_uncertainty(self.result, self.budget)
+
+    @property
+    def warnings(self) -> list[str]:
+        """What bears on the result: the recording's, the frames', the segmentation's and the
+        fit's warnings (stderr and the stiffness file carry them)."""
+        return (self.recording.warnings + self.frame_notes + self.observations.notes
+                + self.result.warnings())
+
+    def stiffness(self) -> JointStiffness:
+        """The stiffness file contents (contract keys plus everything the fit knows)."""
+        r, o = self.result, self.observations
+        combined_std, combined_interval = self.combined()
+        metadata = {
+            "model": r.model,
+            "k_theta_std": json_numbers(r.k_std),
+            "k_theta_std_type_b": (json_numbers(self.budget.total(r))
+                                   if any(v is not None for v in self.budget.inputs.values())
+                                   else None),
+            "k_theta_std_combined": json_numbers(combined_std),
+            "relative_std": json_numbers(r.relative_std),
+            "interval95": json_numbers(combined_interval),
+            "interval95_statistical": json_numbers(r.interval95),
+            "type_b": {name: {"input": self.budget.inputs[name],
+                              "k_theta_std": json_numbers(self.budget.k_std[name])}
+                       for name in self.budget.k_std},
+            "identified": r.identified.tolist(),
+            "from_prior": r.from_prior.tolist(),
+            "not_identified": r.reasons,
+            "at_bound": r.at_bound,
+            "units": "N*m/rad",
+            "robot": {"name": self.robot.name, "file": str(self.robot.source),
+                      "sha256": file_sha256(self.robot.source)},
+            "setups": list(r.equations),
+            "wrench_frame": o.wrench_frame,
+            "target_frame": o.target_frame,
+            "residual_rms": r.residual_rms,
+            "scatter_ratio": r.scatter_ratio,
+            "equations": r.equations,
+            "degrees_of_freedom": r.degrees_of_freedom,
+            "condition_number": r.condition_number,
+            "plateaus": {"poses": len(o.poses), "plateaus": int(len(o.segmentation.plateau_pose)),
+                         "compared": o.count, "loaded": o.loaded,
+                         "samples_used": o.samples_used,
+                         "samples_rejected": o.samples_rejected},
+            "effort_check": self.effort_check,
+            "prior": None if self.prior_path is None else str(self.prior_path),
+            "sources": [{"path": str(s.path), "sha256": s.sha256, "bytes": s.size}
+                        for s in self.recording.sources]
+            + ([] if self.equipment.sensor is None else [self.equipment.sensor]),
+            "dropped_samples": self.recording.dropped,
+            "time_source": self.recording.time_source,
+            "warnings": self.warnings,
+            "tool": f"fsw-toolkit {__version__}",
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+        return JointStiffness(r.joint_names, r.k_theta, metadata)
+
+
+def json_numbers(values: np.ndarray) -> list:
+    """Nested lists of floats with NaN and infinity as null (JSON has neither)."""
+    return [json_numbers(v) if np.ndim(v) else (float(v) if np.isfinite(v) else None)
+            for v in values]
+
+
+#: What the fit assumes of the equipment unless told (docs/identification.md, the uncertainty
+#: budget): an F/T calibration good to 1 % (95 %), a laser tracker's 6 um/m, 26-bit link-side
+#: encoders, the gravity torque change of the robot model known to 20 %.
+EQUIPMENT_DEFAULTS = {"ft_accuracy_percent": 1.0, "tracker_mpe_ppm": 6.0,
+                      "encoder_resolution_urad": 2e6 * np.pi / 2 ** 26,
+                      "gravity_uncertainty": 0.2}
+
+
+def equipment_uncertainty(sensor: SensorCalibration | None = None,
+                          ft_accuracy_percent: float | None = None,
+                          tracker_mpe_ppm: float = EQUIPMENT_DEFAULTS["tracker_mpe_ppm"],
+                          encoder_resolution_urad: float = EQUIPMENT_DEFAULTS[
+                              "encoder_resolution_urad"],
+                          gravity_uncertainty: float = EQUIPMENT_DEFAULTS["gravity_uncertainty"]
+                          ) -> Equipment:
+    """The standard uncertainties (GUM 4.3) from what the equipment's documents state: the F/T
+    calibration's expanded 95 % uncertainty in percent (default: the ``.cal`` file's
+    ``AccuracyPercent``, else :data:`EQUIPMENT_DEFAULTS`) counts half; the tracker's maximum
+    permissible error per metre (um/m) is a rectangular bound, ``a / sqrt 3``; the encoders'
+    resolution in urad; the gravity model's relative standard uncertainty. ``sensor`` also
+    identifies the F/T sensor (serial, file and its sha256) in the stiffness file's sources."""
+    accuracy = ft_accuracy_percent
+    identity = None
+    if sensor is not None:
+        if accuracy is None:
+            accuracy = sensor.accuracy_percent
+        if sensor.source is not None:
+            identity = {"kind": "sensor_calibration", "path": str(sensor.source),
+                        "sha256": file_sha256(sensor.source),
+                        "bytes": Path(sensor.source).stat().st_size, "serial": sensor.serial}
+    if accuracy is None:
+        accuracy = EQUIPMENT_DEFAULTS["ft_accuracy_percent"]
+    return Equipment(ft_scale=accuracy / 200.0,
+                     tracker_scale=1e-6 * tracker_mpe_ppm / np.sqrt(3.0),
+                     encoder_resolution_rad=1e-6 * encoder_resolution_urad,
+                     gravity_model=gravity_uncertainty, sensor=identity)
+
+
+def select_setup(recording: Recording, setup: str, topics: TopicNames) -> Recording:
+    """Keep the deflection data of ``setup`` (auto: all present, joint or tracker) in
+    ``recording`` (changed in place, and returned)."""
+    if setup == "joint":
+        if recording.joint_deflection is None:
+            raise InputError(f"--setup joint: no messages on topic {topics.joint_deflection}")
+        recording.tracker = None
+    elif setup == "tracker":
+        if recording.tracker is None:
+            raise InputError(f"--setup tracker: no messages on topic {topics.tracker}")
+        recording.joint_deflection = None
+    return recording
+
+
+def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNames(),
+              target_frame: str | None = None, setup: str = "auto",
+              fit_settings: FitSettings = FitSettings(),
+              plateau_settings: PlateauSettings = PlateauSettings(),
+              prior: JointStiffness | None = None, prior_path: Path | None = None,
+              equipment: Equipment = Equipment(), time_source: str = "auto",
+              accept_residuals: bool = False, check_crc: bool = True) -> Calibration:
+    """Read the logs, find the plateaus and fit; with ``prior``, joints the data cannot
+    identify are taken from it (and marked so). ``equipment``: the systematic errors to assess
+    (Type B, :mod:`fsw_ident.fit.systematic_uncertainty`).
+
+    Refuses (:class:`CheckFailed`) a fit whose residuals are many times the plateaus' own
+    scatter (a frame, clock or model error), unless ``accept_residuals``: then the warning goes
+    into the result. ``check_crc``: see :func:`fsw_ident.logs.recording.read_recording`.
+    """
+    recording = select_setup(read_recording(paths, topics, time_source=time_source,
+                                            check_crc=check_crc,
+                                            robot_joints=robot.joint_names,
+                                            robot_name=robot.name, settings=plateau_settings,
+                                            robot_frames=frozenset(robot.frames)),
+                             setup, topics)
+    return calibrate_recording(recording, robot, target_frame, fit_settings, prior, prior_path,
+                               equipment, accept_residuals)
+
+
+def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: str | None = None,
+                        fit_settings: FitSettings = FitSettings(),
+                        prior: JointStiffness | None = None, prior_path: Path | None = None,
+                        equipment: Equipment = Equipment(),
+                        accept_residuals: bool = False,
+                        observations: Observations | None = None) -> Calibration:
+    """:func:`calibrate` of a recording read already (with the robot's joints and the plateau
+    settings); ``observations``: those built from it already, if any."""
+    robot, frame_notes = recording_frames(robot, recording, target_frame)
+    if observations is None:
+        observations = first_observations(recording, robot, target_frame)
+    if observations.count == 0:
+        segmentation = observations.segmentation
+        raise InputError(f"found {len(segmentation.poses)} pose(s) but no loaded plateau of at "
+                         f"least {segmentation.min_hold_s:.2f} s (--min-hold): each pose needs "
+                         "an unloaded hold and at least one loaded one; steady segments seen: "
+                         + segmentation.steady_summary())
+    if sag_unknown(recording):
+        # register (or check the labelled frame) with the gravity sag a first fit predicts
+        first = fit_stiffness(observations, fit_settings)
+        observations = build_observations(recording, robot, target_frame,
+                                          first.supported_compliance)
+    result = fit_stiffness(observations, fit_settings)
+    prior_k, prior_joints = None, frozenset()
+    if result.reasons and prior is not None:
+        missing = [name for name in result.reasons if name not in prior.joint_names]
+        if missing:
+            raise InputError(f"prior {prior_path}: has no value for {', '.join(missing)}")
+        prior_k = prior.for_robot(robot, f"prior {prior_path}").k_theta
+        prior_joints = frozenset(result.reasons)
+        result = fit_stiffness(observations, fit_settings, prior_k, prior_joints)
+    deflected, result = relinearized_fit(observations, robot, fit_settings, result, prior_k,
+                                         prior_joints)
+    calibration = Calibration(robot, recording, observations, deflected, result,
+                              effort_consistency(deflected.effort, deflected.torque), prior_path,
+                              equipment, systematic_budget(deflected, result, equipment),
+                              frame_notes)
+    if not accept_residuals:
+        check_residuals(calibration)
+    return calibration
+
+
+def sag_unknown(recording: Recording) -> bool:
+    """A tracker without joint-side deflections: the unloaded poses' gravity sag, which the
+    tracker frame's check needs, is known only after a first fit."""
+    return recording.tracker is not None and recording.joint_deflection is None
+
+
+def first_observations(recording: Recording, robot: RobotModel,
+                       target_frame: str | None) -> Observations:
+    """The observations a first fit starts from: the tracker frame checked only where the
+    gravity sag is measured (a softer arm's sag alone can exceed the registration's tolerance;
+    :func:`calibrate_recording` checks it again with the sag)."""
+    return build_observations(recording, robot, target_frame,
+                              check_tracker_frame=not sag_unknown(recording))
+
+
+def check_residuals(calibration: Calibration) -> None:
+    """Refuse a fit whose residuals are more than :data:`SCATTER_WARNING` times the plateaus'
+    scatter, naming the likeliest cause."""
+    ratios = {setup: ratio for setup, ratio in calibration.result.scatter_ratio.items()
+              if ratio > SCATTER_WARNING}
+    if not ratios:
+        return
+    found = ", ".join(f"{setup} {ratio:.0f} times" for setup, ratio in ratios.items())
+    raise CheckFailed(f"the residuals are many times the plateaus' own scatter ({found}): "
+                      f"{residual_cause(calibration, ratios)}; no stiffness file written "
+                      "(--accept-residuals writes it with this warning inside)")
+
+
+def residual_cause(calibration: Calibration, ratios: dict[str, float]) -> str:
+    """The likeliest cause of residuals far beyond the scatter, from what else was seen."""
+    clocks = [w for w in calibration.recording.warnings if "clocks disagree" in w]
+    if clocks:
+        return f"the topics' time stamps disagree ({clocks[0]})"
+    o, check = calibration.observations, calibration.effort_check
+    if check is not None and not check["consistent"]:
+        return (f"the wrench frame '{o.wrench_frame}' (the logged efforts do not match the "
+                f"wrench: {100 * check['relative_rms']:.0f} % RMS) or the robot model")
+    if "tracker" in ratios and "joint_deflection" in calibration.result.scatter_ratio \
+            and "joint_deflection" not in ratios:
+        return (f"the tracker's frames: --target-frame '{o.target_frame}' or the tracker frame "
+                "(the joint-side deflections fit)")
+    return (f"a frame (the wrench frame '{o.wrench_frame}'"
+            + (f", --target-frame '{o.target_frame}'" if o.target_frame else "")
+            + "), the robot model or the time stamps"
+            + (", or joints coupled beyond a diagonal K_theta (--model full)"
+               if calibration.result.model == "diagonal" else ""))
+
+
+def relinearized_fit(observations: Observations, robot: RobotModel, settings: FitSettings,
+                     result: FitResult | None = None, prior_k: np.ndarray | None = None,
+                     prior_joints: frozenset[str] = frozenset()
+                     ) -> tuple[Observations, FitResult]:
+    """Fit the observations (taken at the commanded angles), then re-fit twice with the
+    Jacobians at the deflected arm; ``result`` is a first fit already made. Returns the
+    relinearized observations and the final result."""
+    if result is None:
+        result = fit_stiffness(observations, settings, prior_k, prior_joints)
+    linear = observations
+    for _ in range(RELINEARIZATIONS):
+        observations = relinearized(linear, robot, result.supported_compliance)
+        result = fit_stiffness(observations, settings, prior_k, prior_joints)
+    return observations, result
+
+
+def relinearized(observations: Observations, robot: RobotModel,
+                 compliance: np.ndarray) -> Observations:
+    """The observations (taken at the commanded angles) with the Jacobians at the arm deflected
+    by ``compliance`` (n, n), rad/(N*m): see :meth:`Observations.linearized_at`."""
+    return observations.linearized_at(robot, *deflected_configuration(observations, compliance,
+                                                                      robot))
+
+
+def deflected_configuration(observations: Observations, compliance: np.ndarray,
+                            robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """Link-side offsets of each loaded plateau: at its reference, and the load's deflection
+    (rad), measured where joint-side deflection is logged (a plateau without a sample of it:
+    predicted), else predicted with ``compliance`` (n, n; a joint the data do not determine
+    should have zeros there)."""
+    def sag():
+        return gravity_sag(robot, observations.q, compliance)
+
+    def load():
+        return predicted_joint_deflection(compliance, observations.torque)
+
+    if observations.reference_deflection is None:
+        return sag(), load()
+    return (_measured_else(observations.reference_deflection, sag),
+            _measured_else(observations.joint_deflection.value, load))
+
+
+def _measured_else(measured: np.ndarray, predicted) -> np.ndarray:
+    """``measured`` where it is finite, else ``predicted()`` (computed only if needed)."""
+    finite = np.isfinite(measured)
+    return measured.copy() if finite.all() else np.where(finite, measured, predicted())

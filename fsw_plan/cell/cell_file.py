@@ -1,0 +1,346 @@
+"""The welding cell: robot, positioner, their placement and the FSW process (a TOML file).
+
+See ``data/cells/zk3000_500_positioner.toml`` for the format. Everything inside is SI (m, rad,
+N); the file says its units in the key names (``_m``, ``_deg``, ``_n``, ``_mm_min``). Poses are
+``(rotation 3x3, translation 3)`` pairs; the cell (world) frame is the floor frame both bases
+are placed in. The optional ``[[workpiece]]``, ``[[fixture]]`` and ``[floor]`` tables and the
+URDFs' ``<collision>`` elements make the cell's collision model (:mod:`fsw_plan.cell.collision`).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from fsw_ident.errors import InputError, UserError
+from fsw_ident.model.robot import RobotModel, load_robot
+from fsw_plan.cell.collision import CellBody, CellGeometry, build_cell_geometry, collision_names
+from fsw_plan.kinematics.opw import OpwParameters
+from fsw_plan.kinematics.robot_ik import RobotIk, build_ik
+
+
+@dataclass(frozen=True)
+class Process:
+    """FSW process loads and tool set-up (N, rad, m/s)."""
+
+    forging_force: float
+    forward_to_normal: float
+    lateral_force: float
+    tool_tilt: float
+    travel_speed: float
+
+
+@dataclass(frozen=True, eq=False)
+class Positioner:
+    """A two-axis positioner (tilt then rotate) and where its table frame is."""
+
+    model: RobotModel
+    table_frame: str
+    base_rotation: np.ndarray
+    base_translation: np.ndarray
+    default: np.ndarray          # (2,) rad
+    search_lower: np.ndarray     # (2,) rad
+    search_upper: np.ndarray     # (2,) rad
+
+    def table_pose(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Table frame in the cell frame at positioner angles ``(..., 2)`` rad."""
+        rotation, translation = self.model.frame_pose(angles, self.table_frame)
+        return (self.base_rotation @ rotation,
+                self.base_translation + translation @ self.base_rotation.T)
+
+    def joint_axes(self, angles: np.ndarray) -> np.ndarray:
+        """Unit axes ``(..., 3, 2)`` of the tilt and rotate joints in the cell frame."""
+        jacobian = self.model.jacobian(angles, self.table_frame)
+        return np.einsum("ij,...jk->...ik", self.base_rotation, jacobian[..., 3:, :])
+
+
+@dataclass(frozen=True, eq=False)
+class Cell:
+    """Robot with its IK and placement, positioner, process, and the file it came from."""
+
+    name: str
+    source: Path
+    robot: RobotModel
+    ik: RobotIk
+    robot_base_rotation: np.ndarray
+    robot_base_translation: np.ndarray
+    home: np.ndarray             # (6,) rad
+    positioner: Positioner
+    process: Process
+    geometry: CellGeometry | None = None   # None: the robot's URDF has no collision bodies
+    bodies: tuple[CellBody, ...] = ()      # the workpiece and fixtures, in the table frame
+    warnings: tuple[str, ...] = ()         # what the user should know (no collision checks)
+
+    def table_in_robot_base(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Table frame in the robot's base frame at positioner angles ``(..., 2)`` rad."""
+        rotation, translation = self.positioner.table_pose(angles)
+        back = self.robot_base_rotation.T
+        return back @ rotation, (translation - self.robot_base_translation) @ back.T
+
+
+def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """URDF's fixed-axis roll-pitch-yaw: ``Rz(yaw) Ry(pitch) Rx(roll)`` (rad)."""
+    return pin.rpy.rpyToMatrix(roll, pitch, yaw)
+
+
+#: The largest magnitude of a number in a cell file (m, deg, N, mm/min: a force of 1e308 N would
+#: plan to an infinite deviation).
+LARGEST_NUMBER = 1e9
+
+
+class _Table:
+    """Typed access to one TOML table with errors that name the file and the key."""
+
+    def __init__(self, data: dict, where: str):
+        self.data, self.where = data, where
+
+    def table(self, key: str, required: bool = True) -> "_Table | None":
+        value = self.data.get(key)
+        if value is None and not required:
+            return None
+        if not isinstance(value, dict):
+            raise InputError(f"{self.where}: missing table [{key}]")
+        return _Table(value, f"{self.where} [{key}]")
+
+    def number(self, key: str, default: float | None = None) -> float:
+        value = self.data.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+            raise InputError(f"{self.where}: {key} must be a number"
+                             + ("" if key in self.data else " (missing)"))
+        if abs(value) > LARGEST_NUMBER:
+            raise InputError(f"{self.where}: {key} = {value:g} is beyond the {LARGEST_NUMBER:g} "
+                             "a cell's number may be (its unit is in the key's name)")
+        return float(value)
+
+    def positive(self, key: str, default: float | None = None) -> float:
+        value = self.number(key, default)
+        if value <= 0:
+            raise InputError(f"{self.where}: {key} must be positive, got {value:g}")
+        return value
+
+    def numbers(self, key: str, count: int, default: list | None = None) -> np.ndarray:
+        value = self.data.get(key, default)
+        if (not isinstance(value, list) or len(value) != count
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                           and np.isfinite(v) and abs(v) <= LARGEST_NUMBER for v in value)):
+            raise InputError(f"{self.where}: {key} must be a list of {count} finite numbers, "
+                             f"each at most {LARGEST_NUMBER:g} in size")
+        return np.array(value, dtype=float)
+
+    def text(self, key: str, default: str | None = None) -> str:
+        value = self.data.get(key, default)
+        if not isinstance(value, str):
+            raise InputError(f"{self.where}: {key} must be a string"
+                             + ("" if key in self.data else " (missing)"))
+        return value
+
+    def path(self, key: str, folder: Path) -> Path:
+        path = folder / self.text(key)
+        if not path.is_file():
+            raise InputError(f"{self.where}: {key} = {path} does not exist")
+        return path
+
+    def placement(self, xyz: str = "base_xyz_m",
+                  rpy: str = "base_rpy_deg") -> tuple[np.ndarray, np.ndarray]:
+        translation = self.numbers(xyz, 3, [0.0, 0.0, 0.0])
+        rpy = np.radians(self.numbers(rpy, 3, [0.0, 0.0, 0.0]))
+        return rotation_rpy(*rpy), translation
+
+
+def load_cell(path: str | Path) -> Cell:
+    """Read and check a cell file; every problem is one InputError naming the file and key."""
+    path = Path(path)
+    try:
+        document = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"cell file {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"cell file {path}: cannot be read ({error})") from None
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"cell file {path}: not valid TOML ({error})") from None
+    top = _Table(document, f"cell file {path}")
+    folder = path.parent
+    robot_table = top.table("robot")
+    robot = _load_model(robot_table, folder)
+    tcp_frame = robot_table.text("tcp_frame", robot.tcp_frame)
+    if tcp_frame not in robot.frames:
+        raise InputError(f"{robot_table.where}: tcp_frame {tcp_frame!r} is not a frame of "
+                         f"{robot.source}")
+    ik = build_ik(robot, tcp_frame, _opw(robot_table.table("opw", required=False)),
+                  robot_table.where)
+    home = np.radians(robot_table.numbers("home_deg", robot.n_joints,
+                                          [0.0] * robot.n_joints))
+    robot_rotation, robot_translation = robot_table.placement()
+    positioner = _positioner(top.table("positioner"), folder)
+    process = _process(top.table("process"))
+    bodies = _bodies(top, folder)
+    geometry, warnings = _geometry(top, robot_table, robot, (robot_rotation, robot_translation),
+                                   positioner, bodies)
+    return Cell(top.text("name", path.stem), path, robot, ik, robot_rotation, robot_translation,
+                home, positioner, process, geometry, tuple(bodies), warnings)
+
+
+BODY_KINDS = {"box_m": ("box", 3), "cylinder_m": ("cylinder", 2), "sphere_m": ("sphere", 1)}
+
+
+def _bodies(top: _Table, folder: Path) -> list[CellBody]:
+    """The ``[[workpiece]]`` and ``[[fixture]]`` bodies, in the table frame."""
+    bodies = []
+    for role in ("workpiece", "fixture"):
+        entries = top.data.get(role, [])
+        if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+            raise InputError(f"{top.where}: [[{role}]] must be an array of tables")
+        for index, entry in enumerate(entries):
+            table = _Table(entry, f"{top.where} [[{role}]] #{index + 1}")
+            name = table.text("name", f"{role}_{index + 1}")
+            table.where = f"{top.where} [[{role}]] {name!r}"
+            given = [key for key in (*BODY_KINDS, "mesh") if key in entry]
+            if len(given) != 1:
+                raise InputError(f"{table.where}: give exactly one of "
+                                 f"{', '.join((*BODY_KINDS, 'mesh'))}")
+            rotation, translation = table.placement("xyz_m", "rpy_deg")
+            if given[0] == "mesh":
+                mesh = table.path("mesh", folder)
+                bodies.append(CellBody(name, role, "mesh", (), rotation, translation, mesh,
+                                       table.positive("scale", 1.0)))
+                continue
+            kind, count = BODY_KINDS[given[0]]
+            size = table.numbers(given[0], count) if count > 1 else \
+                np.array([table.number(given[0])])
+            if np.any(size <= 0):
+                raise InputError(f"{table.where}: {given[0]} must be positive")
+            bodies.append(CellBody(name, role, kind, tuple(size.tolist()), rotation, translation))
+    return bodies
+
+
+def _geometry(top: _Table, robot_table: _Table, robot: RobotModel, robot_placement,
+              positioner: Positioner, bodies: list[CellBody]):
+    """The cell's collision model and the warnings about what it leaves out."""
+    robot_has = any(collision_names(robot.source).values())
+    positioner_has = any(collision_names(positioner.model.source).values())
+    if not robot_has:
+        return None, (f"{robot.source} has no <collision> elements: planning without collision "
+                      "checks",)
+    warnings = () if positioner_has else (
+        f"{positioner.model.source} has no <collision> elements: the positioner's bodies are "
+        "not checked",)
+    floor = top.table("floor", required=False)
+    floor_z = None if floor is None else floor.number("z_m", 0.0)
+    tips = robot_table.data.get("tip_bodies", ["tool"])
+    if not isinstance(tips, list) or not all(isinstance(t, str) for t in tips):
+        raise InputError(f"{robot_table.where}: tip_bodies must be a list of collision names")
+    try:
+        geometry = build_cell_geometry(
+            robot.pin_model, robot.source, pin.SE3(*robot_placement),
+            positioner.model.pin_model, positioner.model.source,
+            pin.SE3(positioner.base_rotation, positioner.base_translation),
+            positioner.table_frame, bodies, floor_z, tuple(tips))
+    except (ValueError, RuntimeError) as error:
+        reason = " ".join(str(error).split()) or type(error).__name__
+        meshes = ", ".join(str(b.mesh) for b in bodies if b.mesh is not None)
+        raise InputError(f"{top.where}: the collision bodies do not load"
+                         + (f" (meshes: {meshes})" if meshes else "") + f": {reason}") from None
+    _check_on_table(top, geometry, positioner, bodies)
+    return geometry, warnings
+
+
+def _check_on_table(top: _Table, geometry: CellGeometry, positioner: Positioner,
+                    bodies: list[CellBody]) -> None:
+    """Refuse a workpiece or fixture whose centre is not above the table's footprint (its
+    collision bodies' extent in the table frame, else 1 m around the table frame)."""
+    def local_box(index):
+        body = geometry.geometry.geometryObjects[index]
+        body.geometry.computeLocalAABB()
+        box = body.geometry.aabb_local
+        return body.placement, np.array(box.min_), np.array(box.max_)
+
+    table_joint = geometry.model.frames[
+        geometry.model.getFrameId(f"positioner/{positioner.table_frame}")]
+    table_in_joint = table_joint.placement
+    plate = [i for i, name in enumerate(geometry.names) if name.startswith("positioner/")
+             and geometry.geometry.geometryObjects[i].parentJoint == table_joint.parentJoint]
+    reach = 1.0
+    if plate:
+        corners = []
+        for index in plate:
+            placement, low, high = local_box(index)
+            grid = np.stack(np.meshgrid(*zip(low, high), indexing="ij"), -1).reshape(-1, 3)
+            in_table = table_in_joint.actInv(placement)
+            corners.append(grid @ in_table.rotation.T + in_table.translation)
+        reach = float(np.max(np.linalg.norm(np.concatenate(corners)[:, :2], axis=1)))
+    for body in bodies:
+        index = geometry.names.index(f"{body.role}/{body.name}")
+        placement, low, high = local_box(index)
+        centre = table_in_joint.actInv(placement).act((low + high) / 2)
+        if np.hypot(*centre[:2]) > reach or not -reach < centre[2] < 2 * reach:
+            raise InputError(f"{top.where}: [[{body.role}]] {body.name!r} is not on the table: "
+                             f"its centre is at ({', '.join(f'{v:.3g}' for v in centre)}) m in "
+                             f"the table frame, the table reaches {reach:.2f} m from its axis "
+                             "(lengths in m; xyz_m is in the table frame)")
+
+
+def _load_model(table: _Table, folder: Path) -> RobotModel:
+    path = table.path("urdf", folder)
+    try:
+        return load_robot(path)
+    except UserError as error:
+        raise InputError(f"{table.where}: {error}") from None
+
+
+def _opw(table: _Table | None) -> OpwParameters | None:
+    if table is None:
+        return None
+    lengths = {key: table.number(key) for key in ("a1", "a2", "b", "c1", "c2", "c3", "c4")}
+    signs = table.numbers("signs", 6, [1] * 6)
+    if not np.all(np.abs(signs) == 1):
+        raise InputError(f"{table.where}: signs must each be 1 or -1")
+    offsets = np.radians(table.numbers("offsets_deg", 6, [0.0] * 6))
+    return OpwParameters(**lengths, signs=tuple(signs), offsets=tuple(offsets))
+
+
+def _positioner(table: _Table, folder: Path) -> Positioner:
+    model = _load_model(table, folder)
+    if model.n_joints != 2:
+        raise InputError(f"{table.where}: positioner {model.source} has {model.n_joints} joints; "
+                         "a two-axis (tilt, rotate) positioner is expected")
+    table_frame = table.text("table_frame", model.tcp_frame)
+    if table_frame not in model.frames:
+        raise InputError(f"{table.where}: table_frame {table_frame!r} is not a frame of "
+                         f"{model.source}")
+    rotation, translation = table.placement()
+    default = np.radians(table.numbers("default_deg", 2, [0.0, 0.0]))
+    limits = np.degrees(np.stack([model.lower_limits, model.upper_limits], 1)).tolist()
+    search = table.data.get("search_deg", limits)
+    if (not isinstance(search, list) or len(search) != 2
+            or not all(isinstance(pair, list) and len(pair) == 2 for pair in search)):
+        raise InputError(f"{table.where}: search_deg must be [[lo, hi], [lo, hi]] (deg)")
+    search = np.radians(np.array(search, dtype=float))
+    lower, upper = search[:, 0], search[:, 1]
+    tolerance = 1e-9
+    for index, name in enumerate(model.joint_names):
+        if not (model.lower_limits[index] - tolerance <= lower[index] < upper[index]
+                <= model.upper_limits[index] + tolerance):
+            raise InputError(f"{table.where}: search_deg of {name} must be an increasing range "
+                             "inside its joint limits "
+                             f"{np.degrees(model.lower_limits[index]):g} .. "
+                             f"{np.degrees(model.upper_limits[index]):g} deg")
+        if not model.lower_limits[index] <= default[index] <= model.upper_limits[index]:
+            raise InputError(f"{table.where}: default_deg of {name} is outside its joint limits")
+    lower = np.maximum(lower, model.lower_limits)
+    upper = np.minimum(upper, model.upper_limits)
+    return Positioner(model, table_frame, rotation, translation, default, lower, upper)
+
+
+def _process(table: _Table) -> Process:
+    tilt = table.number("tool_tilt_deg", 0.0)
+    if not 0.0 <= tilt < 30.0:
+        raise InputError(f"{table.where}: tool_tilt_deg must be in 0 .. 30 deg, got {tilt:g}")
+    return Process(forging_force=table.positive("forging_force_n"),
+                   forward_to_normal=table.positive("forward_to_normal", 0.75),
+                   lateral_force=table.number("lateral_force_n", 0.0),
+                   tool_tilt=np.radians(tilt),
+                   travel_speed=table.positive("travel_speed_mm_min") / 60e3)

@@ -1,0 +1,346 @@
+"""What a demo folder holds, read from its files in one place, and the numbers derived from them.
+
+A demo folder (written by ``fsw-demo``, or put together by hand) may hold: ``stiffness.json``
+(from ``fsw-ident fit``), ``truth.json`` (the true stiffness of a simulated robot),
+``validation.json`` (``fsw-ident validate --json``), ``design.json`` and ``design-nano17.json``
+(``fsw-ident design --json``), ``plan/summary.json`` and ``plan/plan.csv`` (``fsw-plan --out``)
+and ``demo.json`` (how the demo ran). Every file is optional; a missing file or key gives
+``None``, so that the summary and the report show what is there.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path, PurePosixPath
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:                # annotations only: fsw-demo --help need not load pandas
+    import pandas as pd
+
+from fsw_ident.errors import InputError
+from fsw_ident.fit.validation import ErrorSummary
+
+#: Files of a demo folder (paths relative to it, or glob patterns), and what each one is.
+FILES = {
+    "report.html": "this report (self-contained: open it offline)",
+    "demo.json": "how the demo ran: settings, the command of each step, times",
+    "truth.json": "the true stiffness of the simulated robot (not the nominal one)",
+    "design.json": "fsw-ident design --json: the predicted uncertainty of the protocol",
+    "design-nano17.json": "fsw-ident design --json: the same protocol with a Nano17, tracker only",
+    "stiffness.json": "fsw-ident fit: the identified stiffness file (use it with fsw-plan)",
+    "simulate.txt": "fsw-ident simulate: what it wrote (the recording for the fit)",
+    "simulate-held-out.txt": "fsw-ident simulate: what it wrote (the held-out recording)",
+    "ident/*.mcap": "the simulated recording the fit used (the log contract)",
+    "ident/*.simulation.json": "what the simulation did: the truth, the seed, the bus",
+    "held-out/*.mcap": "the held-out simulated recording (validation only)",
+    "held-out/*.simulation.json": "what the held-out simulation did",
+    "fit.txt": "fsw-ident fit: the table it printed",
+    "validation.json": "fsw-ident validate --json on the held-out log",
+    "stiffness.validation.png": "fsw-ident validate: predicted against measured deflections",
+}
+
+#: The demo's two plans (the default objective): folder -> the stiffness they are made with.
+PLANS = {"plan": "with the fitted stiffness",
+         "plan-nominal": "with the nominal (Table 1) stiffness"}
+#: The simulated welds of the plans on the robot's truth: folder -> (plan folder, label of the
+#: stiffness the plan and its compensation use).
+WELDS = {"weld": ("plan", "fitted"), "weld-nominal": ("plan-nominal", "nominal (Table 1)")}
+
+
+#: The files of a plan folder and of a weld folder: suffix -> description, with ``{what}`` the
+#: plan's stiffness (plans) or the plan folder (welds).
+PLAN_FILES = {
+    ".txt": "fsw-plan: the summary it printed ({what})",
+    "/plan.csv": "the plan {what}: one row per seam point, planned and default poses, V_f, "
+                 "deviation",
+    "/plan.mcap": "its joint trajectory (/joint_states) and the cell's scene (/tf, /tf_static, "
+                  "/robot_description) for Foxglove's 3D panel or a ROS 2 viewer",
+    "/summary.json": "its summary numbers",
+    "/vf.png": "V_f along the seam, planned and default poses",
+    "/deviation.png": "predicted tool deviation along the seam, planned and default poses",
+    "/joints.png": "the planned joint trajectory",
+    "/clearance.png": "the smallest distance between the cell's collision bodies along the "
+                      "seam, planned and default poses"}
+WELD_FILES = {
+    ".txt": "fsw-plan verify: the summary it printed ({what}/)",
+    "/weld.csv": "the simulated welds of {what}/ on the true robot: every sample, tool tip, "
+                 "error in seam axes",
+    "/weld.mcap": "the seam, the tool tips and the process force for Foxglove",
+    "/weld.png": "the tool tip's error against the seam over the welds",
+    "/verify.json": "the welds' errors, max and RMS"}
+
+for _folder, _what, _files in ([(f, w, PLAN_FILES) for f, w in PLANS.items()]
+                               + [(f, p, WELD_FILES) for f, (p, _) in WELDS.items()]):
+    FILES.update({_folder + suffix: text.format(what=_what) for suffix, text in _files.items()})
+FILES["seam-quick.csv"] = "--quick: every third point of the shipped seam, what the plans use"
+#: The key of a plan folder's own plan in :attr:`DemoResults.plan_summaries`: a report of a plain
+#: ``fsw-plan --out DIR`` folder shows that plan.
+OWN_PLAN = "."
+OWN_PLAN_FILES = {suffix.lstrip("/"): text.format(what="of this folder")
+                  for suffix, text in PLAN_FILES.items() if suffix.startswith("/")}
+
+#: Per deflection set-up of ``validate``: the name shown, the factor from SI and the unit.
+SETUP_UNITS = {"joint_deflection": ("joint deflection", 1e6, "urad"),
+               "tracker": ("tracker", 1e6, "um")}
+
+#: How many standard deviations from the truth still count as agreement.
+AGREEMENT_STD = 3.0
+
+
+@dataclass(frozen=True)
+class JointResult:
+    """One joint's identified stiffness against the truth, N*m/rad (``None`` where unknown)."""
+
+    name: str
+    k: float | None
+    std: float | None
+    interval95: tuple[float, float] | None
+    truth: float | None
+    identified: bool
+    reason: str | None
+
+    @property
+    def z(self) -> float | None:
+        """(identified - true) / std, or ``None``."""
+        if None in (self.k, self.std, self.truth) or not self.std > 0:
+            return None
+        return (self.k - self.truth) / self.std
+
+    @property
+    def agrees(self) -> bool | None:
+        """Whether the truth lies within :data:`AGREEMENT_STD` standard deviations."""
+        return None if self.z is None else abs(self.z) <= AGREEMENT_STD
+
+
+@dataclass(frozen=True)
+class PlanComparison:
+    """Planned against default poses on the seam points both reach: V_f in N/mm, deviation mm
+    (total and across the seam)."""
+
+    points: int
+    planned_points: int
+    both: int
+    vf_planned: float
+    vf_default: float
+    deviation_planned_mean: float
+    deviation_default_mean: float
+    deviation_planned_max: float
+    deviation_default_max: float
+    across_planned_mean: float | None = None
+    across_default_mean: float | None = None
+    along_planned_mean: float | None = None
+    along_default_mean: float | None = None
+
+    @property
+    def vf_gain(self) -> float:
+        """Relative gain of the mean V_f, planned over default."""
+        return self.vf_planned / self.vf_default - 1.0
+
+
+@dataclass(frozen=True)
+class DemoResults:
+    """The parsed files of a demo folder (``None`` for each file that is missing)."""
+
+    folder: Path
+    demo: dict | None
+    stiffness: dict | None
+    truth: dict | None
+    validation: dict | None
+    design: dict | None
+    nano17: dict | None
+    plan_summaries: dict[str, dict | None]          # by plan folder (:data:`PLANS`)
+    plan_tables: dict[str, pd.DataFrame | None]
+    welds: dict[str, dict | None]                   # verify.json by weld folder (:data:`WELDS`)
+
+
+def is_plan_folder(folder: Path) -> bool:
+    """Whether ``folder`` is a folder written by ``fsw-plan --out`` (its plan and summary)."""
+    return (folder / "plan.csv").is_file() and (folder / "summary.json").is_file()
+
+
+def describe(relative: str, plan_folder: bool = False) -> str:
+    """What the file at ``relative`` (a POSIX path inside a demo folder, or inside a plan folder
+    when ``plan_folder``) is, or ``""``."""
+    if plan_folder:
+        return OWN_PLAN_FILES.get(relative, "")
+    return next((text for pattern, text in FILES.items()
+                 if PurePosixPath(relative).match(pattern)
+                 and relative.count("/") == pattern.count("/")), "")
+
+
+def read_results(folder: Path) -> DemoResults:
+    """Read every known file of ``folder``; InputError if it is not a folder or a file is bad."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(f"{folder} is not a folder")
+    plans = [OWN_PLAN] if is_plan_folder(folder) else list(PLANS)
+    return DemoResults(folder, _json(folder / "demo.json"), _json(folder / "stiffness.json"),
+                       _json(folder / "truth.json"), _json(folder / "validation.json"),
+                       _json(folder / "design.json"), _json(folder / "design-nano17.json"),
+                       {name: _json(folder / name / "summary.json") for name in plans},
+                       {name: _csv(folder / name / "plan.csv") for name in plans},
+                       {name: _json(folder / name / "verify.json") for name in WELDS})
+
+
+def _csv(path: Path) -> pd.DataFrame | None:
+    import pandas as pd
+    return pd.read_csv(path) if path.is_file() else None
+
+
+def _json(path: Path) -> dict | None:
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise InputError(f"{path}: not a JSON file ({error})") from None
+
+
+def get(document: dict | None, *keys, default=None):
+    """``document[k1][k2]...``, or ``default`` where a level is missing or not a mapping."""
+    for key in keys:
+        if not isinstance(document, dict) or key not in document:
+            return default
+        document = document[key]
+    return document
+
+
+def _diagonal(values) -> np.ndarray | None:
+    """A diagonal model's list as an array (``None`` becomes NaN); a full model's diagonal."""
+    if values is None:
+        return None
+    array = np.array(values, dtype=float)
+    return np.diag(array) if array.ndim == 2 else array
+
+
+def nominal_stiffness(results: DemoResults) -> dict[str, float]:
+    """The robot's nominal k per joint (N*m/rad) from ``ROBOT.stiffness.json`` in the folder (the
+    demo copies it there), ``{}`` where it is missing or not diagonal."""
+    robot = get(results.stiffness, "robot", "name")
+    document = (_json(results.folder / f"{robot}.stiffness.json")
+                if isinstance(robot, str) and "/" not in robot else None)
+    names, values = get(document, "joint_names"), get(document, "k_theta")
+    if not isinstance(names, list) or not isinstance(values, list) or len(names) != len(values) \
+            or not all(isinstance(v, (int, float)) for v in values):
+        return {}
+    return dict(zip(names, map(float, values)))
+
+
+def joint_results(results: DemoResults) -> list[JointResult]:
+    """Per joint of the stiffness file: k, std, 95 % interval, the truth and the verdict."""
+    stiffness = results.stiffness
+    names = get(stiffness, "joint_names", default=[])
+    k, std = _diagonal(get(stiffness, "k_theta")), _diagonal(get(stiffness, "k_theta_std"))
+    intervals = get(stiffness, "interval95") or [None] * len(names)
+    identified = get(stiffness, "identified") or [True] * len(names)
+    reasons = get(stiffness, "not_identified") or {}
+    true_k = _diagonal(get(results.truth, "k_theta"))
+    truth = {} if true_k is None else dict(zip(get(results.truth, "joint_names", default=[]),
+                                               true_k.tolist()))
+    return [JointResult(name, _number(k, i), _number(std, i),
+                        tuple(intervals[i]) if intervals[i] is not None else None,
+                        truth.get(name), bool(identified[i]), reasons.get(name))
+            for i, name in enumerate(names)]
+
+
+def _number(values: np.ndarray | None, index: int) -> float | None:
+    if values is None or values[index] is None or not np.isfinite(values[index]):
+        return None
+    return float(values[index])
+
+
+def plan_comparison(table: pd.DataFrame | None, points: int | None = None) -> PlanComparison | None:
+    """Planned against default poses where both reach the seam point (``None`` if none does)."""
+    if table is None or not {"vf", "vf_default", "dev_mm", "dev_default_mm"} <= set(table):
+        return None
+    both = table[np.isfinite(table["vf_default"]) & np.isfinite(table["vf"])]
+    if both.empty:
+        return None
+    across = {"dev_across_mm", "dev_default_across_mm"} <= set(table)
+    along = {"dev_travel_mm", "dev_default_travel_mm"} <= set(table)
+    return PlanComparison(points if points is not None else len(table), len(table), len(both),
+                          float(both["vf"].mean()), float(both["vf_default"].mean()),
+                          float(both["dev_mm"].mean()), float(both["dev_default_mm"].mean()),
+                          float(both["dev_mm"].max()), float(both["dev_default_mm"].max()),
+                          float(both["dev_across_mm"].mean()) if across else None,
+                          float(both["dev_default_across_mm"].mean()) if across else None,
+                          float(both["dev_travel_mm"].abs().mean()) if along else None,
+                          float(both["dev_default_travel_mm"].abs().mean()) if along else None)
+
+
+@dataclass(frozen=True)
+class WeldRow:
+    """One plan's simulated welds on the true robot: the stiffness it used, and per weld
+    (``plan``, ``plan compensated``, ``default``, ``default compensated``) the errors (mm) of
+    ``verify.json``: ``{"across_seam" | "travel" | "total": {"max", "rms"}}``."""
+
+    folder: str
+    stiffness: str
+    errors: dict[str, dict]
+
+
+def weld_rows(results: DemoResults) -> list[WeldRow]:
+    """The welds of each plan of :data:`WELDS` that the folder holds."""
+    rows = []
+    for folder, (_, label) in WELDS.items():
+        welds = get(results.welds.get(folder), "welds")
+        if welds:
+            rows.append(WeldRow(folder, label, {name: weld.get("error_mm", {})
+                                                for name, weld in welds.items()}))
+    return rows
+
+
+def fitted_label(validation: dict | None) -> str | None:
+    """The key of the fitted file in ``validate --json``'s errors (the other one is nominal)."""
+    labels = [label for label in get(validation, "errors", default={}) if label != "nominal"]
+    return labels[0] if labels else None
+
+
+@dataclass(frozen=True)
+class ValidationRow:
+    """One model's overall error on one set-up of the held-out log, in ``unit``."""
+
+    setup: str
+    model: str
+    unit: str
+    errors: ErrorSummary
+
+
+def validation_rows(validation: dict | None) -> list[ValidationRow]:
+    """Per set-up, the fitted file's row then the nominal stiffness's, from ``validate --json``."""
+    errors, fitted = get(validation, "errors", default={}), fitted_label(validation)
+    if fitted is None:
+        return []
+    rows = []
+    for setup in get(errors, fitted, default={}):
+        name, scale, unit = SETUP_UNITS.get(setup, (setup, 1.0, "SI"))
+        for label in (fitted, "nominal"):
+            overall = get(errors, label, setup, "overall")
+            if overall is None:
+                continue
+            rows.append(ValidationRow(name, "fitted" if label == fitted else "nominal", unit,
+                                      ErrorSummary(overall.get("plateaus"), *(
+                                          scale * float(overall.get(key, np.nan)) for key in
+                                          ("rms", "max", "noise_rms", "measured_rms")))))
+    return rows
+
+
+def design_verdict(design: dict | None) -> str | None:
+    """One line: what a design document predicts (worst relative std, unidentifiable joints)."""
+    if design is None:
+        return None
+    relative = [np.inf if r is None else r for r in get(design, "relative_std", default=[])]
+    names = get(design, "joint_names", default=[])
+    missing = get(design, "not_identifiable", default={})
+    sensor = Path(str(get(design, "sensor", default="?"))).stem
+    setups = ", ".join(get(design, "setups", default=[]))
+    if missing:
+        return f"{sensor} ({setups}): cannot identify {', '.join(missing)}"
+    if not relative:
+        return f"{sensor} ({setups}): no prediction"
+    worst = int(np.argmax(relative))
+    return (f"{sensor} ({setups}): identifies every joint, worst predicted std "
+            f"{100 * relative[worst]:.2g} % ({names[worst]})")

@@ -1,0 +1,331 @@
+"""A self-contained HTML report of a demo folder: one file, inline CSS, the PNG plots embedded as
+base64 data URIs, no external resources, so that it opens offline in any browser.
+
+Sections: identification (against the truth when the folder has one), validation on the held-out
+log, the design's verdict, the plan, the commands that made it and the files. Each section shows
+what the folder holds and says so when a file is missing, so any folder with some of the files of
+:data:`fsw_plan.output.demo_results.FILES` can have a report: ``write_report(folder)``.
+"""
+
+from __future__ import annotations
+
+import base64
+from html import escape
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from fsw_ident.files.atomic_write import write_text_atomic
+from fsw_plan.output.demo_results import (AGREEMENT_STD, OWN_PLAN, PLANS, SETUP_UNITS, WELDS,
+                                   DemoResults, describe, design_verdict, get, joint_results,
+                                   nominal_stiffness, plan_comparison, read_results,
+                                   validation_rows, weld_rows)
+
+if TYPE_CHECKING:                # annotations only: fsw-demo --help need not load pandas
+    import pandas as pd
+
+STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 60rem; margin: 2rem auto; padding: 0 1rem;
+       color: #222; line-height: 1.45; }
+h1 { font-size: 1.6rem; }
+h2 { font-size: 1.25rem; border-bottom: 1px solid #ccc; margin-top: 2rem; }
+table { border-collapse: collapse; margin: 0.6rem 0; font-size: 0.92rem; }
+th, td { border: 1px solid #ccc; padding: 0.25rem 0.55rem; text-align: right; }
+th { background: #f2f2f2; } td:first-child, th:first-child { text-align: left; }
+td.text, th.text { text-align: left; } .bad { color: #b00020; font-weight: 600; } .good { color: #1b6e20; }
+img { max-width: 100%; border: 1px solid #ddd; margin: 0.5rem 0; }
+code { background: #f4f4f4; padding: 0 0.2rem; font-size: 0.88rem; }
+.missing { color: #777; font-style: italic; }
+table, img { break-inside: avoid; page-break-inside: avoid; }
+h2 { break-after: avoid; page-break-after: avoid; }
+"""
+
+
+def write_report(folder: Path) -> Path:
+    """Write ``folder/report.html`` (replacing an older one) from the files of ``folder``."""
+    folder = Path(folder)
+    return write_text_atomic(folder / "report.html", render_report(read_results(folder)),
+                             overwrite=True)
+
+
+def render_report(results: DemoResults) -> str:
+    """The report as one HTML document (str): of a demo folder, or of a plan folder (``fsw-plan
+    --out``: its plan, plots and files)."""
+    if OWN_PLAN in results.plan_summaries:
+        summary = results.plan_summaries[OWN_PLAN]
+        body = ["<h1>fsw-toolkit: a welding plan</h1>",
+                _paragraph(f"Folder {results.folder.resolve()}: made by fsw-plan on "
+                           f"{get(summary, 'created', default='?')} for the cell "
+                           f"{get(summary, 'cell', default='?')}, seam "
+                           f"{get(summary, 'seam_file', default='?')}, stiffness "
+                           f"{get(summary, 'stiffness_file', default='?')}."),
+                _plan(results, OWN_PLAN, summary, results.plan_tables[OWN_PLAN]),
+                _files(results)]
+        return _document(body)
+    body = ["<h1>fsw-toolkit: from the virtual rig to a welding plan</h1>", _intro(results),
+            _identification(results), _validation(results), _design(results),
+            _welds(results),
+            *[_plan(results, name, results.plan_summaries.get(name),
+                    results.plan_tables.get(name)) for name in PLANS],
+            _steps(results), _files(results)]
+    return _document(body)
+
+
+def _document(body: list[str]) -> str:
+    return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+            "<title>fsw-toolkit report</title>\n"
+            f"<style>{STYLE}</style>\n</head>\n<body>\n" + "\n".join(body) + "\n</body>\n</html>\n")
+
+
+def table(headers: list[str], rows: list[list], text_columns: tuple[int, ...] = (0,)) -> str:
+    """An HTML table; cells are escaped, ``text_columns`` aligned left, the rest right."""
+    head = "".join(f"<th class=\"text\">{escape(str(h))}</th>" if i in text_columns
+                   else f"<th>{escape(str(h))}</th>" for i, h in enumerate(headers))
+    lines = [f"<table>\n<tr>{head}</tr>"]
+    for row in rows:
+        cells = "".join(f"<td class=\"text\">{escape(str(cell))}</td>" if i in text_columns
+                        else f"<td>{escape(str(cell))}</td>" for i, cell in enumerate(row))
+        lines.append(f"<tr>{cells}</tr>")
+    return "\n".join(lines) + "\n</table>"
+
+
+def image(folder: Path, name: str, alt: str) -> str:
+    """``folder/name`` (a PNG) as an ``<img>`` with a base64 data URI, or a note if missing."""
+    path = folder / name
+    if not path.is_file():
+        return _missing(name)
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    return f"<img src=\"data:image/png;base64,{data}\" alt=\"{escape(alt)}\">"
+
+
+def _paragraph(text: str) -> str:
+    return f"<p>{escape(text)}</p>"
+
+
+def _missing(name: str) -> str:
+    return f"<p class=\"missing\">{escape(name)} is not in this folder.</p>"
+
+
+def _section(title: str, *parts: str) -> str:
+    return f"<section>\n<h2>{escape(title)}</h2>\n" + "\n".join(parts) + "\n</section>"
+
+
+def _number(value: float | None, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def _intro(results: DemoResults) -> str:
+    demo = results.demo
+    if demo is None:
+        return _paragraph(f"Folder {results.folder.resolve()}.")
+    held = get(demo, "held_out_protocol")
+    return _paragraph(
+        f"Made by {get(demo, 'tool', default='fsw-toolkit')} on {get(demo, 'created', default='?')}"
+        f" in {get(demo, 'seconds', default=float('nan')):.0f} s (seed {get(demo, 'seed')}"
+        + (", quick settings" if get(demo, "quick") else "") + "). "
+        f"The shipped robot was recorded with the protocol {get(demo, 'protocol')} on the "
+        "virtual rig (the robot deflects by a true stiffness that is not the nominal one; the "
+        "F/T sensor answers over a simulated CAN bus), its joint stiffness was fitted, checked "
+        f"on a held-out recording ({held}, seed {get(demo, 'held_out_seed')}) the fit never "
+        "saw, the shipped seam was planned with the fitted stiffness and with the nominal one, "
+        "and both plans were welded on the simulated robot, with and without compensation.")
+
+
+def _identification(results: DemoResults) -> str:
+    title = "Identification"
+    if results.stiffness is None:
+        return _section(title, _missing("stiffness.json"))
+    nominal = nominal_stiffness(results)
+    rows = []
+    for joint in joint_results(results):
+        interval = ("-" if joint.interval95 is None else
+                    "[" + ", ".join(_number(v, ".4e") for v in joint.interval95) + "]")
+        status = "yes" if joint.identified else f"no: {joint.reason or 'unknown'}"
+        if joint.agrees is False:
+            status += f" (truth beyond {AGREEMENT_STD:g} std)"
+        rows.append([joint.name, _number(joint.k, ".4e"), _number(joint.std, ".2e"), interval,
+                     _number(joint.truth, ".4e"), _number(joint.z, ".2f"),
+                     _number(nominal.get(joint.name), ".4e"), status])
+    stiffness = results.stiffness
+    plateaus = get(stiffness, "plateaus", default={})
+    residuals = ", ".join(_in_units(setup, value) for setup, value in
+                          get(stiffness, "residual_rms", default={}).items())
+    facts = _paragraph(
+        f"Model {get(stiffness, 'model', default='?')}, set-ups "
+        f"{', '.join(get(stiffness, 'setups', default=[]))}, tracker target "
+        f"{get(stiffness, 'target_frame', default='-')}; {plateaus.get('poses', '?')} poses, "
+        f"{plateaus.get('loaded', '?')} loaded plateaus, {plateaus.get('samples_used', '?')} "
+        f"samples; residual RMS {residuals or '-'}.")
+    note = _paragraph(f"k and its standard deviation in N*m/rad; error/std = (identified - "
+                      f"true) / std; the truth should lie within about {AGREEMENT_STD:g} std; "
+                      "nominal: the robot's nominal stiffness (the paper's Table 1), what a "
+                      "planner would use without an identification.")
+    return _section(title, facts, table(["joint", "k", "std", "95 % interval", "truth",
+                                         "error/std", "nominal", "identified"], rows,
+                                        (0, 3, 7)), note)
+
+
+def _in_units(key: str, value: float) -> str:
+    """A residual RMS (SI; ``key`` the set-up, with or without its SI unit as a suffix:
+    ``joint_deflection_rad``) in the unit people read it in: ``joint deflection 0.319 urad``."""
+    setup = next((s for s in SETUP_UNITS if key in (s, f"{s}_rad", f"{s}_m")), key)
+    name, scale, unit = SETUP_UNITS.get(setup, (setup, 1.0, "SI"))
+    return f"{name} {value * scale:.3g} {unit}"
+
+
+def _validation(results: DemoResults) -> str:
+    title = "Validation on the held-out recording"
+    rows = validation_rows(results.validation)
+    if not rows:
+        return _section(title, _missing("validation.json"))
+    held_out = get(results.validation, "held_out")
+    logs = ", ".join(get(results.validation, "logs", default=[]))
+    text = _paragraph(f"Deflections predicted with the fitted and with the nominal stiffness, "
+                      f"against the measurement of {logs}"
+                      + (" (held out: the fit never saw it)." if held_out else
+                         " (NOT held out: the fit used it).")
+                      + " An RMS/noise near 1 means the model explains the data to the noise.")
+    cells = [[row.setup, row.model, e.plateaus, f"{e.rms:.3g}", f"{e.max:.3g}",
+              f"{e.noise_rms:.3g}", f"{e.ratio:.2f}", f"{e.measured_rms:.4g}", row.unit]
+             for row in rows for e in [row.errors]]
+    return _section(title, text, table(["set-up", "stiffness", "plateaus", "RMS error",
+                                        "max error", "noise RMS", "RMS/noise",
+                                        "RMS measured", "unit"], cells, (0, 1, 8)),
+                    image(results.folder, "stiffness.validation.png",
+                          "predicted against measured deflections"))
+
+
+def _design(results: DemoResults) -> str:
+    title = "Experiment design: the verdict on the protocol, before it ran"
+    designs = [d for d in (results.design, results.nano17) if d is not None]
+    if not designs:
+        return _section(title, _missing("design.json"))
+    verdicts = "".join(f"<li>{escape(design_verdict(d))}</li>" for d in designs)
+    names = get(designs[0], "joint_names", default=[])
+    rows = [[name] + [_relative(d, i) for d in designs] for i, name in enumerate(names)]
+    headers = ["joint"] + [f"rel. std, {Path(str(get(d, 'sensor', default='?'))).stem}"
+                           for d in designs]
+    return _section(title, f"<ul>{verdicts}</ul>", table(headers, rows, tuple(
+        range(len(headers)))), _paragraph("Predicted relative standard deviation of each k from "
+                                          "the information matrix of the protocol (the fit's own "
+                                          "rows and weights, with the sensor's and the deflection "
+                                          "measurement's noise)."))
+
+
+def _relative(design: dict, index: int) -> str:
+    relative = get(design, "relative_std", default=[])
+    value = relative[index] if index < len(relative) else None
+    reason = get(design, "not_identifiable", default={}).get(
+        get(design, "joint_names", default=[])[index])
+    shown = "unbounded" if value is None or value > 10 else f"{100 * value:.3g} %"
+    return shown + (" (not identifiable)" if reason else "")
+
+
+def _welds(results: DemoResults) -> str:
+    title = "The weld on the simulated robot: nominal against fitted stiffness"
+    rows = weld_rows(results)
+    if not rows:
+        return _section(title, _missing("weld/verify.json"))
+    cells = []
+    for row in rows:
+        for weld, shown in (("plan", "no"), ("plan compensated", "yes"),
+                            ("default", "no (default poses)"),
+                            ("default compensated", "yes (default poses)")):
+            errors = row.errors.get(weld)
+            if errors is None:
+                continue
+            cells.append([row.stiffness, shown] + [
+                _number(get(errors, part, stat), ".3f")
+                for part in ("across_seam", "travel", "total") for stat in ("max", "rms")])
+    text = _paragraph(
+        "fsw-plan verify: each plan's joint commands welded on the simulated robot (the truth "
+        "of this demo) under the process force profile (plunge, dwell, traverse with the "
+        "forging force fluctuating, exit), each sample at its exact static equilibrium; "
+        "compensated: the commands corrected, to convergence, with the stiffness the plan was "
+        "made with. With the fitted stiffness the compensated weld is off by what the "
+        "identification error costs; with the nominal (Table 1) stiffness by what using "
+        "Table 1 costs. Errors in mm: across the seam (lateral and normal), along it, total.")
+    headers = ["plan and compensation with", "compensated", "across max", "across RMS",
+               "along max", "along RMS", "total max", "total RMS"]
+    images = [image(results.folder, f"{folder}/weld.png",
+                    f"tool tip against the seam, {label} stiffness")
+              for folder, (_, label) in WELDS.items()]
+    return _section(title, text, table(headers, cells, (0, 1)), *images)
+
+
+def _plan(results: DemoResults, folder_name: str, summary: dict | None,
+          plan_table: pd.DataFrame | None) -> str:
+    title = ("The plan" if folder_name == OWN_PLAN
+             else f"The plan of the seam {PLANS[folder_name]} ({folder_name}/)")
+    if summary is None:
+        return _section(title, _missing(f"{folder_name}/summary.json"))
+    comparison = plan_comparison(plan_table, get(summary, "points"))
+    step = get(summary, "largest_joint_step_deg", default={})
+    outside = get(summary, "default_outside_margins", "points")
+    rows = [["seam points", get(summary, "points")], ["planned", get(summary, "planned")],
+            ["default poses cannot reach", get(summary, "default_unreachable")],
+            ["solver, objective", f"{get(summary, 'solver')}, {get(summary, 'objective')}"],
+            ["largest joint step between neighbours",
+             f"{_number(step.get('value'), '.2f')} deg ({step.get('joint', '-')})"],
+            ["planning time", f"{_number(get(summary, 'seconds'), '.1f')} s"]]
+    if outside:
+        rows.append(["default poses beyond the planner's joint margins (no smooth path "
+                     "within them)", f"{outside} points"])
+    if comparison is not None:
+        c = comparison
+        rows += [["predicted deviation across the seam where both reach, mean mm",
+                  f"planned {_number(c.across_planned_mean, '.2f')}, default "
+                  f"{_number(c.across_default_mean, '.2f')}"],
+                 ["predicted deviation along the seam (travel) where both reach, mean mm",
+                  f"planned {_number(c.along_planned_mean, '.2f')}, default "
+                  f"{_number(c.along_default_mean, '.2f')}"],
+                 [f"predicted tool deviation where both reach ({c.both} points), mm",
+                  f"planned mean {c.deviation_planned_mean:.2f} (max "
+                  f"{c.deviation_planned_max:.2f}), default mean "
+                  f"{c.deviation_default_mean:.2f} (max {c.deviation_default_max:.2f})"],
+                 ["mean V_f where both reach, N/mm",
+                  f"planned {c.vf_planned:.0f}, default {c.vf_default:.0f} "
+                  f"({100 * c.vf_gain:+.1f} %)"]]
+    notes = ("Default poses: the cell's default positioner angles, as a programmer would set "
+             "them without the planner, as one smooth path. Deviation: the tool tip's predicted "
+             "displacement under the process forces (first order).")
+    folder = results.folder
+    return _section(title, table(["", "value"], rows, (0, 1)), _paragraph(notes),
+                    image(folder, f"{folder_name}/deviation.png",
+                          "predicted tool deviation along the seam"),
+                    image(folder, f"{folder_name}/joints.png", "planned joint trajectory"),
+                    image(folder, f"{folder_name}/vf.png", "V_f along the seam"))
+
+
+def _steps(results: DemoResults) -> str:
+    steps = get(results.demo, "steps", default=[])
+    if not steps:
+        return ""
+    rows = [[i, f"{step.get('command', '')} > {step.get('output', '')}",
+             step.get("exit_code", ""), _number(step.get("seconds"), ".1f")]
+            for i, step in enumerate(steps, 1)]
+    return _section("The commands, as you would type them (in this folder)",
+                    table(["step", "command", "exit code", "s"], rows, (1,)),
+                    _paragraph("Exit code 3 of the Nano17 design is its verdict: the protocol "
+                               "cannot identify some joints with that sensor."))
+
+
+def _files(results: DemoResults) -> str:
+    folder = results.folder
+    names = sorted({path.relative_to(folder).as_posix() for path in folder.rglob("*")
+                    if path.is_file()} | {"report.html"})
+    own_plan = OWN_PLAN in results.plan_summaries
+    rows = [[name, "this file" if name == "report.html" else _size(folder / name),
+             describe(name, own_plan)] for name in names
+            if not any(part.startswith(".") for part in name.split("/"))]
+    return _section("The files of this folder", table(["file", "size", "what"], rows, (0, 2)))
+
+
+def _size(path: Path) -> str:
+    """A file's size as people read it: 812 B, 4.6 kB, 12.3 MB."""
+    if not path.is_file():
+        return "-"
+    size = path.stat().st_size
+    for unit, scale in (("MB", 1e6), ("kB", 1e3)):
+        if size >= scale:
+            return f"{size / scale:.1f} {unit}"
+    return f"{size} B"

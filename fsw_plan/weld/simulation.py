@@ -1,0 +1,150 @@
+"""A simulated weld: the arm under the FSW process force profile, by exact statics.
+
+The weld is a sequence of samples (:func:`weld_schedule`): the plunge, the forging force ramped
+up at the first seam point; a dwell there; the traverse, one sample per seam point at the time
+the travel speed gives it, with the forging force fluctuating at the spindle frequency and the
+traverse and lateral forces on; the exit, the forging force ramped down at the last point.
+
+At each sample the motors hold the commanded joint angles ``q`` and the workpiece pushes on the
+tool tip with the process force ``F`` (fixed in the world: it comes from the workpiece). The
+links turn to the exact, nonlinear static equilibrium of compliant joints and rigid links,
+
+    K_theta (theta - q) = J(theta)^T [F; 0],
+
+solved by the virtual rig's fixed-point iteration
+(:func:`fsw_ident.rig.load_test.equilibrium_deflection`) to a tolerance. The compensated command
+(:func:`compensated_command`) is the ``q`` whose loaded tool pose is the planned one, under a
+model stiffness: the first-order step ``q += J(theta)^-1 e`` (``e`` the pose error at the
+equilibrium), iterated until ``e`` is below a tolerance. With the true stiffness as the model the
+compensated weld lands on the seam to that tolerance; with a fitted one the remaining error is
+what the identification error costs.
+
+Arrays are batched over a leading sample axis; SI units (m, rad, N); forces and positions in the
+robot's base frame unless said otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:     # annotations only: fsw-plan --help reads ForceProfile without Pinocchio
+    from fsw_ident.model.robot import RobotModel
+    from fsw_plan.cell.cell_file import Process
+
+#: Phases of a weld, in order.
+PHASES = ("plunge", "dwell", "traverse", "exit")
+#: Joint angle change (rad) at which the equilibrium iteration stops.
+EQUILIBRIUM_TOLERANCE = 1e-14
+#: Position (m) and rotation (rad) error at which the compensation iteration stops.
+COMPENSATION_TOLERANCE = 1e-10
+MAX_ITERATIONS = 50
+
+
+@dataclass(frozen=True)
+class ForceProfile:
+    """How the process force varies over a weld (s, Hz, fractions)."""
+
+    plunge_s: float = 10.0           # forging force ramped from 0 to its nominal value
+    dwell_s: float = 5.0             # held at the first point before the traverse
+    exit_s: float = 5.0              # ramped back to 0 at the last point
+    ramp_samples: int = 10           # samples of each ramp
+    fluctuation: float = 0.10        # relative amplitude of the forging force's oscillation
+    spindle_hz: float = 10.0         # its frequency: the spindle's (600 rpm)
+
+    def __post_init__(self):
+        for name in ("plunge_s", "dwell_s", "exit_s", "spindle_hz"):
+            if not np.isfinite(getattr(self, name)) or getattr(self, name) < 0:
+                raise ValueError(f"{name} must be a non-negative number")
+        if not 0.0 <= self.fluctuation < 1.0:
+            raise ValueError("the fluctuation must be in 0 .. 1")
+        if self.ramp_samples < 1:
+            raise ValueError("a ramp needs at least one sample")
+
+
+@dataclass(frozen=True)
+class WeldSchedule:
+    """The samples of a weld: ``point (K,)`` index of the seam point (into the plan's rows),
+    ``phase (K,)`` index into :data:`PHASES`, ``time_s (K,)``, ``force_seam (K, 3)`` N: the
+    force of the workpiece on the tool in seam axes (travel, lateral, normal)."""
+
+    point: np.ndarray
+    phase: np.ndarray
+    time_s: np.ndarray
+    force_seam: np.ndarray
+
+
+def weld_schedule(traverse_time_s: np.ndarray, process: Process,
+                  profile: ForceProfile = ForceProfile()) -> WeldSchedule:
+    """The samples of a weld along points reached at ``traverse_time_s (N,)`` s (from 0)."""
+    n = len(traverse_time_s)
+    ramp = np.linspace(0.0, 1.0, profile.ramp_samples + 1)[1:]
+    plunge_t = profile.plunge_s * (ramp - 1.0) - profile.dwell_s
+    dwell_t = np.array([-0.5 * profile.dwell_s]) if profile.dwell_s > 0 else np.zeros(0)
+    traverse_t = np.asarray(traverse_time_s, dtype=float)
+    exit_t = traverse_t[-1] + profile.exit_s * ramp
+    forging = process.forging_force
+    traverse_scale = 1.0 + profile.fluctuation * np.sin(2 * np.pi * profile.spindle_hz
+                                                        * traverse_t)
+    normal = np.concatenate([forging * ramp, np.full(len(dwell_t), forging),
+                             forging * traverse_scale, forging * (1.0 - ramp)])
+    moving = np.concatenate([np.zeros(len(plunge_t) + len(dwell_t)), np.ones(n),
+                             np.zeros(len(exit_t))])
+    force = np.stack([-process.forward_to_normal * forging * moving,
+                      process.lateral_force * moving, normal], -1)
+    point = np.concatenate([np.zeros(len(plunge_t) + len(dwell_t), int), np.arange(n),
+                            np.full(len(exit_t), n - 1)])
+    phase = np.concatenate([np.zeros(len(plunge_t), int), np.ones(len(dwell_t), int),
+                            np.full(n, 2), np.full(len(exit_t), 3)])
+    return WeldSchedule(point, phase, np.concatenate([plunge_t, dwell_t, traverse_t, exit_t]),
+                        force)
+
+
+def loaded_joints(robot: RobotModel, frame: str, q: np.ndarray, force: np.ndarray,
+                  compliance: np.ndarray, tolerance: float = EQUILIBRIUM_TOLERANCE) -> np.ndarray:
+    """``theta (K, n)``: link-side angles at ``K_theta (theta - q) = J(theta)^T [F; 0]`` for
+    commands ``q (K, n)`` rad and forces ``force (K, 3)`` N (base axes) at ``frame``'s origin;
+    ``compliance`` is ``K_theta^-1``."""
+    from fsw_ident.rig.load_test import equilibrium_deflection
+
+    def torque_of(deflection):
+        jacobian = robot.jacobian(q + deflection, frame)
+        return np.einsum("kri,kr->ki", jacobian[:, :3, :], force)
+
+    return q + equilibrium_deflection(torque_of, compliance, q.shape, MAX_ITERATIONS, tolerance)
+
+
+def pose_error(robot: RobotModel, frame: str, theta: np.ndarray, target_rotation: np.ndarray,
+               target_position: np.ndarray) -> np.ndarray:
+    """``(K, 6)`` position (m) and small-angle rotation (rad) from ``frame`` at ``theta`` to the
+    target pose, base axes."""
+    from fsw_plan.kinematics.robot_ik import rotation_error
+    rotation, position = robot.frame_pose(theta, frame)
+    return np.concatenate([target_position - position, rotation_error(rotation, target_rotation)],
+                          -1)
+
+
+def compensated_command(robot: RobotModel, frame: str, q_planned: np.ndarray,
+                        target_rotation: np.ndarray, target_position: np.ndarray,
+                        force: np.ndarray, compliance: np.ndarray,
+                        tolerance: float = COMPENSATION_TOLERANCE) -> tuple[np.ndarray, int]:
+    """Commands ``(K, n)`` whose loaded pose (under ``force``, with the model ``compliance``) is
+    the target pose (``(K, 3, 3)``, ``(K, 3)`` m, base frame), starting from the planned
+    commands ``q_planned``, and the number of iterations it took.
+
+    Each iteration solves the equilibrium at the current command and moves the command by
+    ``J(theta)^-1 e``; it converges at about the rate ``|C dJ^T F/dtheta|`` (a few iterations
+    for a stiff arm). Raises ValueError if it has not reached ``tolerance`` after
+    :data:`MAX_ITERATIONS`.
+    """
+    q = q_planned.copy()
+    for iteration in range(1, MAX_ITERATIONS + 1):
+        theta = loaded_joints(robot, frame, q, force, compliance)
+        error = pose_error(robot, frame, theta, target_rotation, target_position)
+        if np.max(np.abs(error), initial=0.0) <= tolerance:
+            return q, iteration
+        q = q + np.linalg.solve(robot.jacobian(theta, frame), error[..., None])[..., 0]
+    raise ValueError(f"the compensated command did not converge in {MAX_ITERATIONS} iterations "
+                     f"(pose error {np.max(np.abs(error)):.3g})")

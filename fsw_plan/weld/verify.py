@@ -1,0 +1,346 @@
+"""``fsw-plan verify``: a plan folder welded on a simulated robot, and what comes out of it.
+
+The plan's joint commands (and the default poses' of the same folder) are run through the weld
+of :mod:`fsw_plan.weld.simulation` with a given (true) stiffness, as they are and compensated
+with a model stiffness (the true one unless another is given): four welds, ``default``,
+``default compensated``, ``plan``, ``plan compensated``. For each, the tool tip's error against
+the seam in seam axes over the whole weld, max and RMS; and, as a check of the planner's
+first-order prediction, the exact equilibrium at the nominal forces against the plan's
+``dev_*_mm`` columns.
+
+Written into a new folder: ``weld.csv`` (every sample of every weld), ``weld.mcap`` (the seam
+and each weld's tool tip as ``geometry_msgs/msg/PointStamped`` in the table frame, the process
+force as ``geometry_msgs/msg/WrenchStamped``: open it in Foxglove), ``weld.png`` and
+``verify.json``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from fsw_ident.logs import cdr
+from fsw_ident.files.atomic_write import build_folder_atomic
+from fsw_ident.errors import InputError
+from fsw_ident.logs.mcap_log import TopicData, write_log
+from fsw_ident.model.stiffness_file import JointStiffness
+from fsw_plan.index.cartesian import cartesian_compliance
+from fsw_plan.cell.cell_file import Cell
+from fsw_plan.index.deflection import seam_axes, tool_deflection
+from fsw_plan.output.plan_folder import AXES, SIGN_CONVENTION, TRAJECTORY_START_NS
+from fsw_plan.weld.simulation import (COMPENSATION_TOLERANCE, PHASES, ForceProfile,
+                                      WeldSchedule, compensated_command, loaded_joints,
+                                      weld_schedule)
+
+#: The welds simulated, in order: (name, which poses, compensated).
+CASES = (("default", "default", False), ("default compensated", "default", True),
+         ("plan", "plan", False), ("plan compensated", "plan", True))
+#: How far (m) the plan's joints may put the tool from its seam point in the given cell.
+PLAN_CELL_TOLERANCE = 1e-5
+PLAN_COLUMNS = (["index", "time_s", "s_mm", "x_mm", "y_mm", "z_mm", "nx", "ny", "nz", "tx", "ty",
+                 "tz", "theta_p1_deg", "theta_p2_deg"]
+                + [f"theta_{j}_deg" for j in range(1, 7)]
+                + [f"default_theta_{j}_deg" for j in range(1, 7)]
+                + [f"dev_{axis}_mm" for axis in AXES])
+
+
+@dataclass(frozen=True)
+class PlanPoses:
+    """One set of poses along the seam points it reaches: ``rows`` into the plan table,
+    positioner ``(N, 2)`` and robot ``(N, 6)`` angles (rad), and in the robot's base frame the
+    seam points ``(N, 3)`` m, seam axes ``(N, 3, 3)`` (rows travel, lateral, normal) and the
+    table's pose (``(N, 3, 3)``, ``(N, 3)``)."""
+
+    rows: np.ndarray
+    positioner: np.ndarray
+    q: np.ndarray
+    point: np.ndarray
+    axes: np.ndarray
+    table_rotation: np.ndarray
+    table_translation: np.ndarray
+
+
+@dataclass(frozen=True)
+class Weld:
+    """One simulated weld: its samples, the commands, the tool tip in the table frame (m) and
+    its error against the seam point in seam axes (m), per sample; compensation iterations."""
+
+    name: str
+    poses: PlanPoses
+    schedule: WeldSchedule
+    command: np.ndarray
+    tool_table: np.ndarray
+    error: np.ndarray
+    iterations: int
+
+
+def read_plan_folder(folder: Path) -> tuple[pd.DataFrame, dict]:
+    """``plan.csv`` and ``summary.json`` of a plan folder (InputError naming what is wrong)."""
+    table_path, summary_path = folder / "plan.csv", folder / "summary.json"
+    for path in (table_path, summary_path):
+        if not path.is_file():
+            raise InputError(f"{folder} is not a plan folder of fsw-plan: {path.name} is missing")
+    try:
+        table = pd.read_csv(table_path)
+        summary = json.loads(summary_path.read_text())
+    except (ValueError, OSError, pd.errors.ParserError) as error:
+        raise InputError(f"{folder}: cannot read the plan ({error})") from None
+    missing = [column for column in PLAN_COLUMNS if column not in table.columns]
+    if missing:
+        raise InputError(f"{table_path}: missing columns {', '.join(missing)} (written by an "
+                         "older fsw-plan? plan the seam again)")
+    if not isinstance(summary, dict) or not len(table):
+        raise InputError(f"{folder}: the plan is empty")
+    return table, summary
+
+
+def plan_cell_file(folder: Path, summary: dict) -> Path:
+    """The cell file a plan folder was planned with (``summary.json``'s ``cell_file``, relative
+    to the folder unless absolute); InputError when it is not recorded or not there."""
+    recorded = summary.get("cell_file")
+    if not isinstance(recorded, str) or not recorded:
+        raise InputError(f"plan folder {folder}: summary.json records no cell_file; give the "
+                         "cell with --cell")
+    path = folder / recorded
+    if not path.is_file():
+        raise InputError(f"plan folder {folder}: its cell file {path} (summary.json's "
+                         "cell_file) is not there; give the cell with --cell")
+    return path
+
+
+def plan_poses(cell: Cell, table: pd.DataFrame, which: str, folder: Path) -> PlanPoses:
+    """The planned (``which="plan"``) or default poses of a plan table in ``cell``; InputError
+    when the joints do not put the tool on the seam there (a plan of another cell)."""
+    prefix = "theta_" if which == "plan" else "default_theta_"
+    q = np.radians(table[[f"{prefix}{j}_deg" for j in range(1, 7)]].to_numpy(float))
+    rows = np.flatnonzero(np.all(np.isfinite(q), axis=1))
+    if which == "plan" and len(rows) == 0:
+        raise InputError(f"plan folder {folder}: plan.csv has no seam point with finite planned "
+                         "joints: nothing to weld")
+    q = q[rows]
+    if which == "plan":
+        positioner = np.radians(table[["theta_p1_deg", "theta_p2_deg"]].to_numpy(float))[rows]
+    else:
+        positioner = np.broadcast_to(cell.positioner.default, (len(rows), 2)).copy()
+    rotation, translation = cell.table_in_robot_base(positioner)
+    seam = table.iloc[rows]
+    point = translation + np.einsum("kij,kj->ki", rotation,
+                                    1e-3 * seam[["x_mm", "y_mm", "z_mm"]].to_numpy(float))
+    normal = np.einsum("kij,kj->ki", rotation, seam[["nx", "ny", "nz"]].to_numpy(float))
+    tangent = np.einsum("kij,kj->ki", rotation, seam[["tx", "ty", "tz"]].to_numpy(float))
+    if len(rows):
+        _, tool = cell.robot.frame_pose(q, cell.ik.frame)
+        off = np.linalg.norm(tool - point, axis=1)
+        worst = int(np.argmax(off))
+        if not off[worst] <= PLAN_CELL_TOLERANCE:
+            raise InputError(
+                f"plan folder {folder}: in cell {cell.name} ({cell.source}) the {which} joints "
+                f"put the tool {1e3 * off[worst]:.1f} mm from seam index "
+                f"{int(seam['index'].iloc[worst])}: it was planned for another cell (--cell)")
+    return PlanPoses(rows, positioner, q, point, seam_axes(normal, tangent), rotation,
+                     translation)
+
+
+def simulate(cell: Cell, poses: PlanPoses, schedule: WeldSchedule, truth: JointStiffness,
+             model: JointStiffness | None, name: str) -> Weld:
+    """The weld of ``poses`` on the robot of stiffness ``truth``; compensated with ``model``
+    unless it is None."""
+    robot, frame = cell.robot, cell.ik.frame
+    at = schedule.point
+    force = np.einsum("kj,kji->ki", schedule.force_seam, poses.axes[at])
+    command, iterations = poses.q[at], 0
+    if model is not None:
+        rotation, _ = robot.frame_pose(command, frame)
+        try:
+            command, iterations = compensated_command(robot, frame, command, rotation,
+                                                      poses.point[at], force, model.compliance())
+        except ValueError as error:            # a model far from this robot
+            raise InputError(f"weld {name}: {error}; is the compensation's stiffness file "
+                             "(--compensate) this robot's?") from None
+    theta = loaded_joints(robot, frame, command, force, truth.compliance())
+    _, tool = robot.frame_pose(theta, frame)
+    error = np.einsum("kij,kj->ki", poses.axes[at], tool - poses.point[at])
+    tool_table = np.einsum("kji,kj->ki", poses.table_rotation[at],
+                           tool - poses.table_translation[at])
+    return Weld(name, poses, schedule, command, tool_table, error, iterations)
+
+
+def first_order_agreement(cell: Cell, poses: PlanPoses, table: pd.DataFrame,
+                          truth: JointStiffness) -> dict:
+    """The exact equilibrium at the nominal process forces against the first-order deviation
+    ``(J C J^T)[:3, :3] F`` with the same (true) stiffness, and against the plan's own
+    prediction (``dev_*_mm``, made with the stiffness the plan was given): the largest and mean
+    difference relative to the exact deviation's length, and per axis the largest in mm."""
+    process = cell.process
+    nominal = np.array([-process.forward_to_normal * process.forging_force,
+                        process.lateral_force, process.forging_force])
+    force = np.einsum("j,kji->ki", nominal, poses.axes)
+    compliance = truth.compliance()
+    theta = loaded_joints(cell.robot, cell.ik.frame, poses.q, force, compliance)
+    _, tool = cell.robot.frame_pose(theta, cell.ik.frame)
+    exact = np.einsum("kij,kj->ki", poses.axes, tool - poses.point)
+    jacobian = cell.robot.jacobian(poses.q, cell.ik.frame)
+    linear = tool_deflection(cartesian_compliance(jacobian, compliance), force)
+    first_order = np.einsum("kij,kj->ki", poses.axes, linear)
+    planned = 1e-3 * table[[f"dev_{axis}_mm" for axis in AXES]].to_numpy(float)[poses.rows]
+    length = np.linalg.norm(exact, axis=1)
+
+    def compare(other):
+        relative = np.linalg.norm(other - exact, axis=1) / length
+        return {"max_relative_difference": float(relative.max()),
+                "mean_relative_difference": float(relative.mean()),
+                "max_abs_difference_mm": dict(zip(AXES, (1e3 * np.abs(other - exact)).max(0)
+                                                  .tolist())),
+                "mean_deviation_mm": float(1e3 * np.linalg.norm(other, axis=1).mean())}
+
+    return {"exact_mean_deviation_mm": float(1e3 * length.mean()),
+            "first_order": compare(first_order), "plan_prediction": compare(planned)}
+
+
+def error_stats(error: np.ndarray) -> dict:
+    """Max of the absolute value and RMS (mm) of each axis, across the seam and the length."""
+    parts = {axis: error[:, k] for k, axis in enumerate(AXES)}
+    parts["across_seam"] = np.hypot(error[:, 1], error[:, 2])
+    parts["total"] = np.linalg.norm(error, axis=1)
+    return {name: {"max": float(1e3 * np.abs(values).max()),
+                   "rms": float(1e3 * np.sqrt(np.mean(values ** 2)))}
+            for name, values in parts.items()}
+
+
+def verify_plan(cell: Cell, table: pd.DataFrame, folder: Path, truth: JointStiffness,
+                model: JointStiffness, profile: ForceProfile = ForceProfile(),
+                progress=lambda fraction: None) -> tuple[list[Weld], dict]:
+    """The four welds of :data:`CASES` and the first-order check of the plan."""
+    welds, poses = [], {}
+    for number, (name, which, compensated) in enumerate(CASES):
+        if which not in poses:
+            poses[which] = plan_poses(cell, table, which, folder)
+        chosen = poses[which]
+        if len(chosen.rows) == 0:
+            continue
+        schedule = weld_schedule(table["time_s"].to_numpy(float)[chosen.rows], cell.process,
+                                 profile)
+        welds.append(simulate(cell, chosen, schedule, truth, model if compensated else None,
+                              name))
+        progress((number + 1) / (len(CASES) + 1))
+    agreement = first_order_agreement(cell, poses["plan"], table, truth)
+    progress(1.0)
+    return welds, agreement
+
+
+def weld_table(welds: list[Weld], table: pd.DataFrame) -> pd.DataFrame:
+    """Every sample of every weld, one row each."""
+    parts = []
+    for weld in welds:
+        rows = weld.poses.rows[weld.schedule.point]
+        part = {"weld": weld.name, "phase": np.array(PHASES)[weld.schedule.phase],
+                "index": table["index"].to_numpy()[rows], "time_s": weld.schedule.time_s,
+                "s_mm": table["s_mm"].to_numpy()[rows]}
+        for k, axis in enumerate(AXES):
+            part[f"force_{axis}_n"] = weld.schedule.force_seam[:, k]
+        for k, axis in enumerate("xyz"):
+            part[f"tool_{axis}_mm"] = 1e3 * weld.tool_table[:, k]
+        for k, axis in enumerate(AXES):
+            part[f"err_{axis}_mm"] = 1e3 * weld.error[:, k]
+        part["err_across_mm"] = 1e3 * np.hypot(weld.error[:, 1], weld.error[:, 2])
+        part["err_mm"] = 1e3 * np.linalg.norm(weld.error, axis=1)
+        for j in range(6):
+            part[f"command_{j + 1}_deg"] = np.degrees(weld.command[:, j])
+        parts.append(pd.DataFrame(part))
+    return pd.concat(parts, ignore_index=True)
+
+
+def verify_summary(welds: list[Weld], agreement: dict, sources: dict,
+                   profile: ForceProfile) -> dict:
+    return {
+        **sources,
+        "profile": {"plunge_s": profile.plunge_s, "dwell_s": profile.dwell_s,
+                    "exit_s": profile.exit_s, "fluctuation": profile.fluctuation,
+                    "spindle_hz": profile.spindle_hz},
+        "compensation_tolerance_m": COMPENSATION_TOLERANCE,
+        "welds": {weld.name: {"points": int(len(weld.poses.rows)),
+                              "samples": int(len(weld.error)),
+                              "compensation_iterations": weld.iterations,
+                              "error_mm": error_stats(weld.error)} for weld in welds},
+        "nominal_forces": agreement,
+    }
+
+
+def write_verification(out: Path, welds: list[Weld], agreement: dict, table: pd.DataFrame,
+                       sources: dict, profile: ForceProfile) -> dict:
+    """Write the verification folder ``out`` (see the module docstring); returns its summary."""
+    samples = weld_table(welds, table)
+    summary = verify_summary(welds, agreement, sources, profile)
+
+    def fill(folder: Path) -> None:
+        (folder / "weld.csv").write_text(samples.to_csv(index=False, float_format="%.9g"))
+        _write_weld_log(folder / "weld.mcap", welds, table)
+        _plot_welds(folder / "weld.png", samples)
+        (folder / "verify.json").write_text(json.dumps(summary, indent=2) + "\n")
+
+    build_folder_atomic(out, fill)
+    return summary
+
+
+def _topic_name(name: str) -> str:
+    return "/weld/" + name.replace(" ", "_")
+
+
+def _write_weld_log(path: Path, welds: list[Weld], table: pd.DataFrame) -> None:
+    start = min(weld.schedule.time_s[0] for weld in welds)
+    topics = []
+    for weld in welds:
+        stamps = TRAJECTORY_START_NS + np.rint(
+            (weld.schedule.time_s - start) * 1e9).astype(np.int64)
+        topics.append(TopicData(_topic_name(weld.name) + "/tool", cdr.POINT_STAMPED, stamps,
+                                "table", {"point": weld.tool_table}))
+        if weld.name == "plan":
+            rows = weld.poses.rows[weld.schedule.point]
+            seam = 1e-3 * table[["x_mm", "y_mm", "z_mm"]].to_numpy(float)[rows]
+            axes = seam_axes(table[["nx", "ny", "nz"]].to_numpy(float)[rows],
+                             table[["tx", "ty", "tz"]].to_numpy(float)[rows])
+            force = np.einsum("kj,kji->ki", weld.schedule.force_seam, axes)
+            topics.append(TopicData("/weld/seam", cdr.POINT_STAMPED, stamps, "table",
+                                    {"point": seam}))
+            topics.append(TopicData("/weld/process_force", cdr.WRENCH_STAMPED, stamps, "table",
+                                    {"wrench": np.concatenate([force, np.zeros_like(force)],
+                                                              1)}))
+    write_log(path, topics, metadata={"content": "fsw-plan verify: simulated weld"})
+
+
+#: Line style of each weld in the plot.
+STYLES = {"default": ("tab:gray", "-"), "default compensated": ("tab:gray", "--"),
+          "plan": ("tab:blue", "-"), "plan compensated": ("tab:blue", "--")}
+
+
+def _plot_welds(path: Path, samples: pd.DataFrame) -> None:
+    figure = Figure(figsize=(9, 10), layout="constrained")
+    panels = figure.subplots(4, 1, sharex=True)
+    for name, weld in samples.groupby("weld", sort=False):
+        color, style = STYLES[name]
+        for axes, axis in zip(panels, AXES):
+            axes.plot(weld["time_s"], weld[f"err_{axis}_mm"], color=color, linestyle=style,
+                      label=name)
+        loaded = weld[weld["force_normal_n"] > 0]           # no force, no error: left out
+        if name.endswith("compensated"):
+            panels[3].semilogy(loaded["time_s"], loaded["err_mm"].clip(lower=1e-12),
+                               color=color, linestyle=style, label=name)
+    for axes, axis in zip(panels, AXES):
+        axes.set_ylabel(f"{axis} error (mm)")
+        axes.set_title(f"{axis}: {SIGN_CONVENTION[axis]}", fontsize="small", loc="left")
+        axes.axhline(0.0, color="black", linewidth=0.6)
+    figure.suptitle("Tool tip minus seam point in the simulated weld (seam axes; one sample per "
+                    "seam point)", fontsize="medium")
+    panels[3].set_ylabel("total error (mm)")
+    panels[3].set_title("the compensated welds (log scale)", fontsize="small", loc="left")
+    panels[3].set_xlabel("time (s): plunge and dwell before 0, traverse from 0, exit at the end")
+    for axes in panels:
+        axes.grid(alpha=0.3)
+    figure.legend(*panels[0].get_legend_handles_labels(), loc="outside lower center", ncol=4,
+                  fontsize="small")
+    figure.savefig(path, dpi=110)
