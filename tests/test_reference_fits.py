@@ -1,6 +1,6 @@
 """The fit and ``inspect`` give the numbers they gave before the reader streamed recordings
 (``tests/data/reference_fits.json``, computed by the reader that held whole recordings in
-memory; ``reference_fits.py`` makes it): to 1e-12 relative on the shipped sample and the test
+memory; ``reference_fits.py`` makes it): to 1e-9 relative on the shipped sample and the test
 recordings, a file cut off mid-chunk included (read to its last complete chunk, with the
 warning). The Type B budget's numbers are left out: they are that module's, not the reader's."""
 
@@ -20,7 +20,9 @@ INSPECTED = ("sample", "short holds", "cut off")
 
 
 def assert_same(computed, reference, where=""):
-    """Equal structure, equal strings and flags, numbers within 1e-12 relative."""
+    """Equal structure, equal strings and flags, numbers within 1e-9 relative: a reading that
+    lost or doubled a sample moves a plateau mean by far more, and the summation order of the
+    BLAS (threads, kernels) moves the fit's numbers by a few 1e-12 from one machine to another."""
     if isinstance(reference, dict):
         assert set(computed) == set(reference), where
         for key in reference:
@@ -30,7 +32,7 @@ def assert_same(computed, reference, where=""):
         for index, (a, b) in enumerate(zip(computed, reference)):
             assert_same(a, b, f"{where}[{index}]")
     elif isinstance(reference, float):
-        assert computed == pytest.approx(reference, rel=1e-12, abs=0.0), where
+        assert computed == pytest.approx(reference, rel=1e-9, abs=0.0), where
     else:
         assert computed == reference, where
 
