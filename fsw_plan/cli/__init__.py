@@ -27,8 +27,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 from fsw_ident.files.atomic_write import check_new_folder, check_output_path
-from fsw_ident.cli.arguments import (Progress, join_number_lists, non_negative_int, number_in,
-                                  parse_numbers, path_seen_from, run_command)
+from fsw_ident.cli.arguments import (join_number_lists, non_negative_int, number_in,
+                                     parse_numbers, path_seen_from)
+from fsw_ident.cli.running import Progress, run_command
 from fsw_ident.errors import InputError
 from fsw_ident.files.digest import file_sha256
 from fsw_ident.files.shipped import DEFAULT_ROBOT, data_path
