@@ -13,7 +13,7 @@ from exact_statics import equilibrium, exact_statics_topics
 from fsw_ident.lifecycle.calibration import calibrate
 from fsw_ident.cli import main
 from fsw_ident.model.gravity import gravity_and_slope, gravity_torque
-from fsw_ident.rig.load_test import link_deflection
+from fsw_ident.model.statics import link_deflection
 from fsw_ident.logs.mcap_log import write_log
 from fsw_ident.lifecycle.recalibration import compare_calibrations, same_sensor
 from fsw_ident.model.stiffness_file import JointStiffness

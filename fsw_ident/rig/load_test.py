@@ -7,7 +7,8 @@ Model (rigid links, compliant joints, small deflections):
   wrench frame, fixed in that frame) and gravity ``g(q)`` (Pinocchio's generalized gravity, the
   torque that holds the arm) turn the links to the equilibrium
   ``theta = q + C (J(theta)^T W(theta) - g(theta))`` with ``C = K_theta^-1`` (solved by
-  fixed-point iteration, with ``g(theta) = g(q) + dg/dq (theta - q)``: the deflections are small);
+  fixed-point iteration, with ``g(theta) = g(q) + dg/dq (theta - q)``: the deflections are small;
+  :mod:`fsw_ident.model.statics`);
 * ``/joint_deflection`` logs ``dtheta``; ``/tracker/point`` logs the target frame's origin at the
   link-side angles ``q + dtheta`` by exact forward kinematics; ``/joint_states`` logs ``q`` and the
   drives' torques ``g(q) - J^T W``; ``/ft_sensor/wrench`` logs ``W`` in the sensor frame, plus a
@@ -28,6 +29,7 @@ from fsw_ident.model.gravity import gravity_and_slope, gravity_torque
 from fsw_ident.logs.mcap_log import TopicData
 from fsw_ident.logs.recording import TopicNames
 from fsw_ident.model.robot import RobotModel
+from fsw_ident.model.statics import link_deflection, load_torque
 
 
 @dataclass(frozen=True)
@@ -121,47 +123,6 @@ def _wrench_topic(t, protocol, noise, rng, topic, frame, stamp_ns) -> TopicData:
     spikes = rng.random(len(t)) < noise.spike_probability
     wrench[spikes, :3] += rng.normal(scale=noise.spike_n, size=(int(spikes.sum()), 3))
     return TopicData(topic, cdr.WRENCH_STAMPED, stamp_ns, frame, {"wrench": wrench})
-
-
-def equilibrium_deflection(torque_of, compliance: np.ndarray, shape: tuple[int, ...],
-                           iterations: int = 4, tolerance: float | None = None) -> np.ndarray:
-    """Link minus motor angles ``(..., n)`` (rad) at the static equilibrium
-    ``dtheta = C tau(dtheta)`` of compliant joints, by fixed-point iteration from zero.
-
-    ``torque_of(dtheta)`` gives the ``(..., n)`` joint torques (N*m) the loads exert at the
-    deflected angles; ``compliance`` is ``C = K_theta^-1`` (``(n, n)``, rad/(N*m)). Runs
-    ``iterations`` steps, or with ``tolerance`` (rad) stops earlier once no angle changes by
-    more than it. The map contracts by about ``|C d tau/d theta|``, small for a stiff arm.
-    """
-    deflection = np.zeros(shape)
-    for _ in range(iterations):
-        updated = torque_of(deflection) @ compliance.T
-        change = np.max(np.abs(updated - deflection), initial=0.0)
-        deflection = updated
-        if tolerance is not None and change <= tolerance:
-            break
-    return deflection
-
-
-def link_deflection(robot: RobotModel, q: np.ndarray, load: np.ndarray, compliance: np.ndarray,
-                    wrench_frame: str, gravity: tuple[np.ndarray, np.ndarray] | None = None,
-                    iterations: int = 4) -> np.ndarray:
-    """``(N, n)`` link minus motor angles at the equilibrium under the load wrench (N, 6, in the
-    wrench frame) and gravity, given as ``(g(q), dg/dq(q))`` ((N, n), (N, n, n); left out when
-    None)."""
-    def torque_of(deflection):
-        torque = load_torque(robot, q + deflection, load, wrench_frame)
-        if gravity is not None:
-            torque = torque - gravity[0] - np.einsum("nij,nj->ni", gravity[1], deflection)
-        return torque
-
-    return equilibrium_deflection(torque_of, compliance, q.shape, iterations)
-
-
-def load_torque(robot: RobotModel, theta: np.ndarray, load: np.ndarray,
-                wrench_frame: str) -> np.ndarray:
-    """``(N, n)`` joint torques ``J^T W`` of wrenches (N, 6) fixed in the wrench frame."""
-    return np.einsum("nir,nr->ni", robot.wrench_torque_map(theta, wrench_frame), load)
 
 
 def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.ndarray,

@@ -11,8 +11,8 @@ links turn to the exact, nonlinear static equilibrium of compliant joints and ri
 
     K_theta (theta - q) = J(theta)^T [F; 0],
 
-solved by the virtual rig's fixed-point iteration
-(:func:`fsw_ident.rig.load_test.equilibrium_deflection`) to a tolerance. The compensated command
+solved by the fixed-point iteration the virtual rig deflects its robot by
+(:func:`fsw_ident.model.statics.equilibrium_deflection`) to a tolerance. The compensated command
 (:func:`compensated_command`) is the ``q`` whose loaded tool pose is the planned one, under a
 model stiffness: the first-order step ``q += J(theta)^-1 e`` (``e`` the pose error at the
 equilibrium), iterated until ``e`` is below a tolerance. With the true stiffness as the model the
@@ -107,7 +107,7 @@ def loaded_joints(robot: RobotModel, frame: str, q: np.ndarray, force: np.ndarra
     """``theta (K, n)``: link-side angles at ``K_theta (theta - q) = J(theta)^T [F; 0]`` for
     commands ``q (K, n)`` rad and forces ``force (K, 3)`` N (base axes) at ``frame``'s origin;
     ``compliance`` is ``K_theta^-1``."""
-    from fsw_ident.rig.load_test import equilibrium_deflection
+    from fsw_ident.model.statics import equilibrium_deflection
 
     def torque_of(deflection):
         jacobian = robot.jacobian(q + deflection, frame)
