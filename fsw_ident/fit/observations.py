@@ -14,8 +14,8 @@ Where the Jacobians are taken matters at the level of the deflections themselves
 the result for a heavy arm): the load acts on the deflected arm, and the target moves along the
 chord between the unloaded and the loaded configuration. :meth:`Observations.linearized_at`
 takes the wrench Jacobian at the loaded link-side angles and the target Jacobian half-way (the
-error is then of second order in the deflection); :mod:`fsw_ident.lifecycle.calibration` iterates it with
-the fitted compliance.
+error is then of second order in the deflection); :mod:`fsw_ident.fit.relinearization` iterates
+it with the fitted compliance.
 """
 
 from __future__ import annotations

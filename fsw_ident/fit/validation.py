@@ -80,7 +80,7 @@ def compare_predictions(observations: Observations, robot: RobotModel,
                         compliance: np.ndarray) -> list[SetupComparison]:
     """Predictions of ``compliance`` (n, n), rad/(N*m), against the measurements of the loaded
     plateaus, one comparison per set-up present."""
-    from fsw_ident.lifecycle.calibration import relinearized
+    from fsw_ident.fit.relinearization import relinearized
     from fsw_ident.fit.observations import predicted_joint_deflection, predicted_point
     deflected = relinearized(observations, robot, compliance)
     loaded = observations.loaded_mask
@@ -145,7 +145,7 @@ class CrossValidation:
 def cross_validate(observations: Observations, robot: RobotModel, settings: FitSettings,
                    folds: int) -> CrossValidation:
     """Fit all poses but one fold's, predict that fold's poses; for each of ``folds`` folds."""
-    from fsw_ident.lifecycle.calibration import relinearized_fit
+    from fsw_ident.fit.relinearization import relinearized_fit
     poses = np.unique(observations.pose)
     if not 2 <= folds <= len(poses):
         raise InputError(f"--cv {folds}: the recording has {len(poses)} poses with loaded "
