@@ -4,24 +4,15 @@ display needed) and written atomically, never over an existing file."""
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from fsw_ident.files.atomic_write import write_bytes_atomic
+from fsw_ident.files.png import save_png
 from fsw_ident.fit.validation import DISPLAY, SetupComparison
 
 _TITLES = {"joint_deflection": "joint-side deflection", "tracker": "tracker target"}
-
-
-def save_png(figure: Figure, path: Path, option: str = "--plot") -> Path:
-    """Write ``figure`` as a PNG at ``path`` by the rule of every output (atomically, never over
-    a file or through a link; ``option`` names the flag in a refusal)."""
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=110)
-    return write_bytes_atomic(path, buffer.getvalue(), option=option)
 
 
 def validation_plot(path: Path, comparisons: dict[str, list[SetupComparison]]) -> Path:
