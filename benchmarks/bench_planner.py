@@ -55,7 +55,8 @@ from fsw_plan.search.planning import PlanSettings, plan_seam
 from fsw_plan.output.plan_folder import plan_table
 from fsw_plan.cell.seam import read_seam
 from fsw_plan.search.solvers import GaSettings, differential_evolution, genetic, grid_search
-from fsw_plan.weld.verify import error_stats, read_plan_folder, verify_plan
+from fsw_plan.output.plan_folder import read_plan_folder
+from fsw_plan.weld.verify import error_stats, verify_plan
 from fsw_plan.search.weld_problem import DEFAULT_WEIGHTS, ProblemSettings, WeldProblem
 
 from checkout import check_imports_from, environment

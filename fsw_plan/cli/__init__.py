@@ -409,8 +409,9 @@ def check_cell_command(args: argparse.Namespace) -> int:
 def verify_command(args: argparse.Namespace) -> int:
     """Simulate the welds of a plan folder and write the results; a summary on stdout."""
     from fsw_plan.cell.cell_file import load_cell
-    from fsw_plan.weld.verify import (plan_cell_file, read_plan_folder, verify_plan,
-                                 write_verification)
+    from fsw_plan.output.plan_folder import plan_cell_file, read_plan_folder
+    from fsw_plan.output.verification import write_verification
+    from fsw_plan.weld.verify import verify_plan
     folder = args.plan_dir
     out = args.out if args.out is not None else folder / "verify"
     table, summary = read_plan_folder(folder)

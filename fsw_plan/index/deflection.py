@@ -16,6 +16,9 @@ import numpy as np
 if TYPE_CHECKING:                # an annotation only: fsw-plan --help need not load Pinocchio
     from fsw_plan.cell.cell_file import Process
 
+#: The seam axes, in the order of :func:`seam_axes`'s rows.
+AXES = ("travel", "lateral", "normal")
+
 
 def seam_axes(normals: np.ndarray, tangents: np.ndarray) -> np.ndarray:
     """``(..., 3, 3)`` whose rows are the travel, lateral and normal unit vectors."""

@@ -1,11 +1,12 @@
-"""What ``fsw-plan`` writes: the plan table, the joint trajectory, plots and a summary.
+"""The plan folder: what ``fsw-plan`` writes (the plan table, the joint trajectory, plots and a
+summary), and its table and summary read back (``fsw-plan verify``).
 
 Everything goes into a new folder, built under a temporary name beside it and renamed at the
 end, so a reader sees a complete plan or none. Files: ``plan.csv`` (one row per planned seam
 point), ``plan.mcap`` (``/joint_states``, ``sensor_msgs/msg/JointState`` of robot and positioner,
 timed by the travel speed; ``/tf``, ``/tf_static`` and ``/robot_description`` for a 3D viewer,
-:mod:`fsw_plan.output.scene`), ``vf.png``, ``deviation.png``, ``joints.png``, ``clearance.png`` (when the cell has collision
-bodies) and ``summary.json``.
+:mod:`fsw_plan.output.scene`), ``vf.png``, ``deviation.png``, ``joints.png``, ``clearance.png``
+(when the cell has collision bodies) and ``summary.json``.
 """
 
 from __future__ import annotations
@@ -19,15 +20,15 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from fsw_ident.logs import cdr
+from fsw_ident.errors import InputError
 from fsw_ident.files.atomic_write import build_folder_atomic
 from fsw_ident.logs.mcap_log import LogWriter, TopicData
-from fsw_plan.index.deflection import seam_axes
+from fsw_plan.index.deflection import AXES, seam_axes
 from fsw_plan.output.scene import DEFINITIONS, LATCHED_QOS, STRING, TF_MESSAGE, scene_messages
 from fsw_plan.search.planning import Plan
 
 #: Where the trajectory's stamps start (ns): 1 s, so that no viewer mistakes it for "unset".
 TRAJECTORY_START_NS = 1_000_000_000
-AXES = ("travel", "lateral", "normal")
 
 
 def plan_table(plan: Plan) -> pd.DataFrame:
@@ -381,3 +382,44 @@ def _plot_joints(path: Path, plan: Plan, table: pd.DataFrame) -> None:
                   fontsize="small")
     figure.suptitle("Joint trajectory along the seam (limits drawn where they are near)")
     figure.savefig(path, dpi=110)
+
+
+PLAN_COLUMNS = (["index", "time_s", "s_mm", "x_mm", "y_mm", "z_mm", "nx", "ny", "nz", "tx", "ty",
+                 "tz", "theta_p1_deg", "theta_p2_deg"]
+                + [f"theta_{j}_deg" for j in range(1, 7)]
+                + [f"default_theta_{j}_deg" for j in range(1, 7)]
+                + [f"dev_{axis}_mm" for axis in AXES])
+
+
+def read_plan_folder(folder: Path) -> tuple[pd.DataFrame, dict]:
+    """``plan.csv`` and ``summary.json`` of a plan folder (InputError naming what is wrong)."""
+    table_path, summary_path = folder / "plan.csv", folder / "summary.json"
+    for path in (table_path, summary_path):
+        if not path.is_file():
+            raise InputError(f"{folder} is not a plan folder of fsw-plan: {path.name} is missing")
+    try:
+        table = pd.read_csv(table_path)
+        summary = json.loads(summary_path.read_text())
+    except (ValueError, OSError, pd.errors.ParserError) as error:
+        raise InputError(f"{folder}: cannot read the plan ({error})") from None
+    missing = [column for column in PLAN_COLUMNS if column not in table.columns]
+    if missing:
+        raise InputError(f"{table_path}: missing columns {', '.join(missing)} (written by an "
+                         "older fsw-plan? plan the seam again)")
+    if not isinstance(summary, dict) or not len(table):
+        raise InputError(f"{folder}: the plan is empty")
+    return table, summary
+
+
+def plan_cell_file(folder: Path, summary: dict) -> Path:
+    """The cell file a plan folder was planned with (``summary.json``'s ``cell_file``, relative
+    to the folder unless absolute); InputError when it is not recorded or not there."""
+    recorded = summary.get("cell_file")
+    if not isinstance(recorded, str) or not recorded:
+        raise InputError(f"plan folder {folder}: summary.json records no cell_file; give the "
+                         "cell with --cell")
+    path = folder / recorded
+    if not path.is_file():
+        raise InputError(f"plan folder {folder}: its cell file {path} (summary.json's "
+                         "cell_file) is not there; give the cell with --cell")
+    return path

@@ -1,4 +1,4 @@
-"""``fsw-plan verify``: a plan folder welded on a simulated robot, and what comes out of it.
+"""A plan welded on a simulated robot: the welds ``fsw-plan verify`` makes of a plan table.
 
 The plan's joint commands (and the default poses' of the same folder) are run through the weld
 of :mod:`fsw_plan.weld.simulation` with a given (true) stiffness, as they are and compensated
@@ -6,47 +6,30 @@ with a model stiffness (the true one unless another is given): four welds, ``def
 ``default compensated``, ``plan``, ``plan compensated``. For each, the tool tip's error against
 the seam in seam axes over the whole weld, max and RMS; and, as a check of the planner's
 first-order prediction, the exact equilibrium at the nominal forces against the plan's
-``dev_*_mm`` columns.
-
-Written into a new folder: ``weld.csv`` (every sample of every weld), ``weld.mcap`` (the seam
-and each weld's tool tip as ``geometry_msgs/msg/PointStamped`` in the table frame, the process
-force as ``geometry_msgs/msg/WrenchStamped``: open it in Foxglove), ``weld.png`` and
-``verify.json``.
+``dev_*_mm`` columns. :mod:`fsw_plan.output.verification` writes what comes out of it.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 
-from fsw_ident.logs import cdr
-from fsw_ident.files.atomic_write import build_folder_atomic
 from fsw_ident.errors import InputError
-from fsw_ident.logs.mcap_log import TopicData, write_log
 from fsw_ident.model.stiffness_file import JointStiffness
 from fsw_plan.index.cartesian import cartesian_compliance
 from fsw_plan.cell.cell_file import Cell
-from fsw_plan.index.deflection import seam_axes, tool_deflection
-from fsw_plan.output.plan_folder import AXES, SIGN_CONVENTION, TRAJECTORY_START_NS
-from fsw_plan.weld.simulation import (COMPENSATION_TOLERANCE, PHASES, ForceProfile,
-                                      WeldSchedule, compensated_command, loaded_joints,
-                                      weld_schedule)
+from fsw_plan.index.deflection import AXES, seam_axes, tool_deflection
+from fsw_plan.weld.simulation import (ForceProfile, WeldSchedule, compensated_command,
+                                      loaded_joints, weld_schedule)
 
 #: The welds simulated, in order: (name, which poses, compensated).
 CASES = (("default", "default", False), ("default compensated", "default", True),
          ("plan", "plan", False), ("plan compensated", "plan", True))
 #: How far (m) the plan's joints may put the tool from its seam point in the given cell.
 PLAN_CELL_TOLERANCE = 1e-5
-PLAN_COLUMNS = (["index", "time_s", "s_mm", "x_mm", "y_mm", "z_mm", "nx", "ny", "nz", "tx", "ty",
-                 "tz", "theta_p1_deg", "theta_p2_deg"]
-                + [f"theta_{j}_deg" for j in range(1, 7)]
-                + [f"default_theta_{j}_deg" for j in range(1, 7)]
-                + [f"dev_{axis}_mm" for axis in AXES])
 
 
 @dataclass(frozen=True)
@@ -77,40 +60,6 @@ class Weld:
     tool_table: np.ndarray
     error: np.ndarray
     iterations: int
-
-
-def read_plan_folder(folder: Path) -> tuple[pd.DataFrame, dict]:
-    """``plan.csv`` and ``summary.json`` of a plan folder (InputError naming what is wrong)."""
-    table_path, summary_path = folder / "plan.csv", folder / "summary.json"
-    for path in (table_path, summary_path):
-        if not path.is_file():
-            raise InputError(f"{folder} is not a plan folder of fsw-plan: {path.name} is missing")
-    try:
-        table = pd.read_csv(table_path)
-        summary = json.loads(summary_path.read_text())
-    except (ValueError, OSError, pd.errors.ParserError) as error:
-        raise InputError(f"{folder}: cannot read the plan ({error})") from None
-    missing = [column for column in PLAN_COLUMNS if column not in table.columns]
-    if missing:
-        raise InputError(f"{table_path}: missing columns {', '.join(missing)} (written by an "
-                         "older fsw-plan? plan the seam again)")
-    if not isinstance(summary, dict) or not len(table):
-        raise InputError(f"{folder}: the plan is empty")
-    return table, summary
-
-
-def plan_cell_file(folder: Path, summary: dict) -> Path:
-    """The cell file a plan folder was planned with (``summary.json``'s ``cell_file``, relative
-    to the folder unless absolute); InputError when it is not recorded or not there."""
-    recorded = summary.get("cell_file")
-    if not isinstance(recorded, str) or not recorded:
-        raise InputError(f"plan folder {folder}: summary.json records no cell_file; give the "
-                         "cell with --cell")
-    path = folder / recorded
-    if not path.is_file():
-        raise InputError(f"plan folder {folder}: its cell file {path} (summary.json's "
-                         "cell_file) is not there; give the cell with --cell")
-    return path
 
 
 def plan_poses(cell: Cell, table: pd.DataFrame, which: str, folder: Path) -> PlanPoses:
@@ -231,116 +180,3 @@ def verify_plan(cell: Cell, table: pd.DataFrame, folder: Path, truth: JointStiff
     agreement = first_order_agreement(cell, poses["plan"], table, truth)
     progress(1.0)
     return welds, agreement
-
-
-def weld_table(welds: list[Weld], table: pd.DataFrame) -> pd.DataFrame:
-    """Every sample of every weld, one row each."""
-    parts = []
-    for weld in welds:
-        rows = weld.poses.rows[weld.schedule.point]
-        part = {"weld": weld.name, "phase": np.array(PHASES)[weld.schedule.phase],
-                "index": table["index"].to_numpy()[rows], "time_s": weld.schedule.time_s,
-                "s_mm": table["s_mm"].to_numpy()[rows]}
-        for k, axis in enumerate(AXES):
-            part[f"force_{axis}_n"] = weld.schedule.force_seam[:, k]
-        for k, axis in enumerate("xyz"):
-            part[f"tool_{axis}_mm"] = 1e3 * weld.tool_table[:, k]
-        for k, axis in enumerate(AXES):
-            part[f"err_{axis}_mm"] = 1e3 * weld.error[:, k]
-        part["err_across_mm"] = 1e3 * np.hypot(weld.error[:, 1], weld.error[:, 2])
-        part["err_mm"] = 1e3 * np.linalg.norm(weld.error, axis=1)
-        for j in range(6):
-            part[f"command_{j + 1}_deg"] = np.degrees(weld.command[:, j])
-        parts.append(pd.DataFrame(part))
-    return pd.concat(parts, ignore_index=True)
-
-
-def verify_summary(welds: list[Weld], agreement: dict, sources: dict,
-                   profile: ForceProfile) -> dict:
-    return {
-        **sources,
-        "profile": {"plunge_s": profile.plunge_s, "dwell_s": profile.dwell_s,
-                    "exit_s": profile.exit_s, "fluctuation": profile.fluctuation,
-                    "spindle_hz": profile.spindle_hz},
-        "compensation_tolerance_m": COMPENSATION_TOLERANCE,
-        "welds": {weld.name: {"points": int(len(weld.poses.rows)),
-                              "samples": int(len(weld.error)),
-                              "compensation_iterations": weld.iterations,
-                              "error_mm": error_stats(weld.error)} for weld in welds},
-        "nominal_forces": agreement,
-    }
-
-
-def write_verification(out: Path, welds: list[Weld], agreement: dict, table: pd.DataFrame,
-                       sources: dict, profile: ForceProfile) -> dict:
-    """Write the verification folder ``out`` (see the module docstring); returns its summary."""
-    samples = weld_table(welds, table)
-    summary = verify_summary(welds, agreement, sources, profile)
-
-    def fill(folder: Path) -> None:
-        (folder / "weld.csv").write_text(samples.to_csv(index=False, float_format="%.9g"))
-        _write_weld_log(folder / "weld.mcap", welds, table)
-        _plot_welds(folder / "weld.png", samples)
-        (folder / "verify.json").write_text(json.dumps(summary, indent=2) + "\n")
-
-    build_folder_atomic(out, fill)
-    return summary
-
-
-def _topic_name(name: str) -> str:
-    return "/weld/" + name.replace(" ", "_")
-
-
-def _write_weld_log(path: Path, welds: list[Weld], table: pd.DataFrame) -> None:
-    start = min(weld.schedule.time_s[0] for weld in welds)
-    topics = []
-    for weld in welds:
-        stamps = TRAJECTORY_START_NS + np.rint(
-            (weld.schedule.time_s - start) * 1e9).astype(np.int64)
-        topics.append(TopicData(_topic_name(weld.name) + "/tool", cdr.POINT_STAMPED, stamps,
-                                "table", {"point": weld.tool_table}))
-        if weld.name == "plan":
-            rows = weld.poses.rows[weld.schedule.point]
-            seam = 1e-3 * table[["x_mm", "y_mm", "z_mm"]].to_numpy(float)[rows]
-            axes = seam_axes(table[["nx", "ny", "nz"]].to_numpy(float)[rows],
-                             table[["tx", "ty", "tz"]].to_numpy(float)[rows])
-            force = np.einsum("kj,kji->ki", weld.schedule.force_seam, axes)
-            topics.append(TopicData("/weld/seam", cdr.POINT_STAMPED, stamps, "table",
-                                    {"point": seam}))
-            topics.append(TopicData("/weld/process_force", cdr.WRENCH_STAMPED, stamps, "table",
-                                    {"wrench": np.concatenate([force, np.zeros_like(force)],
-                                                              1)}))
-    write_log(path, topics, metadata={"content": "fsw-plan verify: simulated weld"})
-
-
-#: Line style of each weld in the plot.
-STYLES = {"default": ("tab:gray", "-"), "default compensated": ("tab:gray", "--"),
-          "plan": ("tab:blue", "-"), "plan compensated": ("tab:blue", "--")}
-
-
-def _plot_welds(path: Path, samples: pd.DataFrame) -> None:
-    figure = Figure(figsize=(9, 10), layout="constrained")
-    panels = figure.subplots(4, 1, sharex=True)
-    for name, weld in samples.groupby("weld", sort=False):
-        color, style = STYLES[name]
-        for axes, axis in zip(panels, AXES):
-            axes.plot(weld["time_s"], weld[f"err_{axis}_mm"], color=color, linestyle=style,
-                      label=name)
-        loaded = weld[weld["force_normal_n"] > 0]           # no force, no error: left out
-        if name.endswith("compensated"):
-            panels[3].semilogy(loaded["time_s"], loaded["err_mm"].clip(lower=1e-12),
-                               color=color, linestyle=style, label=name)
-    for axes, axis in zip(panels, AXES):
-        axes.set_ylabel(f"{axis} error (mm)")
-        axes.set_title(f"{axis}: {SIGN_CONVENTION[axis]}", fontsize="small", loc="left")
-        axes.axhline(0.0, color="black", linewidth=0.6)
-    figure.suptitle("Tool tip minus seam point in the simulated weld (seam axes; one sample per "
-                    "seam point)", fontsize="medium")
-    panels[3].set_ylabel("total error (mm)")
-    panels[3].set_title("the compensated welds (log scale)", fontsize="small", loc="left")
-    panels[3].set_xlabel("time (s): plunge and dwell before 0, traverse from 0, exit at the end")
-    for axes in panels:
-        axes.grid(alpha=0.3)
-    figure.legend(*panels[0].get_legend_handles_labels(), loc="outside lower center", ncol=4,
-                  fontsize="small")
-    figure.savefig(path, dpi=110)
