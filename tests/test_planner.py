@@ -15,6 +15,7 @@ from fsw_ident.errors import InputError
 from fsw_ident.logs.mcap_log import read_log
 from fsw_ident.model.stiffness_file import JointStiffness, read_stiffness
 from fsw_plan import cli
+from fsw_plan.cli import plan as plan_command
 from fsw_plan.index.cartesian import cartesian_stiffness
 from fsw_plan.index.evaluate import pose_stiffness
 from fsw_plan.cell.cell_file import Cell, Positioner, load_cell, rotation_rpy
@@ -477,7 +478,7 @@ def test_a_default_that_reaches_nothing_still_gives_a_plan(tmp_path, cell, probl
     summary = write_plan(tmp_path / "plan", plan, {})
     assert summary["default_unreachable"] == sub.seam.count
     assert summary["vf_n_per_mm"]["default"] is None
-    assert "no default pose reaches" in cli.format_summary(summary, tmp_path / "plan")
+    assert "no default pose reaches" in plan_command.format_summary(summary, tmp_path / "plan")
 
 
 # --- the deflection objective's weights and the default path --------------------------------

@@ -1,0 +1,109 @@
+"""``fsw-plan verify``: a plan folder welded on the simulated robot, uncompensated and
+compensated, and the tool's error against the seam."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from fsw_ident.cli.arguments import number_in, path_seen_from
+from fsw_ident.cli.running import Progress
+from fsw_ident.errors import InputError
+from fsw_ident.files.atomic_write import check_new_folder
+from fsw_ident.files.digest import file_sha256
+from fsw_plan.cli.inputs import PROGRAM, load_stiffness_for
+from fsw_plan.weld.simulation import ForceProfile
+
+
+def add_parser(commands) -> None:
+    """Add ``verify`` to the sub-commands."""
+    verify = commands.add_parser(
+        "verify", help="weld a plan on the simulated robot: the tool's error against the seam",
+        description="A simulated weld of a plan folder: at each seam point the arm under the "
+                    "process force profile (plunge, dwell, traverse with the forging force "
+                    "fluctuating at the spindle frequency, exit) reaches its exact static "
+                    "equilibrium with the true stiffness, from the planned joint commands and "
+                    "from the compensated ones, for the plan and the default poses.",
+        epilog="exit codes: 0 done, 2 bad input (one line on stderr, nothing written)")
+    verify.add_argument("plan_dir", type=Path, metavar="PLAN_DIR",
+                        help="a folder written by fsw-plan --out")
+    verify.add_argument("--stiffness", type=Path, required=True, metavar="TRUE.json",
+                        help="the robot's true stiffness (what the simulated robot deflects by)")
+    verify.add_argument("--compensate", type=Path, metavar="MODEL.json",
+                        help="the stiffness the compensation believes (e.g. a fitted one; "
+                             "default: the true stiffness)")
+    verify.add_argument("--cell", type=Path,
+                        help="the cell the plan was made for (default: the plan's own cell "
+                             "file, summary.json's cell_file)")
+    verify.add_argument("--out", type=Path,
+                        help="new folder for the results (default: PLAN_DIR/verify)")
+    verify.add_argument("--fluctuation", type=number_in(float, 0.0, 0.99),
+                        default=ForceProfile.fluctuation,
+                        help="relative amplitude of the forging force's oscillation "
+                             "(default: %(default)g)")
+    verify.add_argument("--spindle-rpm", type=number_in(float, 0.0, 1e5),
+                        default=60 * ForceProfile.spindle_hz,
+                        help="spindle speed, the oscillation's frequency (default: %(default)g)")
+    verify.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Simulate the welds of a plan folder and write the results; a summary on stdout."""
+    from fsw_plan.cell.cell_file import load_cell
+    from fsw_plan.output.plan_folder import plan_cell_file, read_plan_folder
+    from fsw_plan.output.verification import write_verification
+    from fsw_plan.weld.verify import verify_plan
+    folder = args.plan_dir
+    out = args.out if args.out is not None else folder / "verify"
+    table, summary = read_plan_folder(folder)
+    cell = load_cell(args.cell if args.cell is not None else plan_cell_file(folder, summary))
+    if summary.get("cell") != cell.name:
+        raise InputError(f"plan folder {folder} was planned in cell {summary.get('cell')!r}, "
+                         f"not in {cell.name!r} ({cell.source}): give its cell file with --cell")
+    truth, truth_path = load_stiffness_for(cell.robot, args.stiffness)
+    model, model_path = ((truth, truth_path) if args.compensate is None
+                         else load_stiffness_for(cell.robot, args.compensate))
+    check_new_folder(out)
+    profile = ForceProfile(fluctuation=args.fluctuation, spindle_hz=args.spindle_rpm / 60)
+    started = time.perf_counter()
+    welds, agreement = verify_plan(cell, table, folder, truth, model, profile,
+                                   Progress(f"{PROGRAM} verify: welding", every_s=2.0))
+    sources = {"plan_folder": path_seen_from(out, folder),
+               "cell_file": path_seen_from(out, cell.source),
+               "stiffness_file": path_seen_from(out, truth_path),
+               "stiffness_sha256": file_sha256(truth_path),
+               "compensation_stiffness_file": path_seen_from(out, model_path),
+               "compensation_stiffness_sha256": file_sha256(model_path),
+               "seconds": time.perf_counter() - started,
+               "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    result = write_verification(out, welds, agreement, table, sources, profile)
+    print(format_verification(result, out))
+    return 0
+
+
+def format_verification(summary: dict, out: Path) -> str:
+    """The short report ``fsw-plan verify`` prints."""
+    compensation = ("the true stiffness" if summary["compensation_stiffness_sha256"]
+                    == summary["stiffness_sha256"] else summary["compensation_stiffness_file"])
+    profile = summary["profile"]
+    lines = [f"simulated weld of {summary['plan_folder']} on a robot of stiffness "
+             f"{summary['stiffness_file']} (forging force +-{100 * profile['fluctuation']:g} % "
+             f"at {60 * profile['spindle_hz']:g} rpm); compensation with {compensation}; "
+             f"{summary['seconds']:.1f} s",
+             "error of the tool tip against the seam over the weld (mm):",
+             f"  {'weld':<20} {'across the seam':>17} {'along the seam':>17} {'total':>17}",
+             f"  {'':<20} {'max':>8} {'RMS':>8} {'max':>8} {'RMS':>8} {'max':>8} {'RMS':>8}"]
+    for name, weld in summary["welds"].items():
+        error = weld["error_mm"]
+        lines.append(f"  {name:<20} " + " ".join(
+            f"{error[part]['max']:8.3g} {error[part]['rms']:8.3g}"
+            for part in ("across_seam", "travel", "total")))
+    nominal = summary["nominal_forces"]
+    lines += [f"at the nominal forces the exact equilibrium's deviation (mean "
+              f"{nominal['exact_mean_deviation_mm']:.3f} mm) differs from the first-order one by "
+              f"at most {100 * nominal['first_order']['max_relative_difference']:.2f} %, from "
+              f"the plan's prediction by at most "
+              f"{100 * nominal['plan_prediction']['max_relative_difference']:.2f} %",
+              f"wrote {out}/: weld.csv weld.mcap weld.png verify.json"]
+    return "\n".join(lines)
