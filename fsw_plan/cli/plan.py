@@ -4,7 +4,6 @@ and write the plan folder."""
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -96,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     """Plan the seam and write the plan folder; a summary on stdout, progress on stderr."""
     from fsw_plan.cell.cell_file import load_cell
     from fsw_plan.output.plan_folder import write_plan
-    from fsw_plan.search.planning import SMOOTH_STEP_DEG, PlanSettings, plan_seam
+    from fsw_plan.search.planning import SMOOTH_STEP_DEG, PlanSettings, plan_and_compare
     from fsw_plan.cell.seam import read_seam, seam_warnings
     check_new_folder(args.out)
     if args.population * args.generations > MAX_EVALUATIONS:
@@ -129,15 +128,10 @@ def run(args: argparse.Namespace) -> int:
               "fixed starts (slower, may miss branches)", file=sys.stderr)
     print(f"{PROGRAM}: planning {seam.count} points with {args.solver} "
           f"({settings.ga.budget} evaluations per point)", file=sys.stderr)
-    plan = plan_seam(problem, settings, Progress(f"{PROGRAM}: planning", every_s=2.0))
-    blind = None
-    if problem.checks_collisions and not args.no_blind_comparison:
-        # where no pose came too close, planning without the checks takes the same steps
-        blind = plan if plan.colliding_poses == 0 else plan_seam(
-            dataclasses.replace(problem, settings=dataclasses.replace(problem.settings,
-                                                                      clearance=None)),
-            dataclasses.replace(settings, skip_unreachable=True),
-            Progress(f"{PROGRAM}: planning without collision checks, to compare", every_s=2.0))
+    plan, blind = plan_and_compare(
+        problem, settings, not args.no_blind_comparison,
+        Progress(f"{PROGRAM}: planning", every_s=2.0),
+        Progress(f"{PROGRAM}: planning without collision checks, to compare", every_s=2.0))
     summary = write_plan(args.out, plan, {
         "cell_file": path_seen_from(args.out, cell.source),
         "cell_sha256": file_sha256(cell.source),

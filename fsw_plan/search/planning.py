@@ -144,6 +144,20 @@ def plan_seam(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
                 geometry.colliding_found - found_before if geometry is not None else None)
 
 
+
+def plan_and_compare(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
+                     compare: bool = True, progress=lambda fraction: None,
+                     compare_progress=lambda fraction: None) -> tuple[Plan, Plan | None]:
+    """:func:`plan_seam`, and with ``compare`` and collision checks the same seam planned
+    without them (the points it reaches), to show what the checks cost; None otherwise."""
+    plan = plan_seam(problem, settings, progress)
+    if not (compare and problem.checks_collisions):
+        return plan, None
+    if plan.colliding_poses == 0:    # no pose came too close: without the checks, the same steps
+        return plan, plan
+    blind = replace(problem, settings=replace(problem.settings, clearance=None))
+    return plan, plan_seam(blind, replace(settings, skip_unreachable=True), compare_progress)
+
 def largest_step(path: SeamPath) -> float:
     """The largest joint step (rad) between neighbouring points of ``path`` (0 for one point)."""
     return float(path.steps.max()) if len(path.q) > 1 else 0.0
