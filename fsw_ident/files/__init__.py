@@ -1,1 +1,17 @@
-"""files."""
+"""The toolkit's files: every output written atomically (never half-written, never over a file or
+through a link), PNGs by that rule, the SHA-256 that outputs record of their inputs, and where
+the shipped data and protocols lie.
+
+The lowest layer beside :mod:`fsw_ident.errors`: it may import that module only.
+"""
+
+import lazy_loader
+
+__getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
+    "atomic_write": ["atomic_output", "build_folder_atomic", "check_new_folder",
+                     "check_output_path", "open_new_file", "os_error", "write_bytes_atomic",
+                     "write_text_atomic"],
+    "digest": ["file_sha256"],
+    "png": ["save_png"],
+    "shipped": ["DEFAULT_PROTOCOL", "DEFAULT_ROBOT", "DEFAULT_SENSOR", "data_path", "protocol_path"],
+})

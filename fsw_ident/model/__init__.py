@@ -1,1 +1,17 @@
-"""model."""
+"""What the robot is: the serial arm loaded from a URDF or a modified-DH table (Pinocchio), its
+batched kinematics and gravity torques, the stiffness file, and the exact statics of compliant
+joints that the virtual rig and the planner's weld simulation share.
+
+May import :mod:`fsw_ident.errors` and :mod:`fsw_ident.files`; every layer above imports it.
+"""
+
+import lazy_loader
+
+__getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
+    "robot": ["Frame", "RobotModel", "load_robot", "revolute_axis"],
+    "kinematics": ["Chain", "jacobian", "joint_frames", "rows_times"],
+    "gravity": ["gravity_and_slope", "gravity_torque"],
+    "statics": ["equilibrium_deflection", "link_deflection", "load_torque"],
+    "stiffness_file": ["JointStiffness", "nominal_stiffness_path", "parse_stiffness",
+                       "read_stiffness", "stiffness_document", "write_stiffness"],
+})

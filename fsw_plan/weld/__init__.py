@@ -1,1 +1,14 @@
-"""weld."""
+"""The weld: the arm under the FSW process force profile by exact statics, the compensated
+command, and a plan's welds on a simulated robot (what ``fsw-plan verify`` computes).
+
+May import :mod:`fsw_plan.cell`, :mod:`fsw_plan.index`, :mod:`fsw_plan.kinematics` and
+:mod:`fsw_ident`'s public names; never the output layer.
+"""
+
+import lazy_loader
+
+__getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
+    "simulation": ["ForceProfile", "WeldSchedule", "compensated_command", "loaded_joints",
+                   "weld_schedule"],
+    "verify": ["CASES", "PlanPoses", "Weld", "error_stats", "verify_plan"],
+})
