@@ -28,11 +28,11 @@ from pathlib import Path
 
 from fsw_ident import __version__
 from fsw_ident import cli as ident_cli
-from fsw_ident.files.atomic_write import build_folder_atomic, check_new_folder
+from fsw_ident.files import build_folder_atomic, check_new_folder
 from fsw_ident.cli.arguments import non_negative_int
 from fsw_ident.cli.running import run_command
 from fsw_ident.errors import UserError
-from fsw_ident.files.shipped import data_path, protocol_path
+from fsw_ident.files import data_path, protocol_path
 from fsw_plan import cli as plan_cli
 from fsw_plan.output.demo_results import (AGREEMENT_STD, PLANS, WELDS, DemoResults, design_verdict,
                                    get, joint_results, plan_comparison, read_results,

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from fsw_ident.errors import InputError, UserError
-from fsw_ident.model.robot import RobotModel, load_robot
+from fsw_ident.model import RobotModel, load_robot
 from fsw_plan.cell.collision import CellBody, CellGeometry, build_cell_geometry, collision_names
 from fsw_plan.kinematics.opw import OpwParameters
 from fsw_plan.kinematics.robot_ik import RobotIk, build_ik

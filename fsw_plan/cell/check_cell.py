@@ -14,7 +14,7 @@ import coal
 import numpy as np
 from matplotlib.figure import Figure
 
-from fsw_ident.files.png import save_png
+from fsw_ident.files import save_png
 from fsw_plan.cell.collision import CellGeometry
 
 

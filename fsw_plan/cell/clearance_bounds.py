@@ -23,8 +23,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from fsw_ident.model.kinematics import Chain, joint_frames
-from fsw_ident.model.robot import revolute_axis
+from fsw_ident.model import Chain, joint_frames
+from fsw_ident.model import revolute_axis
 
 #: m added to the clearance a bound must exceed: far more than coal's tolerance on a distance,
 #: so that a pair the bounds prove clear is one coal finds clear too.

@@ -11,7 +11,7 @@ import numpy as np
 
 from fsw_ident.cli.arguments import number_in, parse_numbers
 from fsw_ident.errors import InputError
-from fsw_ident.files.atomic_write import check_output_path
+from fsw_ident.files import check_output_path
 from fsw_plan.cli.inputs import PROGRAM
 
 

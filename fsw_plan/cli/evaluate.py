@@ -11,7 +11,7 @@ import numpy as np
 
 from fsw_ident.cli.arguments import number_in, parse_numbers
 from fsw_ident.errors import InputError
-from fsw_ident.files.shipped import DEFAULT_ROBOT
+from fsw_ident.files import DEFAULT_ROBOT
 from fsw_plan.cli.inputs import load_stiffness_for
 from fsw_plan.index.cartesian import KFD_READINGS, complementary_stiffness
 from fsw_plan.index.stiffness_index import FORWARD_TO_NORMAL_RATIO, VF_VARIANTS
@@ -63,7 +63,7 @@ def add_parser(commands) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate the stiffness chain at the pose; a table (or one JSON object) on stdout."""
-    from fsw_ident.model.robot import load_robot
+    from fsw_ident.model import load_robot
     from fsw_plan.index.ellipsoid import ellipsoid_axes
     from fsw_plan.index.evaluate import pose_stiffness
     robot = load_robot(args.robot)

@@ -7,10 +7,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from fsw_ident.errors import InputError
-from fsw_ident.model.stiffness_file import JointStiffness, nominal_stiffness_path, read_stiffness
+from fsw_ident.model import JointStiffness, nominal_stiffness_path, read_stiffness
 
 if TYPE_CHECKING:                # annotations only: --help need not load Pinocchio
-    from fsw_ident.model.robot import RobotModel
+    from fsw_ident.model import RobotModel
 
 PROGRAM = "fsw-plan"
 

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from fsw_ident.errors import InputError
-from fsw_ident.model.kinematics import rows_times
-from fsw_ident.model.robot import RobotModel
+from fsw_ident.model import rows_times
+from fsw_ident.model import RobotModel
 from fsw_plan.kinematics.opw import OpwParameters, opw_forward, opw_inverse
 
 #: Largest disagreement (m, and rad of rotation) tolerated between the OPW formulas and the model.

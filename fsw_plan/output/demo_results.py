@@ -21,7 +21,7 @@ if TYPE_CHECKING:                # annotations only: fsw-demo --help need not lo
     import pandas as pd
 
 from fsw_ident.errors import InputError
-from fsw_ident.fit.validation import ErrorSummary
+from fsw_ident.fit import ErrorSummary
 
 #: Files of a demo folder (paths relative to it, or glob patterns), and what each one is.
 FILES = {

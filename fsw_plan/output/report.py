@@ -14,7 +14,7 @@ from html import escape
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from fsw_ident.files.atomic_write import write_text_atomic
+from fsw_ident.files import write_text_atomic
 from fsw_plan.output.demo_results import (AGREEMENT_STD, OWN_PLAN, PLANS, SETUP_UNITS, WELDS,
                                    DemoResults, describe, design_verdict, get, joint_results,
                                    nominal_stiffness, plan_comparison, read_results,

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from fsw_ident.files.atomic_write import build_folder_atomic
+from fsw_ident.files import build_folder_atomic
 from fsw_ident.logs import cdr
 from fsw_ident.logs.mcap_log import TopicData, write_log
 from fsw_plan.index.deflection import AXES, seam_axes

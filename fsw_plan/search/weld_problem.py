@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from fsw_ident.model.stiffness_file import JointStiffness
+from fsw_ident.model import JointStiffness
 from fsw_plan.index.cartesian import KFD_READINGS, cartesian_compliance
 from fsw_plan.index.deflection import in_seam_axes, process_force
 from fsw_plan.index.evaluate import stiffness_of_compliance

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:     # annotations only: fsw-plan --help reads ForceProfile without Pinocchio
-    from fsw_ident.model.robot import RobotModel
+    from fsw_ident.model import RobotModel
     from fsw_plan.cell.cell_file import Process
 
 #: Phases of a weld, in order.
@@ -107,7 +107,7 @@ def loaded_joints(robot: RobotModel, frame: str, q: np.ndarray, force: np.ndarra
     """``theta (K, n)``: link-side angles at ``K_theta (theta - q) = J(theta)^T [F; 0]`` for
     commands ``q (K, n)`` rad and forces ``force (K, 3)`` N (base axes) at ``frame``'s origin;
     ``compliance`` is ``K_theta^-1``."""
-    from fsw_ident.model.statics import equilibrium_deflection
+    from fsw_ident.model import equilibrium_deflection
 
     def torque_of(deflection):
         jacobian = robot.jacobian(q + deflection, frame)
