@@ -31,7 +31,7 @@ from fsw_ident.files.atomic_write import atomic_output, check_output_path, os_er
 from fsw_ident.cli.arguments import check_readable, non_negative_int, number_in
 from fsw_ident.cli.running import Progress, quiet_library_logs, run_command
 from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
-from fsw_ident.files.digest import file_sha256
+from fsw_ident.files.provenance import file_sha256
 from fsw_ident.rig.ft_calibration import SensorCalibration, read_calibration
 from fsw_ident.lifecycle.history import append_calibration, read_history
 from fsw_ident.lifecycle.recalibration import (DRIFTED, NOT_IDENTIFIED, change_table, compare_calibrations,

@@ -67,16 +67,6 @@ def check_readable(paths: Sequence[Path], what: str) -> None:
             raise InputError(f"{what} {path}: cannot be read (permission denied)")
 
 
-def path_seen_from(folder: Path, path: Path) -> str:
-    """``path`` as an output folder's files record it: relative to ``folder`` when it lies in
-    the folder or beside it (in its parent's tree: the folder moves with its inputs, as a demo
-    or a project folder does), absolute otherwise (a shipped or system file, which stays)."""
-    path, folder = Path(path).absolute(), Path(folder).absolute()
-    if path.is_relative_to(folder.parent):
-        return os.path.relpath(path, folder)
-    return str(path.resolve())
-
-
 def number_in(kind: type, low: float, high: float | None = None, low_open: bool = False,
               unit: str = ""):
     """An argparse type: ``kind(text)`` (``int``, decimal or 0x hex, or ``float``) within

@@ -1,5 +1,5 @@
 """The toolkit's files: every output written atomically (never half-written, never over a file or
-through a link), PNGs by that rule, the SHA-256 that outputs record of their inputs, and where
+through a link), PNGs by that rule, what outputs record of their inputs (SHA-256, paths), and where
 the shipped data and protocols lie.
 
 The lowest layer beside :mod:`fsw_ident.errors`: it may import that module only.
@@ -11,7 +11,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "atomic_write": ["atomic_output", "build_folder_atomic", "check_new_folder",
                      "check_output_path", "open_new_file", "os_error", "write_bytes_atomic",
                      "write_text_atomic"],
-    "digest": ["file_sha256"],
+    "provenance": ["file_sha256", "path_seen_from"],
     "png": ["save_png"],
     "shipped": ["DEFAULT_PROTOCOL", "DEFAULT_ROBOT", "DEFAULT_SENSOR", "data_path", "protocol_path"],
 })

@@ -5,13 +5,14 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fsw_ident import __version__
 from fsw_ident.logs.effort_check import effort_consistency
-from fsw_ident.errors import CheckFailed, InputError
-from fsw_ident.files.digest import file_sha256
+from fsw_ident.errors import CheckFailed, InputError, UnidentifiableError
+from fsw_ident.files.provenance import file_sha256
 from fsw_ident.logs.frames import recording_frames
 from fsw_ident.rig.ft_calibration import SensorCalibration
 from fsw_ident.fit.observations import Observations, build_observations
@@ -23,6 +24,9 @@ from fsw_ident.model.stiffness_file import JointStiffness
 from fsw_ident.fit.stiffness_fit import SCATTER_WARNING, FitResult, FitSettings, fit_stiffness
 from fsw_ident.fit.systematic_uncertainty import (Budget, Equipment, combined_uncertainty,
                                               systematic_budget)
+
+if TYPE_CHECKING:                # an annotation only
+    import pandas as pd
 
 SETUPS = ("auto", "joint", "tracker")
 
@@ -104,6 +108,23 @@ class Calibration:
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         }
         return JointStiffness(r.joint_names, r.k_theta, metadata)
+
+    def to_json(self) -> str:
+        """The stiffness file's text (:meth:`stiffness`)."""
+        return self.stiffness().to_json()
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per joint: the identified ``k_theta``, its uncertainties and intervals
+        (:meth:`JointStiffness.to_frame`)."""
+        return self.stiffness().to_frame()
+
+    def require_identified(self, remedy: str) -> None:
+        """:class:`UnidentifiableError` naming the joints the data cannot identify, the first
+        one's reason and ``remedy``; nothing when the data identify every joint."""
+        reasons = self.result.reasons
+        if reasons:
+            raise UnidentifiableError(f"the data cannot identify {', '.join(reasons)} "
+                                      f"({next(iter(reasons.values()))}); {remedy}")
 
 
 def json_numbers(values: np.ndarray) -> list:

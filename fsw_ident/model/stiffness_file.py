@@ -11,11 +11,15 @@ import json
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fsw_ident.files.atomic_write import write_text_atomic
 from fsw_ident.errors import InputError
+
+if TYPE_CHECKING:                # an annotation only: reading a stiffness file needs no pandas
+    import pandas as pd
 
 #: Relative asymmetry tolerated in a full K_theta, against its largest entry.
 SYMMETRY_TOLERANCE = 1e-9
@@ -94,6 +98,28 @@ class JointStiffness:
                        if isinstance(term, dict) else term)
                 for name, term in metadata["type_b"].items()}
         return JointStiffness(names, k, metadata)
+
+    def to_json(self) -> str:
+        """The stiffness file's text: :func:`stiffness_document` as indented JSON."""
+        return json.dumps(stiffness_document(self), indent=2) + "\n"
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per joint, indexed by joint name: ``k_theta`` (N*m/rad; of a full model its
+        diagonal) and the per-joint metadata the file has (:data:`PER_JOINT_KEYS`; a 95 %
+        interval as ``interval95_low`` and ``interval95_high``)."""
+        import pandas as pd
+        n = len(self.joint_names)
+        columns = {"k_theta": np.diag(self.matrix())}
+        for key in PER_JOINT_KEYS:
+            values = self.metadata.get(key)
+            if not isinstance(values, list) or len(values) != n:
+                continue
+            if key.startswith("interval95"):
+                columns[f"{key}_low"] = [np.nan if v is None else v[0] for v in values]
+                columns[f"{key}_high"] = [np.nan if v is None else v[1] for v in values]
+            elif all(not isinstance(v, list) for v in values):
+                columns[key] = [np.nan if v is None else v for v in values]
+        return pd.DataFrame(columns, index=pd.Index(self.joint_names, name="joint"))
 
 
 def parse_stiffness(document: object, where: str) -> JointStiffness:
@@ -204,8 +230,7 @@ def write_stiffness(path: str | Path, stiffness: JointStiffness, overwrite: bool
                     option: str = "--out") -> Path:
     """Write a stiffness file atomically; an existing file is kept unless ``overwrite``;
     ``option`` names the flag to change in a refusal."""
-    text = json.dumps(stiffness_document(stiffness), indent=2) + "\n"
-    return write_text_atomic(path, text, overwrite=overwrite, option=option)
+    return write_text_atomic(path, stiffness.to_json(), overwrite=overwrite, option=option)
 
 
 def nominal_stiffness_path(robot_path: str | Path) -> Path:

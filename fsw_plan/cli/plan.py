@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from fsw_ident.cli.arguments import non_negative_int, number_in, parse_numbers, path_seen_from
+from fsw_ident.cli.arguments import non_negative_int, number_in, parse_numbers
 from fsw_ident.cli.running import Progress
 from fsw_ident.errors import InputError
 from fsw_ident.files import check_new_folder
-from fsw_ident.files import file_sha256
+from fsw_ident.files import file_sha256, path_seen_from
 from fsw_ident.files import data_path
 from fsw_plan.cell.seam import MAX_SEAM_POINTS
 from fsw_plan.cli.inputs import PROGRAM, load_stiffness_for

@@ -7,11 +7,11 @@ import argparse
 import time
 from pathlib import Path
 
-from fsw_ident.cli.arguments import number_in, path_seen_from
+from fsw_ident.cli.arguments import number_in
 from fsw_ident.cli.running import Progress
 from fsw_ident.errors import InputError
 from fsw_ident.files import check_new_folder
-from fsw_ident.files import file_sha256
+from fsw_ident.files import file_sha256, path_seen_from
 from fsw_plan.cli.inputs import PROGRAM, load_stiffness_for
 from fsw_plan.weld.simulation import ForceProfile
 
