@@ -32,7 +32,7 @@ from fsw_ident.files import build_folder_atomic, check_new_folder
 from fsw_ident.cli.arguments import non_negative_int
 from fsw_ident.cli.running import run_command
 from fsw_ident.errors import UserError
-from fsw_ident.files import data_path, protocol_path
+from fsw_ident.files import DEFAULT_SEAM, data_path, protocol_path
 from fsw_plan import cli as plan_cli
 from fsw_plan.output.demo_results import (AGREEMENT_STD, PLANS, WELDS, DemoResults, design_verdict,
                                    get, joint_results, plan_comparison, read_results,
@@ -45,7 +45,7 @@ DEFAULT_OUT = Path("demo")
 TRUTH = data_path("samples", "truth.json")
 NOMINAL = data_path("robots", "zk3000_500.stiffness.json")
 NOMINAL_NAME = NOMINAL.name          # its copy in the demo folder
-SEAM = data_path("seams", "saddle_s_curve.csv")
+SEAM = DEFAULT_SEAM
 QUICK_SEAM = "seam-quick.csv"
 NANO17 = data_path("sensors", "nano17_si-25-0.25.cal")
 TARGET_FRAME = "tracker_target"

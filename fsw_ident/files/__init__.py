@@ -13,5 +13,6 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
                      "write_text_atomic"],
     "provenance": ["file_sha256", "path_seen_from"],
     "png": ["save_png"],
-    "shipped": ["DEFAULT_PROTOCOL", "DEFAULT_ROBOT", "DEFAULT_SENSOR", "data_path", "protocol_path"],
+    "shipped": ["DEFAULT_CELL", "DEFAULT_PROTOCOL", "DEFAULT_ROBOT", "DEFAULT_SEAM",
+                "DEFAULT_SENSOR", "data_path", "protocol_path"],
 })

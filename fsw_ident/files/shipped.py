@@ -29,3 +29,6 @@ def protocol_path(*parts: str) -> Path:
 DEFAULT_ROBOT = data_path("robots", "zk3000_500.urdf")
 DEFAULT_PROTOCOL = protocol_path("static-full.toml")
 DEFAULT_SENSOR = data_path("sensors", "omega160_si-2500-400.cal")
+#: The shipped cell (the robot on its base, a two-axis positioner) and seam (a saddle S-curve).
+DEFAULT_CELL = data_path("cells", "zk3000_500_positioner.toml")
+DEFAULT_SEAM = data_path("seams", "saddle_s_curve.csv")

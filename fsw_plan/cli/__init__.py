@@ -22,7 +22,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from fsw_ident.cli.arguments import join_number_lists
 from fsw_ident.cli.running import run_command
 from fsw_plan.cli import check_cell, evaluate, plan, verify
-from fsw_plan.cli.inputs import PROGRAM
+from fsw_plan.cli.program import PROGRAM
 
 #: The sub-commands, in the order of --help.
 COMMANDS = (evaluate, verify, check_cell)

@@ -12,7 +12,7 @@ import numpy as np
 from fsw_ident.cli.arguments import number_in, parse_numbers
 from fsw_ident.errors import InputError
 from fsw_ident.files import check_output_path
-from fsw_plan.cli.inputs import PROGRAM
+from fsw_plan.cli.program import PROGRAM
 
 
 def add_parser(commands) -> None:

@@ -12,7 +12,7 @@ import numpy as np
 from fsw_ident.cli.arguments import number_in, parse_numbers
 from fsw_ident.errors import InputError
 from fsw_ident.files import DEFAULT_ROBOT
-from fsw_plan.cli.inputs import load_stiffness_for
+from fsw_plan.cell.robot_stiffness import load_stiffness_for
 from fsw_plan.index.cartesian import KFD_READINGS, complementary_stiffness
 from fsw_plan.index.stiffness_index import FORWARD_TO_NORMAL_RATIO, VF_VARIANTS
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -14,10 +13,10 @@ from fsw_ident.cli.arguments import non_negative_int, number_in, parse_numbers
 from fsw_ident.cli.running import Progress
 from fsw_ident.errors import InputError
 from fsw_ident.files import check_new_folder
-from fsw_ident.files import file_sha256, path_seen_from
-from fsw_ident.files import data_path
+from fsw_ident.files import DEFAULT_CELL, DEFAULT_SEAM
 from fsw_plan.cell.seam import MAX_SEAM_POINTS
-from fsw_plan.cli.inputs import PROGRAM, load_stiffness_for
+from fsw_plan.cell.robot_stiffness import load_stiffness_for
+from fsw_plan.cli.program import PROGRAM
 from fsw_plan.index.cartesian import KFD_READINGS
 from fsw_plan.index.stiffness_index import VF_VARIANTS
 from fsw_plan.search.solvers import SOLVERS, GaSettings
@@ -27,8 +26,6 @@ from fsw_plan.search.weld_problem import DEFAULT_WEIGHTS, OBJECTIVES, ProblemSet
 MAX_GENERATIONS = 10_000
 MAX_POPULATION = 5_000
 MAX_EVALUATIONS = 1_000_000
-DEFAULT_CELL = data_path("cells/zk3000_500_positioner.toml")
-DEFAULT_SEAM = data_path("seams/saddle_s_curve.csv")
 
 
 def add_options(parser: argparse.ArgumentParser) -> None:
@@ -94,7 +91,7 @@ def add_options(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Plan the seam and write the plan folder; a summary on stdout, progress on stderr."""
     from fsw_plan.cell.cell_file import load_cell
-    from fsw_plan.output.plan_folder import write_plan
+    from fsw_plan.api import SeamPlan
     from fsw_plan.search.planning import SMOOTH_STEP_DEG, PlanSettings, plan_and_compare
     from fsw_plan.cell.seam import read_seam, seam_warnings
     check_new_folder(args.out)
@@ -132,13 +129,7 @@ def run(args: argparse.Namespace) -> int:
         problem, settings, not args.no_blind_comparison,
         Progress(f"{PROGRAM}: planning", every_s=2.0),
         Progress(f"{PROGRAM}: planning without collision checks, to compare", every_s=2.0))
-    summary = write_plan(args.out, plan, {
-        "cell_file": path_seen_from(args.out, cell.source),
-        "cell_sha256": file_sha256(cell.source),
-        "seam_file": path_seen_from(args.out, seam.source),
-        "stiffness_file": path_seen_from(args.out, stiffness_path),
-        "stiffness_sha256": file_sha256(stiffness_path),
-        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}, blind)
+    summary = SeamPlan(plan, blind, stiffness_path).write(args.out)
     print(format_summary(summary, args.out))
     step = summary["largest_joint_step_deg"]
     if step["value"] > SMOOTH_STEP_DEG:

@@ -9,10 +9,9 @@ from pathlib import Path
 
 from fsw_ident.cli.arguments import number_in
 from fsw_ident.cli.running import Progress
-from fsw_ident.errors import InputError
 from fsw_ident.files import check_new_folder
-from fsw_ident.files import file_sha256, path_seen_from
-from fsw_plan.cli.inputs import PROGRAM, load_stiffness_for
+from fsw_plan.cell.robot_stiffness import load_stiffness_for
+from fsw_plan.cli.program import PROGRAM
 from fsw_plan.weld.simulation import ForceProfile
 
 
@@ -50,17 +49,13 @@ def add_parser(commands) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate the welds of a plan folder and write the results; a summary on stdout."""
-    from fsw_plan.cell.cell_file import load_cell
-    from fsw_plan.output.plan_folder import plan_cell_file, read_plan_folder
-    from fsw_plan.output.verification import write_verification
+    from fsw_plan.output.plan_folder import plan_folder_cell, read_plan_folder
+    from fsw_plan.output.verification import verification_sources, write_verification
     from fsw_plan.weld.verify import verify_plan
     folder = args.plan_dir
     out = args.out if args.out is not None else folder / "verify"
     table, summary = read_plan_folder(folder)
-    cell = load_cell(args.cell if args.cell is not None else plan_cell_file(folder, summary))
-    if summary.get("cell") != cell.name:
-        raise InputError(f"plan folder {folder} was planned in cell {summary.get('cell')!r}, "
-                         f"not in {cell.name!r} ({cell.source}): give its cell file with --cell")
+    cell = plan_folder_cell(folder, summary, args.cell)
     truth, truth_path = load_stiffness_for(cell.robot, args.stiffness)
     model, model_path = ((truth, truth_path) if args.compensate is None
                          else load_stiffness_for(cell.robot, args.compensate))
@@ -69,14 +64,9 @@ def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     welds, agreement = verify_plan(cell, table, folder, truth, model, profile,
                                    Progress(f"{PROGRAM} verify: welding", every_s=2.0))
-    sources = {"plan_folder": path_seen_from(out, folder),
-               "cell_file": path_seen_from(out, cell.source),
-               "stiffness_file": path_seen_from(out, truth_path),
-               "stiffness_sha256": file_sha256(truth_path),
-               "compensation_stiffness_file": path_seen_from(out, model_path),
-               "compensation_stiffness_sha256": file_sha256(model_path),
-               "seconds": time.perf_counter() - started,
-               "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    sources = verification_sources(out, folder, cell.source, truth_path, model_path,
+                                   time.perf_counter() - started,
+                                   time.strftime("%Y-%m-%dT%H:%M:%S%z"))
     result = write_verification(out, welds, agreement, table, sources, profile)
     print(format_verification(result, out))
     return 0

@@ -9,9 +9,9 @@ names.
 import lazy_loader
 
 __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
-    "plan_folder": ["plan_cell_file", "plan_summary", "plan_table", "read_plan_folder",
-                    "write_plan"],
-    "verification": ["verify_summary", "weld_table", "write_verification"],
+    "plan_folder": ["plan_cell_file", "plan_folder_cell", "plan_summary", "plan_table",
+                    "read_plan_folder", "write_plan"],
+    "verification": ["verification_sources", "verify_summary", "weld_table", "write_verification"],
     "report": ["render_report", "write_report"],
     "demo_results": ["DemoResults", "read_results"],
 })

@@ -23,6 +23,7 @@ from fsw_ident.logs import cdr
 from fsw_ident.errors import InputError
 from fsw_ident.files import build_folder_atomic
 from fsw_ident.logs.mcap_log import LogWriter, TopicData
+from fsw_plan.cell.cell_file import Cell, load_cell
 from fsw_plan.index.deflection import AXES, seam_axes
 from fsw_plan.output.scene import DEFINITIONS, LATCHED_QOS, STRING, TF_MESSAGE, scene_messages
 from fsw_plan.search.planning import Plan
@@ -423,3 +424,13 @@ def plan_cell_file(folder: Path, summary: dict) -> Path:
         raise InputError(f"plan folder {folder}: its cell file {path} (summary.json's "
                          "cell_file) is not there; give the cell with --cell")
     return path
+
+
+def plan_folder_cell(folder: Path, summary: dict, cell_file: str | Path | None = None) -> Cell:
+    """The cell a plan folder was planned in: ``cell_file``, or the file its summary records
+    (:func:`plan_cell_file`); InputError when that cell is not the plan's (another name)."""
+    cell = load_cell(cell_file if cell_file is not None else plan_cell_file(folder, summary))
+    if summary.get("cell") != cell.name:
+        raise InputError(f"plan folder {folder} was planned in cell {summary.get('cell')!r}, "
+                         f"not in {cell.name!r} ({cell.source}): give its cell file with --cell")
+    return cell

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from fsw_ident.files import build_folder_atomic
+from fsw_ident.files import build_folder_atomic, file_sha256, path_seen_from
 from fsw_ident.logs import cdr
 from fsw_ident.logs.mcap_log import TopicData, write_log
 from fsw_plan.index.deflection import AXES, seam_axes
@@ -58,6 +58,24 @@ def verify_summary(welds: list[Weld], agreement: dict, sources: dict,
                               "error_mm": error_stats(weld.error)} for weld in welds},
         "nominal_forces": agreement,
     }
+
+
+def verification_sources(out: str | Path | None, plan_folder: Path | None, cell_file: Path,
+                         stiffness_file: Path, compensation_file: Path, seconds: float,
+                         created: str) -> dict:
+    """The inputs of a verification as its folder ``out`` records them (relative to it where
+    they lie beside it; absolute without ``out``), with the stiffness files' SHA-256."""
+    def seen(path):
+        if path is None:
+            return None
+        return str(Path(path).resolve()) if out is None else path_seen_from(Path(out), path)
+
+    return {"plan_folder": seen(plan_folder), "cell_file": seen(cell_file),
+            "stiffness_file": seen(stiffness_file),
+            "stiffness_sha256": file_sha256(stiffness_file),
+            "compensation_stiffness_file": seen(compensation_file),
+            "compensation_stiffness_sha256": file_sha256(compensation_file),
+            "seconds": seconds, "created": created}
 
 
 def write_verification(out: Path, welds: list[Weld], agreement: dict, table: pd.DataFrame,

@@ -1,0 +1,3 @@
+"""The program's name, which starts every message of ``fsw-plan``'s commands."""
+
+PROGRAM = "fsw-plan"
