@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from fsw_ident.files.readable import check_readable
 from fsw_ident.files.shipped import DEFAULT_ROBOT
 from fsw_ident.fit.stiffness_fit import FitSettings
 from fsw_ident.fit.systematic_uncertainty import Equipment
@@ -63,8 +64,10 @@ def fit_recordings(paths: Sequence[str | Path], robot: RobotModel | str | Path |
         robot = load_robot(robot)
     if equipment is None:
         equipment = equipment_uncertainty(None if sensor is None else read_calibration(sensor))
+    paths = [Path(path) for path in paths]
+    check_readable(paths, "log")
     prior_path = None if prior is None else Path(prior)
-    calibration = calibrate([Path(path) for path in paths], robot, topics, target_frame, setup,
+    calibration = calibrate(paths, robot, topics, target_frame, setup,
                             fit, plateaus, None if prior_path is None
                             else read_stiffness(prior_path), prior_path, equipment, time_source,
                             accept_residuals)

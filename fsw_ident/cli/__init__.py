@@ -28,7 +28,8 @@ from fsw_ident import __version__
 from fsw_ident.logs import cdr
 from fsw_ident.rig import netcan
 from fsw_ident.files.atomic_write import atomic_output, check_output_path, os_error, write_text_atomic
-from fsw_ident.cli.arguments import check_readable, non_negative_int, number_in
+from fsw_ident.cli.arguments import non_negative_int, number_in
+from fsw_ident.files.readable import check_readable
 from fsw_ident.cli.running import Progress, quiet_library_logs, run_command
 from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
 from fsw_ident.files.provenance import file_sha256

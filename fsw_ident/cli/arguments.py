@@ -1,14 +1,11 @@
-"""What both command-line tools share in their arguments: checking input files, and parsing
-numbers (argparse types that refuse NaN, infinities and values out of range, and comma-separated
-lists)."""
+"""What both command-line tools share in their arguments: parsing numbers (argparse types that
+refuse NaN, infinities and values out of range, and comma-separated lists)."""
 
 from __future__ import annotations
 
 import argparse
 import math
-import os
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -48,23 +45,6 @@ def parse_numbers(text: str, count: int, option: str, largest: float = 1e9) -> n
         raise InputError(f"{option}: {np.abs(values).max():g} is beyond the largest magnitude "
                          f"accepted here, {largest:g}")
     return values
-
-
-def check_readable(paths: Sequence[Path], what: str) -> None:
-    """InputError (one line naming the file) unless every path is a file this process can read;
-    checked before anything is computed or any output is considered."""
-    for path in paths:
-        try:
-            path.stat()
-        except FileNotFoundError:
-            raise InputError(f"{what} {path}: no such file") from None
-        except OSError as error:              # a name too long, a loop of links, ...
-            raise InputError(f"{what} {str(path)[:80]}: cannot be read "
-                             f"({os.strerror(error.errno or 0).lower()})") from None
-        if path.is_dir():
-            raise InputError(f"{what} {path}: is a folder, not a file")
-        if not os.access(path, os.R_OK):
-            raise InputError(f"{what} {path}: cannot be read (permission denied)")
 
 
 def number_in(kind: type, low: float, high: float | None = None, low_open: bool = False,

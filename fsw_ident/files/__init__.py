@@ -1,6 +1,6 @@
 """The toolkit's files: every output written atomically (never half-written, never over a file or
-through a link), PNGs by that rule, what outputs record of their inputs (SHA-256, paths), and where
-the shipped data and protocols lie.
+through a link), PNGs by that rule, what outputs record of their inputs (SHA-256, paths), inputs
+checked before any work, and where the shipped data and protocols lie.
 
 The lowest layer beside :mod:`fsw_ident.errors`: it may import that module only.
 """
@@ -13,6 +13,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
                      "write_text_atomic"],
     "provenance": ["file_sha256", "path_seen_from"],
     "png": ["save_png"],
+    "readable": ["check_readable"],
     "shipped": ["DEFAULT_CELL", "DEFAULT_PROTOCOL", "DEFAULT_ROBOT", "DEFAULT_SEAM",
                 "DEFAULT_SENSOR", "data_path", "protocol_path"],
 })
