@@ -1,0 +1,94 @@
+"""``fsw-ident fit LOG...``: the joint stiffness K_theta with its uncertainty from the MCAP logs
+of a static load test, optionally cross-validated by pose, written as a stiffness file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fsw_ident.cli.arguments import check_readable, number_in
+from fsw_ident.cli.options import (EXIT_CODES, add_fit_options, add_log_options, equipment,
+                                   fit_settings, log_stem, nominal_k, plateau_settings,
+                                   topic_names, warn)
+from fsw_ident.errors import UnidentifiableError
+from fsw_ident.files.atomic_write import check_output_path
+from fsw_ident.model.stiffness_file import read_stiffness, stiffness_document, write_stiffness
+
+SUMMARY = "identify joint stiffness from static load test logs"
+
+
+def add_parser(commands) -> None:
+    fit = commands.add_parser("fit", help=SUMMARY,
+                              description="Identify the joint stiffness K_theta, with its "
+                                          "uncertainty, from MCAP logs of a static load test.",
+                              epilog=EXIT_CODES)
+    add_log_options(fit)
+    fit.add_argument("-o", "--out", type=Path,
+                     help="stiffness file to write (default: the first log's name with "
+                          ".stiffness.json for .mcap, in the current folder); an existing file "
+                          "is never overwritten")
+    add_fit_options(fit, "the wrench frame")
+    fit.add_argument("--prior", type=Path,
+                     help="stiffness file that supplies the joints the data cannot identify")
+    fit.add_argument("--cv", type=number_in(int, 2, 1000), metavar="K",
+                     help="also K-fold cross-validation by pose: each fold's poses predicted by "
+                          "a fit of the others, and the spread of each k_i over the folds")
+    fit.add_argument("--json", action="store_true", help="the stiffness document on stdout")
+    fit.set_defaults(handler=run)
+
+
+def default_stiffness_name(log: Path) -> Path:
+    """The fit's default output, in the current folder: the first log's whole stem, then
+    ``.stiffness.json`` (``run.2026-12.mcap`` -> ``run.2026-12.stiffness.json``)."""
+    return Path(f"{log_stem(log)}.stiffness.json")
+
+
+def run(args: argparse.Namespace) -> int:
+    from fsw_ident.lifecycle.calibration import calibrate, json_numbers
+    from fsw_ident.cli.reports import cross_validation_table, fit_table
+    from fsw_ident.model.robot import load_robot
+    from fsw_ident.fit.validation import cross_validate
+    robot = load_robot(args.robot)
+    prior = read_stiffness(args.prior) if args.prior is not None else None
+    check_readable(args.logs, "log")
+    out = args.out or default_stiffness_name(args.logs[0])
+    check_output_path(out, "-o")
+    calibration = calibrate(args.logs, robot, topic_names(args), args.target_frame, args.setup,
+                            fit_settings(args), plateau_settings(args), prior, args.prior,
+                            equipment(args), args.time, args.accept_residuals, args.crc_check)
+    stiffness = calibration.stiffness()
+    warn(calibration.warnings)
+    cv = None
+    if args.cv is not None:
+        print(f"fsw-ident fit: {args.cv}-fold cross-validation by pose", file=sys.stderr)
+        cv = cross_validate(calibration.linear_observations, calibration.robot,
+                            fit_settings(args), args.cv)
+        stiffness.metadata["cross_validation"] = {
+            "folds": [[p + 1 for p in fold] for fold in cv.folds],
+            "k_theta": json_numbers(cv.k_theta), "identified": cv.identified.tolist(),
+            "jackknife_std": json_numbers(cv.jackknife_std),
+            "held_out_rms": [{setup: s.rms for setup, s in held.items()}
+                             for held in cv.held_out]}
+    if args.json:
+        print(json.dumps(stiffness_document(stiffness)))
+    else:
+        print(fit_table(calibration, nominal_k(robot)))
+        if cv is not None:
+            k_std = calibration.result.k_std
+            print("\n" + cross_validation_table(
+                cv, robot.joint_names, k_std if k_std.ndim == 1 else np.diag(k_std)))
+    reasons = calibration.result.reasons
+    if reasons:
+        joints = ", ".join(reasons)
+        raise UnidentifiableError(
+            f"the data cannot identify {joints} ({next(iter(reasons.values()))}); no stiffness "
+            "file written (--prior FILE takes such joints from a previous calibration)")
+    write_stiffness(out, stiffness, option="-o")
+    if not args.json:
+        print(f"wrote {out}" + ("" if args.out else
+                                f" in the current folder ({Path.cwd()}); -o FILE to choose"))
+    return 0

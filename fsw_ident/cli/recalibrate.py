@@ -1,0 +1,126 @@
+"""``fsw-ident recalibrate LOG... --history DIR``: fit the new logs, compare each joint with the
+previous calibration, add the new file to the history and alarm on drift (exit code 4)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from fsw_ident.cli.arguments import number_in
+from fsw_ident.cli.options import (EXIT_CODES, add_fit_options, add_log_options, equipment,
+                                   fit_settings, nominal_k, plateau_settings, topic_names, warn)
+from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
+from fsw_ident.files.digest import file_sha256
+from fsw_ident.lifecycle.history import append_calibration, read_history
+from fsw_ident.lifecycle.recalibration import (DRIFTED, NOT_IDENTIFIED, change_table,
+                                               compare_calibrations, diagonal_values,
+                                               identified_joints, same_sensor)
+from fsw_ident.model.stiffness_file import read_stiffness
+
+if TYPE_CHECKING:                # the heavy modules are imported where the command uses them
+    from fsw_ident.logs.recording import Recording
+
+SUMMARY = "fit new logs, compare with the previous calibration, alarm on drift"
+
+
+def add_parser(commands) -> None:
+    recalibrate = commands.add_parser(
+        "recalibrate", help=SUMMARY,
+        description="Fit the new logs (typically the short recalibration protocol), compare "
+                    "each joint with the previous calibration (z = change over the combined "
+                    "standard deviation), add the new file to the history (never overwriting) "
+                    "and exit 4 when a joint drifted: |z| above --z-threshold and the change "
+                    "above --max-change.", epilog=EXIT_CODES)
+    add_log_options(recalibrate)
+    recalibrate.add_argument("--history", type=Path, required=True, metavar="DIR",
+                             help="history folder (created for the first calibration)")
+    recalibrate.add_argument("--previous", type=Path, metavar="STIFFNESS",
+                             help="the calibration to compare with (default: the history's "
+                                  "latest; needed for the first)")
+    add_fit_options(recalibrate, "the previous calibration's target_frame")
+    recalibrate.add_argument("--max-change", type=number_in(float, 0.0, 100.0), default=0.10,
+                             help="relative change of a k that matters (default: 0.10; 0: "
+                                  "every significant change is an alarm)")
+    recalibrate.add_argument("--z-threshold", type=number_in(float, 0.0, 1e6, low_open=True),
+                             default=3.0,
+                             help="|z| beyond which a change is significant (default: 3)")
+    recalibrate.add_argument("--lock-timeout", type=number_in(float, 0.0, 86400.0),
+                             default=60.0, metavar="S",
+                             help="how long to wait for another recalibration of the same "
+                                  "history, 0 .. 86400 s (default: 60 s)")
+    recalibrate.set_defaults(handler=run)
+
+
+def _recorded(recording: Recording) -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(recording.wrench.first))
+
+
+def run(args: argparse.Namespace) -> int:
+    from fsw_ident.lifecycle.calibration import calibrate, json_numbers
+    from fsw_ident.cli.reports import fit_table
+    from fsw_ident.model.robot import load_robot
+    robot = load_robot(args.robot)
+    history = read_history(args.history, must_exist=False)
+    if history.robot is not None and history.robot != robot.name:
+        raise InputError(f"history {args.history}: is the history of robot {history.robot}, "
+                         f"not {robot.name}")
+    compared_with_latest = None
+    if args.previous is not None:
+        previous_path = args.previous
+        previous = read_stiffness(previous_path)
+    elif (latest := history.latest()) is not None:
+        previous_path, previous = latest
+        compared_with_latest = previous_path.name
+    else:
+        raise InputError(f"history {args.history}: no calibrations yet; give --previous "
+                         "STIFFNESS (e.g. the robot's nominal stiffness) for the first")
+    previous = previous.for_robot(robot, f"previous calibration {previous_path}")
+    target_frame = args.target_frame or previous.metadata.get("target_frame")
+    calibration = calibrate(args.logs, robot, topic_names(args), target_frame, args.setup,
+                            fit_settings(args), plateau_settings(args), previous,
+                            previous_path, equipment(args), args.time, args.accept_residuals,
+                            args.crc_check)
+    warn(calibration.warnings)
+    stiffness = calibration.stiffness()
+    changes = compare_calibrations(previous, stiffness, args.z_threshold, args.max_change)
+    print(fit_table(calibration, nominal_k(robot)))
+    basis = ("statistical std: the same F/T sensor" if same_sensor(previous, stiffness)
+             else "statistical and Type B std: not known to be the same F/T sensor")
+    print(f"\nagainst the previous calibration {previous_path} (drift: |z| > "
+          f"{args.z_threshold:g} and |change| > {100 * args.max_change:g} %; {basis}):")
+    print(change_table(changes))
+    drifted = [c.name for c in changes if c.status == DRIFTED]
+    unidentified = [c.name for c in changes if c.status == NOT_IDENTIFIED]
+    entry = {"created": stiffness.metadata["created"], "recorded": _recorded(calibration.recording),
+             "k_theta": json_numbers(diagonal_values(stiffness, "k_theta")),
+             "k_theta_std": json_numbers(diagonal_values(stiffness, "k_theta_std")),
+             "k_theta_std_type_b": stiffness.metadata["k_theta_std_type_b"],
+             "interval95": json_numbers(calibration.combined()[1]),
+             "identified": identified_joints(stiffness).tolist(),
+             "previous": (compared_with_latest if compared_with_latest is not None
+                          else str(Path(previous_path).resolve())),
+             "previous_sha256": file_sha256(previous_path),
+             "changes": [{"joint": c.name, "change": json_numbers([c.change])[0],
+                          "z": json_numbers([c.z])[0], "status": c.status} for c in changes],
+             "drifted": drifted,
+             "sources": stiffness.metadata["sources"]}
+    path = append_calibration(
+        args.history, stiffness, robot.name, entry, args.lock_timeout,
+        on_wait=lambda: print(f"fsw-ident recalibrate: waiting for another recalibration of "
+                              f"{args.history}", file=sys.stderr),
+        compared_with_latest=compared_with_latest)
+    print(f"wrote {path}")
+    if drifted:
+        details = ", ".join(f"{c.name} {100 * c.change:+.1f} % (z = {c.z:.1f})"
+                            for c in changes if c.status == DRIFTED)
+        raise DriftAlarm(f"stiffness drifted: {details}"
+                         + (f"; not identified: {', '.join(unidentified)}" if unidentified
+                            else ""))
+    if unidentified:
+        raise UnidentifiableError(
+            f"the new logs cannot identify {', '.join(unidentified)}: carried over from "
+            f"{previous_path} (marked from_prior), no verdict on them")
+    return 0

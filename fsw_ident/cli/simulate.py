@@ -1,0 +1,80 @@
+"""``fsw-ident simulate``: an identification protocol run on the virtual rig (a simulated sensor
+on a virtual CAN bus), written as an MCAP log and a summary of the run."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from fsw_ident.cli.arguments import non_negative_int
+from fsw_ident.cli.running import Progress
+from fsw_ident.errors import InputError
+from fsw_ident.files.atomic_write import (atomic_output, check_output_path, os_error,
+                                          write_text_atomic)
+from fsw_ident.files.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT
+from fsw_ident.model.stiffness_file import (nominal_stiffness_path, read_stiffness,
+                                            stiffness_document)
+
+SUMMARY = "run a protocol on the virtual rig"
+
+
+def add_parser(commands) -> None:
+    simulate = commands.add_parser(
+        "simulate", help=SUMMARY,
+        description="Run an identification protocol on the virtual rig: the robot deflects by the "
+                    "true stiffness; the wrench is measured by a simulated sensor over a virtual "
+                    "CAN bus and the acquisition, as on hardware. Writes NAME.mcap and "
+                    "NAME.simulation.json into the output folder.")
+    simulate.add_argument("--protocol", type=Path, default=DEFAULT_PROTOCOL,
+                          help="protocol TOML (default: the shipped static-full.toml)")
+    simulate.add_argument("--robot", type=Path, default=DEFAULT_ROBOT,
+                          help="robot URDF or modified-DH TOML (default: the shipped ZK3000-500)")
+    simulate.add_argument("--truth", type=Path,
+                          help="the true stiffness (default: the robot's nominal stiffness)")
+    simulate.add_argument("--out", type=Path, required=True, help="output folder")
+    simulate.add_argument("--seed", type=non_negative_int, default=0,
+                          help="random seed (default: 0)")
+    simulate.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from fsw_ident.logs.mcap_log import write_log
+    from fsw_ident.model.robot import load_robot
+    from fsw_ident.rig.virtual_rig import load_rig_protocol, run_virtual_rig
+    robot = load_robot(args.robot)
+    truth_path = args.truth or nominal_stiffness_path(robot.source)
+    truth = read_stiffness(truth_path)
+    truth = truth.for_robot(robot, f"stiffness file {truth_path}")
+    rig = load_rig_protocol(args.protocol, robot)
+    if args.out.is_symlink() and not args.out.is_dir():
+        raise InputError(f"--out {args.out} is a symbolic link to no folder; links are never "
+                         "followed for an output")
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise os_error(args.out, error) from None
+    log_path = args.out / f"{rig.name}.mcap"
+    summary_path = args.out / f"{rig.name}.simulation.json"
+    for path in (log_path, summary_path):
+        check_output_path(path, "--out folder")
+    print(f"fsw-ident simulate: {rig.name}, {len(rig.load.poses)} poses, "
+          f"{rig.load.duration_s:.0f} s of recording, sensor {rig.sensor.part_number}, "
+          f"{rig.bitrate} bit/s", file=sys.stderr)
+    run = run_virtual_rig(robot, rig, truth.k_theta, args.seed,
+                          progress=Progress("fsw-ident simulate"))
+    summary = {"protocol": str(rig.source), "robot": str(robot.source),
+               "truth": stiffness_document(truth), "truth_file": str(truth_path),
+               "seed": args.seed, "duration_s": run.duration_s, "sensor": run.sensor_serial,
+               "wrench_frame": rig.wrench_frame, "target_frame": rig.target_frame,
+               "bus": run.link, "log": log_path.name}
+    with atomic_output(log_path, option="--out folder") as temporary:
+        write_log(temporary, run.topics, metadata={"robot": robot.name, "protocol": rig.name,
+                                                   "seed": str(args.seed)})
+    write_text_atomic(summary_path, json.dumps(summary, indent=2) + "\n", option="--out folder")
+    counts = ", ".join(f"{t.topic} {len(t.stamp_ns)}" for t in run.topics)
+    print(f"wrote {log_path} ({counts} messages) and {summary_path}")
+    print(f"next: fsw-ident fit {log_path} --robot {robot.source} --target-frame "
+          f"{rig.target_frame}")
+    return 0
