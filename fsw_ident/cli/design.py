@@ -22,7 +22,9 @@ from fsw_ident.rig.ft_calibration import SensorCalibration, read_calibration
 
 if TYPE_CHECKING:                # the heavy modules are imported where the command uses them
     from fsw_ident.fit.experiment_design import Design, NoiseModel
+    from fsw_ident.model.robot import RobotModel
     from fsw_ident.rig.load_test import LoadProtocol
+    from fsw_ident.rig.virtual_rig import RigProtocol
 
 SUMMARY = "predict how well a protocol identifies the stiffness, or choose poses"
 
@@ -128,13 +130,9 @@ def _percent(value: float) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fsw_ident.lifecycle.calibration import SETUPS, json_numbers
-    from fsw_ident.fit.experiment_design import (candidate_poses, choose_poses,
-                                                 expected_observations, loads_within_range,
-                                                 pose_informations)
-    from fsw_ident.cli.reports import design_table
+    from fsw_ident.fit.experiment_design import loads_within_range
     from fsw_ident.model.robot import load_robot
-    from fsw_ident.rig.virtual_rig import load_rig_protocol, protocol_toml
+    from fsw_ident.rig.virtual_rig import load_rig_protocol
     robot = load_robot(args.robot)
     rig = load_rig_protocol(args.protocol, robot)
     sensor = read_calibration(args.sensor) if args.sensor is not None else rig.sensor
@@ -147,87 +145,131 @@ def run(args: argparse.Namespace) -> int:
     robot.frame(target_frame)
     protocol = _scaled_loads(rig.load, sensor)
     if args.poses is not None:
-        if args.out is None:
-            raise InputError("--poses needs --out FILE.toml for the protocol it chooses")
-        check_output_path(args.out, "--out")
-        if args.candidates < args.poses:
-            raise InputError(f"--candidates {args.candidates} must be at least --poses "
-                             f"{args.poses}")
-        candidates = candidate_poses(robot, args.candidates, np.random.default_rng(args.seed),
-                                     rig.wrench_frame)
-        print(f"fsw-ident design: choosing {args.poses} of {len(candidates)} candidate poses "
-              f"({args.criterion})", file=sys.stderr)
-        pool = expected_observations(robot, replace(protocol, poses=candidates), k_theta,
-                                     _sensor_noise(args, sensor), rig.wrench_frame,
-                                     target_frame, args.setup)
-        chosen = choose_poses(pose_informations(pool), k_theta, args.poses, args.criterion)
-        poses = np.radians(np.round(np.degrees(candidates[chosen]), 2))
-        protocol = replace(protocol, poses=poses)
+        protocol = _chosen_poses(args, robot, rig, protocol, sensor, k_theta, target_frame)
     design = _design(args, robot, rig, protocol, sensor, k_theta, args.setup, target_frame)
     factors = loads_within_range(rig.load.loads, rig.load.increments, sensor.rated_si)
-    alternatives = []
-    if design.reasons:
-        shipped = sorted(data_path("sensors").glob("*.cal"))
-        for path in shipped:
-            other = read_calibration(path)
-            other_protocol = replace(_scaled_loads(rig.load, other), poses=protocol.poses)
-            for setup in SETUPS[::-1]:
-                try:
-                    alternative = _design(args, robot, rig, other_protocol, other, k_theta, setup,
-                                          target_frame)
-                except InputError:
-                    continue          # the protocol does not record that deflection
-                alternatives.append((path.name, setup, alternative,
-                                     _design_summary(alternative, other_protocol, other)))
+    alternatives = (_alternatives(args, robot, rig, protocol.poses, k_theta, target_frame)
+                    if design.reasons else [])
     if args.json:
-        print(json.dumps({
-            "protocol": str(rig.source), "sensor": str(sensor.source),
-            "load_scale": factors.tolist(), "setups": list(design.equations),
-            "target_frame": target_frame, "joint_names": list(robot.joint_names),
-            "k_theta_assumed": k_theta.tolist(), "k_theta_std": json_numbers(design.k_std),
-            "relative_std": json_numbers(design.relative_std),
-            "interval95": json_numbers(design.interval95),
-            "max_joint_deflection_rad": design.joint_motion.tolist(),
-            "max_target_motion_m": (None if design.target_motion is None
-                                    else design.target_motion.tolist()),
-            "noise": {k: {"per_sample": v[0], "per_plateau_change": v[1]}
-                      for k, v in design.noise.items()},
-            "not_identifiable": design.reasons,
-            "alternatives": [{"sensor": name, "setup": setup, "summary": text,
-                              "relative_std": json_numbers(alt.relative_std),
-                              "not_identifiable": list(alt.reasons)}
-                             for name, setup, alt, text in alternatives]}))
+        print(json.dumps(_design_document(design, rig, sensor, factors, robot.joint_names,
+                                          k_theta, target_frame, alternatives)))
     else:
-        scale = (f"loads scaled by {factors.min():.4g} to the sensor's range"
-                 if factors.min() < 1 else "loads within the sensor's range")
-        print(f"protocol {rig.name}: {len(protocol.poses)} poses x {len(protocol.loads)} load "
-              f"directions x {len(protocol.increments)} increments, hold {protocol.hold_s:g} s, "
-              f"{protocol.duration_s:.0f} s of recording")
-        print(f"sensor {sensor.body_style} {sensor.part_number} ({sensor.source}): {scale}; "
-              "per-sample wrench noise "
-              + ", ".join(f"{v:.3g}" for v in _sensor_noise(args, sensor).wrench) + " (N, N*m)")
-        print(f"set-ups: {', '.join(design.equations)}"
-              + (f", tracker target {target_frame}" if "tracker" in design.equations else "")
-              + f"; assumed stiffness {assumed_path}")
-        print(design_table(design, "assumed k"))
-        print("summary: " + _design_summary(design, protocol, sensor))
-        if alternatives:
-            print("\nwhat can identify it (same poses and load directions, loads at each "
-                  "sensor's range):")
-            for _, _, _, text in alternatives:
-                print("  " + text)
+        _print_design(args, design, rig, protocol, sensor, factors, target_frame,
+                      assumed_path, alternatives)
     if design.reasons:
         name, reason = next(iter(design.reasons.items()))
         raise UnidentifiableError(
             f"this protocol cannot identify {', '.join(design.reasons)} ({name}: {reason})"
             + ("; no protocol written" if args.poses is not None else ""))
     if args.poses is not None:
-        text = protocol_toml(rig, f"{rig.name}-designed-{args.poses}",
-                             f"{args.poses} poses chosen by fsw-ident design ({args.criterion}, "
-                             f"seed {args.seed}) from {rig.name}", protocol.poses,
-                             protocol.loads)
-        write_text_atomic(args.out, text)
-        load_rig_protocol(args.out, robot)            # what was written loads back
-        if not args.json:
-            print(f"wrote {args.out}")
+        _write_protocol(args, robot, rig, protocol)
     return 0
+
+
+def _chosen_poses(args: argparse.Namespace, robot: RobotModel, rig: RigProtocol,
+                  protocol: LoadProtocol, sensor: SensorCalibration, k_theta: np.ndarray,
+                  target_frame: str) -> LoadProtocol:
+    """The protocol with --poses N poses chosen from --candidates random ones (--criterion)."""
+    from fsw_ident.fit.experiment_design import (candidate_poses, choose_poses,
+                                                 expected_observations, pose_informations)
+    if args.out is None:
+        raise InputError("--poses needs --out FILE.toml for the protocol it chooses")
+    check_output_path(args.out, "--out")
+    if args.candidates < args.poses:
+        raise InputError(f"--candidates {args.candidates} must be at least --poses "
+                         f"{args.poses}")
+    candidates = candidate_poses(robot, args.candidates, np.random.default_rng(args.seed),
+                                 rig.wrench_frame)
+    print(f"fsw-ident design: choosing {args.poses} of {len(candidates)} candidate poses "
+          f"({args.criterion})", file=sys.stderr)
+    pool = expected_observations(robot, replace(protocol, poses=candidates), k_theta,
+                                 _sensor_noise(args, sensor), rig.wrench_frame,
+                                 target_frame, args.setup)
+    chosen = choose_poses(pose_informations(pool), k_theta, args.poses, args.criterion)
+    poses = np.radians(np.round(np.degrees(candidates[chosen]), 2))
+    return replace(protocol, poses=poses)
+
+
+def _alternatives(args: argparse.Namespace, robot: RobotModel, rig: RigProtocol,
+                  poses: np.ndarray, k_theta: np.ndarray,
+                  target_frame: str) -> list[tuple[str, str, Design, str]]:
+    """The design of the same poses and load directions with each shipped sensor (loads at its
+    range) and each set-up the protocol records: (sensor file, set-up, design, summary)."""
+    from fsw_ident.lifecycle.calibration import SETUPS
+    alternatives = []
+    for path in sorted(data_path("sensors").glob("*.cal")):
+        other = read_calibration(path)
+        other_protocol = replace(_scaled_loads(rig.load, other), poses=poses)
+        for setup in SETUPS[::-1]:
+            try:
+                alternative = _design(args, robot, rig, other_protocol, other, k_theta, setup,
+                                      target_frame)
+            except InputError:
+                continue          # the protocol does not record that deflection
+            alternatives.append((path.name, setup, alternative,
+                                 _design_summary(alternative, other_protocol, other)))
+    return alternatives
+
+
+def _design_document(design: Design, rig: RigProtocol, sensor: SensorCalibration,
+                     factors: np.ndarray, joint_names: tuple[str, ...], k_theta: np.ndarray,
+                     target_frame: str, alternatives: list) -> dict:
+    """What --json prints."""
+    from fsw_ident.lifecycle.calibration import json_numbers
+    return {
+        "protocol": str(rig.source), "sensor": str(sensor.source),
+        "load_scale": factors.tolist(), "setups": list(design.equations),
+        "target_frame": target_frame, "joint_names": list(joint_names),
+        "k_theta_assumed": k_theta.tolist(), "k_theta_std": json_numbers(design.k_std),
+        "relative_std": json_numbers(design.relative_std),
+        "interval95": json_numbers(design.interval95),
+        "max_joint_deflection_rad": design.joint_motion.tolist(),
+        "max_target_motion_m": (None if design.target_motion is None
+                                else design.target_motion.tolist()),
+        "noise": {k: {"per_sample": v[0], "per_plateau_change": v[1]}
+                  for k, v in design.noise.items()},
+        "not_identifiable": design.reasons,
+        "alternatives": [{"sensor": name, "setup": setup, "summary": text,
+                          "relative_std": json_numbers(alt.relative_std),
+                          "not_identifiable": list(alt.reasons)}
+                         for name, setup, alt, text in alternatives]}
+
+
+def _print_design(args: argparse.Namespace, design: Design, rig: RigProtocol,
+                  protocol: LoadProtocol, sensor: SensorCalibration, factors: np.ndarray,
+                  target_frame: str, assumed_path: Path, alternatives: list) -> None:
+    """The protocol, the sensor and its noise, the set-ups, the table and the summary, then what
+    can identify the joints this protocol cannot."""
+    from fsw_ident.cli.reports import design_table
+    scale = (f"loads scaled by {factors.min():.4g} to the sensor's range"
+             if factors.min() < 1 else "loads within the sensor's range")
+    print(f"protocol {rig.name}: {len(protocol.poses)} poses x {len(protocol.loads)} load "
+          f"directions x {len(protocol.increments)} increments, hold {protocol.hold_s:g} s, "
+          f"{protocol.duration_s:.0f} s of recording")
+    print(f"sensor {sensor.body_style} {sensor.part_number} ({sensor.source}): {scale}; "
+          "per-sample wrench noise "
+          + ", ".join(f"{v:.3g}" for v in _sensor_noise(args, sensor).wrench) + " (N, N*m)")
+    print(f"set-ups: {', '.join(design.equations)}"
+          + (f", tracker target {target_frame}" if "tracker" in design.equations else "")
+          + f"; assumed stiffness {assumed_path}")
+    print(design_table(design, "assumed k"))
+    print("summary: " + _design_summary(design, protocol, sensor))
+    if alternatives:
+        print("\nwhat can identify it (same poses and load directions, loads at each "
+              "sensor's range):")
+        for _, _, _, text in alternatives:
+            print("  " + text)
+
+
+def _write_protocol(args: argparse.Namespace, robot: RobotModel, rig: RigProtocol,
+                    protocol: LoadProtocol) -> None:
+    """The protocol with the chosen poses written to --out, and read back."""
+    from fsw_ident.rig.virtual_rig import load_rig_protocol, protocol_toml
+    text = protocol_toml(rig, f"{rig.name}-designed-{args.poses}",
+                         f"{args.poses} poses chosen by fsw-ident design ({args.criterion}, "
+                         f"seed {args.seed}) from {rig.name}", protocol.poses,
+                         protocol.loads)
+    write_text_atomic(args.out, text)
+    load_rig_protocol(args.out, robot)            # what was written loads back
+    if not args.json:
+        print(f"wrote {args.out}")
