@@ -27,10 +27,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fsw_ident import __version__
-from fsw_ident import cli as ident_cli
+from fsw_ident.cli import main as ident_main
 from fsw_ident.files import build_folder_atomic, check_new_folder
-from fsw_ident.cli.arguments import non_negative_int
-from fsw_ident.cli.running import run_command
+from fsw_ident.cli import non_negative_int
+from fsw_ident.cli import run_command
 from fsw_ident.errors import UserError
 from fsw_ident.files import DEFAULT_SEAM, data_path, protocol_path
 from fsw_plan import cli as plan_cli
@@ -155,7 +155,7 @@ def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
     protocol, held_out = settings.protocol, settings.held_out_protocol
     name = _protocol_name(settings.protocol)
     held_out_name = _protocol_name(settings.held_out_protocol)
-    ident, plan = ("fsw-ident", ident_cli.main), ("fsw-plan", plan_cli.main)
+    ident, plan = ("fsw-ident", ident_main), ("fsw-plan", plan_cli.main)
     seam = ["--seam", QUICK_SEAM] if settings.seam_every > 1 else []
     return [
         Step(f"design: predicted uncertainty of {name} (its sensor, encoders and tracker)",

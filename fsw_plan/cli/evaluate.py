@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fsw_ident.cli.arguments import number_in, parse_numbers
+from fsw_ident.cli import number_in, parse_numbers
 from fsw_ident.errors import InputError
 from fsw_ident.files import DEFAULT_ROBOT
 from fsw_plan.cell.robot_stiffness import load_stiffness_for

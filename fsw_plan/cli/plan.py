@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fsw_ident.cli.arguments import non_negative_int, number_in, parse_numbers
-from fsw_ident.cli.running import Progress
+from fsw_ident.cli import non_negative_int, number_in, parse_numbers
+from fsw_ident.cli import Progress
 from fsw_ident.errors import InputError
 from fsw_ident.files import check_new_folder
 from fsw_ident.files import DEFAULT_CELL, DEFAULT_SEAM
