@@ -12,6 +12,6 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "cell_file": ["Cell", "Positioner", "Process", "load_cell"],
     "collision": ["CellGeometry", "share_cores", "smallest_pair"],
     "seam": ["MAX_SEAM_POINTS", "Seam", "read_seam", "seam_warnings"],
-    "check_cell": ["close_pairs", "plot_bodies"],
+    "body_view": ["close_pairs", "plot_bodies"],
     "robot_stiffness": ["load_stiffness_for"],
 })

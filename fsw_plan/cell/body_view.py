@@ -1,4 +1,5 @@
-"""``fsw-plan check-cell``: the cell's collision bodies at given joints, as the planner sees them.
+"""The cell's collision bodies at given joints as the planner sees them (what ``fsw-plan
+check-cell`` reports and draws).
 
 For each configuration (robot joints, positioner joints, rad): the smallest distance over the
 checked pairs and the pair, every pair closer than the clearance, and a PNG of the bodies
