@@ -35,7 +35,8 @@ from mcap_ros2.decoder import DecoderFactory
 
 from fsw_ident.logs import cdr
 from fsw_ident.rig.load_test import LoadProtocol, simulate_static_test
-from fsw_ident.logs.mcap_log import LogWriter, read_log
+from fsw_ident.logs.mcap_reader import read_log
+from fsw_ident.logs.mcap_writer import LogWriter
 from fsw_ident.model.robot import load_robot
 from fsw_ident.files.shipped import DEFAULT_ROBOT
 

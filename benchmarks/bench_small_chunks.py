@@ -21,7 +21,7 @@ import numpy as np
 
 from fsw_ident.cli import main as fsw_ident
 from fsw_ident.rig.load_test import LoadProtocol, simulate_static_test
-from fsw_ident.logs.mcap_log import LogWriter
+from fsw_ident.logs.mcap_writer import LogWriter
 from fsw_ident.model.robot import load_robot
 from fsw_ident.files.shipped import DEFAULT_ROBOT
 

@@ -47,7 +47,7 @@ from fsw_ident.fit.experiment_design import (candidate_poses, evaluate_design,  
                                          expected_observations, sensor_noise, NoiseModel)
 from fsw_ident.rig.ft_sensor import GaugeModel  # noqa: E402
 from fsw_ident.rig.load_test import MeasurementNoise, simulate_static_test  # noqa: E402
-from fsw_ident.logs.mcap_log import write_log  # noqa: E402
+from fsw_ident.logs.mcap_writer import write_log  # noqa: E402
 from fsw_ident.lifecycle.recalibration import DRIFTED, compare_calibrations  # noqa: E402
 from fsw_ident.model.robot import load_robot  # noqa: E402
 from fsw_ident.files.shipped import DEFAULT_ROBOT, data_path  # noqa: E402

@@ -8,7 +8,7 @@ import numpy as np
 
 from fsw_ident.logs import cdr
 from fsw_ident.logs.frames import quaternion_matrix
-from fsw_ident.logs.mcap_log import TopicData
+from fsw_ident.logs.mcap_writer import TopicData
 
 OTHER_JOINTS = ("positioner_tilt", "positioner_rotate", "gripper_finger")
 

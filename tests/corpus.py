@@ -493,7 +493,7 @@ def _small_recording(folder: Path, joint_stamps=None, wrench=None, joint_type=No
     """A short recording of /joint_states, a wrench topic and /joint_deflection (100 samples
     at 100 Hz unless changed), and the fit of it."""
     from fsw_ident.logs import cdr
-    from fsw_ident.logs.mcap_log import TopicData, write_log
+    from fsw_ident.logs.mcap_writer import TopicData, write_log
     count = 100
     stamps = np.arange(count, dtype=np.int64) * 10_000_000 + 10 ** 18
     joint_stamps = stamps if joint_stamps is None else joint_stamps
@@ -519,7 +519,7 @@ def _schema_cases(rng) -> list[Case]:
 
     def json_encoding(folder):
         from mcap.writer import Writer
-        from fsw_ident.logs.mcap_log import MESSAGE_DEFINITIONS
+        from fsw_ident.logs.mcap_writer import MESSAGE_DEFINITIONS
         with (folder / "log.mcap").open("wb") as stream:
             writer = Writer(stream)
             writer.start(profile="ros2")

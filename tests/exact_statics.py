@@ -21,7 +21,7 @@ import numpy as np
 from fsw_ident.logs import cdr
 from fsw_ident.model.gravity import gravity_torque
 from fsw_ident.rig.load_test import LoadProtocol, MeasurementNoise
-from fsw_ident.logs.mcap_log import TopicData
+from fsw_ident.logs.mcap_writer import TopicData
 
 
 def equilibrium(robot, q: np.ndarray, wrench: np.ndarray, k_theta: np.ndarray,
@@ -49,7 +49,7 @@ def exact_statics_topics(robot, protocol: LoadProtocol, k_theta: np.ndarray,
                          noise: MeasurementNoise = MeasurementNoise(),
                          start_s: float = 1.7e9) -> list[TopicData]:
     """The log contract's topics of ``protocol`` on joints of diagonal stiffness ``k_theta``
-    (n,) N*m/rad, ready for :func:`fsw_ident.logs.mcap_log.write_log`."""
+    (n,) N*m/rad, ready for :func:`fsw_ident.logs.mcap_writer.write_log`."""
     times, poses, loads = protocol.schedule
     knots = equilibrium(robot, poses, loads, np.asarray(k_theta, float), wrench_frame)
     n = robot.n_joints

@@ -3,7 +3,7 @@
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
-from fsw_ident.logs.mcap_log import MESSAGE_DEFINITIONS
+from fsw_ident.logs.mcap_writer import MESSAGE_DEFINITIONS
 
 
 class ReferenceWriter:

@@ -16,7 +16,7 @@ from fsw_ident.logs.frames import recording_frames
 from fsw_ident.fit.observations import build_observations
 from fsw_ident.logs.recording import read_recording
 from fsw_ident.rig.load_test import simulate_static_test
-from fsw_ident.logs.mcap_log import LogWriter, write_log
+from fsw_ident.logs.mcap_writer import LogWriter, write_log
 from fsw_ident.model.robot import Frame
 from synthetic import TINY, TRUE_K, protocol
 

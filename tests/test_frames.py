@@ -10,7 +10,8 @@ from fsw_ident.logs import cdr
 from fsw_ident.errors import CheckFailed, InputError
 from fsw_ident.logs.frames import (quaternion_matrix, register_points, rotation_angle,
                               with_tf_frames)
-from fsw_ident.logs.mcap_log import TopicData, read_log, write_log
+from fsw_ident.logs.mcap_reader import read_log
+from fsw_ident.logs.mcap_writer import TopicData, write_log
 from fsw_ident.logs.recording import TransformSeries
 
 angles = st.tuples(*[st.floats(-179, 179)] * 3)

@@ -5,7 +5,8 @@ import pytest
 from reference_mcap import ReferenceWriter
 
 from fsw_ident.logs import cdr
-from fsw_ident.logs.mcap_log import LogWriter, TopicData, read_log
+from fsw_ident.logs.mcap_reader import read_log
+from fsw_ident.logs.mcap_writer import LogWriter, TopicData
 
 NAMES = ("joint_1", "joint_2", "joint_3")
 

@@ -11,7 +11,8 @@ from mcap_ros2.writer import Writer as Ros2Writer
 
 from fsw_ident.logs import cdr
 from fsw_ident.errors import InputError
-from fsw_ident.logs.mcap_log import MESSAGE_DEFINITIONS, TopicData, read_log, write_log
+from fsw_ident.logs.mcap_reader import read_log
+from fsw_ident.logs.mcap_writer import MESSAGE_DEFINITIONS, TopicData, write_log
 
 NAMES = tuple(f"joint_{i}" for i in range(1, 7))
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
@@ -186,7 +187,7 @@ def test_a_topic_of_another_type_is_refused(tmp_path):
 
 
 def test_a_writer_that_dies_loses_at_most_the_chunk_it_was_filling(tmp_path):
-    from fsw_ident.logs.mcap_log import LogWriter
+    from fsw_ident.logs.mcap_writer import LogWriter
     path = tmp_path / "crash.mcap"
     writer = LogWriter(path, chunk_size=64 * 1024)
     wrench = np.random.default_rng(2).normal(size=(20_000, 6))
@@ -334,7 +335,7 @@ def test_fit_refuses_a_crc_mismatch_and_no_crc_check_writes_the_warning(tmp_path
 
 
 def test_crcs_an_earlier_reading_compared_are_not_compared_again(tmp_path):
-    from fsw_ident.logs.mcap_log import LogStream
+    from fsw_ident.logs.mcap_reader import LogStream
     path = write_log(tmp_path / "log.mcap", _topics(30_000))
     data, chunks, _ = _layout(path)
     damaged = _damaged(tmp_path, data, chunks[1].chunk_start_offset + 9 + 24)   # stored CRC

@@ -17,7 +17,7 @@ from fsw_ident.files.atomic_write import (atomic_output, build_folder_atomic, ch
 from fsw_ident.cli import default_stiffness_name, main as ident
 from fsw_ident.errors import InputError
 from fsw_ident.lifecycle.history import append_calibration
-from fsw_ident.logs.mcap_log import LogWriter
+from fsw_ident.logs.mcap_writer import LogWriter
 from fsw_ident.model.stiffness_file import JointStiffness
 from fsw_plan.cli import main as plan
 from fsw_plan.demo import main as demo

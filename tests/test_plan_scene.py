@@ -9,7 +9,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from conftest import CELL
 from fsw_plan.cell.cell_file import load_cell
-from fsw_ident.logs.mcap_log import LogWriter
+from fsw_ident.logs.mcap_writer import LogWriter
 from fsw_plan.output.scene import DEFINITIONS, TF_MESSAGE, WORLD, scene_messages
 
 

@@ -12,7 +12,7 @@ from hypothesis import given, settings, strategies as st
 
 from conftest import CELL, NOMINAL_STIFFNESS, SEAM
 from fsw_ident.errors import InputError
-from fsw_ident.logs.mcap_log import read_log
+from fsw_ident.logs.mcap_reader import read_log
 from fsw_ident.model.stiffness_file import JointStiffness, read_stiffness
 from fsw_plan import cli
 from fsw_plan.index.cartesian import cartesian_stiffness

@@ -13,7 +13,8 @@ import pytest
 from fsw_ident.logs import cdr
 from fsw_ident.cli import main
 from fsw_ident.rig.load_test import simulate_static_test
-from fsw_ident.logs.mcap_log import LogStream, LogWriter, TopicData, write_log
+from fsw_ident.logs.mcap_reader import LogStream
+from fsw_ident.logs.mcap_writer import LogWriter, TopicData, write_log
 from fsw_ident.logs.plateaus import noise_level
 from fsw_ident.logs.recording import read_recording
 from synthetic import TINY, TRUE_K
@@ -145,8 +146,8 @@ def _same(a, b, where=""):
 
 def _small_batches(monkeypatch):
     """Batches of a few 4 kB chunks: a short recording is read in many."""
-    from fsw_ident.logs import mcap_log
-    monkeypatch.setattr(mcap_log, "_BATCH_BYTES", 32 << 10)
+    from fsw_ident.logs import mcap_reader
+    monkeypatch.setattr(mcap_reader, "_BATCH_BYTES", 32 << 10)
 
 
 def _written(path, topics):
@@ -159,14 +160,14 @@ def test_a_recording_whose_blocks_the_survey_kept_is_not_read_again(
         tmp_path, topics, robot, monkeypatch):
     # two files in many batches: kept whole (decoded once) or, a byte over the budget or the
     # files' size, read twice; the same recording either way
-    from fsw_ident.logs import mcap_log, recording_stream
+    from fsw_ident.logs import mcap_reader, recording_stream
     _small_batches(monkeypatch)
     middle = int(np.median(np.concatenate([t.stamp_ns for t in topics])))
     paths = [_written(tmp_path / "a.mcap", [_part(t, 0, middle) for t in topics]),
              _written(tmp_path / "b.mcap", [_part(t, middle, 2 ** 62) for t in topics])]
     decoded, kept = [], []
-    original = mcap_log._Reader._decode_batch
-    monkeypatch.setattr(mcap_log._Reader, "_decode_batch",
+    original = mcap_reader._Reader._decode_batch
+    monkeypatch.setattr(mcap_reader._Reader, "_decode_batch",
                         lambda self, group: decoded.append(1) or original(self, group))
 
     class Kept(recording_stream._Kept):

@@ -14,7 +14,7 @@ from fsw_ident.lifecycle.calibration import calibrate
 from fsw_ident.cli import main
 from fsw_ident.model.gravity import gravity_and_slope, gravity_torque
 from fsw_ident.rig.load_test import link_deflection
-from fsw_ident.logs.mcap_log import write_log
+from fsw_ident.logs.mcap_writer import write_log
 from fsw_ident.lifecycle.recalibration import compare_calibrations, same_sensor
 from fsw_ident.model.stiffness_file import JointStiffness
 from fsw_ident.fit.stiffness_fit import FitSettings, fit_stiffness

@@ -934,7 +934,7 @@ def robot_command(args: argparse.Namespace) -> int:
 
 
 def simulate_command(args: argparse.Namespace) -> int:
-    from fsw_ident.logs.mcap_log import write_log
+    from fsw_ident.logs.mcap_writer import write_log
     from fsw_ident.model.robot import load_robot
     from fsw_ident.rig.virtual_rig import load_rig_protocol, run_virtual_rig
     robot = load_robot(args.robot)
@@ -978,7 +978,7 @@ def acquire_command(args: argparse.Namespace) -> int:
     from fsw_ident.rig.can_bus import BusClock, PacedBus
     from fsw_ident.rig.ft_acquisition import SensorClient, stream_wrench
     from fsw_ident.rig.ft_sensor import SimulatedSensor
-    from fsw_ident.logs.mcap_log import LogWriter, TopicData
+    from fsw_ident.logs.mcap_writer import LogWriter, TopicData
     check_output_path(args.out, "--out")
     simulated = (args.interface == "virtual" if args.simulated_sensor is None
                  else args.simulated_sensor)

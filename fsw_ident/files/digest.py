@@ -1,5 +1,5 @@
 """The SHA-256 of a file, as outputs record the files they came from (robot, sensor, cell and
-stiffness files; a log's is taken while it is read, :class:`fsw_ident.logs.mcap_log.LogStream`)."""
+stiffness files; a log's is taken while it is read, :class:`fsw_ident.logs.mcap_reader.LogStream`)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Reading a recording a batch of chunks at a time, so that memory does not grow with the log.
 
 The files are read twice, each time a batch of chunks at a time in time order
-(:class:`fsw_ident.logs.mcap_log.LogStream`):
+(:class:`fsw_ident.logs.mcap_reader.LogStream`):
 
 1. the survey: every topic's messages counted and checked (frames, joint names), its clock
    chosen (header stamps or log time) and the statistics of the whole recording the plateau
@@ -32,7 +32,7 @@ import numpy as np
 
 from fsw_ident.logs import cdr
 from fsw_ident.errors import InputError
-from fsw_ident.logs.mcap_log import LogStream, TopicInfo
+from fsw_ident.logs.mcap_reader import LogStream, TopicInfo
 from fsw_ident.logs.plateaus import (TRIM, PlateauSettings, Pose, PoseFinder, RobustMean,
                                 Segmentation, choose_min_hold, noise_from, plateau_rows,
                                 robust_means, second_differences, shortest_hold,

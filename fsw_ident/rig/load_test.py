@@ -25,7 +25,7 @@ from functools import cached_property
 import numpy as np
 from fsw_ident.logs import cdr
 from fsw_ident.model.gravity import gravity_and_slope, gravity_torque
-from fsw_ident.logs.mcap_log import TopicData
+from fsw_ident.logs.mcap_writer import TopicData
 from fsw_ident.logs.recording import TopicNames
 from fsw_ident.model.robot import RobotModel
 
@@ -171,7 +171,7 @@ def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.
                          topics: TopicNames = TopicNames(), start_s: float = 1.7e9,
                          batch: int = 200_000, with_wrench: bool = True) -> list[TopicData]:
     """The log contract's topics of ``protocol`` run on a robot of joint stiffness ``k_theta``
-    (``(n,)`` or ``(n, n)``, N*m/rad), ready for :func:`fsw_ident.logs.mcap_log.write_log`.
+    (``(n,)`` or ``(n, n)``, N*m/rad), ready for :func:`fsw_ident.logs.mcap_writer.write_log`.
 
     ``with_wrench=False`` leaves out the wrench topic (the virtual rig measures it through its
     simulated sensor instead)."""

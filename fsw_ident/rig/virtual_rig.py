@@ -43,7 +43,7 @@ from fsw_ident.rig.ft_acquisition import SensorClient, stream_wrench
 from fsw_ident.rig.ft_calibration import SensorCalibration, read_calibration
 from fsw_ident.rig.ft_sensor import GaugeModel, SimulatedSensor
 from fsw_ident.rig.load_test import LoadProtocol, MeasurementNoise, simulate_static_test
-from fsw_ident.logs.mcap_log import TopicData
+from fsw_ident.logs.mcap_writer import TopicData
 from fsw_ident.rig.netcan import GAUGE_READING_BITS
 from fsw_ident.model.robot import RobotModel
 from fsw_ident.files.shipped import data_path

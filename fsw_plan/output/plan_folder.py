@@ -20,7 +20,7 @@ from matplotlib.lines import Line2D
 
 from fsw_ident.logs import cdr
 from fsw_ident.files.atomic_write import build_folder_atomic
-from fsw_ident.logs.mcap_log import LogWriter, TopicData
+from fsw_ident.logs.mcap_writer import LogWriter, TopicData
 from fsw_plan.index.deflection import seam_axes
 from fsw_plan.output.scene import DEFINITIONS, LATCHED_QOS, STRING, TF_MESSAGE, scene_messages
 from fsw_plan.search.planning import Plan

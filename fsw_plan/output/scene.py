@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from fsw_ident.logs import cdr
-from fsw_ident.logs.mcap_log import MESSAGE_DEFINITIONS
+from fsw_ident.logs.mcap_writer import MESSAGE_DEFINITIONS
 from fsw_plan.cell.cell_file import Cell
 
 TF_MESSAGE = cdr.TF_MESSAGE

@@ -27,7 +27,7 @@ from matplotlib.figure import Figure
 from fsw_ident.logs import cdr
 from fsw_ident.files.atomic_write import build_folder_atomic
 from fsw_ident.errors import InputError
-from fsw_ident.logs.mcap_log import TopicData, write_log
+from fsw_ident.logs.mcap_writer import TopicData, write_log
 from fsw_ident.model.stiffness_file import JointStiffness
 from fsw_plan.index.cartesian import cartesian_compliance
 from fsw_plan.cell.cell_file import Cell
