@@ -146,8 +146,8 @@ def _same(a, b, where=""):
 
 def _small_batches(monkeypatch):
     """Batches of a few 4 kB chunks: a short recording is read in many."""
-    from fsw_ident.logs import mcap_reader
-    monkeypatch.setattr(mcap_reader, "_BATCH_BYTES", 32 << 10)
+    from fsw_ident.logs import mcap_chunks
+    monkeypatch.setattr(mcap_chunks, "_BATCH_BYTES", 32 << 10)
 
 
 def _written(path, topics):

@@ -32,7 +32,8 @@ import numpy as np
 
 from fsw_ident.logs import cdr
 from fsw_ident.errors import InputError
-from fsw_ident.logs.mcap_reader import LogStream, TopicInfo
+from fsw_ident.logs.mcap_reader import LogStream
+from fsw_ident.logs.mcap_topics import TopicInfo
 from fsw_ident.logs.plateaus import (TRIM, PlateauSettings, Pose, PoseFinder, RobustMean,
                                 Segmentation, choose_min_hold, noise_from, plateau_rows,
                                 robust_means, second_differences, shortest_hold,

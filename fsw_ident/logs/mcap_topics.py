@@ -1,0 +1,128 @@
+"""The channels of an MCAP file (their schemas, topics, message counts and which are wanted) and
+the wanted ones' messages decoded into topics (:class:`_Topics`).
+
+May import: numpy, :mod:`fsw_ident.logs.cdr`, :mod:`fsw_ident.logs.mcap_records`,
+:mod:`fsw_ident.errors`.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fsw_ident.logs import cdr
+from fsw_ident.errors import InputError
+from fsw_ident.logs.mcap_records import _LOG_TIME, _MESSAGE, _MESSAGE_HEADER, _File
+
+
+@dataclass
+class TopicInfo:
+    """A channel of a file: its message type and how many messages it has."""
+
+    topic: str
+    message_type: str
+    encoding: str
+    count: int = 0
+
+
+@dataclass
+class DecodedTopic:
+    """The decoded messages of one topic of one file, as groups of one layout each."""
+
+    topic: str
+    message_type: str
+    groups: list[cdr.DecodedGroup] = field(default_factory=list)
+
+    @property
+    def count(self) -> int:
+        return sum(len(group.stamp) for group in self.groups)
+
+
+class _Topics:
+    """The schemas and channels of a file as its records give them, each channel's message count
+    and the wanted channels' messages decoded (``decoded``: topic -> its messages so far)."""
+
+    def __init__(self, file: _File, wanted: dict[str, str]):
+        self.file, self.wanted = file, wanted
+        self.schemas: dict[int, str] = {}
+        self.channels: dict[int, TopicInfo] = {}
+        self.decoded: dict[str, DecodedTopic] = {}
+
+    def schema(self, buffer, start: int, end: int) -> None:
+        if start + 2 > end:
+            raise self.file.corrupt(f"the schema record at byte {start - 9} is too short")
+        schema_id = struct.unpack_from("<H", buffer, start)[0]
+        self.schemas[schema_id] = self.file.string(buffer, start + 2, end, "schema")[0]
+
+    def channel(self, buffer, start: int, end: int) -> None:
+        if start + 4 > end:
+            raise self.file.corrupt(f"the channel record at byte {start - 9} is too short")
+        channel_id, schema_id = struct.unpack_from("<HH", buffer, start)
+        topic, position = self.file.string(buffer, start + 4, end, "channel")
+        encoding, _ = self.file.string(buffer, position, end, "channel")
+        if channel_id not in self.channels:
+            self.channels[channel_id] = TopicInfo(topic, self.schemas.get(schema_id, ""), encoding)
+
+    def count(self, channel: int, count: int) -> None:
+        if channel in self.channels:
+            self.channels[channel].count += count
+
+    def is_wanted(self, channel: int) -> bool:
+        info = self.channels.get(channel)
+        return info is not None and info.topic in self.wanted
+
+    def check_wanted_channels(self) -> None:
+        for info in self.channels.values():
+            expected = self.wanted.get(info.topic)
+            if expected is None:
+                continue
+            if info.message_type != expected:
+                raise InputError(f"{self.file.path}: topic {info.topic} has type "
+                                 f"{info.message_type or 'unknown'}, expected {expected}")
+            if info.encoding != "cdr":
+                raise InputError(f"{self.file.path}: topic {info.topic} is encoded as "
+                                 f"'{info.encoding}', expected 'cdr'")
+
+    def gather(self, records: np.ndarray, channel: int, offsets: np.ndarray,
+               ends: int | np.ndarray, where: str) -> None:
+        """Decode the messages of ``channel`` whose records start at ``offsets`` in ``records``,
+        each a whole Message record of that channel ending by ``ends`` (where its chunk ends;
+        ``where`` names the chunk), with room for its header."""
+        info = self.channels[channel]
+        header = _rows(records, offsets, _LOG_TIME + 8)             # opcode .. log time
+        record_lengths = header[:, 1:9].copy().view("<u8")[:, 0]
+        if np.any(header[:, 0] != _MESSAGE) or np.any(
+                header[:, 9:11].copy().view("<u2")[:, 0] != channel):
+            raise self.file.corrupt(f"the message index of channel {channel} of {where} points at "
+                                    "a record that is not a message of it")
+        if np.any(record_lengths < _MESSAGE_HEADER - 9) or np.any(
+                record_lengths > ends - 9 - offsets.astype(np.uint64)):
+            raise self.file.corrupt(f"the message index of channel {channel} of {where} points at "
+                                    "a message that runs past the chunk")
+        lengths = record_lengths.astype(np.int64) - (_MESSAGE_HEADER - 9)
+        log_ns = header[:, _LOG_TIME:].copy().view("<u8")[:, 0].astype(np.int64)
+        seconds, nanoseconds = np.divmod(log_ns, 1_000_000_000)
+        log_times = seconds.astype(np.float64) + nanoseconds.astype(np.float64) * 1e-9  # as stamps
+        topic = self.decoded.setdefault(info.topic, DecodedTopic(info.topic, info.message_type))
+        distinct = [lengths[0]] if lengths.min() == lengths.max() else np.unique(lengths)
+        for length in distinct:
+            selected = lengths == length if len(distinct) > 1 else slice(None)
+            starts = offsets[selected] + _MESSAGE_HEADER
+            rows = _rows(records, starts, int(length))
+            try:
+                groups = cdr.decode_messages(info.message_type, rows)
+            except cdr.CdrError as error:
+                raise InputError(f"{self.file.path}: topic {info.topic}: a message is not a valid "
+                                 f"{info.message_type} ({error})") from None
+            for group in groups:
+                group.log_time = log_times[selected][group.index]
+            topic.groups.extend(groups)
+
+
+def _rows(buffer: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
+    """``(N, length)`` copy of the byte runs starting at ``starts`` (one memcpy per row)."""
+    if length == 0:
+        return np.zeros((len(starts), 0), dtype=np.uint8)
+    return np.lib.stride_tricks.sliding_window_view(buffer, length)[starts]
