@@ -14,7 +14,7 @@ import cell_recordings as cell
 from fsw_ident.cli import main
 from fsw_ident.logs.frames import recording_frames
 from fsw_ident.fit.observations import build_observations
-from fsw_ident.logs.recording import read_recording
+from fsw_ident.logs.recording_stream import read_recording
 from fsw_ident.rig.load_test import simulate_static_test
 from fsw_ident.logs.mcap_writer import LogWriter, write_log
 from fsw_ident.model.robot import Frame

@@ -298,7 +298,7 @@ def test_a_damaged_complete_chunk_of_a_cut_off_recording_is_refused_not_skipped(
 
 
 def test_stamps_that_do_not_advance_are_refused_with_the_topic(tmp_path):
-    from fsw_ident.logs.recording import read_recording
+    from fsw_ident.logs.recording_stream import read_recording
     topics = _topics(3000)
     topics[0].stamp_ns = np.full(3000, topics[0].stamp_ns[0])
     topics[0].log_time_ns = np.full(3000, topics[0].stamp_ns[0])

@@ -16,7 +16,7 @@ from fsw_ident.rig.load_test import simulate_static_test
 from fsw_ident.logs.mcap_reader import LogStream
 from fsw_ident.logs.mcap_writer import LogWriter, TopicData, write_log
 from fsw_ident.logs.plateaus import noise_level
-from fsw_ident.logs.recording import read_recording
+from fsw_ident.logs.recording_stream import read_recording
 from synthetic import TINY, TRUE_K
 
 

@@ -422,7 +422,7 @@ def _plateau_settings(args: argparse.Namespace) -> PlateauSettings:
 
 
 def _read(args: argparse.Namespace, **requirements) -> Recording:
-    from fsw_ident.logs.recording import read_recording
+    from fsw_ident.logs.recording_stream import read_recording
     return read_recording(args.logs, _topics(args), time_source=args.time,
                           check_crc=args.crc_check, **requirements)
 

@@ -17,7 +17,8 @@ from fsw_ident.rig.ft_calibration import SensorCalibration
 from fsw_ident.fit.observations import (Observations, build_observations, gravity_sag,
                                     predicted_joint_deflection)
 from fsw_ident.logs.plateaus import PlateauSettings
-from fsw_ident.logs.recording import Recording, TopicNames, read_recording
+from fsw_ident.logs.recording import Recording, TopicNames
+from fsw_ident.logs.recording_stream import read_recording
 from fsw_ident.model.robot import RobotModel
 from fsw_ident.model.stiffness_file import JointStiffness
 from fsw_ident.fit.stiffness_fit import SCATTER_WARNING, FitResult, FitSettings, fit_stiffness
@@ -180,7 +181,7 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
 
     Refuses (:class:`CheckFailed`) a fit whose residuals are many times the plateaus' own
     scatter (a frame, clock or model error), unless ``accept_residuals``: then the warning goes
-    into the result. ``check_crc``: see :func:`fsw_ident.logs.recording.read_recording`.
+    into the result. ``check_crc``: see :func:`fsw_ident.logs.recording_stream.read_recording`.
     """
     recording = select_setup(read_recording(paths, topics, time_source=time_source,
                                             check_crc=check_crc,

@@ -24,6 +24,9 @@ than the recorder's log time (e.g. time since a device powered on, detected by c
 the log time): then that topic's log time is used, with a warning. ``time="header"`` or ``"log"``
 forces one or the other. Header stamps of two topics that differ from the log time by different
 amounts (a clock offset between devices) are named in a warning.
+
+May import: numpy, :mod:`fsw_ident.errors`, :mod:`fsw_ident.logs.cdr`,
+:mod:`fsw_ident.logs.plateaus`; never the reading of recordings, which imports this.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ import numpy as np
 
 from fsw_ident.logs import cdr
 from fsw_ident.errors import InputError
-from fsw_ident.logs.plateaus import PlateauSettings, RobustMean, Segmentation
+from fsw_ident.logs.plateaus import RobustMean, Segmentation
 
 
 #: Header stamps further than this from the log time are on another clock, s.
@@ -222,32 +225,6 @@ class Recording:
     warnings: list[str] = field(default_factory=list)
     transforms: list[TransformSeries] = field(default_factory=list)   # /tf, then /tf_static
     time_source: dict[str, str] = field(default_factory=dict)        # topic -> header or log
-
-
-def read_recording(paths: list[str | Path], topics: TopicNames = TopicNames(),
-                   require_deflection: bool = True, require_joints: bool = True,
-                   time_source: str = "auto", check_crc: bool = True,
-                   robot_joints: tuple[str, ...] | None = None, robot_name: str = "",
-                   settings: PlateauSettings = PlateauSettings(),
-                   other_joints: bool = False,
-                   robot_frames: frozenset[str] = frozenset()) -> Recording:
-    """Read the log contract's topics from one or more MCAP files, a batch of chunks at a time
-    (see :mod:`fsw_ident.logs.recording_stream`), and find the poses and plateaus of the test.
-
-    Poses are found on ``robot_joints`` (default: every joint of the joint states); a robot
-    joint the joint states lack is refused, unless ``other_joints``: then poses are found on
-    the joints there are. ``time_source``: ``auto`` (header stamps unless missing or on another
-    clock), ``header`` or ``log`` (see the module docstring). ``check_crc``: a file whose CRCs
-    do not match is refused (default), or read with a warning. ``robot_frames``: the robot
-    model's frames; tf transforms between two of them (the robot's own motion, as
-    robot_state_publisher broadcasts it) are not kept, as nothing reads them.
-    """
-    from fsw_ident.logs.recording_stream import read_streamed
-    if not paths:
-        raise InputError("no log files given")
-    return read_streamed([Path(path) for path in paths], topics, require_deflection,
-                         require_joints, time_source, check_crc, robot_joints, robot_name,
-                         settings, other_joints, robot_frames)
 
 
 def clock_choice(mode: str, topic: str, zero: int, total: int, offset: float

@@ -287,12 +287,27 @@ class _Survey:
     kept: _Kept
 
 
-def read_streamed(paths: list[Path], topics: TopicNames, require_deflection: bool,
-                  require_joints: bool, time_source: str, check_crc: bool,
-                  robot_joints: tuple[str, ...] | None, robot_name: str,
-                  settings: PlateauSettings, other_joints: bool,
-                  robot_frames: frozenset[str] = frozenset()) -> Recording:
-    """:func:`fsw_ident.logs.recording.read_recording` (see the module docstring)."""
+def read_recording(paths: list[str | Path], topics: TopicNames = TopicNames(),
+                   require_deflection: bool = True, require_joints: bool = True,
+                   time_source: str = "auto", check_crc: bool = True,
+                   robot_joints: tuple[str, ...] | None = None, robot_name: str = "",
+                   settings: PlateauSettings = PlateauSettings(),
+                   other_joints: bool = False,
+                   robot_frames: frozenset[str] = frozenset()) -> Recording:
+    """Read the log contract's topics from one or more MCAP files, a batch of chunks at a time
+    (see the module docstring), and find the poses and plateaus of the test.
+
+    Poses are found on ``robot_joints`` (default: every joint of the joint states); a robot
+    joint the joint states lack is refused, unless ``other_joints``: then poses are found on
+    the joints there are. ``time_source``: ``auto`` (header stamps unless missing or on another
+    clock), ``header`` or ``log`` (see :mod:`fsw_ident.logs.recording`). ``check_crc``: a file
+    whose CRCs do not match is refused (default), or read with a warning. ``robot_frames``: the
+    robot model's frames; tf transforms between two of them (the robot's own motion, as
+    robot_state_publisher broadcasts it) are not kept, as nothing reads them.
+    """
+    if not paths:
+        raise InputError("no log files given")
+    paths = [Path(path) for path in paths]
     if time_source not in TIME_SOURCES:
         raise ValueError(f"time source {time_source!r} is not one of {TIME_SOURCES}")
     hints = _Hints()
