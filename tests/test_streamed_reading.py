@@ -160,7 +160,7 @@ def test_a_recording_whose_blocks_the_survey_kept_is_not_read_again(
         tmp_path, topics, robot, monkeypatch):
     # two files in many batches: kept whole (decoded once) or, a byte over the budget or the
     # files' size, read twice; the same recording either way
-    from fsw_ident.logs import mcap_reader, recording_stream
+    from fsw_ident.logs import mcap_reader, recording_survey
     _small_batches(monkeypatch)
     middle = int(np.median(np.concatenate([t.stamp_ns for t in topics])))
     paths = [_written(tmp_path / "a.mcap", [_part(t, 0, middle) for t in topics]),
@@ -170,16 +170,16 @@ def test_a_recording_whose_blocks_the_survey_kept_is_not_read_again(
     monkeypatch.setattr(mcap_reader._Reader, "_decode_batch",
                         lambda self, group: decoded.append(1) or original(self, group))
 
-    class Kept(recording_stream._Kept):
+    class Kept(recording_survey._Kept):
         def __init__(self, budget, files_bytes):
             super().__init__(budget, files_bytes)
             kept.append(self)
 
-    monkeypatch.setattr(recording_stream, "_Kept", Kept)
+    monkeypatch.setattr(recording_survey, "_Kept", Kept)
 
     def read(budget, files_bytes=1 << 40):
-        monkeypatch.setattr(recording_stream, "KEPT_BYTES", budget)
-        monkeypatch.setattr(recording_stream, "KEPT_FILES_BYTES", files_bytes)
+        monkeypatch.setattr(recording_survey, "KEPT_BYTES", budget)
+        monkeypatch.setattr(recording_survey, "KEPT_FILES_BYTES", files_bytes)
         decoded.clear()
         recording = read_recording(paths, robot_joints=robot.joint_names,
                                    robot_name=robot.name)
@@ -202,7 +202,7 @@ def test_joint_states_some_of_whose_messages_have_no_efforts_are_not_held_whole(
         tmp_path, topics, robot, monkeypatch):
     # the first half of the messages without efforts, the rest with: no efforts, as the reader
     # that held whole topics read them, and read a batch at a time
-    from fsw_ident.logs import recording_stream
+    from fsw_ident.logs import recording_survey
     _small_batches(monkeypatch)
     states = next(t for t in topics if t.topic == "/joint_states")
     middle = int(states.stamp_ns[len(states.stamp_ns) // 2])
@@ -215,8 +215,8 @@ def test_joint_states_some_of_whose_messages_have_no_efforts_are_not_held_whole(
         without_efforts(_part(states, 0, middle)), _part(states, middle, 2 ** 62)])
     none = _written(tmp_path / "none.mcap", others + [without_efforts(states)])
     held = []
-    original = recording_stream._held
-    monkeypatch.setattr(recording_stream, "_held",
+    original = recording_survey._held
+    monkeypatch.setattr(recording_survey, "_held",
                         lambda t, dropped: held.append(t.topic) or original(t, dropped))
     found = [read_recording([path], robot_joints=robot.joint_names, robot_name=robot.name)
              for path in (some, none)]
