@@ -4,8 +4,8 @@ Writing makes the file the ``mcap`` package's writer makes, byte for byte, with 
 ``ros2 bag record -s mcap`` writes, so that standard tools (Foxglove, ``ros2 bag``,
 ``mcap-ros2-support``) read our files; the messages are laid out as records in bulk with numpy.
 
-May import: ``mcap``, :mod:`fsw_ident.logs.cdr`, :mod:`fsw_ident.logs.mcap_records`,
-:mod:`fsw_ident.files`.
+May import: numpy, ``mcap``, ``zstandard``, :mod:`fsw_ident.logs.cdr`,
+:mod:`fsw_ident.logs.mcap_records`, :mod:`fsw_ident.files`.
 """
 
 from __future__ import annotations

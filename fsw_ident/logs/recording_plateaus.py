@@ -63,6 +63,7 @@ def _plateaus(paths: list[Path], order: list[int], topics: TopicNames, check_crc
     read, held = survey.topics, survey.held
     finder = PoseFinder(survey.window, survey.pose_count, settings)
     joints = survey.pose_joints
+
     def last(topic):
         return survey.summaries[topic].last
 

@@ -3,16 +3,18 @@
 The files are read twice, each time a batch of chunks at a time in time order
 (:class:`fsw_ident.logs.mcap_reader.LogStream`):
 
-1. the survey: every topic's messages counted and checked (frames, joint names), its clock
-   chosen (header stamps or log time) and the statistics of the whole recording the plateau
-   search needs: the joint states' median sample period (the pose search's window) and the
-   wrench's noise level, both exact (:mod:`fsw_ident.logs.quantiles`);
-2. the plateaus: poses are found as the joint states go by (:class:`PoseFinder`); the samples
-   of every topic are kept from the start of a pose to its end only, the pose's steady
-   segments and the robust means on them are computed, and its samples dropped. If the
-   sorted blocks of the whole recording take at most :data:`KEPT_BYTES`, the survey keeps them
-   and this reading takes them instead of the files: a short recording is decoded once. A
-   longer one is read again, without comparing its CRCs again.
+1. the survey (:mod:`fsw_ident.logs.recording_survey`): every topic's messages counted and
+   checked (frames, joint names), its clock chosen (header stamps or log time) and the
+   statistics of the whole recording the plateau search needs: the joint states' median sample
+   period (the pose search's window) and the wrench's noise level, both exact
+   (:mod:`fsw_ident.logs.quantiles`);
+2. the plateaus (:mod:`fsw_ident.logs.recording_plateaus`): poses are found as the joint states
+   go by (:class:`fsw_ident.logs.plateaus.PoseFinder`); the samples of every topic are kept from
+   the start of a pose to its end only, the pose's steady segments and the robust means on them
+   are computed, and its samples dropped. If the sorted blocks of the whole recording take at
+   most :data:`fsw_ident.logs.recording_survey.KEPT_BYTES`, the survey keeps them and this
+   reading takes them instead of the files: a short recording is decoded once. A longer one is
+   read again, without comparing its CRCs again.
 
 Each batch's samples are put in time order (a stable sort, as the reader that held whole topics
 sorted them): the same order, as long as no batch of a topic starts before the previous one

@@ -115,8 +115,8 @@ class _Survey:
     kept: _Kept
 
 
-def _survey(paths, order: list[int], topics: TopicNames, require_deflection, require_joints, mode, check_crc,
-            robot_joints, robot_name, other_joints, settings, hints: _Hints,
+def _survey(paths, order: list[int], topics: TopicNames, require_deflection, require_joints,
+            mode, check_crc, robot_joints, robot_name, other_joints, settings, hints: _Hints,
             robot_frames: frozenset[str]) -> _Survey:
     wanted = topics.types()
     payloads = {topics.joint_states: None, topics.wrench: "wrench",
