@@ -130,7 +130,7 @@ def plateau_settings(args: argparse.Namespace) -> PlateauSettings:
 
 
 def read_logs(args: argparse.Namespace, **requirements) -> Recording:
-    from fsw_ident.logs.recording import read_recording
+    from fsw_ident.logs.recording_stream import read_recording
     return read_recording(args.logs, topic_names(args), time_source=args.time,
                           check_crc=args.crc_check, **requirements)
 

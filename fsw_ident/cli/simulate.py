@@ -40,7 +40,7 @@ def add_parser(commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fsw_ident.logs.mcap_log import write_log
+    from fsw_ident.logs.mcap_writer import write_log
     from fsw_ident.model.robot import load_robot
     from fsw_ident.rig.virtual_rig import load_rig_protocol, run_virtual_rig
     robot = load_robot(args.robot)

@@ -1,6 +1,6 @@
 """What outputs record of the files they came from (robot, sensor, cell and stiffness files): the
-SHA-256 of the bytes (a log's is taken while it is read, :class:`fsw_ident.logs.mcap_log.LogStream`)
-and the path as the output's folder sees it."""
+SHA-256 of the bytes (a log's is taken while it is read,
+:class:`fsw_ident.logs.mcap_reader.LogStream`) and the path as the output's folder sees it."""
 
 from __future__ import annotations
 

@@ -1,1 +1,23 @@
-"""logs."""
+"""Recordings and their formats: MCAP files read and written in bulk (records and their checks,
+chunks, topics, a file without a summary, the writer), ROS 2 CDR, the recording of a static load
+test read a batch of chunks at a time in bounded memory (the survey and the plateau reading),
+the poses and load plateaus found in it, exact streamed quantiles, frames and ``/tf``, and the
+check of the logged efforts against the wrench.
+
+May import :mod:`fsw_ident.errors`, :mod:`fsw_ident.files` and :mod:`fsw_ident.model`; never the
+rig, the fit or anything above them.
+"""
+
+import lazy_loader
+
+__getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submodules=["cdr"], submod_attrs={
+    "mcap_reader": ["LogFile", "LogStream", "read_log"],
+    "mcap_topics": ["DecodedTopic", "TopicInfo"],
+    "mcap_writer": ["MESSAGE_DEFINITIONS", "LogWriter", "TopicData", "write_log"],
+    "recording": ["TIME_SOURCES", "Recording", "TopicNames"],
+    "recording_stream": ["read_recording"],
+    "plateaus": ["PlateauSettings", "Pose", "RobustMean", "Segmentation"],
+    "quantiles": ["StreamQuantile"],
+    "frames": ["Registration", "check_registration", "recording_frames", "register_points"],
+    "effort_check": ["effort_consistency", "effort_summary"],
+})

@@ -24,6 +24,8 @@ from fsw_ident.cli import run_command
 from fsw_plan.cli import check_cell, evaluate, plan, verify
 from fsw_plan.cli.program import PROGRAM
 
+__all__ = ["COMMANDS", "build_parser", "main"]
+
 #: The sub-commands, in the order of --help.
 COMMANDS = (evaluate, verify, check_cell)
 
