@@ -15,12 +15,12 @@ import time
 import can
 import numpy as np
 
+from fsw_ident.files.shipped import DEFAULT_SENSOR
 from fsw_ident.rig import netcan
 from fsw_ident.rig.can_bus import BusClock, PacedBus
 from fsw_ident.rig.ft_acquisition import SensorClient, stream_wrench
 from fsw_ident.rig.ft_calibration import read_calibration
 from fsw_ident.rig.ft_sensor import SimulatedSensor
-from fsw_ident.files.shipped import DEFAULT_SENSOR
 
 
 def main():

@@ -30,17 +30,16 @@ import time
 from pathlib import Path
 
 import numpy as np
+from checkout import check_imports_from, environment
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from fsw_ident.files.shipped import DEFAULT_ROBOT
 from fsw_ident.logs import cdr
-from fsw_ident.rig.load_test import LoadProtocol, simulate_static_test
 from fsw_ident.logs.mcap_reader import read_log
 from fsw_ident.logs.mcap_writer import LogWriter
 from fsw_ident.model.robot import load_robot
-from fsw_ident.files.shipped import DEFAULT_ROBOT
-
-from checkout import check_imports_from, environment
+from fsw_ident.rig.load_test import LoadProtocol, simulate_static_test
 
 TOPICS = {"/ft_sensor/wrench": cdr.WRENCH_STAMPED, "/joint_states": cdr.JOINT_STATE}
 TRUE_K = np.array([1.25e7, 9.8e6, 9.0e6, 8.2e6, 4.0e6, 2.6e6])

@@ -47,20 +47,17 @@ import time
 from pathlib import Path
 
 import numpy as np
+from checkout import check_imports_from, environment
 
 from fsw_ident.files.shipped import data_path
 from fsw_ident.model.stiffness_file import read_stiffness
 from fsw_plan.cell.cell_file import load_cell
-from fsw_plan.search.planning import PlanSettings, plan_seam
-from fsw_plan.output.plan_folder import plan_table
 from fsw_plan.cell.seam import read_seam
+from fsw_plan.output.plan_folder import plan_table, read_plan_folder
+from fsw_plan.search.planning import PlanSettings, plan_seam
 from fsw_plan.search.solvers import GaSettings, differential_evolution, genetic, grid_search
-from fsw_plan.output.plan_folder import read_plan_folder
-from fsw_plan.weld.verify import error_stats, verify_plan
 from fsw_plan.search.weld_problem import DEFAULT_WEIGHTS, ProblemSettings, WeldProblem
-
-from checkout import check_imports_from, environment
-
+from fsw_plan.weld.verify import error_stats, verify_plan
 
 SOLVER_NAMES = ("ga", "ga-improved", "de", "grid")
 

@@ -24,9 +24,9 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from reference_mcap import ReferenceWriter  # noqa: E402
 
+from fsw_ident.files.shipped import DEFAULT_ROBOT  # noqa: E402
 from fsw_ident.logs.mcap_writer import write_log  # noqa: E402
 from fsw_ident.model.robot import load_robot  # noqa: E402
-from fsw_ident.files.shipped import DEFAULT_ROBOT  # noqa: E402
 from fsw_ident.model.stiffness_file import nominal_stiffness_path, read_stiffness  # noqa: E402
 from fsw_ident.rig.virtual_rig import load_rig_protocol, run_virtual_rig  # noqa: E402
 

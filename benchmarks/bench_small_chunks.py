@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from fsw_ident.cli import main as fsw_ident
-from fsw_ident.rig.load_test import LoadProtocol, simulate_static_test
+from fsw_ident.files.shipped import DEFAULT_ROBOT
 from fsw_ident.logs.mcap_writer import LogWriter
 from fsw_ident.model.robot import load_robot
-from fsw_ident.files.shipped import DEFAULT_ROBOT
+from fsw_ident.rig.load_test import LoadProtocol, simulate_static_test
 
 TRUE_K = np.array([1.25e7, 9.8e6, 9.0e6, 8.2e6, 4.0e6, 2.6e6])
 

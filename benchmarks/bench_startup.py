@@ -15,9 +15,10 @@ import subprocess
 import sys
 import time
 
-EAGER = ("import fsw_ident.lifecycle.calibration, fsw_ident.fit.experiment_design, fsw_ident.cli.plots, "
-         "fsw_ident.cli.reports, fsw_ident.rig.virtual_rig, fsw_ident.rig.ft_acquisition, fsw_plan.cell.cell_file, "
-         "fsw_plan.output.plan_folder, fsw_plan.search.planning")
+EAGER = ("import fsw_ident.lifecycle.calibration, fsw_ident.fit.experiment_design, "
+         "fsw_ident.cli.plots, fsw_ident.cli.reports, fsw_ident.rig.virtual_rig, "
+         "fsw_ident.rig.ft_acquisition, fsw_plan.cell.cell_file, fsw_plan.output.plan_folder, "
+         "fsw_plan.search.planning")
 COMMANDS = {
     "python -c pass (baseline)": [sys.executable, "-c", "pass"],
     "python -c 'import numpy'": [sys.executable, "-c", "import numpy"],

@@ -21,8 +21,8 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from fsw_ident.model.robot import load_robot  # noqa: E402
 from fsw_ident.files.shipped import DEFAULT_ROBOT  # noqa: E402
+from fsw_ident.model.robot import load_robot  # noqa: E402
 from fsw_ident.model.stiffness_file import nominal_stiffness_path, read_stiffness  # noqa: E402
 from fsw_plan.index.evaluate import pose_stiffness  # noqa: E402
 

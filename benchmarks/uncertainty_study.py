@@ -42,15 +42,17 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 from exact_statics import exact_statics_topics  # noqa: E402
+
+from fsw_ident.files.shipped import DEFAULT_ROBOT, data_path  # noqa: E402
+from fsw_ident.fit.experiment_design import (NoiseModel, candidate_poses,  # noqa: E402
+                                             evaluate_design, expected_observations,
+                                             sensor_noise)
 from fsw_ident.lifecycle.calibration import calibrate, equipment_uncertainty  # noqa: E402
-from fsw_ident.fit.experiment_design import (candidate_poses, evaluate_design,  # noqa: E402
-                                         expected_observations, sensor_noise, NoiseModel)
+from fsw_ident.lifecycle.recalibration import DRIFTED, compare_calibrations  # noqa: E402
+from fsw_ident.logs.mcap_writer import write_log  # noqa: E402
+from fsw_ident.model.robot import load_robot  # noqa: E402
 from fsw_ident.rig.ft_sensor import GaugeModel  # noqa: E402
 from fsw_ident.rig.load_test import MeasurementNoise, simulate_static_test  # noqa: E402
-from fsw_ident.logs.mcap_writer import write_log  # noqa: E402
-from fsw_ident.lifecycle.recalibration import DRIFTED, compare_calibrations  # noqa: E402
-from fsw_ident.model.robot import load_robot  # noqa: E402
-from fsw_ident.files.shipped import DEFAULT_ROBOT, data_path  # noqa: E402
 from fsw_ident.rig.virtual_rig import load_rig_protocol, run_virtual_rig  # noqa: E402
 
 TRUE_K = np.array([1.25e7, 9.8e6, 7.9e6, 8.1e6, 3.3e6, 2.6e6])      # data/samples/truth.json

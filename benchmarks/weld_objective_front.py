@@ -30,8 +30,8 @@ import numpy as np
 from fsw_ident.files.shipped import data_path
 from fsw_ident.model.stiffness_file import read_stiffness
 from fsw_plan.cell.cell_file import load_cell
-from fsw_plan.search.planning import default_path, plan_seam
 from fsw_plan.cell.seam import read_seam
+from fsw_plan.search.planning import default_path, plan_seam
 from fsw_plan.search.weld_problem import DEFAULT_WEIGHTS, ProblemSettings, WeldProblem
 
 #: mu of the scalarization ``total + mu * across`` (0: total only; large: across only).

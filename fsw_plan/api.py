@@ -25,7 +25,8 @@ from pathlib import Path
 import pandas as pd
 
 from fsw_ident.files import DEFAULT_CELL, DEFAULT_SEAM, file_sha256, path_seen_from
-from fsw_plan.cell import cell_file, seam as seam_file
+from fsw_plan.cell import cell_file
+from fsw_plan.cell import seam as seam_file
 from fsw_plan.cell.cell_file import Cell
 from fsw_plan.cell.robot_stiffness import load_stiffness_for
 from fsw_plan.cell.seam import Seam

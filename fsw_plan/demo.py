@@ -28,15 +28,14 @@ from pathlib import Path
 
 from fsw_ident import __version__
 from fsw_ident.cli import main as ident_main
-from fsw_ident.files import build_folder_atomic, check_new_folder
-from fsw_ident.cli import non_negative_int
-from fsw_ident.cli import run_command
+from fsw_ident.cli import non_negative_int, run_command
 from fsw_ident.errors import UserError
-from fsw_ident.files import DEFAULT_SEAM, data_path, protocol_path
+from fsw_ident.files import (DEFAULT_SEAM, build_folder_atomic, check_new_folder, data_path,
+                             protocol_path)
 from fsw_plan import cli as plan_cli
 from fsw_plan.output.demo_results import (AGREEMENT_STD, PLANS, WELDS, DemoResults, design_verdict,
-                                   get, joint_results, plan_comparison, read_results,
-                                   validation_rows, weld_rows)
+                                          get, joint_results, plan_comparison, read_results,
+                                          validation_rows, weld_rows)
 from fsw_plan.output.report import write_report
 from fsw_plan.search.solvers import GaSettings
 

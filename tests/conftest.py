@@ -36,8 +36,9 @@ REPEATED_SEEDS = range(100, 120)
 def repeated_fits(tmp_path_factory, robot):
     """20 recordings of the tiny protocol on a robot of stiffness TRUE_K, each fitted from the
     tracker alone and from the joint-side deflection alone: set-up -> list of Calibration."""
-    from fsw_ident.lifecycle.calibration import calibrate
     from synthetic import TINY, write_synthetic_log
+
+    from fsw_ident.lifecycle.calibration import calibrate
     folder = tmp_path_factory.mktemp("repeated")
     fits = {"tracker": [], "joint": []}
     for seed in REPEATED_SEEDS:

@@ -519,6 +519,7 @@ def _schema_cases(rng) -> list[Case]:
 
     def json_encoding(folder):
         from mcap.writer import Writer
+
         from fsw_ident.logs.mcap_writer import MESSAGE_DEFINITIONS
         with (folder / "log.mcap").open("wb") as stream:
             writer = Writer(stream)

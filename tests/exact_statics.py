@@ -19,9 +19,9 @@ interpolated linearly.
 import numpy as np
 
 from fsw_ident.logs import cdr
+from fsw_ident.logs.mcap_writer import TopicData
 from fsw_ident.model.gravity import gravity_torque
 from fsw_ident.rig.load_test import LoadProtocol, MeasurementNoise
-from fsw_ident.logs.mcap_writer import TopicData
 
 
 def equilibrium(robot, q: np.ndarray, wrench: np.ndarray, k_theta: np.ndarray,

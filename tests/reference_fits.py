@@ -16,12 +16,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import cell_recordings as cell                    # noqa: E402
-from fsw_ident.cli import main                    # noqa: E402
-from fsw_ident.rig.load_test import simulate_static_test   # noqa: E402
-from fsw_ident.logs.mcap_writer import LogWriter, write_log    # noqa: E402
-from fsw_ident.model.robot import load_robot            # noqa: E402
-from synthetic import TINY, TRUE_K, protocol      # noqa: E402
+import cell_recordings as cell  # noqa: E402
+from synthetic import TINY, TRUE_K, protocol  # noqa: E402
+
+from fsw_ident.cli import main  # noqa: E402
+from fsw_ident.logs.mcap_writer import LogWriter, write_log  # noqa: E402
+from fsw_ident.model.robot import load_robot  # noqa: E402
+from fsw_ident.rig.load_test import simulate_static_test  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "data" / "samples" / "sample.mcap"

@@ -5,8 +5,8 @@ from dataclasses import replace
 import numpy as np
 
 from fsw_ident.fit.experiment_design import NoiseModel
-from fsw_ident.rig.load_test import LoadProtocol, MeasurementNoise, simulate_static_test
 from fsw_ident.logs.mcap_writer import write_log
+from fsw_ident.rig.load_test import LoadProtocol, MeasurementNoise, simulate_static_test
 
 POSES_DEG = [[0, -60, 90, 0, 45, 0], [30, -40, 70, 20, -50, 40],
              [-40, -80, 100, -60, 60, -90], [60, -20, 40, 90, 30, 120]]

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from reference_outputs import REFERENCE, SAMPLE
 
 import fsw_ident
 import fsw_plan
-from reference_outputs import REFERENCE, SAMPLE
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "docs" / "examples" / "fit_plan_verify.py"
 

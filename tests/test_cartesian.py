@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-
 from conftest import NOMINAL_K, random_poses
+
 from fsw_plan.index.cartesian import (cartesian_compliance, cartesian_stiffness,
-                                complementary_stiffness, force_displacement_compliance,
-                                force_displacement_stiffness)
+                                      complementary_stiffness, force_displacement_compliance,
+                                      force_displacement_stiffness)
 
 
 def _full_stiffness(seed=0):

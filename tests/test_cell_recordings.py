@@ -7,18 +7,18 @@ import tempfile
 from dataclasses import replace
 from pathlib import Path
 
+import cell_recordings as cell
 import numpy as np
 import pytest
-
-import cell_recordings as cell
-from fsw_ident.cli import main
-from fsw_ident.logs.frames import recording_frames
-from fsw_ident.fit.observations import build_observations
-from fsw_ident.logs.recording_stream import read_recording
-from fsw_ident.rig.load_test import simulate_static_test
-from fsw_ident.logs.mcap_writer import LogWriter, write_log
-from fsw_ident.model.robot import Frame
 from synthetic import TINY, TRUE_K, protocol
+
+from fsw_ident.cli import main
+from fsw_ident.fit.observations import build_observations
+from fsw_ident.logs.frames import recording_frames
+from fsw_ident.logs.mcap_writer import LogWriter, write_log
+from fsw_ident.logs.recording_stream import read_recording
+from fsw_ident.model.robot import Frame
+from fsw_ident.rig.load_test import simulate_static_test
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import NOMINAL_K, ROBOT_MDH
+
 from fsw_ident.cli import main as ident_main
 from fsw_plan.cli import main as plan_main
 from fsw_plan.index.evaluate import pose_stiffness

@@ -5,13 +5,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from conftest import NOMINAL_STIFFNESS
-from fsw_ident.logs import cdr
-from fsw_ident.cli import main
-from fsw_ident.rig.load_test import simulate_static_test
-from fsw_ident.logs.mcap_writer import write_log
 from synthetic import TINY, TRUE_K
+
+from fsw_ident.cli import main
+from fsw_ident.logs import cdr
+from fsw_ident.logs.mcap_writer import write_log
+from fsw_ident.rig.load_test import simulate_static_test
 
 
 @pytest.fixture(scope="module")

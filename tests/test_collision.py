@@ -6,13 +6,13 @@ import re
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from conftest import CELL, NOMINAL_STIFFNESS, SEAM
+
 from fsw_ident.errors import InputError
 from fsw_ident.model.stiffness_file import read_stiffness
 from fsw_plan import cli
-from fsw_plan.cell.cell_file import load_cell
 from fsw_plan.cell.body_view import close_pairs
+from fsw_plan.cell.cell_file import load_cell
 from fsw_plan.cell.collision import CellBody, build_cell_geometry
 from fsw_plan.cell.seam import read_seam
 from fsw_plan.search.planning import PlanSettings, plan_seam

@@ -3,7 +3,6 @@ handled (one line, exit code 2, or a warning), none ends in a traceback, a hang,
 nonsense or a wrong result with exit code 0. The whole corpus: benchmarks/bad_input_corpus.py."""
 
 import pytest
-
 from corpus import KINDS, cases, run_case
 
 SAMPLE = cases(seed=0, per_kind=2)

@@ -7,7 +7,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from fsw_plan.index.ellipsoid import ellipsoid_axes, tangent_plane_basis, tangent_section, unit_normal
+from fsw_plan.index.ellipsoid import (ellipsoid_axes, tangent_plane_basis, tangent_section,
+                                      unit_normal)
 from fsw_plan.index.small_linalg import symmetric_2x2_eigen
 from fsw_plan.index.stiffness_index import VF_VARIANTS, stiffness_index
 

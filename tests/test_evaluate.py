@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from conftest import NOMINAL_K, random_poses
 from scipy.spatial.transform import Rotation
 
-from conftest import NOMINAL_K, random_poses
 from fsw_ident.model import kinematics
 from fsw_plan.index.evaluate import pose_stiffness
 

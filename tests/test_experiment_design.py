@@ -6,15 +6,15 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from conftest import NOMINAL_K, ROOT
+from synthetic import TINY, TRUE_K, design_noise
+
 from fsw_ident.cli import main
 from fsw_ident.fit.experiment_design import (_score, candidate_poses, choose_poses, evaluate_design,
-                                         expected_observations, information_matrix,
-                                         pose_informations, protocol_plateaus, sensor_noise)
+                                             expected_observations, information_matrix,
+                                             pose_informations, protocol_plateaus, sensor_noise)
 from fsw_ident.rig.ft_calibration import read_calibration
 from fsw_ident.rig.ft_sensor import SimulatedSensor
-from synthetic import TINY, TRUE_K, design_noise
 
 NANO17 = ROOT / "data" / "sensors" / "nano17_si-25-0.25.cal"
 SHORT = ROOT / "protocols" / "recalibration-short.toml"

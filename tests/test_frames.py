@@ -1,15 +1,15 @@
-"""Frames from tf and the registration of a tracker (fsw_ident.logs.frames), and the TFMessage codec."""
+"""Frames from tf and the registration of a tracker (fsw_ident.logs.frames), and the TFMessage
+codec."""
 
 import numpy as np
 import pytest
+from cell_recordings import _quaternion, _rotation
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cell_recordings import _quaternion, _rotation
-from fsw_ident.logs import cdr
 from fsw_ident.errors import CheckFailed, InputError
-from fsw_ident.logs.frames import (quaternion_matrix, register_points, rotation_angle,
-                              with_tf_frames)
+from fsw_ident.logs import cdr
+from fsw_ident.logs.frames import quaternion_matrix, register_points, rotation_angle, with_tf_frames
 from fsw_ident.logs.mcap_reader import read_log
 from fsw_ident.logs.mcap_writer import TopicData, write_log
 from fsw_ident.logs.recording import TransformSeries

@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
-
-from fsw_ident.lifecycle.calibration import calibrate
-from fsw_ident.errors import CheckFailed
-from fsw_ident.model.stiffness_file import JointStiffness
-from fsw_ident.fit.stiffness_fit import FitSettings
 from synthetic import LOADS, TRUE_K, protocol, write_synthetic_log
+
+from fsw_ident.errors import CheckFailed
+from fsw_ident.fit.stiffness_fit import FitSettings
+from fsw_ident.lifecycle.calibration import calibrate
+from fsw_ident.model.stiffness_file import JointStiffness
 
 #: |estimate - truth| allowed, in reported standard deviations.
 Z_LIMIT = 4.5

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from conftest import SEAM
+
 from fsw_ident.cli.plots import history_figure, history_plot, validation_figure, validation_plot
 from fsw_ident.fit.validation import SetupComparison
 from fsw_plan.cell.seam import read_seam, seam_warnings

@@ -5,9 +5,10 @@ from functools import lru_cache
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
-
 from conftest import CELL, random_poses
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from fsw_ident.errors import InputError
 from fsw_plan.cell.cell_file import load_cell
 from fsw_plan.kinematics.opw import N_BRANCHES, opw_forward, opw_inverse

@@ -3,8 +3,8 @@
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from conftest import random_poses
+
 from fsw_ident.model import kinematics
 
 FRAMES = ["link_3", "flange", "ft_sensor", "tcp"]

@@ -9,8 +9,8 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer as Ros2Writer
 
-from fsw_ident.logs import cdr
 from fsw_ident.errors import InputError
+from fsw_ident.logs import cdr
 from fsw_ident.logs.mcap_reader import read_log
 from fsw_ident.logs.mcap_writer import MESSAGE_DEFINITIONS, TopicData, write_log
 
@@ -319,6 +319,7 @@ def test_the_plateau_search_refuses_windows_on_stamps_that_do_not_advance():
 def test_fit_refuses_a_crc_mismatch_and_no_crc_check_writes_the_warning(tmp_path, capsys):
     import json
     from pathlib import Path
+
     from fsw_ident.cli import main
     sample = Path(__file__).resolve().parent.parent / "data" / "samples" / "sample.mcap"
     data, chunks, _ = _layout(sample)

@@ -2,8 +2,8 @@
 one line naming the option, file or key, and exit code 2."""
 
 import pytest
-
 from conftest import ROBOT_MDH, ROOT
+
 from fsw_ident.cli import main as ident
 from fsw_plan.cli import main as plan
 

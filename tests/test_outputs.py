@@ -9,14 +9,14 @@ import sys
 
 import numpy as np
 import pytest
-
 from conftest import NOMINAL_STIFFNESS, ROOT
-from fsw_ident.files import atomic_write
-from fsw_ident.files.atomic_write import (atomic_output, build_folder_atomic, check_new_folder,
-                                    open_new_file, write_text_atomic)
+
 from fsw_ident.cli import main as ident
 from fsw_ident.cli.fit import default_stiffness_name
 from fsw_ident.errors import InputError
+from fsw_ident.files import atomic_write
+from fsw_ident.files.atomic_write import (atomic_output, build_folder_atomic, check_new_folder,
+                                          open_new_file, write_text_atomic)
 from fsw_ident.lifecycle.history import append_calibration
 from fsw_ident.logs.mcap_writer import LogWriter
 from fsw_ident.model.stiffness_file import JointStiffness

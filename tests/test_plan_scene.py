@@ -4,12 +4,12 @@ mcap-ros2-support packages (an independent CDR decoder)."""
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import CELL
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from conftest import CELL
-from fsw_plan.cell.cell_file import load_cell
 from fsw_ident.logs.mcap_writer import LogWriter
+from fsw_plan.cell.cell_file import load_cell
 from fsw_plan.output.scene import DEFINITIONS, TF_MESSAGE, WORLD, scene_messages
 
 

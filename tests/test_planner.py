@@ -8,20 +8,21 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import given, settings, strategies as st
-
 from conftest import CELL, NOMINAL_STIFFNESS, SEAM
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from fsw_ident.errors import InputError
 from fsw_ident.logs.mcap_reader import read_log
 from fsw_ident.model.stiffness_file import JointStiffness, read_stiffness
 from fsw_plan import cli
+from fsw_plan.cell.cell_file import Cell, Positioner, load_cell, rotation_rpy
+from fsw_plan.cell.seam import COLUMNS, Seam, read_seam
 from fsw_plan.cli import plan as plan_command
 from fsw_plan.index.cartesian import cartesian_stiffness
 from fsw_plan.index.evaluate import pose_stiffness
-from fsw_plan.cell.cell_file import Cell, Positioner, load_cell, rotation_rpy
-from fsw_plan.search.planning import PlanSettings, default_path, plan_seam
 from fsw_plan.output.plan_folder import write_plan
-from fsw_plan.cell.seam import COLUMNS, Seam, read_seam
+from fsw_plan.search.planning import PlanSettings, default_path, plan_seam
 from fsw_plan.search.seam_path import _dynamic_programme
 from fsw_plan.search.solvers import GaSettings, genetic, grid_search
 from fsw_plan.search.weld_problem import ProblemSettings, WeldProblem

@@ -159,7 +159,9 @@ def test_poses_found_a_block_at_a_time_are_those_of_the_whole_recording():
 
 def test_the_running_median_of_7_is_scipys_median_filter():
     import itertools
+
     from scipy.ndimage import median_filter
+
     from fsw_ident.logs.plateaus import _SORT_7, running_median_7
     for bits in itertools.product([0, 1], repeat=7):       # the 0-1 principle: it sorts
         x = list(bits)

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from conftest import NOMINAL_K
+
 from fsw_plan.index.evaluate import pose_stiffness
 
 # spot: (robot angles deg from the paper's Table 3, our V_f block, our V_f compliance)

@@ -8,15 +8,15 @@ import threading
 
 import numpy as np
 import pytest
-
 from conftest import NOMINAL_STIFFNESS, ROOT
+from synthetic import TINY, TRUE_K, write_synthetic_log
+
 from fsw_ident.cli import main
 from fsw_ident.errors import InputError
 from fsw_ident.lifecycle.history import INDEX, append_calibration, locked, read_history
-from fsw_ident.lifecycle.recalibration import (DRIFTED, NOT_IDENTIFIED, SIGNIFICANT, UNCERTAIN, UNCHANGED,
-                                     compare_calibrations)
+from fsw_ident.lifecycle.recalibration import (DRIFTED, NOT_IDENTIFIED, SIGNIFICANT, UNCERTAIN,
+                                               UNCHANGED, compare_calibrations)
 from fsw_ident.model.stiffness_file import JointStiffness, write_stiffness
-from synthetic import TINY, TRUE_K, write_synthetic_log
 
 NAMES = tuple(f"joint_{i}" for i in range(1, 7))
 

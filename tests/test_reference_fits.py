@@ -8,7 +8,6 @@ import json
 import re
 
 import pytest
-
 from reference_fits import REFERENCE, results
 
 #: What the Type B budget gives (``systematic_uncertainty.py``, not the reading): not compared.

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from conftest import ROBOT_MDH, ROBOT_URDF, random_poses
+
 from fsw_ident.errors import InputError
 from fsw_ident.model.robot import load_robot
 

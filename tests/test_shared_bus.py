@@ -6,11 +6,11 @@ import itertools
 import can
 import numpy as np
 import pytest
-
 from conftest import ROOT
+
+from fsw_ident.cli import main
 from fsw_ident.rig import netcan
 from fsw_ident.rig.can_bus import BusClock, PacedBus, to_message
-from fsw_ident.cli import main
 from fsw_ident.rig.ft_acquisition import SensorClient, stream_wrench
 from fsw_ident.rig.ft_calibration import read_calibration
 from fsw_ident.rig.ft_sensor import SimulatedSensor

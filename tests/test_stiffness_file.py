@@ -4,13 +4,13 @@ import json
 
 import numpy as np
 import pytest
+from conftest import NOMINAL_K, NOMINAL_STIFFNESS, ROBOT_MDH, ROBOT_URDF
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import NOMINAL_K, NOMINAL_STIFFNESS, ROBOT_MDH, ROBOT_URDF
 from fsw_ident.errors import InputError
 from fsw_ident.model.stiffness_file import (JointStiffness, nominal_stiffness_path, parse_stiffness,
-                                      read_stiffness, write_stiffness)
+                                            read_stiffness, write_stiffness)
 
 NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
 

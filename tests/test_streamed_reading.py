@@ -9,15 +9,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from synthetic import TINY, TRUE_K
 
-from fsw_ident.logs import cdr
 from fsw_ident.cli import main
-from fsw_ident.rig.load_test import simulate_static_test
+from fsw_ident.logs import cdr
 from fsw_ident.logs.mcap_reader import LogStream
 from fsw_ident.logs.mcap_writer import LogWriter, TopicData, write_log
 from fsw_ident.logs.plateaus import noise_level
 from fsw_ident.logs.recording_stream import read_recording
-from synthetic import TINY, TRUE_K
+from fsw_ident.rig.load_test import simulate_static_test
 
 
 @pytest.fixture(scope="module")

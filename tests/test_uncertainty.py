@@ -7,19 +7,19 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from conftest import ROOT
 from exact_statics import equilibrium, exact_statics_topics
-from fsw_ident.lifecycle.calibration import calibrate
+from synthetic import TINY, TRUE_K
+
 from fsw_ident.cli import main
-from fsw_ident.model.gravity import gravity_and_slope, gravity_torque
-from fsw_ident.model.statics import link_deflection
-from fsw_ident.logs.mcap_writer import write_log
-from fsw_ident.lifecycle.recalibration import compare_calibrations, same_sensor
-from fsw_ident.model.stiffness_file import JointStiffness
 from fsw_ident.fit.stiffness_fit import FitSettings, fit_stiffness
 from fsw_ident.fit.systematic_uncertainty import Equipment, systematic_budget
-from synthetic import TINY, TRUE_K
+from fsw_ident.lifecycle.calibration import calibrate
+from fsw_ident.lifecycle.recalibration import compare_calibrations, same_sensor
+from fsw_ident.logs.mcap_writer import write_log
+from fsw_ident.model.gravity import gravity_and_slope, gravity_torque
+from fsw_ident.model.statics import link_deflection
+from fsw_ident.model.stiffness_file import JointStiffness
 
 SAMPLE = ROOT / "data" / "samples" / "sample.mcap"
 OMEGA = ROOT / "data" / "sensors" / "omega160_si-2500-400.cal"

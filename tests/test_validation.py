@@ -6,13 +6,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from synthetic import TINY, TRUE_K, write_synthetic_log
 
-from fsw_ident.logs import cdr
 from fsw_ident.cli import main
-from fsw_ident.rig.load_test import simulate_static_test
+from fsw_ident.logs import cdr
 from fsw_ident.logs.mcap_writer import write_log
 from fsw_ident.model.stiffness_file import JointStiffness, write_stiffness
-from synthetic import TINY, TRUE_K, write_synthetic_log
+from fsw_ident.rig.load_test import simulate_static_test
 
 
 def run(capsys, *arguments):

@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 import scipy.optimize
-
 from conftest import CELL, NOMINAL_STIFFNESS, SEAM, random_poses
+
 from fsw_ident.logs.mcap_reader import read_log
 from fsw_ident.model.stiffness_file import read_stiffness
 from fsw_plan import cli

@@ -5,18 +5,18 @@ import json
 import can
 import numpy as np
 import pytest
-
 from conftest import ROOT
-from fsw_ident.rig.can_bus import BusClock, PacedBus
+
 from fsw_ident.cli import main
 from fsw_ident.errors import InputError, UserError
+from fsw_ident.logs import cdr
+from fsw_ident.logs.mcap_reader import read_log
+from fsw_ident.logs.mcap_writer import LogWriter, TopicData, write_log
+from fsw_ident.rig import netcan, virtual_rig
+from fsw_ident.rig.can_bus import BusClock, PacedBus
 from fsw_ident.rig.ft_acquisition import SensorClient, SensorNotAnswering, stream_wrench
 from fsw_ident.rig.ft_calibration import read_calibration
 from fsw_ident.rig.ft_sensor import GaugeModel, SensorFaults, SimulatedSensor
-from fsw_ident.logs.mcap_reader import read_log
-from fsw_ident.logs.mcap_writer import LogWriter, TopicData, write_log
-from fsw_ident.logs import cdr
-from fsw_ident.rig import netcan, virtual_rig
 from fsw_ident.rig.simulated_stream import poll_schedule, stream_polled
 from fsw_ident.rig.virtual_rig import load_rig_protocol, run_virtual_rig
 

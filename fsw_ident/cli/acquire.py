@@ -76,10 +76,10 @@ def add_parser(commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from fsw_ident.logs.mcap_writer import LogWriter, TopicData
     from fsw_ident.rig.can_bus import BusClock, PacedBus
     from fsw_ident.rig.ft_acquisition import SensorClient, stream_wrench
     from fsw_ident.rig.ft_sensor import SimulatedSensor
-    from fsw_ident.logs.mcap_writer import LogWriter, TopicData
     check_output_path(args.out, "--out")
     simulated = (args.interface == "virtual" if args.simulated_sensor is None
                  else args.simulated_sensor)

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from fsw_ident.cli.arguments import number_in
-from fsw_ident.files.readable import check_readable
 from fsw_ident.cli.options import (EXIT_CODES, add_fit_options, add_log_options, equipment,
-                                   fit_settings, log_stem, nominal_k, plateau_settings,
-                                   topic_names, warn)
+                                   fit_settings, log_stem, nominal_k, plateau_settings, topic_names,
+                                   warn)
 from fsw_ident.files.atomic_write import check_output_path
+from fsw_ident.files.readable import check_readable
 from fsw_ident.model.stiffness_file import read_stiffness, stiffness_document, write_stiffness
 
 SUMMARY = "identify joint stiffness from static load test logs"
@@ -48,10 +48,10 @@ def default_stiffness_name(log: Path) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fsw_ident.lifecycle.calibration import calibrate, json_numbers
     from fsw_ident.cli.reports import cross_validation_table, fit_table
-    from fsw_ident.model.robot import load_robot
     from fsw_ident.fit.validation import cross_validate
+    from fsw_ident.lifecycle.calibration import calibrate, json_numbers
+    from fsw_ident.model.robot import load_robot
     robot = load_robot(args.robot)
     prior = read_stiffness(args.prior) if args.prior is not None else None
     check_readable(args.logs, "log")

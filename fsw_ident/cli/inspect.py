@@ -24,11 +24,11 @@ def add_parser(commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from fsw_ident.cli.reports import recording_table
     from fsw_ident.lifecycle.calibration import (calibrate_recording, check_residuals,
                                                  first_observations)
     from fsw_ident.logs.effort_check import effort_summary
     from fsw_ident.logs.frames import recording_frames
-    from fsw_ident.cli.reports import recording_table
     from fsw_ident.model.robot import load_robot
     settings = plateau_settings(args)
     robot = load_robot(args.robot)

@@ -59,8 +59,8 @@ def _recorded(recording: Recording) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fsw_ident.lifecycle.calibration import calibrate, json_numbers
     from fsw_ident.cli.reports import fit_table
+    from fsw_ident.lifecycle.calibration import calibrate, json_numbers
     from fsw_ident.model.robot import load_robot
     robot = load_robot(args.robot)
     history = read_history(args.history, must_exist=False)

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from fsw_ident.lifecycle.calibration import Calibration
-from fsw_ident.logs.effort_check import effort_summary
 from fsw_ident.fit.experiment_design import Design
+from fsw_ident.fit.validation import DISPLAY, CrossValidation, ErrorSummary
+from fsw_ident.lifecycle.calibration import Calibration
 from fsw_ident.lifecycle.history import History
+from fsw_ident.logs.effort_check import effort_summary
 from fsw_ident.logs.plateaus import Segmentation
 from fsw_ident.logs.recording import Recording
-from fsw_ident.fit.validation import DISPLAY, CrossValidation, ErrorSummary
 
 _UNITS = {"rad": (1e6, "urad"), "m": (1e6, "um")}
 

@@ -7,11 +7,11 @@ import argparse
 import json
 from pathlib import Path
 
-from fsw_ident.files.readable import check_readable
 from fsw_ident.cli.options import (EXIT_CODES, add_log_options, add_setup_options, log_stem,
                                    plateau_settings, read_logs, topic_names, warn)
 from fsw_ident.errors import InputError
 from fsw_ident.files.atomic_write import check_output_path
+from fsw_ident.files.readable import check_readable
 from fsw_ident.model.stiffness_file import nominal_stiffness_path, read_stiffness
 
 SUMMARY = "how well a stiffness file predicts measured deflections"
@@ -44,13 +44,13 @@ def default_validation_plot(stiffness: Path, log: Path) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fsw_ident.lifecycle.calibration import select_setup
-    from fsw_ident.fit.observations import build_observations
-    from fsw_ident.logs.frames import recording_frames
     from fsw_ident.cli.plots import validation_plot
     from fsw_ident.cli.reports import validation_table
-    from fsw_ident.model.robot import load_robot
+    from fsw_ident.fit.observations import build_observations
     from fsw_ident.fit.validation import compare_predictions, per_pose, summarize
+    from fsw_ident.lifecycle.calibration import select_setup
+    from fsw_ident.logs.frames import recording_frames
+    from fsw_ident.model.robot import load_robot
     robot = load_robot(args.robot)
     stiffness = read_stiffness(args.stiffness).for_robot(robot, f"stiffness file {args.stiffness}")
     topics = topic_names(args)

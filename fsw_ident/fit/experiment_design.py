@@ -32,16 +32,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from fsw_ident.errors import InputError
+from fsw_ident.fit.observations import (Delta, Observations, load_torque_and_noise,
+                                        predicted_joint_deflection)
+from fsw_ident.fit.stiffness_fit import (FitSettings, compliance_basis, design_rows, diagnose,
+                                         parameter_covariance, stiffness_uncertainty,
+                                         whitened_design)
+from fsw_ident.logs.plateaus import PlateauSettings, Pose, RobustMean, Segmentation
+from fsw_ident.model.robot import RobotModel
 from fsw_ident.rig.ft_calibration import SensorCalibration
 from fsw_ident.rig.ft_sensor import GaugeModel
 from fsw_ident.rig.load_test import LoadProtocol, MeasurementNoise
-from fsw_ident.fit.observations import (Delta, Observations, load_torque_and_noise,
-                                    predicted_joint_deflection)
-from fsw_ident.logs.plateaus import PlateauSettings, Pose, RobustMean, Segmentation
-from fsw_ident.model.robot import RobotModel
-from fsw_ident.fit.stiffness_fit import (FitSettings, compliance_basis, design_rows, diagnose,
-                                     parameter_covariance, stiffness_uncertainty,
-                                     whitened_design)
 
 #: The deflection measurements a design can use, by the name of their design rows.
 SETUP_ROWS = {"joint": ("joint_deflection",), "tracker": ("tracker",),

@@ -26,9 +26,9 @@ import numpy as np
 
 from fsw_ident.errors import CheckFailed, InputError
 from fsw_ident.logs.frames import check_registration, register_points
-from fsw_ident.model.gravity import gravity_torque
 from fsw_ident.logs.plateaus import RobustMean, Segmentation
 from fsw_ident.logs.recording import Recording
+from fsw_ident.model.gravity import gravity_torque
 from fsw_ident.model.robot import RobotModel
 
 

@@ -1,8 +1,8 @@
 """Joint stiffness from observations: weighted, bounded least squares in the compliances.
 
 Both measurement set-ups are linear in the joint compliance ``C = K_theta^-1``
-(:mod:`fsw_ident.fit.observations`): ``dtheta = C tau`` and ``dp = J_t[:3] C tau``. With ``C`` written
-as a sum of basis matrices (the diagonal for ``model="diagonal"``, the upper triangle for
+(:mod:`fsw_ident.fit.observations`): ``dtheta = C tau`` and ``dp = J_t[:3] C tau``. With ``C``
+written as a sum of basis matrices (the diagonal for ``model="diagonal"``, the upper triangle for
 ``model="full"``), every observation is a row of a design matrix ``A`` in the parameters ``x``.
 
 The fit:

@@ -33,7 +33,7 @@ import numpy as np
 
 from fsw_ident.fit.observations import Observations
 from fsw_ident.fit.stiffness_fit import (FitResult, compliance_basis, design_rows,
-                                     stiffness_uncertainty)
+                                         stiffness_uncertainty)
 
 TERMS = ("ft_calibration", "tracker_scale", "encoder_resolution", "gravity_model")
 

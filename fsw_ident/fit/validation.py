@@ -31,9 +31,9 @@ import numpy as np
 from fsw_ident.errors import InputError
 
 if TYPE_CHECKING:                # the fit's modules are imported where used: the demo's and the
-    from fsw_ident.fit.observations import Observations            # report's start stays fast
-    from fsw_ident.model.robot import RobotModel
+    from fsw_ident.fit.observations import Observations  # report's start stays fast
     from fsw_ident.fit.stiffness_fit import FitSettings
+    from fsw_ident.model.robot import RobotModel
 
 #: Display scale and unit of each measured quantity.
 DISPLAY = {"joint_deflection": (1e6, "urad"), "tracker": (1e6, "um")}
@@ -80,8 +80,8 @@ def compare_predictions(observations: Observations, robot: RobotModel,
                         compliance: np.ndarray) -> list[SetupComparison]:
     """Predictions of ``compliance`` (n, n), rad/(N*m), against the measurements of the loaded
     plateaus, one comparison per set-up present."""
-    from fsw_ident.fit.relinearization import relinearized
     from fsw_ident.fit.observations import predicted_joint_deflection, predicted_point
+    from fsw_ident.fit.relinearization import relinearized
     deflected = relinearized(observations, robot, compliance)
     loaded = observations.loaded_mask
     comparisons = []

@@ -10,21 +10,21 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fsw_ident import __version__
-from fsw_ident.logs.effort_check import effort_consistency
 from fsw_ident.errors import CheckFailed, InputError, UnidentifiableError
 from fsw_ident.files.provenance import file_sha256
-from fsw_ident.logs.frames import recording_frames
-from fsw_ident.rig.ft_calibration import SensorCalibration
 from fsw_ident.fit.observations import Observations, build_observations
 from fsw_ident.fit.relinearization import relinearized_fit
+from fsw_ident.fit.stiffness_fit import SCATTER_WARNING, FitResult, FitSettings, fit_stiffness
+from fsw_ident.fit.systematic_uncertainty import (Budget, Equipment, combined_uncertainty,
+                                                  systematic_budget)
+from fsw_ident.logs.effort_check import effort_consistency
+from fsw_ident.logs.frames import recording_frames
 from fsw_ident.logs.plateaus import PlateauSettings
 from fsw_ident.logs.recording import Recording, TopicNames
 from fsw_ident.logs.recording_stream import read_recording
 from fsw_ident.model.robot import RobotModel
 from fsw_ident.model.stiffness_file import JointStiffness
-from fsw_ident.fit.stiffness_fit import SCATTER_WARNING, FitResult, FitSettings, fit_stiffness
-from fsw_ident.fit.systematic_uncertainty import (Budget, Equipment, combined_uncertainty,
-                                              systematic_budget)
+from fsw_ident.rig.ft_calibration import SensorCalibration
 
 if TYPE_CHECKING:                # an annotation only
     import pandas as pd

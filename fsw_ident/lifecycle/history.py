@@ -27,8 +27,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from fsw_ident.files.atomic_write import os_error, write_text_atomic
 from fsw_ident.errors import InputError
+from fsw_ident.files.atomic_write import os_error, write_text_atomic
 from fsw_ident.model.stiffness_file import JointStiffness, read_stiffness, write_stiffness
 
 INDEX = "index.json"

@@ -32,8 +32,8 @@ import numpy as np
 
 from fsw_ident.errors import InputError
 from fsw_ident.logs.mcap_chunks import _BATCH_CHUNKS, _batches, _decompress
-from fsw_ident.logs.mcap_records import (MAGIC, _CHANNEL, _CHUNK, _CHUNK_INDEX, _MESSAGE_HEADER,
-                                         _SCHEMA, _File)
+from fsw_ident.logs.mcap_records import (_CHANNEL, _CHUNK, _CHUNK_INDEX, _MESSAGE_HEADER, _SCHEMA,
+                                         MAGIC, _File)
 from fsw_ident.logs.mcap_scan import _first_record_time, _scan
 from fsw_ident.logs.mcap_topics import DecodedTopic, TopicInfo, _Topics
 

@@ -12,8 +12,8 @@ import struct
 import numpy as np
 
 from fsw_ident.logs.mcap_chunks import _BATCH_CHUNKS, _decompress
-from fsw_ident.logs.mcap_records import (MAGIC, _CHANNEL, _CHUNK, _DATA_END, _FOOTER, _MESSAGE,
-                                         _MESSAGE_HEADER, _SCHEMA, _File)
+from fsw_ident.logs.mcap_records import (_CHANNEL, _CHUNK, _DATA_END, _FOOTER, _MESSAGE,
+                                         _MESSAGE_HEADER, _SCHEMA, MAGIC, _File)
 from fsw_ident.logs.mcap_topics import _Topics
 
 

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fsw_ident.logs import cdr
 from fsw_ident.errors import InputError
+from fsw_ident.logs import cdr
 from fsw_ident.logs.mcap_records import _LOG_TIME, _MESSAGE, _MESSAGE_HEADER, _File
 
 

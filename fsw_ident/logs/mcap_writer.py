@@ -20,10 +20,9 @@ from mcap import records
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 
-from fsw_ident.logs import cdr
 from fsw_ident.files.atomic_write import open_new_file
-from fsw_ident.logs.mcap_records import (MAGIC, _FOOTER, _MESSAGE, _MESSAGE_HEADER,
-                                         _MESSAGE_INDEX)
+from fsw_ident.logs import cdr
+from fsw_ident.logs.mcap_records import _FOOTER, _MESSAGE, _MESSAGE_HEADER, _MESSAGE_INDEX, MAGIC
 
 _HEADER_DEFINITION = """================================================================================
 MSG: std_msgs/Header

@@ -36,10 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fsw_ident.logs import cdr
 from fsw_ident.errors import InputError
+from fsw_ident.logs import cdr
 from fsw_ident.logs.plateaus import RobustMean, Segmentation
-
 
 #: Header stamps further than this from the log time are on another clock, s.
 OTHER_CLOCK_S = 5.0

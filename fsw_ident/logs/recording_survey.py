@@ -22,8 +22,8 @@ from fsw_ident.logs.mcap_topics import TopicInfo
 from fsw_ident.logs.plateaus import TRIM, noise_from, second_differences, window_samples
 from fsw_ident.logs.quantiles import StreamQuantile
 from fsw_ident.logs.recording import (SourceFile, TopicNames, TopicSummary, clock_mismatches,
-                                      joined_series, joint_series, missing_joints,
-                                      transform_series, vector_series)
+                                      joined_series, joint_series, missing_joints, transform_series,
+                                      vector_series)
 from fsw_ident.logs.recording_topic import _Hints, _quantile, _Topic
 
 #: The most bytes of sorted blocks the survey keeps for the plateau reading, which then reads

@@ -1,8 +1,9 @@
 """Robot models: a serial revolute arm loaded with Pinocchio from a URDF or a modified-DH table.
 
 Both sources give the same :class:`RobotModel`: joint names, limits (rad), named frames and the
-batched kinematics of :mod:`fsw_ident.model.kinematics`. The Pinocchio model is kept for callers that
-need its algorithms (gravity torques, collision); the batched kinematics are extracted from it once.
+batched kinematics of :mod:`fsw_ident.model.kinematics`. The Pinocchio model is kept for callers
+that need its algorithms (gravity torques, collision); the batched kinematics are extracted from it
+once.
 
 Modified-DH tables (Craig's convention) are TOML files::
 
@@ -39,8 +40,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from fsw_ident.model import kinematics
 from fsw_ident.errors import InputError
+from fsw_ident.model import kinematics
 
 #: Pinocchio's revolute joint models, the only joints of the toolkit's chains.
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}

@@ -2,7 +2,8 @@
 
 ``k_theta`` is in N*m/rad: a list of n values for a diagonal model, an n x n list of lists for a
 full (symmetric positive-definite) one. Any other key is kept as metadata. Readers accept any file
-with the two required keys; writers go through :func:`fsw_ident.files.atomic_write.write_text_atomic`.
+with the two required keys; writers go through
+:func:`fsw_ident.files.atomic_write.write_text_atomic`.
 """
 
 from __future__ import annotations
@@ -15,8 +16,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fsw_ident.files.atomic_write import write_text_atomic
 from fsw_ident.errors import InputError
+from fsw_ident.files.atomic_write import write_text_atomic
 
 if TYPE_CHECKING:                # an annotation only: reading a stiffness file needs no pandas
     import pandas as pd
@@ -71,8 +72,9 @@ class JointStiffness:
         return robot if isinstance(robot, str) else None
 
     def for_robot(self, robot, where: str) -> "JointStiffness":
-        """This stiffness in the joint order of ``robot`` (a :class:`fsw_ident.model.robot.RobotModel`);
-        InputError, starting with ``where``, when the file names another robot or other joints."""
+        """This stiffness in the joint order of ``robot`` (a
+        :class:`fsw_ident.model.robot.RobotModel`); InputError, starting with ``where``, when the
+        file names another robot or other joints."""
         if self.robot_name is not None and self.robot_name != robot.name:
             raise InputError(f"{where}: is for robot {self.robot_name}, not {robot.name}")
         return self.reordered(robot.joint_order(self.joint_names, where))

@@ -1,14 +1,13 @@
 """The host side of the F/T sensor: read its configuration over CAN, tare, poll, convert.
 
-Works with any python-can bus (``can.Bus(interface=..., channel=..., bitrate=...)`` or
-python-can's configuration file) and with :class:`fsw_ident.rig.can_bus.PacedBus` in simulation, also
-on a bus it shares: frames that cannot be the awaited reply (other devices, unexpected opcodes,
-the host's own requests echoed back by the adapter, another host's requests with the same
-identifiers: a reply's identifier with another length) are ignored and counted, and the wait goes
-on to its deadline. A request without a reply is retried, and after ``retries`` a
-:class:`SensorNotAnswering` is raised.
-A sample whose status word reports an error, or whose gauges saturate, is never data: it is
-counted by reason and left out.
+Works with any python-can bus (``can.Bus(interface=..., channel=..., bitrate=...)`` or python-can's
+configuration file) and with :class:`fsw_ident.rig.can_bus.PacedBus` in simulation, also on a bus it
+shares: frames that cannot be the awaited reply (other devices, unexpected opcodes, the host's own
+requests echoed back by the adapter, another host's requests with the same identifiers: a reply's
+identifier with another length) are ignored and counted, and the wait goes on to its deadline. A
+request without a reply is retried, and after ``retries`` a :class:`SensorNotAnswering` is raised. A
+sample whose status word reports an error, or whose gauges saturate, is never data: it is counted by
+reason and left out.
 """
 
 from __future__ import annotations
@@ -21,9 +20,9 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
+from fsw_ident.errors import UserError
 from fsw_ident.rig import netcan
 from fsw_ident.rig.can_bus import to_frame, to_message
-from fsw_ident.errors import UserError
 
 
 class SensorNotAnswering(UserError):

@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fsw_ident.rig import netcan
 from fsw_ident.errors import InputError
+from fsw_ident.rig import netcan
 
 AXES = ("Fx", "Fy", "Fz", "Tx", "Ty", "Tz")
 _FORCE_NAMES = {"lbf": 1, "N": 2, "klbf": 3, "kN": 4, "kgf": 5, "kg": 5, "gf": 6, "g": 6}

@@ -24,10 +24,11 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+
 from fsw_ident.logs import cdr
-from fsw_ident.model.gravity import gravity_and_slope, gravity_torque
 from fsw_ident.logs.mcap_writer import TopicData
 from fsw_ident.logs.recording import TopicNames
+from fsw_ident.model.gravity import gravity_and_slope, gravity_torque
 from fsw_ident.model.robot import RobotModel
 from fsw_ident.model.statics import link_deflection, load_torque
 

@@ -1,15 +1,15 @@
 """The virtual rig's wrench stream in closed form: what polling a simulated sensor over a simulated
 bus reads, computed in arrays instead of frame by frame.
 
-In simulated bus time (:class:`fsw_ident.rig.can_bus.BusClock` with ``realtime=False``) the timing of
-a polled stream is known in advance (``protocols/netcan.md``): reading ``k`` is asked at
-``t_k = t_0 + period + ... + period`` (summed one period at a time, as
-:func:`fsw_ident.rig.ft_acquisition.stream_wrench` sums), its request ends ``frame_bits(0) / bitrate``
-later, when the board reads its gauges, and the two replies follow. When every reading ends before
-the next one is due, the board's readings are :meth:`SimulatedSensor.gauge_readings` at those
-times, drawn in the same order from the same random stream, and the host's flags and conversion
-are the same arithmetic on the same numbers: samples, stamps and link statistics are those of the
-frame-by-frame path bit for bit (``tests/test_virtual_rig.py`` compares the two). The
+In simulated bus time (:class:`fsw_ident.rig.can_bus.BusClock` with ``realtime=False``) the timing
+of a polled stream is known in advance (``protocols/netcan.md``): reading ``k`` is asked at ``t_k =
+t_0 + period + ... + period`` (summed one period at a time, as
+:func:`fsw_ident.rig.ft_acquisition.stream_wrench` sums), its request ends ``frame_bits(0) /
+bitrate`` later, when the board reads its gauges, and the two replies follow. When every reading
+ends before the next one is due, the board's readings are :meth:`SimulatedSensor.gauge_readings` at
+those times, drawn in the same order from the same random stream, and the host's flags and
+conversion are the same arithmetic on the same numbers: samples, stamps and link statistics are
+those of the frame-by-frame path bit for bit (``tests/test_virtual_rig.py`` compares the two). The
 frame-by-frame path stays for wall time and real buses (``fsw-ident acquire``), for a board with
 link faults, and for that comparison.
 """

@@ -1,9 +1,9 @@
 """The virtual identification rig: a protocol run on a simulated robot with a simulated sensor.
 
 The robot side (joint states, joint deflection, tracker) comes from :mod:`fsw_ident.rig.load_test`;
-the wrench reaches the log only through the simulated sensor board, python-can's virtual bus at
-the protocol's bitrate (in simulated bus time) and :mod:`fsw_ident.rig.ft_acquisition`: the same path
-as hardware, with the polled stream computed in closed form (:mod:`fsw_ident.rig.simulated_stream`),
+the wrench reaches the log only through the simulated sensor board, python-can's virtual bus at the
+protocol's bitrate (in simulated bus time) and :mod:`fsw_ident.rig.ft_acquisition`: the same path as
+hardware, with the polled stream computed in closed form (:mod:`fsw_ident.rig.simulated_stream`),
 bit for bit what the frames give. Protocols are TOML files (``protocols/*.toml``)::
 
     name = "static-full"
@@ -36,18 +36,19 @@ from pathlib import Path
 import can
 import numpy as np
 
-from fsw_ident.logs import cdr
-from fsw_ident.rig.can_bus import BusClock, PacedBus
 from fsw_ident.errors import InputError
+from fsw_ident.files.shipped import data_path
+from fsw_ident.logs import cdr
+from fsw_ident.logs.mcap_writer import TopicData
+from fsw_ident.model.robot import RobotModel
+from fsw_ident.rig.can_bus import BusClock, PacedBus
 from fsw_ident.rig.ft_acquisition import SensorClient, stream_wrench
 from fsw_ident.rig.ft_calibration import SensorCalibration, read_calibration
 from fsw_ident.rig.ft_sensor import GaugeModel, SimulatedSensor
 from fsw_ident.rig.load_test import LoadProtocol, MeasurementNoise, simulate_static_test
-from fsw_ident.logs.mcap_writer import TopicData
 from fsw_ident.rig.netcan import GAUGE_READING_BITS
-from fsw_ident.model.robot import RobotModel
-from fsw_ident.files.shipped import data_path
 from fsw_ident.rig.simulated_stream import poll_schedule, stream_polled
+
 
 @dataclass(frozen=True)
 class RigProtocol:

@@ -1,13 +1,13 @@
 """Cheap lower bounds of the distances of a cell's collision pairs, batched in numpy.
 
 Every body is enclosed in its bounding box (coal's local AABB, in the body's frame) and in the
-sphere around that box; the floor is a half space. For a pair, the distance of the two spheres,
-and of each sphere to the other body's box, are lower bounds of the bodies' distance (each
-enclosing volume contains its body); against a half space, the box's distance to its plane is.
-A pair whose bound exceeds the clearance by :data:`GUARD` cannot come closer than the
-clearance: the exact query (:meth:`fsw_plan.cell.collision.CellGeometry.clear`) is needed only for the
-other pairs, and not at all for a configuration where every pair is so proven. The bounds never
-call a pair closer than it is; they only spare queries whose answer they know.
+sphere around that box; the floor is a half space. For a pair, the distance of the two spheres, and
+of each sphere to the other body's box, are lower bounds of the bodies' distance (each enclosing
+volume contains its body); against a half space, the box's distance to its plane is. A pair whose
+bound exceeds the clearance by :data:`GUARD` cannot come closer than the clearance: the exact query
+(:meth:`fsw_plan.cell.collision.CellGeometry.clear`) is needed only for the other pairs, and not at
+all for a configuration where every pair is so proven. The bounds never call a pair closer than it
+is; they only spare queries whose answer they know.
 
 The bodies' placements come from the cell model's own joints (Pinocchio's joint placements and
 axes) through :func:`fsw_ident.model.kinematics.joint_frames`, one serial chain per machine; a model
@@ -23,8 +23,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from fsw_ident.model import Chain, joint_frames
-from fsw_ident.model import revolute_axis
+from fsw_ident.model import Chain, joint_frames, revolute_axis
 
 #: m added to the clearance a bound must exceed: far more than coal's tolerance on a distance,
 #: so that a pair the bounds prove clear is one coal finds clear too.

@@ -19,8 +19,7 @@ import sys
 # same numbers on any number of threads
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from fsw_ident.cli import join_number_lists
-from fsw_ident.cli import run_command
+from fsw_ident.cli import join_number_lists, run_command
 from fsw_plan.cli import check_cell, evaluate, plan, verify
 from fsw_plan.cli.program import PROGRAM
 

@@ -37,8 +37,8 @@ def add_parser(commands) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Report the clearances of a cell at given joints (or home and default) and draw it."""
-    from fsw_plan.cell.cell_file import load_cell
     from fsw_plan.cell.body_view import close_pairs, plot_bodies
+    from fsw_plan.cell.cell_file import load_cell
     from fsw_plan.cell.collision import smallest_pair
     png = args.png if args.png is not None else Path("cell_check.png")
     check_output_path(png, "--png")

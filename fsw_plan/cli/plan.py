@@ -9,13 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from fsw_ident.cli import non_negative_int, number_in, parse_numbers
-from fsw_ident.cli import Progress
+from fsw_ident.cli import Progress, non_negative_int, number_in, parse_numbers
 from fsw_ident.errors import InputError
-from fsw_ident.files import check_new_folder
-from fsw_ident.files import DEFAULT_CELL, DEFAULT_SEAM
-from fsw_plan.cell.seam import MAX_SEAM_POINTS
+from fsw_ident.files import DEFAULT_CELL, DEFAULT_SEAM, check_new_folder
 from fsw_plan.cell.robot_stiffness import load_stiffness_for
+from fsw_plan.cell.seam import MAX_SEAM_POINTS
 from fsw_plan.cli.program import PROGRAM
 from fsw_plan.index.cartesian import KFD_READINGS
 from fsw_plan.index.stiffness_index import VF_VARIANTS
@@ -90,10 +88,10 @@ def add_options(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Plan the seam and write the plan folder; a summary on stdout, progress on stderr."""
-    from fsw_plan.cell.cell_file import load_cell
     from fsw_plan.api import SeamPlan
-    from fsw_plan.search.planning import SMOOTH_STEP_DEG, PlanSettings, plan_and_compare
+    from fsw_plan.cell.cell_file import load_cell
     from fsw_plan.cell.seam import read_seam, seam_warnings
+    from fsw_plan.search.planning import SMOOTH_STEP_DEG, PlanSettings, plan_and_compare
     check_new_folder(args.out)
     if args.population * args.generations > MAX_EVALUATIONS:
         raise InputError(f"--population {args.population} x --generations {args.generations} "

@@ -7,8 +7,7 @@ import argparse
 import time
 from pathlib import Path
 
-from fsw_ident.cli import number_in
-from fsw_ident.cli import Progress
+from fsw_ident.cli import Progress, number_in
 from fsw_ident.files import check_new_folder
 from fsw_plan.cell.robot_stiffness import load_stiffness_for
 from fsw_plan.cli.program import PROGRAM

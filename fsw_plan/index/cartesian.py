@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import numpy as np
 
-
 #: Readings of the force-displacement block, see the module docstring.
 KFD_READINGS = ("block", "compliance")
 

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from fsw_plan.index.cartesian import (cartesian_compliance, complementary_stiffness,
-                                force_displacement_compliance)
+                                      force_displacement_compliance)
 from fsw_plan.index.ellipsoid import (TangentSection, radius_of_compliance,
-                                tangent_section_of_compliance)
+                                      tangent_section_of_compliance)
 from fsw_plan.index.stiffness_index import (ALONG_TRAVEL_VARIANTS, FORWARD_TO_NORMAL_RATIO,
-                                      stiffness_index)
+                                            stiffness_index)
 
 
 @dataclass(frozen=True)

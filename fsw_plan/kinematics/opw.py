@@ -5,12 +5,12 @@ of industrial serial manipulators with an ortho-parallel basis and a spherical w
 lengths describe the arm (m): ``a1`` shoulder offset, ``a2`` elbow offset, ``b`` lateral offset,
 ``c1`` shoulder height, ``c2`` upper arm, ``c3`` forearm, ``c4`` wrist centre to flange.
 
-The OPW angles ``theta`` relate to the robot's joint values ``q`` by
-``theta = sign * q - offset`` (the convention of the ``opw_kinematics`` library), so one table of
-signs and offsets adapts a vendor's zero and directions. The flange frame of these formulas is
-``Rz(theta1) Ry(theta2 + theta3) Rz(theta4) Ry(theta5) Rz(theta6)`` at the flange point; a robot
-model's tool frame differs from it by a constant transform (:mod:`fsw_plan.kinematics.robot_ik` finds and
-checks it). All functions are batched over leading axes.
+The OPW angles ``theta`` relate to the robot's joint values ``q`` by ``theta = sign * q - offset``
+(the convention of the ``opw_kinematics`` library), so one table of signs and offsets adapts a
+vendor's zero and directions. The flange frame of these formulas is ``Rz(theta1) Ry(theta2 + theta3)
+Rz(theta4) Ry(theta5) Rz(theta6)`` at the flange point; a robot model's tool frame differs from it
+by a constant transform (:mod:`fsw_plan.kinematics.robot_ik` finds and checks it). All functions are
+batched over leading axes.
 """
 
 from __future__ import annotations

@@ -2,9 +2,9 @@
 
 Two solvers behind one interface (:class:`RobotIk`):
 
-- closed form (:mod:`fsw_plan.kinematics.opw`) for ortho-parallel arms with a spherical wrist: all eight
-  branches. When it is built, the tool frame's constant offset from the OPW flange is taken from
-  the model, and the formulas are checked against the model's own forward kinematics at random
+- closed form (:mod:`fsw_plan.kinematics.opw`) for ortho-parallel arms with a spherical wrist: all
+  eight branches. When it is built, the tool frame's constant offset from the OPW flange is taken
+  from the model, and the formulas are checked against the model's own forward kinematics at random
   configurations; parameters that do not describe the model are refused.
 - numerical (damped least squares from a fixed set of starting configurations) for any other
   6-joint arm: slower, and it may miss branches that none of its starts leads to.
@@ -17,8 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fsw_ident.errors import InputError
-from fsw_ident.model import rows_times
-from fsw_ident.model import RobotModel
+from fsw_ident.model import RobotModel, rows_times
 from fsw_plan.kinematics.opw import OpwParameters, opw_forward, opw_inverse
 
 #: Largest disagreement (m, and rad of rotation) tolerated between the OPW formulas and the model.

@@ -19,10 +19,9 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from fsw_ident.logs import cdr
 from fsw_ident.errors import InputError
 from fsw_ident.files import build_folder_atomic
-from fsw_ident.logs import LogWriter, TopicData
+from fsw_ident.logs import LogWriter, TopicData, cdr
 from fsw_plan.cell.cell_file import Cell, load_cell
 from fsw_plan.index.deflection import AXES, seam_axes
 from fsw_plan.output.scene import DEFINITIONS, LATCHED_QOS, STRING, TF_MESSAGE, scene_messages

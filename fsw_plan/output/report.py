@@ -16,9 +16,9 @@ from typing import TYPE_CHECKING
 
 from fsw_ident.files import write_text_atomic
 from fsw_plan.output.demo_results import (AGREEMENT_STD, OWN_PLAN, PLANS, SETUP_UNITS, WELDS,
-                                   DemoResults, describe, design_verdict, get, joint_results,
-                                   nominal_stiffness, plan_comparison, read_results,
-                                   validation_rows, weld_rows)
+                                          DemoResults, describe, design_verdict, get, joint_results,
+                                          nominal_stiffness, plan_comparison, read_results,
+                                          validation_rows, weld_rows)
 
 if TYPE_CHECKING:                # annotations only: fsw-demo --help need not load pandas
     import pandas as pd

@@ -25,8 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from fsw_ident.logs import cdr
-from fsw_ident.logs import MESSAGE_DEFINITIONS
+from fsw_ident.logs import MESSAGE_DEFINITIONS, cdr
 from fsw_plan.cell.cell_file import Cell
 
 TF_MESSAGE = cdr.TF_MESSAGE

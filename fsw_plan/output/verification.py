@@ -14,8 +14,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from fsw_ident.files import build_folder_atomic, file_sha256, path_seen_from
-from fsw_ident.logs import cdr
-from fsw_ident.logs import TopicData, write_log
+from fsw_ident.logs import TopicData, cdr, write_log
 from fsw_plan.index.deflection import AXES, seam_axes
 from fsw_plan.output.plan_folder import SIGN_CONVENTION, TRAJECTORY_START_NS
 from fsw_plan.weld.simulation import COMPENSATION_TOLERANCE, PHASES, ForceProfile

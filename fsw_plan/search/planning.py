@@ -1,9 +1,9 @@
 """Plan a whole seam: reachability, the solver at every point, the smooth path, the defaults.
 
 The steps, each its own module: the problem (:mod:`fsw_plan.search.weld_problem`), a solver
-(:mod:`fsw_plan.search.solvers`) over batches of points, near-optimal candidates and the smoothest path
-through them (:mod:`fsw_plan.search.seam_path`), and the same path machinery at the cell's default
-positioner angles for the comparison.
+(:mod:`fsw_plan.search.solvers`) over batches of points, near-optimal candidates and the smoothest
+path through them (:mod:`fsw_plan.search.seam_path`), and the same path machinery at the cell's
+default positioner angles for the comparison.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import numpy as np
 
 from fsw_ident.errors import InputError
 from fsw_plan.search.seam_path import SeamPath, candidate_positions, plan_path, track_positions
-from fsw_plan.search.solvers import (SOLVERS, GaSettings, SolverResult, differential_evolution, genetic,
-                              grid_search)
+from fsw_plan.search.solvers import (SOLVERS, GaSettings, SolverResult, differential_evolution,
+                                     genetic, grid_search)
 from fsw_plan.search.weld_problem import WeldProblem
 
 #: Points per solver batch (memory: a batch evaluates batch x population x 8 IK branches at once).

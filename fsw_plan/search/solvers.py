@@ -1,4 +1,5 @@
-"""Solvers of :class:`fsw_plan.search.weld_problem.WeldProblem`, interchangeable, batched over points.
+"""Solvers of :class:`fsw_plan.search.weld_problem.WeldProblem`, interchangeable, batched over
+points.
 
 - :func:`genetic`: the paper's GA (docs/planner.md): population 50, binary (Gray-coded) genes
   of 0.01 deg resolution, roulette wheel on the raw fitness, uniform crossover with rate 0.8,

@@ -19,8 +19,8 @@ import pandas as pd
 
 from fsw_ident.errors import InputError
 from fsw_ident.model import JointStiffness
-from fsw_plan.index.cartesian import cartesian_compliance
 from fsw_plan.cell.cell_file import Cell
+from fsw_plan.index.cartesian import cartesian_compliance
 from fsw_plan.index.deflection import AXES, seam_axes, tool_deflection
 from fsw_plan.weld.simulation import (ForceProfile, WeldSchedule, compensated_command,
                                       loaded_joints, weld_schedule)
