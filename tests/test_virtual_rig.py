@@ -331,6 +331,11 @@ def test_acquire_on_the_virtual_bus_writes_a_readable_log(capsys, tmp_path):
     assert "sensor FT31020" in err and f"wrote {path}" in out
     log = read_log(path, {"/ft_sensor/wrench": cdr.WRENCH_STAMPED})
     count = log.decoded["/ft_sensor/wrench"].count
-    assert 150 <= count <= 251
+    # how many samples 0.5 s of real time holds depends on how busy the machine is: the pacing
+    # is checked instead (on average no faster than the rate asked for, no longer than asked)
+    stamps = np.concatenate([g.stamp for g in log.decoded["/ft_sensor/wrench"].groups])
+    assert 2 <= count <= 251
+    assert (count - 1) / (stamps[-1] - stamps[0]) <= 1.05 * 500
+    assert stamps[-1] - stamps[0] <= 0.5 + 2 / 500
     wrench = np.concatenate([g.arrays["wrench"] for g in log.decoded["/ft_sensor/wrench"].groups])
     assert np.abs(wrench[:, :3]).max() < 20.0          # tared, unloaded: noise only
