@@ -10,9 +10,11 @@ class ReferenceWriter:
     """The same calls as :class:`LogWriter`, each message handed to the mcap package's Writer
     by itself (the way the log was written before it was laid out in bulk)."""
 
-    def __init__(self, path, chunk_size=1 << 20, metadata=None):
+    def __init__(self, path, chunk_size=1 << 20, metadata=None, **options):
+        """``options``: the mcap Writer's own (index types, repeated channels, chunking, ...)."""
         self.stream = open(path, "wb")
-        self.writer = Writer(self.stream, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        options.setdefault("compression", CompressionType.ZSTD)
+        self.writer = Writer(self.stream, chunk_size=chunk_size, **options)
         self.writer.start(profile="ros2", library="fsw-toolkit")
         if metadata:
             self.writer.add_metadata("fsw_toolkit", metadata)

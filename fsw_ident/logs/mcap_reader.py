@@ -6,7 +6,9 @@ wanted topic is decompressed once and its messages are gathered into a byte matr
 handed to :func:`fsw_ident.logs.cdr.decode_messages`. No Python object is made per message.
 
 A file without a summary (a recorder that crashed) is scanned record by record instead, and read up
-to its last complete chunk; the reader then says what it recovered in a warning.
+to its last complete chunk; the reader then says what it recovered in a warning. So is a file whose
+summary does not index every message (chunks without message indexes, channels not repeated in the
+summary): its chunks are then read whole, as the specification asks.
 
 Every offset and length read from the file (footer, summary, chunk index, message index, the
 records inside a chunk) is checked against the file before use, and the CRCs the writer stored
@@ -174,7 +176,8 @@ class _Reader:
         if bytes(self.file.buffer[:len(MAGIC)]) != MAGIC:
             raise InputError(f"{self.file.path}: not an MCAP file (no MCAP magic at the start)")
         chunk_indexes = self._summary()
-        steps = (self._read_indexed(chunk_indexes) if chunk_indexes
+        steps = (self._read_indexed(chunk_indexes)
+                 if chunk_indexes and self._indexes_suffice(chunk_indexes)
                  else _scan(self.file, self.topics))
         for end in steps:
             if self.topics.decoded:
@@ -203,6 +206,16 @@ class _Reader:
         if chunk_indexes:
             self.first_log_time = chunk_indexes[0][0]
         return [index[1:] for index in chunk_indexes] or None
+
+    def _indexes_suffice(self, chunk_indexes: list[tuple[int, dict[int, int]]]) -> bool:
+        """Whether the file can be read by its summary's indexes alone: every chunk has message
+        indexes (the specification: a chunk whose index lists none is to be read whole, as
+        rosbag2 writes with ``noMessageIndex``) and every channel they name is in the summary
+        (a writer may leave the channels out of it: rosbag2's ``noRepeatedChannels``). If not,
+        the records are read in file order, every chunk whole (:func:`_scan`)."""
+        channels = self.topics.channels
+        return all(indexes and all(channel in channels for channel in indexes)
+                   for _, indexes in chunk_indexes)
 
     def _read_indexed(self, chunk_indexes: list[tuple[int, dict[int, int]]]):
         """Count every channel's messages from the chunks' indexes; decompress the chunks that
