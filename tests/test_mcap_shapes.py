@@ -102,3 +102,35 @@ def test_the_sample_in_rosbag2s_shapes_fits_as_it_is(tmp_path, shape):
     frame = fsw_ident.fit_recordings([path], target_frame="tracker_target").to_frame()
     written = json.loads((REFERENCE / "stiffness.json").read_text())
     np.testing.assert_allclose(frame["k_theta"], written["k_theta"], rtol=1e-9)
+
+
+def test_messages_compressed_one_by_one_are_read(tmp_path):
+    """rosbag2's ``--compression-mode message``: each payload a zstd frame, the chunks not
+    compressed."""
+    import zstandard
+    topics = _topics(600)
+    compress = zstandard.ZstdCompressor().compress
+    path = tmp_path / "message-compressed.mcap"
+    writer = ReferenceWriter(path, compression=CompressionType.NONE)
+    for topic in topics:
+        writer.write_serialized(topic.topic, topic.message_type, None, topic.log_times(),
+                                [compress(bytes(row)) for row in topic.rows()])
+    writer.close()
+    log = read_log(path, WANTED)
+    for topic, name in (("/ft_sensor/wrench", "wrench"), ("/joint_states", "position")):
+        written = next(t for t in topics if t.topic == topic)
+        np.testing.assert_array_equal(_values(log, topic, name), written.arrays[name])
+
+
+def test_a_damaged_compressed_message_is_refused_with_its_topic(tmp_path):
+    import zstandard
+    topic = _topics(20)[0]
+    frames = [zstandard.ZstdCompressor().compress(bytes(row)) for row in topic.rows()]
+    frames[3] = frames[3][:8]
+    path = tmp_path / "damaged.mcap"
+    writer = ReferenceWriter(path)
+    writer.write_serialized(topic.topic, topic.message_type, None, topic.log_times(), frames)
+    writer.close()
+    with pytest.raises(Exception, match="topic /ft_sensor/wrench: a message compressed with zstd "
+                                        r"\(rosbag2 --compression-mode message\) does not"):
+        read_log(path, WANTED)

@@ -1,7 +1,8 @@
 """The channels of an MCAP file (their schemas, topics, message counts and which are wanted) and
-the wanted ones' messages decoded into topics (:class:`_Topics`).
+the wanted ones' messages decoded into topics (:class:`_Topics`); messages that rosbag2 compressed
+one by one (``--compression-mode message``: each payload a zstd frame) are decompressed first.
 
-May import: numpy, :mod:`fsw_ident.logs.cdr`, :mod:`fsw_ident.logs.mcap_records`,
+May import: numpy, ``zstandard``, :mod:`fsw_ident.logs.cdr`, :mod:`fsw_ident.logs.mcap_records`,
 :mod:`fsw_ident.errors`.
 """
 
@@ -106,11 +107,15 @@ class _Topics:
         seconds, nanoseconds = np.divmod(log_ns, 1_000_000_000)
         log_times = seconds.astype(np.float64) + nanoseconds.astype(np.float64) * 1e-9  # as stamps
         topic = self.decoded.setdefault(info.topic, DecodedTopic(info.topic, info.message_type))
+        payloads, starts = records, offsets + _MESSAGE_HEADER
+        compressed = _zstd_frames(records, starts, lengths)
+        if compressed.any():
+            payloads, starts, lengths = self._decompressed(records, starts, lengths, compressed,
+                                                           info.topic)
         distinct = [lengths[0]] if lengths.min() == lengths.max() else np.unique(lengths)
         for length in distinct:
             selected = lengths == length if len(distinct) > 1 else slice(None)
-            starts = offsets[selected] + _MESSAGE_HEADER
-            rows = _rows(records, starts, int(length))
+            rows = _rows(payloads, starts[selected], int(length))
             try:
                 groups = cdr.decode_messages(info.message_type, rows)
             except cdr.CdrError as error:
@@ -119,6 +124,45 @@ class _Topics:
             for group in groups:
                 group.log_time = log_times[selected][group.index]
             topic.groups.extend(groups)
+
+
+    def _decompressed(self, records: np.ndarray, starts: np.ndarray, lengths: np.ndarray,
+                      compressed: np.ndarray, topic: str
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The payloads with each zstd frame among them decompressed (rosbag2's
+        ``--compression-mode message``), as one buffer with the payloads' starts and lengths."""
+        import zstandard
+        decompressor = zstandard.ZstdDecompressor()
+        parts = []
+        for start, length, frame in zip(starts.tolist(), lengths.tolist(), compressed.tolist()):
+            payload = records[start:start + length]
+            if frame:
+                try:
+                    payload = np.frombuffer(decompressor.decompress(payload.tobytes()), np.uint8)
+                except zstandard.ZstdError as error:
+                    raise InputError(f"{self.file.path}: topic {topic}: a message compressed "
+                                     f"with zstd (rosbag2 --compression-mode message) does not "
+                                     f"decompress ({error})") from None
+            parts.append(payload)
+        sizes = np.array([len(part) for part in parts], dtype=np.int64)
+        return (np.concatenate(parts) if parts else records[:0],
+                np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64), sizes)
+
+
+#: The first bytes of a zstd frame (a CDR message starts with its encapsulation, 0x00 0x0?).
+_ZSTD_MAGIC = np.frombuffer(b"\x28\xb5\x2f\xfd", dtype=np.uint8)
+
+
+def _zstd_frames(records: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Which payloads are zstd frames: rosbag2's per-message compression (a recorder compresses
+    all of a topic's messages or none, so unless the first is one, none are looked at)."""
+    long_enough = lengths >= len(_ZSTD_MAGIC)
+    frames = np.zeros(len(starts), dtype=bool)
+    first = int(starts[0])
+    if long_enough[0] and np.array_equal(records[first:first + len(_ZSTD_MAGIC)], _ZSTD_MAGIC):
+        heads = _rows(records, starts[long_enough], len(_ZSTD_MAGIC))
+        frames[long_enough] = np.all(heads == _ZSTD_MAGIC, axis=1)
+    return frames
 
 
 def _rows(buffer: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
