@@ -16,6 +16,11 @@ class InputError(UserError):
     exit_code = 2
 
 
+class MissingTopic(InputError):
+    """A readable recording without a topic the command needs (exit code 2); ``fsw-ident
+    inspect`` shows what the recording holds instead."""
+
+
 class UnidentifiableError(UserError):
     """The data cannot support a value for some joint (exit code 3)."""
 

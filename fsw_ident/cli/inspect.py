@@ -1,5 +1,7 @@
 """``fsw-ident inspect LOG...``: what a recording holds (topics, rates, frames, the poses and load
-plateaus found) and, with --target-frame, the frame and residual checks of fit."""
+plateaus found) and, with --target-frame, the frame and residual checks of fit. A recording that
+is not a load test is listed topic by topic, as ``ros2 bag info`` lists it, with what a load test
+would need as a warning."""
 
 from __future__ import annotations
 
@@ -7,6 +9,7 @@ import argparse
 import json
 
 from fsw_ident.cli.options import add_log_options, plateau_settings, read_logs
+from fsw_ident.errors import MissingTopic
 
 SUMMARY = "topics, rates, frames, poses and plateaus"
 
@@ -32,9 +35,13 @@ def run(args: argparse.Namespace) -> int:
     from fsw_ident.model.robot import load_robot
     settings = plateau_settings(args)
     robot = load_robot(args.robot)
-    recording = read_logs(args, require_deflection=False, require_joints=False,
-                      robot_joints=robot.joint_names, robot_name=robot.name, settings=settings,
-                      other_joints=True, robot_frames=frozenset(robot.frames))
+    try:
+        recording = read_logs(args, require_deflection=False, require_joints=False,
+                              robot_joints=robot.joint_names, robot_name=robot.name,
+                              settings=settings, other_joints=True,
+                              robot_frames=frozenset(robot.frames))
+    except MissingTopic as missing:
+        return show_inventory(args, missing)
     states = recording.joint_states
     segmentation = recording.plateaus.segmentation
     ignored: list[str] = []
@@ -96,4 +103,24 @@ def run(args: argparse.Namespace) -> int:
                   + " times the plateaus' scatter; " + effort_summary(checks["effort_check"]))
     if calibration is not None:
         check_residuals(calibration)
+    return 0
+
+
+def show_inventory(args: argparse.Namespace, missing: MissingTopic) -> int:
+    """Every topic of recordings that lack a topic of a load test, and the missing topic as a
+    warning (exit code 0: the files are read as they are)."""
+    from fsw_ident.cli.reports import inventory_table
+    from fsw_ident.logs.inventory import recording_inventory
+    inventory = recording_inventory(args.logs, args.crc_check)
+    warnings = inventory.warnings + [f"not a static load test recording: {missing}"]
+    if args.json:
+        print(json.dumps({
+            "files": [str(path) for path in args.logs], "load_test": False,
+            "topics": {entry.topic: {"messages": entry.count, **entry.document()}
+                       for entry in inventory.topics},
+            "warnings": warnings}))
+    else:
+        print(inventory_table(args.logs, inventory))
+        for warning in warnings:
+            print(f"warning: {warning}")
     return 0

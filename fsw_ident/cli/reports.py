@@ -10,6 +10,7 @@ from fsw_ident.fit.validation import DISPLAY, CrossValidation, ErrorSummary
 from fsw_ident.lifecycle.calibration import Calibration
 from fsw_ident.lifecycle.history import History
 from fsw_ident.logs.effort_check import effort_summary
+from fsw_ident.logs.inventory import Inventory
 from fsw_ident.logs.plateaus import Segmentation
 from fsw_ident.logs.recording import Recording
 
@@ -73,6 +74,32 @@ def _largest_share(std: np.ndarray, k: np.ndarray) -> str:
     return f"{100 * relative.max():.2g} %" if relative.size else "-"
 
 
+_TOPIC_HEADER = f"{'topic':<24} {'type':<34} {'messages':>9} {'rate Hz':>9} {'duration s':>11}"
+
+
+def _topic_row(topic: str, kind: str, messages: int, samples: int, span_s: float) -> str:
+    """A topic's row under :data:`_TOPIC_HEADER`: its rate from ``samples`` over ``span_s``,
+    the time from the first to the last."""
+    if samples > 1:
+        rate = f"{(samples - 1) / span_s:9.1f}" if span_s > 0 else f"{'-':>9}"
+        span = f"{span_s:11.1f}"
+    else:
+        rate, span = f"{'-':>9}", f"{'-':>11}"
+    return f"{topic:<24} {kind:<34} {messages:9d} {rate} {span}"
+
+
+def inventory_table(paths: list, inventory: Inventory) -> str:
+    """Every topic of recordings that are not a load test, as ``ros2 bag info`` lists them."""
+    lines = [", ".join(str(path) for path in paths), "", _TOPIC_HEADER + "  first log time s"]
+    for entry in inventory.topics:
+        span = (1e-9 * (entry.last_log_ns - entry.first_log_ns)
+                if entry.first_log_ns is not None else 0.0)
+        first = "" if entry.first_log_ns is None else f"{1e-9 * entry.first_log_ns:.3f}"
+        lines.append(_topic_row(entry.topic, entry.message_type, entry.count, entry.count,
+                                span) + f"  {first}")
+    return "\n".join(lines)
+
+
 def recording_table(recording: Recording, segmentation: Segmentation) -> str:
     """Topics, rates, frames, then the poses and plateaus found: a first look at a log."""
     start = recording.wrench.first
@@ -80,17 +107,13 @@ def recording_table(recording: Recording, segmentation: Segmentation) -> str:
         recording.wrench, recording.joint_states, recording.joint_deflection, recording.tracker)
         if summary is not None}
     lines = [", ".join(f"{s.path} ({s.size / 1e6:.1f} MB)" for s in recording.sources), "",
-             f"{'topic':<24} {'type':<34} {'messages':>9} {'rate Hz':>9} {'duration s':>11}  frame"]
+             _TOPIC_HEADER + "  frame"]
     for topic, (kind, count) in sorted(recording.topics.items()):
         summary = series.get(topic)
         frame = summary.frame_id if summary is not None else ""
-        if summary is not None and summary.count > 1:
-            duration = summary.last - summary.first
-            rate = f"{(summary.count - 1) / duration:9.1f}" if duration > 0 else f"{'-':>9}"
-            span = f"{duration:11.1f}"
-        else:
-            rate, span = f"{'-':>9}", f"{'-':>11}"
-        lines.append(f"{topic:<24} {kind:<34} {count:9d} {rate} {span}  {frame}")
+        samples, span = ((summary.count, summary.last - summary.first) if summary is not None
+                         else (0, 0.0))
+        lines.append(_topic_row(topic, kind, count, samples, span) + f"  {frame}")
     lines += ["", f"{len(segmentation.poses)} poses, {len(segmentation.plateau_pose)} plateaus; "
                   "wrench noise (std) "
                   + ", ".join(f"{v:.3g}" for v in segmentation.wrench_noise) + " (N, N*m)"]

@@ -75,11 +75,12 @@ class LogStream:
     each batch, so the memory does not grow with the file. With ``digest``, its SHA-256 is
     computed on the way (:attr:`sha256`, once :meth:`batches` has run to the end). With
     ``crc_checked`` (an earlier reading of the file compared its CRCs already), the CRCs are
-    not computed again.
+    not computed again. With ``timed``, every channel's first and last log time is taken too
+    (:class:`TopicInfo`).
     """
 
     def __init__(self, path: str | Path, wanted: dict[str, str], check_crc: bool = True,
-                 digest: bool = True, crc_checked: bool = False):
+                 digest: bool = True, crc_checked: bool = False, timed: bool = False):
         self.path = Path(path)
         try:
             with open(self.path, "rb") as stream:
@@ -101,7 +102,7 @@ class LogStream:
             raise InputError(f"{str(self.path)[:80]}: cannot be read "
                              f"({os.strerror(error.errno or 0).lower()})") from None
         self.size = size
-        self._reader = _Reader(self.path, self._map, wanted, check_crc, crc_checked)
+        self._reader = _Reader(self.path, self._map, wanted, check_crc, crc_checked, timed)
         self._digest = hashlib.sha256() if digest else None
         self._hashed = 0
         self.sha256: str | None = None
@@ -166,9 +167,9 @@ class _Reader:
     file order (:func:`fsw_ident.logs.mcap_scan._scan`)."""
 
     def __init__(self, path: Path, buffer, wanted: dict[str, str], check_crc: bool,
-                 crc_checked: bool = False):
+                 crc_checked: bool = False, timed: bool = False):
         self.file = _File(path, buffer, check_crc, crc_checked)
-        self.topics = _Topics(self.file, wanted)
+        self.topics = _Topics(self.file, wanted, timed)
         self.first_log_time: int | None = None      # of the first chunk, ns (from the summary)
 
     def batches(self):
@@ -231,8 +232,13 @@ class _Reader:
                                         "not a chunk")
             wanted = []
             for channel, index_offset in message_indexes.items():
-                count = self.file.message_index_length(index_offset, channel) // 16
-                self.topics.count(channel, count)
+                if self.topics.timed:
+                    log_ns = self.file.message_index(index_offset, channel)[:, 0]
+                    count = len(log_ns)
+                    self.topics.count(channel, count, log_ns)
+                else:
+                    count = self.file.message_index_length(index_offset, channel) // 16
+                    self.topics.count(channel, count)
                 if self.topics.is_wanted(channel) and count:
                     wanted.append((channel, index_offset))
             if wanted:

@@ -12,9 +12,9 @@ import struct
 import numpy as np
 
 from fsw_ident.logs.mcap_chunks import _BATCH_CHUNKS, _decompress
-from fsw_ident.logs.mcap_records import (_CHANNEL, _CHUNK, _DATA_END, _FOOTER, _MESSAGE,
-                                         _MESSAGE_HEADER, _SCHEMA, MAGIC, _File)
-from fsw_ident.logs.mcap_topics import _Topics
+from fsw_ident.logs.mcap_records import (_CHANNEL, _CHUNK, _DATA_END, _FOOTER, _LOG_TIME,
+                                         _MESSAGE, _MESSAGE_HEADER, _SCHEMA, MAGIC, _File)
+from fsw_ident.logs.mcap_topics import _rows, _Topics
 
 
 def _first_record_time(buffer) -> int | None:
@@ -72,7 +72,7 @@ def _scan(file: _File, topics: _Topics):
             break
         position = end
     for channel, offsets in loose.items():
-        topics.count(channel, len(offsets))
+        topics.count(channel, len(offsets), _log_times(file.bytes, offsets, 0, topics.timed))
         if topics.is_wanted(channel):
             topics.gather(file.bytes, channel, np.array(offsets, dtype=np.int64),
                           len(file.bytes), "the file")
@@ -100,8 +100,17 @@ def _scan_chunk(file: _File, topics: _Topics, content: np.ndarray, chunk: int) -
             topics.channel(buffer, start, end)
     topics.check_wanted_channels()
     for channel, positions in offsets.items():
-        topics.count(channel, len(positions))
+        topics.count(channel, len(positions), _log_times(content, positions, 0, topics.timed))
         if topics.is_wanted(channel):
             topics.gather(content, channel, np.array(positions, dtype=np.int64),
                           len(content), f"the chunk at byte {chunk}")
     return sum(len(positions) for positions in offsets.values())
+
+
+def _log_times(buffer: np.ndarray, records: list[int], base: int, timed: bool
+               ) -> np.ndarray | None:
+    """The log times (ns) of the Message records starting at ``records`` (with ``timed``)."""
+    if not timed:
+        return None
+    at = np.array(records, dtype=np.int64) + base + _LOG_TIME
+    return _rows(buffer, at, 8).copy().view("<u8")[:, 0]

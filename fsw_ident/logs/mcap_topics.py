@@ -20,12 +20,15 @@ from fsw_ident.logs.mcap_records import _LOG_TIME, _MESSAGE, _MESSAGE_HEADER, _F
 
 @dataclass
 class TopicInfo:
-    """A channel of a file: its message type and how many messages it has."""
+    """A channel of a file: its message type, how many messages it has and, when the reading
+    was asked for them (``timed``), the log times of its first and last message (ns)."""
 
     topic: str
     message_type: str
     encoding: str
     count: int = 0
+    first_log_ns: int | None = None
+    last_log_ns: int | None = None
 
 
 @dataclass
@@ -45,8 +48,8 @@ class _Topics:
     """The schemas and channels of a file as its records give them, each channel's message count
     and the wanted channels' messages decoded (``decoded``: topic -> its messages so far)."""
 
-    def __init__(self, file: _File, wanted: dict[str, str]):
-        self.file, self.wanted = file, wanted
+    def __init__(self, file: _File, wanted: dict[str, str], timed: bool = False):
+        self.file, self.wanted, self.timed = file, wanted, timed
         self.schemas: dict[int, str] = {}
         self.channels: dict[int, TopicInfo] = {}
         self.decoded: dict[str, DecodedTopic] = {}
@@ -66,9 +69,17 @@ class _Topics:
         if channel_id not in self.channels:
             self.channels[channel_id] = TopicInfo(topic, self.schemas.get(schema_id, ""), encoding)
 
-    def count(self, channel: int, count: int) -> None:
-        if channel in self.channels:
-            self.channels[channel].count += count
+    def count(self, channel: int, count: int, log_ns: np.ndarray | None = None) -> None:
+        """Add ``count`` messages to a channel; ``log_ns``, their log times (with ``timed``)."""
+        info = self.channels.get(channel)
+        if info is None:
+            return
+        info.count += count
+        if log_ns is not None and len(log_ns):
+            first, last = int(log_ns.min()), int(log_ns.max())
+            info.first_log_ns = first if info.first_log_ns is None else min(info.first_log_ns,
+                                                                            first)
+            info.last_log_ns = last if info.last_log_ns is None else max(info.last_log_ns, last)
 
     def is_wanted(self, channel: int) -> bool:
         info = self.channels.get(channel)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fsw_ident.errors import InputError
+from fsw_ident.errors import InputError, MissingTopic
 from fsw_ident.logs.mcap_reader import LogStream
 from fsw_ident.logs.mcap_topics import TopicInfo
 from fsw_ident.logs.plateaus import TRIM, noise_from, second_differences, window_samples
@@ -174,8 +174,8 @@ def _survey(paths, order: list[int], topics: TopicNames, require_deflection, req
     def require(topic):
         if not has(topic):
             listed = ", ".join(f"{name} ({kind})" for name, (kind, _) in sorted(present.items()))
-            raise InputError(f"{where}: no messages on topic {topic} "
-                             f"(topics present: {listed or 'none'})")
+            raise MissingTopic(f"{where}: no messages on topic {topic} "
+                               f"(topics present: {listed or 'none'})")
 
     if require_joints:
         require(topics.joint_states)
