@@ -1,5 +1,6 @@
 """Input files checked before any work: each exists, is a file and can be read, or one line
-names it and what is wrong."""
+names it and what is wrong; and an input file read by the same rule (every loader of the
+toolkit's own formats reads through :func:`read_input`)."""
 
 from __future__ import annotations
 
@@ -25,3 +26,15 @@ def check_readable(paths: Sequence[Path], what: str) -> None:
             raise InputError(f"{what} {path}: is a folder, not a file")
         if not os.access(path, os.R_OK):
             raise InputError(f"{what} {path}: cannot be read (permission denied)")
+
+
+def read_input(path: str | Path, what: str) -> bytes:
+    """The bytes of the input file ``path``; InputError naming it (``what`` says which input:
+    ``protocol``, ``sensor calibration``, ...) when it is missing, a folder or unreadable."""
+    path = Path(path)
+    check_readable([path], what)
+    try:
+        return path.read_bytes()
+    except OSError as error:
+        raise InputError(f"{what} {str(path)[:80]}: cannot be read "
+                         f"({os.strerror(error.errno or 0).lower()})") from None

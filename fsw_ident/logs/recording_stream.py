@@ -24,7 +24,7 @@ recording of such topics takes memory in proportion to them. The survey takes th
 order and where each statistic's rank lies from the first batch; when the whole recording says
 otherwise, it is read again knowing that.
 
-May import: :mod:`fsw_ident.errors`, :mod:`fsw_ident.logs.mcap_reader`,
+May import: :mod:`fsw_ident.errors`, :mod:`fsw_ident.files`, :mod:`fsw_ident.logs.mcap_reader`,
 :mod:`fsw_ident.logs.plateaus`, :mod:`fsw_ident.logs.recording` and the modules of the two
 readings: :mod:`fsw_ident.logs.recording_topic`, :mod:`fsw_ident.logs.recording_survey`,
 :mod:`fsw_ident.logs.recording_plateaus`.
@@ -35,6 +35,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from fsw_ident.errors import InputError
+from fsw_ident.files.readable import check_readable
 from fsw_ident.logs.mcap_reader import LogStream
 from fsw_ident.logs.plateaus import PlateauSettings
 from fsw_ident.logs.recording import TIME_SOURCES, Recording, TopicNames
@@ -68,6 +69,7 @@ def read_recording(paths: list[str | Path], topics: TopicNames = TopicNames(),
     if not paths:
         raise InputError("no log files given")
     paths = [Path(path) for path in paths]
+    check_readable(paths, "log")
     if time_source not in TIME_SOURCES:
         raise ValueError(f"time source {time_source!r} is not one of {TIME_SOURCES}")
     hints = _Hints()

@@ -41,6 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from fsw_ident.errors import InputError
+from fsw_ident.files.readable import check_readable
 from fsw_ident.model import kinematics
 
 #: Pinocchio's revolute joint models, the only joints of the toolkit's chains.
@@ -130,8 +131,7 @@ class RobotModel:
 def load_robot(path: str | Path) -> RobotModel:
     """Load a robot from a ``.urdf`` file or a modified-DH ``.toml`` table."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"robot file {path}: no such file")
+    check_readable([path], "robot file")
     if path.suffix.lower() == ".urdf":
         return load_urdf(path)
     if path.suffix.lower() == ".toml":

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from fsw_ident.errors import InputError
+from fsw_ident.files.readable import read_input
 from fsw_ident.rig import netcan
 
 AXES = ("Fx", "Fy", "Fz", "Tx", "Ty", "Tz")
@@ -77,9 +78,7 @@ def read_calibration(path: str | Path) -> SensorCalibration:
     """Read and check an ATI-style ``.cal`` file."""
     path = Path(path)
     try:
-        root = ElementTree.parse(path).getroot()
-    except FileNotFoundError:
-        raise InputError(f"sensor calibration {path}: no such file") from None
+        root = ElementTree.fromstring(read_input(path, "sensor calibration"))
     except ElementTree.ParseError as error:
         raise InputError(f"sensor calibration {path}: not valid XML ({error})") from None
     where = f"sensor calibration {path}"
