@@ -23,11 +23,9 @@ from fsw_ident.rig.ft_calibration import read_calibration
 
 SUMMARY = "record the F/T sensor over CAN into MCAP"
 
-#: Limits of the options (stated in --help): the longest acquisition, the fastest sample rate
-#: asked of the sensor and the bit rates of classical CAN.
+#: The longest acquisition (stated in --help; the rate and bit rate limits: netcan's).
 MAX_DURATION_S = 86_400.0
-MAX_RATE_HZ = 100_000.0
-MIN_BITRATE, MAX_BITRATE = 5_000, 1_000_000
+MAX_RATE_HZ, MIN_BITRATE, MAX_BITRATE = netcan.MAX_RATE_HZ, netcan.MIN_BITRATE, netcan.MAX_BITRATE
 #: python-can interfaces on which a simulated sensor can share the bus with the host.
 SOFTWARE_BUSES = ("virtual", "udp_multicast")
 #: Below this share of the requested rate, acquire says that the rate was not achieved.

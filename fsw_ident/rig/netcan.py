@@ -77,6 +77,9 @@ class Frame:
 
 #: The largest base id: the identifier's upper 7 bits.
 MAX_BASE_ID = 0x7F
+#: The bit rates of classical CAN (bit/s), and the fastest sample rate (Hz) a host asks for.
+MIN_BITRATE, MAX_BITRATE = 5_000, 1_000_000
+MAX_RATE_HZ = 100_000.0
 
 
 def identifier(base_id: int, opcode: int) -> int:

@@ -47,7 +47,7 @@ from fsw_ident.rig.ft_acquisition import SensorClient, stream_wrench
 from fsw_ident.rig.ft_calibration import SensorCalibration, read_calibration
 from fsw_ident.rig.ft_sensor import GaugeModel, SimulatedSensor
 from fsw_ident.rig.load_test import LoadProtocol, MeasurementNoise, simulate_static_test
-from fsw_ident.rig.netcan import GAUGE_READING_BITS
+from fsw_ident.rig.netcan import GAUGE_READING_BITS, MAX_BITRATE, MAX_RATE_HZ, MIN_BITRATE
 from fsw_ident.rig.simulated_stream import poll_schedule, stream_polled
 
 
@@ -78,10 +78,13 @@ def load_rig_protocol(path: str | Path, robot: RobotModel) -> RigProtocol:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise InputError(f"{where}: not valid TOML ({error})") from None
     try:
-        poses = np.radians([row["q_deg"] for row in table["poses"]])
-        loads = np.array([row["wrench"] for row in table["loads"]], dtype=float)
-        increments = tuple(float(v) for v in table.get("increments", (0.25, 0.5, 0.75, 1.0)))
-        rates = {key: float(value) for key, value in table.get("rates_hz", {}).items()}
+        poses = np.radians(_numbers(where, "q_deg", [row["q_deg"] for row in table["poses"]]))
+        loads = np.array(_numbers(where, "wrench", [row["wrench"] for row in table["loads"]]),
+                         dtype=float)
+        increments = tuple(float(v) for v in _numbers(
+            where, "increments", table.get("increments", (0.25, 0.5, 0.75, 1.0))))
+        rates = {key: float(value) for key, value in
+                 _numbers(where, "rates_hz", table.get("rates_hz", {})).items()}
         sensor_name = str(table["sensor"])
     except KeyError as error:
         raise InputError(f"{where}: missing {error}") from None
@@ -117,6 +120,11 @@ def load_rig_protocol(path: str | Path, robot: RobotModel) -> RigProtocol:
     protocol = LoadProtocol(poses, loads, increments, float(table.get("hold_s", 2.0)),
                             float(table.get("ramp_s", 1.0)), float(table.get("move_s", 4.0)),
                             rates or LoadProtocol(poses, loads).rates_hz)
+    samples = protocol.duration_s * sum(protocol.rates_hz.values())
+    if samples > MAX_SAMPLES:
+        raise InputError(f"{where}: its rates over its {protocol.duration_s:.0f} s ask for "
+                         f"{samples:.3g} samples, more than the {MAX_SAMPLES:g} a simulated "
+                         "recording holds (lower 'rates_hz' or split the protocol)")
     rig = RigProtocol(str(table.get("name", path.stem)), str(table.get("description", "")),
                       protocol, sensor, int(table.get("bitrate", 1_000_000)),
                       str(table.get("wrench_frame", "ft_sensor")),
@@ -131,6 +139,22 @@ def load_rig_protocol(path: str | Path, robot: RobotModel) -> RigProtocol:
 #: The longest hold, ramp or move of a protocol (s), and the largest load increment factor.
 LONGEST_PHASE_S = 3600.0
 LARGEST_INCREMENT = 10.0
+#: The most samples (all topics) a simulated recording holds: 10 h at the static-full rates.
+MAX_SAMPLES = 1e8
+
+
+def _numbers(where: str, key: str, values):
+    """``values`` (a list, nested lists or a table of them) unchanged when every leaf is a
+    number; InputError naming ``key`` otherwise (a boolean is not a number)."""
+    leaves = values.values() if isinstance(values, dict) else values
+    if not isinstance(leaves, (list, tuple, type({}.values()))):
+        raise InputError(f"{where}: '{key}' must be a list of numbers, got {values!r}")
+    for value in leaves:
+        if isinstance(value, (list, tuple)):
+            _numbers(where, key, value)
+        elif isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{where}: '{key}' must hold numbers, got {value!r}")
+    return values
 
 
 def _check_protocol_numbers(where, poses, loads, increments, table, rates) -> None:
@@ -140,9 +164,18 @@ def _check_protocol_numbers(where, poses, loads, increments, table, rates) -> No
                         ("rates_hz", list(rates.values()))):
         if not np.all(np.isfinite(np.asarray(values, dtype=float))):
             raise InputError(f"{where}: '{key}' has values that are not finite")
-    if not all(0 < v <= LARGEST_INCREMENT for v in increments):
-        raise InputError(f"{where}: 'increments' must be in 0 .. {LARGEST_INCREMENT:g} (fractions "
-                         "of each load)")
+    if not increments or not all(0 < v <= LARGEST_INCREMENT for v in increments):
+        raise InputError(f"{where}: 'increments' must be one or more values in 0 .. "
+                         f"{LARGEST_INCREMENT:g} (fractions of each load)")
+    for key, rate in rates.items():
+        if not 0 <= rate <= MAX_RATE_HZ:
+            raise InputError(f"{where}: 'rates_hz' {key} must be 0 (not recorded) .. "
+                             f"{MAX_RATE_HZ:g} Hz, got {rate:g}")
+    bitrate = table.get("bitrate", MAX_BITRATE)
+    if (isinstance(bitrate, bool) or not isinstance(bitrate, int)
+            or not MIN_BITRATE <= bitrate <= MAX_BITRATE):
+        raise InputError(f"{where}: 'bitrate' must be a whole number of bit/s, {MIN_BITRATE} .. "
+                         f"{MAX_BITRATE}, got {bitrate!r}")
     for key in ("hold_s", "ramp_s", "move_s"):
         if key in table:
             value = table[key]
