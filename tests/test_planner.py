@@ -104,6 +104,14 @@ def test_bad_seam_lines_are_named(tmp_path, edit, message):
     ("forging_force_n = 10000.0", "forging_force_n = 1e308",
      "forging_force_n = 1e\\+308 is beyond the 1e\\+09"),
     ("[process]", "[processes]", r"missing table \[process\]"),
+    ("search_deg = [[0.0, 90.0], [-180.0, 180.0]]", "search_deg = [[0.0, true], [-180.0, 180.0]]",
+     r"search_deg must be \[\[lo, hi\], \[lo, hi\]\] \(deg\), finite numbers"),
+    ("search_deg = [[0.0, 90.0], [-180.0, 180.0]]", 'search_deg = [["0", 90.0], [-180.0, 180.0]]',
+     r"search_deg must be \[\[lo, hi\], \[lo, hi\]\] \(deg\), finite numbers"),
+    ("travel_speed_mm_min = 300.0", "travel_speed_mm_min = 1e-300",
+     r"travel_speed_mm_min must be in 0.01 .. 1e\+06, got 1e-300"),
+    ("travel_speed_mm_min = 300.0", "travel_speed_mm_min = true",
+     "travel_speed_mm_min must be a number"),
     ('name = "zk3000_500 + 2-axis positioner"', 'name = "x', "not valid TOML"),
 ])
 def test_a_cell_file_that_does_not_load_says_why(tmp_path, old, new, message):

@@ -90,6 +90,15 @@ def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
 #: The largest magnitude of a number in a cell file (m, deg, N, mm/min: a force of 1e308 N would
 #: plan to an infinite deviation).
 LARGEST_NUMBER = 1e9
+#: The travel speeds a cell may give (mm/min): far beyond FSW's at both ends, yet a seam's
+#: schedule stays within the stamps of its recordings.
+TRAVEL_SPEED_MM_MIN = (0.01, 1e6)
+
+
+def _is_number(value) -> bool:
+    """A finite number (not a boolean) no larger than :data:`LARGEST_NUMBER` in size."""
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and bool(np.isfinite(value)) and abs(value) <= LARGEST_NUMBER)
 
 
 class _Table:
@@ -122,11 +131,16 @@ class _Table:
             raise InputError(f"{self.where}: {key} must be positive, got {value:g}")
         return value
 
+    def within(self, key: str, low: float, high: float) -> float:
+        value = self.number(key)
+        if not low <= value <= high:
+            raise InputError(f"{self.where}: {key} must be in {low:g} .. {high:g}, got {value:g}")
+        return value
+
     def numbers(self, key: str, count: int, default: list | None = None) -> np.ndarray:
         value = self.data.get(key, default)
         if (not isinstance(value, list) or len(value) != count
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                           and np.isfinite(v) and abs(v) <= LARGEST_NUMBER for v in value)):
+                or not all(map(_is_number, value))):
             raise InputError(f"{self.where}: {key} must be a list of {count} finite numbers, "
                              f"each at most {LARGEST_NUMBER:g} in size")
         return np.array(value, dtype=float)
@@ -316,8 +330,10 @@ def _positioner(table: _Table, folder: Path) -> Positioner:
     limits = np.degrees(np.stack([model.lower_limits, model.upper_limits], 1)).tolist()
     search = table.data.get("search_deg", limits)
     if (not isinstance(search, list) or len(search) != 2
-            or not all(isinstance(pair, list) and len(pair) == 2 for pair in search)):
-        raise InputError(f"{table.where}: search_deg must be [[lo, hi], [lo, hi]] (deg)")
+            or not all(isinstance(pair, list) and len(pair) == 2 and all(map(_is_number, pair))
+                       for pair in search)):
+        raise InputError(f"{table.where}: search_deg must be [[lo, hi], [lo, hi]] (deg), "
+                         f"finite numbers each at most {LARGEST_NUMBER:g} in size")
     search = np.radians(np.array(search, dtype=float))
     lower, upper = search[:, 0], search[:, 1]
     tolerance = 1e-9
@@ -343,4 +359,5 @@ def _process(table: _Table) -> Process:
                    forward_to_normal=table.positive("forward_to_normal", 0.75),
                    lateral_force=table.number("lateral_force_n", 0.0),
                    tool_tilt=np.radians(tilt),
-                   travel_speed=table.positive("travel_speed_mm_min") / 60e3)
+                   travel_speed=table.within("travel_speed_mm_min", *TRAVEL_SPEED_MM_MIN)
+                   / 60e3)
