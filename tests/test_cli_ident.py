@@ -133,6 +133,12 @@ def _drop(topic):
     return lambda t: None if t.topic == topic else t
 
 
+def _values_of(topic, name, value):
+    """Every value of a topic's array ``name`` replaced by ``value``."""
+    return lambda t: (replace(t, arrays={**t.arrays, name: np.full_like(t.arrays[name], value)})
+                      if t.topic == topic else t)
+
+
 def _rename_joints(t):
     if t.names is None:
         return t
@@ -165,7 +171,24 @@ BAD_LOGS = {
     "wrench frame": (_frame, [], "header.frame_id 'sensor_x' is neither a frame of robot"),
     "target frame": (lambda t: t, ["--target-frame", "nozzle"], "no frame named 'nozzle'"),
     "too few plateaus": (_first_pose_only, ["--setup", "tracker"], "too few plateaus"),
+    "joint positions all infinite": (_values_of("/joint_states", "position", np.inf), [],
+                                     "topic /joint_states: none of its"),
+    "wrench of 1e300": (_values_of("/ft_sensor/wrench", "wrench", 1e300), [],
+                        "topic /ft_sensor/wrench: none of its"),
 }
+
+
+@pytest.mark.parametrize("command", ["inspect", "validate", "recalibrate"])
+@pytest.mark.parametrize("case", ["joint positions all infinite", "wrench of 1e300"])
+def test_every_command_refuses_a_topic_without_a_usable_sample(capsys, tmp_path, topics, case,
+                                                               command):
+    change, _, message = BAD_LOGS[case]
+    log = _variant(tmp_path, topics, "bad.mcap", change)
+    arguments = {"inspect": ["inspect", log], "validate": ["validate", NOMINAL_STIFFNESS, log],
+                 "recalibrate": ["recalibrate", log, "--previous", NOMINAL_STIFFNESS, "--history",
+                                 tmp_path / "history"]}[command]
+    code, out, err = run(capsys, *arguments)
+    assert code == 2 and err.count("\n") == 1 and message in err, err
 
 
 @pytest.mark.parametrize("case", list(BAD_LOGS))

@@ -30,8 +30,9 @@ BASE = {
     ("fsw-plan", "plan"): ["--out", "OUT"],
     ("fsw-plan", "evaluate"): ["evaluate", "--q", "0,-90,90,0,45,0", "--deg", "--normal",
                                "0,0,1"],
-    ("fsw-plan", "check-cell"): ["check-cell", str(ROOT / "data" / "cells" /
-                                                   "zk3000_500_positioner.toml"), "--png", "OUT.png"],
+    ("fsw-plan", "check-cell"): ["check-cell",
+                                 str(ROOT / "data" / "cells" / "zk3000_500_positioner.toml"),
+                                 "--png", "OUT.png"],
 }
 #: Path options that are outputs or folders, not input files (their own tests check them).
 NOT_INPUT_FILES = {"-o", "--out", "--plot", "--png", "--history", "folder", "plan_dir"}

@@ -267,9 +267,20 @@ def clock_mismatches(offsets: dict[str, float]) -> list[str]:
     return warnings
 
 
+#: The largest magnitude a logged value may have (N, N*m, m, rad): beyond any measurement of
+#: the log contract, and small enough that squares and sums of them stay finite. A value
+#: beyond it (a sensor's 1e300) is no sample, as NaN and infinity are none.
+LARGEST_VALUE = 1e12
+
+
+def usable(values: np.ndarray) -> np.ndarray:
+    """Which values are samples: finite and at most :data:`LARGEST_VALUE` in magnitude."""
+    return np.isfinite(values) & (np.abs(values) <= LARGEST_VALUE)
+
+
 def sorted_finite(stamp, arrays):
-    """The samples in time order without those with a NaN or infinite value, and how many
-    were left out."""
+    """The samples in time order without those with a value that is not :func:`usable` (NaN,
+    infinite or beyond :data:`LARGEST_VALUE`), and how many were left out."""
     if np.any(np.diff(stamp) < 0):
         order = np.argsort(stamp, kind="stable")
         stamp = stamp[order]
@@ -277,7 +288,7 @@ def sorted_finite(stamp, arrays):
     finite = np.isfinite(stamp)
     for a in arrays:
         if a is not None:
-            finite &= np.all(np.isfinite(a), axis=1)
+            finite &= np.all(usable(a), axis=1)
     if np.all(finite):
         return stamp, arrays, 0
     return (stamp[finite], [None if a is None else a[finite] for a in arrays],
@@ -295,7 +306,7 @@ def check_advancing(topic: str, count: int, left_out: int, repeated: int) -> Non
     one before (a median step of zero) leave no sample period to search plateaus with."""
     if count == 0:
         raise InputError(f"topic {topic}: none of its {left_out} samples has finite values "
-                         "(all NaN or infinite)")
+                         f"(all NaN, infinite or beyond {LARGEST_VALUE:g})")
     if repeated > (count - 1) // 2:
         raise InputError(f"topic {topic}: {repeated} of {count} samples have the time of "
                          "the one before: its times do not advance (--time header or --time "
@@ -349,6 +360,8 @@ def joint_series(topic: str, groups: list[cdr.DecodedGroup], stamps: list[np.nda
                                                         [np.concatenate(efforts)[:, None]])
         if len(stamp):
             joints[name] = JointSamples(stamp, position[:, 0], effort_stamp, effort[:, 0])
+    if not joints:                   # no joint has a finite sample: refused as any topic is
+        check_advancing(topic, 0, dropped[topic], 0)
     return JointSeries(topic, joints=joints)
 
 
@@ -359,12 +372,12 @@ def as_matrix(topic, groups, stamps) -> JointMatrix | None:
     if any(group.layout.names != names for group in groups):
         return None
     position = np.concatenate([group.arrays["position"] for group in groups])
-    if not np.all(np.isfinite(position)):
+    if not np.all(usable(position)):
         return None
     effort = None
     if all(group.arrays["effort"].shape[1] for group in groups):
         effort = np.concatenate([group.arrays["effort"] for group in groups])
-        finite = np.isfinite(effort)
+        finite = usable(effort)
         if np.all(~finite):
             effort = None
         elif not np.all(finite):

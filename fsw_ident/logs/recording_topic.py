@@ -15,7 +15,7 @@ import numpy as np
 from fsw_ident.logs import cdr
 from fsw_ident.logs.quantiles import StreamQuantile
 from fsw_ident.logs.recording import (SourceFile, check_advancing, check_joint_group, clock_choice,
-                                      uses_log_time)
+                                      usable, uses_log_time)
 
 
 class _Held(Exception):
@@ -47,7 +47,7 @@ def _effort_kind(effort: np.ndarray) -> str:
     none missing) is held whole (its joints' efforts are then read one by one)."""
     if not effort.shape[1]:
         return "none"
-    finite = np.isfinite(effort)
+    finite = usable(effort)
     return "finite" if finite.all() else "not finite" if not finite.any() else "partly"
 
 
@@ -117,7 +117,7 @@ class _Topic:
             if any(g.layout.names != self.names for g in groups):
                 self._hold()
             position = np.concatenate([g.arrays["position"] for g in groups])
-            if not np.all(np.isfinite(position)):
+            if not np.all(usable(position)):
                 self._hold()
             kinds = {_effort_kind(g.arrays["effort"]) for g in groups}
             self.efforts |= kinds
@@ -129,7 +129,7 @@ class _Topic:
             values = (position, effort)
         else:
             values = np.concatenate([g.arrays[self.payload] for g in groups])
-            finite = np.all(np.isfinite(values), axis=1)
+            finite = np.all(usable(values), axis=1)
             if not finite.all():
                 self.dropped += int(np.count_nonzero(~finite))
                 stamp, values = stamp[finite], values[finite]
