@@ -1,6 +1,7 @@
 """Every output: never overwritten, written atomically, never through a symbolic link; OS errors
 as one line with nothing half-written; stale temporaries of dead writers removed."""
 
+import contextlib
 import errno
 import json
 import os
@@ -197,3 +198,37 @@ def test_fit_help_says_where_the_default_output_goes(capsys):
     with pytest.raises(SystemExit):
         ident(["fit", "--help"])
     assert "in the current folder" in " ".join(capsys.readouterr().out.split())
+
+
+SIMULATE = ["simulate", "--protocol", str(ROOT / "protocols" / "sample.toml")]
+
+
+def test_simulate_leaves_no_folder_of_its_own_when_it_fails(tmp_path, capsys, monkeypatch):
+    from fsw_ident.rig import virtual_rig
+
+    def fail(*args, **kwargs):
+        raise InputError("the disk is full (as if)")
+
+    monkeypatch.setattr(virtual_rig, "run_virtual_rig", fail)
+    out = tmp_path / "new" / "deeper"
+    assert ident(SIMULATE + ["--out", str(out)]) == 2
+    assert "the disk is full" in capsys.readouterr().err
+    assert not out.exists()
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    assert ident(SIMULATE + ["--out", str(kept)]) == 2
+    assert kept.is_dir() and not any(kept.iterdir())       # a folder it did not make stays
+
+
+@pytest.mark.parametrize("out, message", [
+    ("", "argument --out: must name a file or folder, not be empty"),
+    ("x" * 300, "the name is 300 bytes, longer than the 255"),
+])
+def test_simulate_refuses_an_output_folder_it_cannot_name(tmp_path, capsys, monkeypatch, out,
+                                                          message):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) if not out else contextlib.nullcontext():
+        code = ident(SIMULATE + ["--out", out])
+        assert code == 2
+    assert message in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

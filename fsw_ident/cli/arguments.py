@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -81,3 +82,11 @@ def _parse_int(text: str) -> int:
 
 
 non_negative_int = number_in(int, 0)
+
+
+def output_path(text: str) -> Path:
+    """An argparse type: a path to write to; an empty one is refused (it is no name: as a
+    folder it would be the current one)."""
+    if not text:
+        raise argparse.ArgumentTypeError("must name a file or folder, not be empty")
+    return Path(text)

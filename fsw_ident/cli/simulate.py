@@ -4,15 +4,15 @@ on a virtual CAN bus), written as an MCAP log and a summary of the run."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
 
-from fsw_ident.cli.arguments import non_negative_int
+from fsw_ident.cli.arguments import non_negative_int, output_path
 from fsw_ident.cli.running import Progress
-from fsw_ident.errors import InputError
-from fsw_ident.files.atomic_write import (atomic_output, check_output_path, os_error,
-                                          write_text_atomic)
+from fsw_ident.files.atomic_write import (atomic_output, check_output_folder, check_output_path,
+                                          os_error, write_text_atomic)
 from fsw_ident.files.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT
 from fsw_ident.model.stiffness_file import (nominal_stiffness_path, read_stiffness,
                                             stiffness_document)
@@ -33,28 +33,39 @@ def add_parser(commands) -> None:
                           help="robot URDF or modified-DH TOML (default: the shipped ZK3000-500)")
     simulate.add_argument("--truth", type=Path,
                           help="the true stiffness (default: the robot's nominal stiffness)")
-    simulate.add_argument("--out", type=Path, required=True, help="output folder")
+    simulate.add_argument("--out", type=output_path, required=True, help="output folder")
     simulate.add_argument("--seed", type=non_negative_int, default=0,
                           help="random seed (default: 0)")
     simulate.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from fsw_ident.logs.mcap_writer import write_log
     from fsw_ident.model.robot import load_robot
-    from fsw_ident.rig.virtual_rig import load_rig_protocol, run_virtual_rig
+    from fsw_ident.rig.virtual_rig import load_rig_protocol
     robot = load_robot(args.robot)
     truth_path = args.truth or nominal_stiffness_path(robot.source)
     truth = read_stiffness(truth_path)
     truth = truth.for_robot(robot, f"stiffness file {truth_path}")
     rig = load_rig_protocol(args.protocol, robot)
-    if args.out.is_symlink() and not args.out.is_dir():
-        raise InputError(f"--out {args.out} is a symbolic link to no folder; links are never "
-                         "followed for an output")
+    check_output_folder(args.out, "--out")
+    created = not args.out.exists()
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise os_error(args.out, error) from None
+    try:
+        return _simulate(args, robot, truth, truth_path, rig)
+    except BaseException:
+        if created:                  # nothing half-done: the folder this run made goes too
+            with contextlib.suppress(OSError):
+                args.out.rmdir()
+        raise
+
+
+def _simulate(args: argparse.Namespace, robot, truth, truth_path, rig) -> int:
+    """Run the protocol and write the log and its summary into the folder ``--out``."""
+    from fsw_ident.logs.mcap_writer import write_log
+    from fsw_ident.rig.virtual_rig import run_virtual_rig
     log_path = args.out / f"{rig.name}.mcap"
     summary_path = args.out / f"{rig.name}.simulation.json"
     for path in (log_path, summary_path):

@@ -9,8 +9,8 @@ import lazy_loader
 
 __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "atomic_write": ["atomic_output", "build_folder_atomic", "check_new_folder",
-                     "check_output_path", "open_new_file", "os_error", "write_bytes_atomic",
-                     "write_text_atomic"],
+                     "check_output_folder", "check_output_path", "open_new_file", "os_error",
+                     "write_bytes_atomic", "write_text_atomic"],
     "provenance": ["file_sha256", "path_seen_from"],
     "png": ["save_png"],
     "readable": ["check_readable", "read_input"],

@@ -72,6 +72,17 @@ def _check_parent(path: Path) -> None:
         raise InputError(f"cannot write {path}: folder {parent} is not writable")
 
 
+def check_output_folder(path: str | Path, option: str = "--out") -> Path:
+    """InputError (one line) unless ``path`` can be a folder to write outputs into (a new one
+    or an existing one): its name fits in 255 bytes, it is not a symbolic link, and it is a
+    folder if it exists. Called up front, before the work that produces the outputs."""
+    path = Path(path)
+    _check_name_and_link(path, option)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{option} {path} is a file, not a folder")
+    return path
+
+
 def check_output_path(path: str | Path, option: str = "--out", overwrite: bool = False) -> Path:
     """InputError (one line) unless ``path`` can be written as a new file now: its folder exists
     and is writable, its name fits in 255 bytes, it is not a symbolic link and (unless
