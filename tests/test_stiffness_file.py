@@ -117,3 +117,27 @@ def test_reordering_takes_the_per_joint_metadata_along():
     assert turned.metadata["interval95"] == [[2, 3], [0, 1], [1, 2]]
     assert turned.metadata["sources"] == [1, 2, 3]          # not per joint: untouched
     assert stiffness.metadata["k_theta_std"] == [0.1, 0.2, 0.3]   # the original is unchanged
+
+
+GOOD = {"joint_names": ["a", "b"], "k_theta": [1e6, 2e6]}
+
+
+@pytest.mark.parametrize("key, value", [
+    ("k_theta_std", 5.0), ("k_theta_std", [1.0]), ("k_theta_std", ["x", 1.0]),
+    ("k_theta_std", [-1.0, 1.0]), ("k_theta_std", [True, 1.0]),
+    ("k_theta_std_combined", [1.0, 2.0, 3.0]), ("relative_std", "small"),
+    ("interval95", [[1.0, 2.0]]), ("interval95", [[1.0], [1.0, 2.0]]),
+    ("interval95_statistical", [["a", 2.0], None]),
+    ("identified", [1, 0]), ("from_prior", [True]),
+])
+def test_per_joint_metadata_of_the_wrong_shape_is_refused(key, value):
+    with pytest.raises(InputError, match=f"'{key}' must be 2 .*, one per joint"):
+        parse_stiffness({**GOOD, key: value}, "stiffness file k.json")
+
+
+@pytest.mark.parametrize("key, value", [
+    ("k_theta_std", None), ("k_theta_std", [1.0, None]), ("k_theta_std", [[1.0, 0.0], [0.0, 2.0]]),
+    ("interval95", [[0.9e6, 1.1e6], None]), ("identified", [True, False]),
+])
+def test_per_joint_metadata_of_the_right_shape_is_read(key, value):
+    assert parse_stiffness({**GOOD, key: value}, "k.json").metadata[key] == value

@@ -35,10 +35,15 @@ SMALLEST_EIGENVALUE_RATIO = 1e-12
 MAX_JOINTS = 64
 
 
-#: Metadata lists with one value per joint, in the order of ``joint_names`` (for a full model
-#: ``k_theta_std`` etc. may be n x n; only per-joint lists of length n are reordered).
-PER_JOINT_KEYS = ("k_theta_std", "k_theta_std_type_b", "k_theta_std_combined", "relative_std",
-                  "interval95", "interval95_statistical", "identified", "from_prior")
+#: Metadata with one entry per joint, in the order of ``joint_names``, and what each entry is:
+#: a standard deviation (a number >= 0 or null; of a full model a row of them), an interval (a
+#: pair of numbers or null, or null) or a flag (true or false). Only lists of length n are
+#: reordered with the joints.
+PER_JOINT_KINDS = {"k_theta_std": "std", "k_theta_std_type_b": "std",
+                   "k_theta_std_combined": "std", "relative_std": "std",
+                   "interval95": "interval", "interval95_statistical": "interval",
+                   "identified": "flag", "from_prior": "flag"}
+PER_JOINT_KEYS = tuple(PER_JOINT_KINDS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,7 +174,41 @@ def parse_stiffness(document: object, where: str) -> JointStiffness:
                              f"{eigenvalues[0]:.3g} .. {eigenvalues[-1]:.3g} N*m/rad)")
     metadata = {key: value for key, value in document.items()
                 if key not in ("joint_names", "k_theta")}
+    _check_per_joint(metadata, n, where)
     return JointStiffness(tuple(names), k, metadata)
+
+
+def _check_per_joint(metadata: dict, n: int, where: str) -> None:
+    """InputError naming the key unless each per-joint entry the file has (:data:`PER_JOINT_KEYS`)
+    is n values of its kind: a file whose std is a number or two values for six joints would
+    otherwise be compared joint by joint with the wrong numbers."""
+    def std(value) -> bool:
+        return value is None or (_is_number(value) and value >= 0)
+
+    def valid(value, kind) -> bool:
+        if kind == "flag":
+            return isinstance(value, bool)
+        if kind == "interval":
+            return value is None or (isinstance(value, list) and len(value) == 2
+                                     and all(v is None or _is_number(v) for v in value))
+        return std(value) or (isinstance(value, list) and len(value) == n
+                              and all(map(std, value)))
+
+    for key, kind in PER_JOINT_KINDS.items():
+        values = metadata.get(key)
+        if values is None:
+            continue
+        if not (isinstance(values, list) and len(values) == n
+                and all(valid(value, kind) for value in values)):
+            wanted = {"std": "numbers >= 0 (or null)", "interval": "[low, high] pairs",
+                      "flag": "true or false values"}[kind]
+            raise InputError(f"{where}: '{key}' must be {n} {wanted}, one per joint")
+
+
+def _is_number(value) -> bool:
+    """A finite number that is not a boolean."""
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and bool(np.isfinite(value)))
 
 
 def _stiffness_values(value: object, n: int, where: str) -> np.ndarray:
