@@ -570,3 +570,13 @@ def test_a_seam_too_dense_to_plan_is_refused_up_front(tmp_path):
     seam.write_text("\n".join(rows) + "\n")
     with pytest.raises(InputError, match=f"more than the {MAX_SEAM_POINTS} points"):
         read_seam(seam)
+
+
+def test_planning_reports_progress_from_its_reachability_check_on(problem):
+    """Long seams: the reachability check (before the solver) reports progress too."""
+    from fsw_plan.search.planning import REACH_SHARE
+    fractions = []
+    plan_seam(problem.at_points(np.arange(0, problem.seam.count, 10)),
+              PlanSettings(ga=GaSettings(population=4, generations=2)), fractions.append)
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0
+    assert 0 < fractions[0] <= REACH_SHARE

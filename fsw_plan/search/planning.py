@@ -24,6 +24,8 @@ BATCH_POINTS = 64
 #: Grid of the reachability check (per axis of the positioner angles), and spindle angles.
 REACH_GRID = (19, 37)
 REACH_SPINDLE = 5
+#: The share of a plan's progress the reachability check takes (the solver's goes up to 0.9).
+REACH_SHARE = 0.1
 #: A joint step (deg) between neighbouring seam points beyond which a path is not smooth.
 SMOOTH_STEP_DEG = 10.0
 
@@ -78,7 +80,8 @@ class Plan:
     colliding_poses: int | None = None
 
 
-def reachable_points(problem: WeldProblem) -> tuple[np.ndarray, np.ndarray]:
+def reachable_points(problem: WeldProblem, progress=lambda fraction: None
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """Which points some candidate of a coarse grid (:data:`REACH_GRID` positioner angles, with
     :data:`REACH_SPINDLE` spindle angles when the spindle is free) reaches (IK inside the limits
     less the margin, away from the wrist singularity, clear of collisions), and one such
@@ -95,6 +98,7 @@ def reachable_points(problem: WeldProblem) -> tuple[np.ndarray, np.ndarray]:
         rows = np.arange(start, min(problem.seam.count, start + BATCH_POINTS))
         batch = np.broadcast_to(grid, (len(rows),) + grid.shape)
         first[rows] = problem.at_points(rows).first_feasible(batch)
+        progress((rows[-1] + 1) / problem.seam.count)
     return first >= 0, grid[np.maximum(first, 0)]
 
 
@@ -105,7 +109,7 @@ def plan_seam(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
     started = time.perf_counter()
     geometry = problem.cell.geometry if problem.checks_collisions else None
     found_before = geometry.colliding_found if geometry is not None else 0
-    reachable, witness = reachable_points(problem)
+    reachable, witness = reachable_points(problem, lambda f: progress(REACH_SHARE * f))
     unreachable = np.flatnonzero(~reachable)
     if unreachable.size and not settings.skip_unreachable:
         raise InputError(f"seam file {problem.seam.source}: no pose of the cell's search grid "
@@ -123,7 +127,8 @@ def plan_seam(problem: WeldProblem, settings: PlanSettings = PlanSettings(),
                          "of its points")
     planned_problem = problem.at_points(rows)
     rng = np.random.default_rng(settings.seed)
-    result = solve(planned_problem, settings, rng, lambda f: progress(0.9 * f))
+    result = solve(planned_problem, settings, rng,
+                   lambda f: progress(REACH_SHARE + (0.9 - REACH_SHARE) * f))
     positions = candidate_positions(result.archive_x, result.archive_fitness, result.x,
                                     settings.tolerance, settings.candidates, settings.separation,
                                     settings.window)
