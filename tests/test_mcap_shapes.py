@@ -104,12 +104,13 @@ def test_the_sample_in_rosbag2s_shapes_fits_as_it_is(tmp_path, shape):
     np.testing.assert_allclose(frame["k_theta"], written["k_theta"], rtol=1e-9)
 
 
-def test_messages_compressed_one_by_one_are_read(tmp_path):
-    """rosbag2's ``--compression-mode message``: each payload a zstd frame, the chunks not
-    compressed."""
+@pytest.mark.parametrize("content_size", [True, False])
+def test_messages_compressed_one_by_one_are_read(tmp_path, content_size):
+    """rosbag2's ``--compression-mode message``: each payload a zstd frame (which may or may
+    not state its size), the chunks not compressed."""
     import zstandard
     topics = _topics(600)
-    compress = zstandard.ZstdCompressor().compress
+    compress = zstandard.ZstdCompressor(write_content_size=content_size).compress
     path = tmp_path / "message-compressed.mcap"
     writer = ReferenceWriter(path, compression=CompressionType.NONE)
     for topic in topics:

@@ -136,7 +136,6 @@ class _Topics:
                 group.log_time = log_times[selected][group.index]
             topic.groups.extend(groups)
 
-
     def _decompressed(self, records: np.ndarray, starts: np.ndarray, lengths: np.ndarray,
                       compressed: np.ndarray, topic: str
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -148,8 +147,11 @@ class _Topics:
         for start, length, frame in zip(starts.tolist(), lengths.tolist(), compressed.tolist()):
             payload = records[start:start + length]
             if frame:
-                try:
-                    payload = np.frombuffer(decompressor.decompress(payload.tobytes()), np.uint8)
+                try:         # a frame need not state its size: a stream decompressor
+                    stream = decompressor.decompressobj()
+                    payload = np.frombuffer(stream.decompress(payload.tobytes()), np.uint8)
+                    if not stream.eof:
+                        raise zstandard.ZstdError("the frame is cut off")
                 except zstandard.ZstdError as error:
                     raise InputError(f"{self.file.path}: topic {topic}: a message compressed "
                                      f"with zstd (rosbag2 --compression-mode message) does not "
