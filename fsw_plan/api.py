@@ -68,12 +68,11 @@ class SeamPlan:
         """The files the plan came from, as a plan folder ``out`` records them (relative to it
         where they lie beside it; absolute without ``out``), with their SHA-256."""
         cell, seam = self.plan.problem.cell, self.plan.problem.seam
-
-        def seen(path):
-            return str(Path(path).resolve()) if out is None else path_seen_from(Path(out), path)
-
-        return {"cell_file": seen(cell.source), "cell_sha256": file_sha256(cell.source),
-                "seam_file": seen(seam.source), "stiffness_file": seen(self.stiffness_file),
+        folder = None if out is None else Path(out)
+        return {"cell_file": path_seen_from(folder, cell.source),
+                "cell_sha256": file_sha256(cell.source),
+                "seam_file": path_seen_from(folder, seam.source),
+                "stiffness_file": path_seen_from(folder, self.stiffness_file),
                 "stiffness_sha256": file_sha256(self.stiffness_file), "created": self.created}
 
     def to_frame(self) -> pd.DataFrame:

@@ -14,10 +14,13 @@ def file_sha256(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def path_seen_from(folder: Path, path: Path) -> str:
+def path_seen_from(folder: Path | None, path: Path) -> str:
     """``path`` as an output folder's files record it: relative to ``folder`` when it lies in
     the folder or beside it (in its parent's tree: the folder moves with its inputs, as a demo
-    or a project folder does), absolute otherwise (a shipped or system file, which stays)."""
+    or a project folder does), absolute otherwise (a shipped or system file, which stays, or
+    any file when there is no output folder yet: ``folder`` None)."""
+    if folder is None:
+        return str(Path(path).resolve())
     path, folder = Path(path).absolute(), Path(folder).absolute()
     if path.is_relative_to(folder.parent):
         return os.path.relpath(path, folder)

@@ -1,9 +1,11 @@
 """Input files checked before any work: each exists, is a file and can be read, or one line
 names it and what is wrong; and an input file read by the same rule (every loader of the
-toolkit's own formats reads through :func:`read_input`)."""
+toolkit's own formats reads through :func:`read_input`), and the number check every loader
+makes of the values it reads (:func:`is_number`)."""
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -38,3 +40,10 @@ def read_input(path: str | Path, what: str) -> bytes:
     except OSError as error:
         raise InputError(f"{what} {str(path)[:80]}: cannot be read "
                          f"({os.strerror(error.errno or 0).lower()})") from None
+
+
+def is_number(value, largest: float = math.inf) -> bool:
+    """Whether a value read from an input file is a number: an int or a float (a boolean is
+    none), finite, at most ``largest`` in magnitude."""
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value) and abs(value) <= largest)

@@ -18,6 +18,7 @@ import numpy as np
 
 from fsw_ident.errors import InputError
 from fsw_ident.files.atomic_write import write_text_atomic
+from fsw_ident.files.readable import is_number
 
 if TYPE_CHECKING:                # an annotation only: reading a stiffness file needs no pandas
     import pandas as pd
@@ -183,14 +184,14 @@ def _check_per_joint(metadata: dict, n: int, where: str) -> None:
     is n values of its kind: a file whose std is a number or two values for six joints would
     otherwise be compared joint by joint with the wrong numbers."""
     def std(value) -> bool:
-        return value is None or (_is_number(value) and value >= 0)
+        return value is None or (is_number(value) and value >= 0)
 
     def valid(value, kind) -> bool:
         if kind == "flag":
             return isinstance(value, bool)
         if kind == "interval":
             return value is None or (isinstance(value, list) and len(value) == 2
-                                     and all(v is None or _is_number(v) for v in value))
+                                     and all(v is None or is_number(v) for v in value))
         return std(value) or (isinstance(value, list) and len(value) == n
                               and all(map(std, value)))
 
@@ -204,11 +205,6 @@ def _check_per_joint(metadata: dict, n: int, where: str) -> None:
                       "flag": "true or false values"}[kind]
             raise InputError(f"{where}: '{key}' must be {n} {wanted}, one per joint")
 
-
-def _is_number(value) -> bool:
-    """A finite number that is not a boolean."""
-    return (isinstance(value, (int, float)) and not isinstance(value, bool)
-            and bool(np.isfinite(value)))
 
 
 def _stiffness_values(value: object, n: int, where: str) -> np.ndarray:

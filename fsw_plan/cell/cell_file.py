@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from fsw_ident.errors import InputError, UserError
+from fsw_ident.files import is_number
 from fsw_ident.model import RobotModel, load_robot
 from fsw_plan.cell.collision import CellBody, CellGeometry, build_cell_geometry, collision_names
 from fsw_plan.kinematics.opw import OpwParameters
@@ -96,9 +97,8 @@ TRAVEL_SPEED_MM_MIN = (0.01, 1e6)
 
 
 def _is_number(value) -> bool:
-    """A finite number (not a boolean) no larger than :data:`LARGEST_NUMBER` in size."""
-    return (isinstance(value, (int, float)) and not isinstance(value, bool)
-            and bool(np.isfinite(value)) and abs(value) <= LARGEST_NUMBER)
+    """A cell file's number: :func:`fsw_ident.files.is_number` at most :data:`LARGEST_NUMBER`."""
+    return is_number(value, LARGEST_NUMBER)
 
 
 class _Table:
@@ -117,7 +117,7 @@ class _Table:
 
     def number(self, key: str, default: float | None = None) -> float:
         value = self.data.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        if not is_number(value):
             raise InputError(f"{self.where}: {key} must be a number"
                              + ("" if key in self.data else " (missing)"))
         if abs(value) > LARGEST_NUMBER:

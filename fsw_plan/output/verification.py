@@ -64,10 +64,10 @@ def verification_sources(out: str | Path | None, plan_folder: Path | None, cell_
                          created: str) -> dict:
     """The inputs of a verification as its folder ``out`` records them (relative to it where
     they lie beside it; absolute without ``out``), with the stiffness files' SHA-256."""
+    folder = None if out is None else Path(out)
+
     def seen(path):
-        if path is None:
-            return None
-        return str(Path(path).resolve()) if out is None else path_seen_from(Path(out), path)
+        return None if path is None else path_seen_from(folder, path)
 
     return {"plan_folder": seen(plan_folder), "cell_file": seen(cell_file),
             "stiffness_file": seen(stiffness_file),
