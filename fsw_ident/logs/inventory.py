@@ -52,20 +52,20 @@ class Inventory:
 def recording_inventory(paths: Sequence[str | Path], check_crc: bool = True) -> Inventory:
     """Every topic of the MCAP files ``paths`` (a damaged file is refused as every reading
     refuses it)."""
-    merged: dict[str, TopicEntry] = {}
+    infos: dict[str, list] = {}
     warnings: list[str] = []
     for path in paths:
         with LogStream(path, {}, check_crc, digest=False, timed=True) as stream:
-            for _ in stream.batches():
+            for _ in stream.batches():          # nothing is decoded: the counts and times
                 pass
             warnings += stream.warnings
             for info in stream.topics.values():
-                seen = merged.get(info.topic)
-                times = [t for t in (info.first_log_ns, info.last_log_ns,
-                                     seen and seen.first_log_ns, seen and seen.last_log_ns)
-                         if t is not None]
-                merged[info.topic] = TopicEntry(
-                    info.topic, seen.message_type if seen else info.message_type,
-                    info.count + (seen.count if seen else 0),
-                    min(times) if times else None, max(times) if times else None)
-    return Inventory([merged[topic] for topic in sorted(merged)], warnings)
+                infos.setdefault(info.topic, []).append(info)
+    entries = []
+    for topic in sorted(infos):
+        parts = infos[topic]
+        firsts = [i.first_log_ns for i in parts if i.first_log_ns is not None]
+        lasts = [i.last_log_ns for i in parts if i.last_log_ns is not None]
+        entries.append(TopicEntry(topic, parts[0].message_type, sum(i.count for i in parts),
+                                  min(firsts, default=None), max(lasts, default=None)))
+    return Inventory(entries, warnings)
