@@ -237,8 +237,9 @@ def _floor(se: np.ndarray) -> float:
     return 0.1 * float(np.median(finite)) if finite.size else 1.0
 
 
-def _solve(matrix: np.ndarray, target: np.ndarray, basis: np.ndarray, model: str,
-           bounds: tuple[float, float], fixed: dict[int, float]) -> tuple[np.ndarray, list[int]]:
+def bounded_least_squares(matrix: np.ndarray, target: np.ndarray, basis: np.ndarray, model: str,
+                          bounds: tuple[float, float], fixed: dict[int, float]
+                          ) -> tuple[np.ndarray, list[int]]:
     """Bounded weighted least squares (rows already weighted); ``fixed`` params keep their
     values. Returns ``x`` and the free parameters that ended at a bound."""
     p = matrix.shape[1]
@@ -312,10 +313,12 @@ def fit_stiffness(observations: Observations, settings: FitSettings = FitSetting
         raise InputError(f"too few plateaus: {observations.count} loaded plateaus give "
                          f"{sum(equations.values())} equations for {p_free} unknowns")
     scales, scatter_ratio = reweighted_scales(
-        rows, lambda matrix, target: _solve(matrix, target, basis, settings.model,
-                                            settings.k_bounds, fixed)[0], p_free)
+        rows, lambda matrix, target: bounded_least_squares(matrix, target, basis,
+                                                           settings.model, settings.k_bounds,
+                                                           fixed)[0], p_free)
     matrix, target = whitened_design(rows, scales)
-    x, bound_params = _solve(matrix, target, basis, settings.model, settings.k_bounds, fixed)
+    x, bound_params = bounded_least_squares(matrix, target, basis, settings.model,
+                                            settings.k_bounds, fixed)
     residual = matrix @ x - target
     variance_factor = float(residual @ residual) / dof
     free = [m for m in range(len(pairs)) if m not in fixed]
