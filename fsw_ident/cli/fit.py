@@ -18,13 +18,19 @@ from fsw_ident.files.json_text import json_text
 from fsw_ident.files.readable import check_readable
 from fsw_ident.model.stiffness_file import read_stiffness, stiffness_document, write_stiffness
 
-SUMMARY = "identify joint stiffness from static load test logs"
+SUMMARY = "identify joint stiffness from static load test logs (or production welds)"
 
 
 def add_parser(commands) -> None:
     fit = commands.add_parser("fit", help=SUMMARY,
                               description="Identify the joint stiffness K_theta, with its "
-                                          "uncertainty, from MCAP logs of a static load test.",
+                                          "uncertainty, from MCAP logs of a static load test. "
+                                          "Recordings without load plateaus are read as "
+                                          "production welds (as fsw-ident monitor reads them): "
+                                          "the traverse's samples, window by window, with the "
+                                          "process force's fluctuation as the load, about the "
+                                          "--prior's stiffness (default: the robot's nominal "
+                                          "one).",
                               epilog=EXIT_CODES)
     add_log_options(fit)
     fit.add_argument("-o", "--out", type=Path,
@@ -53,7 +59,8 @@ def default_stiffness_name(log: Path) -> Path:
 def run(args: argparse.Namespace) -> int:
     from fsw_ident.cli.reports import cross_validation_table, fit_table, joint_model_table
     from fsw_ident.fit.validation import cross_validate
-    from fsw_ident.lifecycle.calibration import calibrate, json_numbers
+    from fsw_ident.lifecycle.calibration import (calibrate_recording, json_numbers,
+                                                 read_test_recording, without_load_plateaus)
     from fsw_ident.model.robot import load_robot
     robot = load_robot(args.robot)
     prior, forced = None, []
@@ -66,10 +73,13 @@ def run(args: argparse.Namespace) -> int:
     check_output_path(out, "-o")
     if args.plot is not None:
         check_output_path(args.plot, "--plot")
-    calibration = calibrate(args.logs, robot, topic_names(args), args.target_frame, args.setup,
-                            fit_settings(args), plateau_settings(args), prior, args.prior,
-                            equipment(args), args.time, args.accept_residuals, args.crc_check,
-                            args.force_robot)
+    recording = read_test_recording(args.logs, robot, topic_names(args), args.setup,
+                                    plateau_settings(args), args.time, args.crc_check)
+    if without_load_plateaus(recording):
+        return _fit_welds(args, robot, prior, forced, out)
+    calibration = calibrate_recording(recording, robot, args.target_frame, fit_settings(args),
+                                      prior, args.prior, equipment(args), args.accept_residuals,
+                                      force_robot=args.force_robot)
     stiffness = calibration.stiffness(out.absolute().parent)
     stiffness.metadata["warnings"] += forced
     warn(calibration.warnings + forced)
@@ -99,10 +109,64 @@ def run(args: argparse.Namespace) -> int:
         from fsw_ident.cli.plots import joint_model_plot
         joint_model_plot(args.plot, calibration)
         print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
-    calibration.require_identified("no stiffness file written (--prior FILE takes such joints "
-                                   "from a previous calibration)")
+    return _written(args, out, stiffness, calibration)
+
+
+def _written(args: argparse.Namespace, out: Path, stiffness, calibration,
+             identified_only: bool = True) -> int:
+    """Write the stiffness file (refused, with ``identified_only``, when the fit leaves a
+    joint unidentified) and say where."""
+    if identified_only:
+        calibration.require_identified("no stiffness file written (--prior FILE takes such "
+                                       "joints from a previous calibration)")
     write_stiffness(out, stiffness, option="-o")
     if not args.json:
         print(f"wrote {out}" + ("" if args.out else
                                 f" in the current folder ({Path.cwd()}); -o FILE to choose"))
     return 0
+
+
+#: Options of a load test's fit that a fit of welds does not take, and why.
+_LOAD_TEST_ONLY = {"cv": "--cv (folds by pose)", "plot": "--plot (the joint laws)",
+                   "joint_model": "--joint-model"}
+
+
+def _fit_welds(args: argparse.Namespace, robot, prior, forced: list[str], out: Path) -> int:
+    """``fit`` of weld recordings (no load plateaus): the stiffness the welds identify, about
+    the prior's stiffness or the robot's nominal one."""
+    from fsw_ident.cli.monitor import SETUP_CHOICES
+    from fsw_ident.cli.reports import weld_fit_table
+    from fsw_ident.errors import InputError
+    from fsw_ident.lifecycle.weld_calibration import calibrate_welds
+    from fsw_ident.model.stiffness_file import nominal_stiffness_path
+    given = [option for key, option in _LOAD_TEST_ONLY.items() if getattr(args, key)]
+    if args.model != "diagonal":
+        given.append(f"--model {args.model}")
+    if given:
+        raise InputError(f"{args.logs[0]}: no load plateaus, so read as weld recordings, which "
+                         f"are fitted with the diagonal linear model only: leave out "
+                         f"{', '.join(given)}")
+    reference_path = args.prior or nominal_stiffness_path(robot.source)
+    if prior is None:
+        if not reference_path.is_file():
+            raise InputError(f"{args.logs[0]}: weld recordings are fitted about a reference "
+                             f"stiffness, and robot {robot.name} has no nominal stiffness file "
+                             f"({reference_path}): give one with --prior FILE")
+        prior_k = read_stiffness(reference_path).for_robot(robot, f"stiffness {reference_path}")
+    else:
+        prior_k = prior
+    if not prior_k.is_diagonal:
+        raise InputError(f"stiffness {reference_path}: weld recordings are fitted about a "
+                         "diagonal stiffness, not a full K_theta")
+    calibration = calibrate_welds(args.logs, robot, prior_k, reference_path, equipment(args),
+                                  fit_settings(args), topic_names(args), args.target_frame,
+                                  SETUP_CHOICES[args.setup], args.time, args.crc_check,
+                                  folder=out.absolute().parent)
+    stiffness = calibration.stiffness
+    stiffness.metadata["warnings"] += forced
+    warn(calibration.warnings + forced)
+    if args.json:
+        print(json_text(stiffness_document(stiffness)))
+    else:
+        print(weld_fit_table(calibration, nominal_k(robot)))
+    return _written(args, out, stiffness, calibration, identified_only=prior is None)

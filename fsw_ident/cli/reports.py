@@ -9,6 +9,7 @@ from fsw_ident.fit.experiment_design import Design
 from fsw_ident.fit.validation import DISPLAY, CrossValidation, ErrorSummary
 from fsw_ident.lifecycle.calibration import Calibration
 from fsw_ident.lifecycle.history import History
+from fsw_ident.lifecycle.weld_calibration import WeldCalibration
 from fsw_ident.logs.effort_check import effort_summary
 from fsw_ident.logs.inventory import Inventory
 from fsw_ident.logs.plateaus import Segmentation
@@ -173,6 +174,41 @@ def recording_table(recording: Recording, segmentation: Segmentation) -> str:
             lines.append(f"    load |dF| N:   {forces or '(none)'}")
             lines.append(f"    load |dM| N*m: {moments or '(none)'}")
     lines += [f"warning: {warning}" for warning in recording.warnings]
+    return "\n".join(lines)
+
+
+def weld_fit_table(calibration: WeldCalibration, nominal: dict[str, float] | None = None) -> str:
+    """A fit of welds as a table: joint, k, statistical std, relative %, Type B std, the 95 %
+    interval of both combined, nominal; then why each joint not identified is not."""
+    info, metadata = calibration.information, calibration.stiffness.metadata
+    stiffness = calibration.stiffness
+    noise = ", ".join(f"{name} {value:.3g} {'rad' if name == 'joint_deflection' else 'm'}"
+                      for name, value in sorted(info.sigma.items()))
+    lines = [f"{info.welds} weld recording(s), no load plateaus: fitted from the traverse's "
+             f"samples, {info.samples} in {info.windows} windows of {metadata['window_s']:g} s "
+             f"({info.rejected} left out); noise {noise}",
+             f"model diagonal, about the reference {metadata['reference']['path']}",
+             "",
+             f"{'joint':<10} {'k N*m/rad':>12} {'+- std':>10} {'rel %':>7} {'+- type B':>10} "
+             f"{'95 % interval':>27} {'nominal':>11}  note"]
+    columns = zip(stiffness.joint_names, stiffness.k_theta, metadata["k_theta_std"],
+                  metadata["relative_std"], metadata["k_theta_std_type_b"],
+                  metadata["interval95"], metadata["from_prior"])
+    for name, k, std, relative, type_b, interval, prior in columns:
+        reference = (nominal or {}).get(name)
+        note = ("from prior" if name not in calibration.reasons else "NOT IDENTIFIED") \
+            if prior else ""
+        if name in calibration.at_bound:
+            note = (note + " at bound").strip()
+        known = std is not None
+        lines.append(f"{name:<10} {k:12.4e} {std if known else np.nan:10.2e} "
+                     f"{100 * relative if known else np.nan:7.2f} "
+                     f"{type_b if known else np.nan:10.2e} "
+                     f"{_interval(*interval) if known else '-':>27} "
+                     f"{'-' if reference is None else f'{reference:.4e}':>11}  {note}")
+    lines += [f"  {name}: {reason}" for name, reason in calibration.reasons.items()]
+    lines += ["", "+- std: statistical (the windows' scatter); +- type B: the F/T calibration's "
+              "scale; the interval combines both"]
     return "\n".join(lines)
 
 

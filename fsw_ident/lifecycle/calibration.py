@@ -221,14 +221,34 @@ def calibrate(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNa
     scatter (a frame, clock or model error), unless ``accept_residuals``: then the warning goes
     into the result. ``check_crc``: see :func:`fsw_ident.logs.recording_stream.read_recording`.
     """
-    recording = select_setup(read_recording(paths, topics, time_source=time_source,
-                                            check_crc=check_crc,
-                                            robot_joints=robot.joint_names,
-                                            robot_name=robot.name, settings=plateau_settings,
-                                            robot_frames=frozenset(robot.frames)),
-                             setup, topics)
+    recording = read_test_recording(paths, robot, topics, setup, plateau_settings, time_source,
+                                    check_crc)
     return calibrate_recording(recording, robot, target_frame, fit_settings, prior, prior_path,
                                equipment, accept_residuals, force_robot=force_robot)
+
+
+def read_test_recording(paths: list[Path], robot: RobotModel, topics: TopicNames = TopicNames(),
+                        setup: str = "auto",
+                        plateau_settings: PlateauSettings = PlateauSettings(),
+                        time_source: str = "auto", check_crc: bool = True) -> Recording:
+    """The logs read as a load test's (poses and plateaus on the robot's joints, in bounded
+    memory), with the deflection data of ``setup``."""
+    return select_setup(read_recording(paths, topics, time_source=time_source,
+                                       check_crc=check_crc, robot_joints=robot.joint_names,
+                                       robot_name=robot.name, settings=plateau_settings,
+                                       robot_frames=frozenset(robot.frames)), setup, topics)
+
+
+def without_load_plateaus(recording: Recording) -> bool:
+    """What a production weld's recording is, the robot moving under a force that never rests:
+    no loaded plateau, the robot held still at one pose at most (a weld's dwell), and not
+    because the holds are shorter than the minimum hold (which a shorter one reads). A load
+    test's recording without loaded plateaus (several poses, or short holds) is not."""
+    segmentation = recording.plateaus.segmentation
+    hold = segmentation.readable_hold_s
+    short_holds = hold is not None and hold < segmentation.min_hold_s
+    return (not np.any(~np.asarray(segmentation.is_reference, dtype=bool))
+            and len(segmentation.poses) <= 1 and not short_holds)
 
 
 def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: str | None = None,

@@ -85,7 +85,8 @@ class Monitoring:
     warnings: list[str]
 
 
-def _utc(seconds: float) -> str:
+def utc_text(seconds: float) -> str:
+    """A time (s since the epoch) as UTC, ``YYYY-MM-DDTHH:MM:SSZ``."""
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(seconds))
 
 
@@ -107,11 +108,13 @@ def _type_b(equipment: Equipment, information: WeldInformation) -> float:
 
 def implied_stiffness(current: JointStiffness, information: WeldInformation, robot: RobotModel,
                       equipment: Equipment, max_relative_std: float, sources: list[dict],
-                      extra: dict) -> JointStiffness:
+                      extra: dict, estimate: tuple[np.ndarray, np.ndarray] | None = None
+                      ) -> JointStiffness:
     """The stiffness a weld implies (a stiffness file's contents, diagonal): ``k_current / s``
     where the welds identify the joint (relative std of ``s`` at most ``max_relative_std``),
-    the current k marked ``from_prior`` where they do not."""
-    scale, covariance = information.scale()
+    the current k marked ``from_prior`` where they do not. ``estimate``: ``s`` and its
+    covariance (default: the information's own, :meth:`WeldInformation.scale`)."""
+    scale, covariance = information.scale() if estimate is None else estimate
     std = np.sqrt(np.diag(covariance))
     k_current = np.diag(current.matrix())
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -222,18 +225,16 @@ def compare_welds(infos: list[WeldInformation], welds: list[tuple[list[dict], st
                                          floor)
 
 
-def monitor_welds(paths: list[Path], robot: RobotModel, current: JointStiffness,
-                  current_path: Path, equipment: Equipment = Equipment(),
-                  z_threshold: float = 3.0, max_change: float = 0.10,
-                  max_relative_std: float = 0.3, topics: TopicNames = TopicNames(),
-                  target_frame: str | None = None, setups: tuple[str, ...] = tuple(SETUPS),
-                  time_source: str = "auto", check_crc: bool = True,
-                  window_s: float = WINDOW_S) -> Monitoring:
-    """Read the weld recordings one at a time, in the order of their first samples, and compare
-    each, and all of them together, with ``current`` (in the robot's joint order)."""
-    compliance = current.compliance()
-    read = []
-    warnings = []
+def read_welds(paths: list[Path], robot: RobotModel, compliance: np.ndarray,
+               equipment: Equipment = Equipment(), topics: TopicNames = TopicNames(),
+               target_frame: str | None = None, setups: tuple[str, ...] = tuple(SETUPS),
+               time_source: str = "auto", check_crc: bool = True, window_s: float = WINDOW_S
+               ) -> tuple[list[tuple[float, WeldInformation, list[dict]]], list[str]]:
+    """Each weld recording's information on the scales of ``compliance`` (n, n) rad/(N*m), one
+    file at a time, in the order of their first samples: (its first sample's time in s, its
+    information, its sources: the file and the F/T sensor's calibration), and the readings'
+    warnings."""
+    read, warnings = [], []
     for path in paths:
         series = read_series(path, tuple(robot.joint_names), robot.name, topics, time_source,
                              check_crc)
@@ -245,10 +246,24 @@ def monitor_welds(paths: list[Path], robot: RobotModel, current: JointStiffness,
         read.append((series.first, information, [source] + (
             [] if equipment.sensor is None else [equipment.sensor])))
     read.sort(key=lambda item: item[0])
+    return read, warnings
+
+
+def monitor_welds(paths: list[Path], robot: RobotModel, current: JointStiffness,
+                  current_path: Path, equipment: Equipment = Equipment(),
+                  z_threshold: float = 3.0, max_change: float = 0.10,
+                  max_relative_std: float = 0.3, topics: TopicNames = TopicNames(),
+                  target_frame: str | None = None, setups: tuple[str, ...] = tuple(SETUPS),
+                  time_source: str = "auto", check_crc: bool = True,
+                  window_s: float = WINDOW_S) -> Monitoring:
+    """Read the weld recordings one at a time, in the order of their first samples, and compare
+    each, and all of them together, with ``current`` (in the robot's joint order)."""
+    read, warnings = read_welds(paths, robot, current.compliance(), equipment, topics,
+                                target_frame, setups, time_source, check_crc, window_s)
     extra = {"current": {"path": str(current_path), "sha256": file_sha256(current_path)},
              "window_s": window_s}
     each, pooled, visibility = compare_welds(
         [information for _, information, _ in read],
-        [(sources, _utc(first)) for first, _, sources in read], current, robot, equipment,
+        [(sources, utc_text(first)) for first, _, sources in read], current, robot, equipment,
         z_threshold, max_change, max_relative_std, extra)
     return Monitoring(each, pooled, visibility, warnings)
