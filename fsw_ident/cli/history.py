@@ -11,7 +11,7 @@ import numpy as np
 from fsw_ident.cli.options import EXIT_CODES, warn
 from fsw_ident.errors import InputError
 from fsw_ident.files.atomic_write import check_output_path
-from fsw_ident.lifecycle.history import read_history
+from fsw_ident.lifecycle.history import read_history, recorded_utc
 
 SUMMARY = "list the calibrations of a history and plot each k_i over time"
 
@@ -19,8 +19,10 @@ SUMMARY = "list the calibrations of a history and plot each k_i over time"
 def add_parser(commands) -> None:
     history = commands.add_parser(
         "history", help=SUMMARY,
-        description="List the calibrations of a history folder and plot each k_i over them "
-                    "with its 95 % interval.", epilog=EXIT_CODES)
+        description="List the calibrations of a history folder, load tests and monitored "
+                    "welds on one time axis (by the time their logs were recorded, not the "
+                    "order they were added in), and plot each k_i over them with its 95 % "
+                    "interval.", epilog=EXIT_CODES)
     history.add_argument("folder", type=Path, metavar="DIR", help="history folder")
     history.add_argument("--plot", type=Path,
                          help="PNG to write (default: DIR/history-N.png, N the latest "
@@ -40,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
            "recalibration?)" for name in history.orphans()])
     n = len(history.joint_names)
     latest = history.entries[-1]["number"]
+    entries = history.in_recorded_order()
     print(history_table(history))
     plot = args.plot or args.folder / f"history-{latest}.png"
     if args.plot is None and plot.is_file() and not plot.is_symlink():
@@ -50,13 +53,13 @@ def run(args: argparse.Namespace) -> int:
     check_output_path(plot, "--plot")
     intervals = np.array([[[np.nan, np.nan] if v is None else
                            [np.nan if x is None else x for x in v] for v in e["interval95"]]
-                          for e in history.entries], dtype=float).reshape(-1, n, 2)
+                          for e in entries], dtype=float).reshape(-1, n, 2)
     flagged = np.array([[name in (e.get("drifted") or []) for name in history.joint_names]
-                        for e in history.entries])
+                        for e in entries])
     history_plot(plot, history.joint_names,
-                 [f"{e['number']}: {str(e.get('recorded', ''))[:10]}"
-                  + (" weld" if e.get("kind") == "weld" else "") for e in history.entries],
-                 np.array([e["k_theta"] for e in history.entries], dtype=float), intervals,
+                 [f"{e['number']}: {recorded_utc(e)[:10]}"
+                  + (" weld" if e.get("kind") == "weld" else "") for e in entries],
+                 np.array([e["k_theta"] for e in entries], dtype=float), intervals,
                  flagged)
     print(f"wrote {plot}")
     return 0

@@ -8,7 +8,7 @@ import numpy as np
 from fsw_ident.fit.experiment_design import Design
 from fsw_ident.fit.validation import DISPLAY, CrossValidation, ErrorSummary
 from fsw_ident.lifecycle.calibration import Calibration
-from fsw_ident.lifecycle.history import History
+from fsw_ident.lifecycle.history import History, recorded_utc
 from fsw_ident.lifecycle.weld_calibration import WeldCalibration
 from fsw_ident.logs.effort_check import effort_summary
 from fsw_ident.logs.inventory import Inventory
@@ -311,17 +311,18 @@ def design_table(design: Design, nominal_label: str) -> str:
 
 
 def history_table(history: History) -> str:
-    """The calibrations of a history, one line each: k_i and what changed."""
+    """The calibrations of a history, one line each in the order they were recorded: k_i and
+    what changed."""
     names = history.joint_names or []
     lines = [f"history {history.folder}: robot {history.robot}, "
              f"{len(history.entries)} calibration(s)",
              f"{'#':>3} {'recorded (UTC)':<20} {'kind':<9} {'file':<22} "
              + " ".join(f"{name:>11}" for name in names) + "  drifted"]
-    for entry in history.entries:
+    for entry in history.in_recorded_order():
         k = " ".join(f"{v:11.4e}" if flag else f"{'(' + format(v, '.3e') + ')':>11}"
                      for v, flag in zip(entry["k_theta"], entry["identified"]))
         drifted = ", ".join(entry.get("drifted") or []) or "-"
-        lines.append(f"{entry['number']:>3} {str(entry.get('recorded', '-')):<20} "
+        lines.append(f"{entry['number']:>3} {recorded_utc(entry):<20} "
                      f"{entry.get('kind', 'load test'):<9} {entry['file']:<22} {k}  {drifted}")
     lines.append("(k in N*m/rad; in parentheses: not identified by that calibration's logs)")
     return "\n".join(lines)

@@ -7,7 +7,9 @@ Layout of ``DIR``:
   "joint_names": [...], "calibrations": [entry, ...]}``, one entry per calibration in order:
   ``number``, ``file``, ``created``, ``recorded`` (first sample of the logs, UTC), ``k_theta``,
   ``k_theta_std``, ``interval95``, ``identified``, ``previous`` (what it was compared with),
-  ``changes`` (per joint: change, z, status) and ``drifted`` (joint names); a monitored weld's
+  ``changes`` (per joint: change, z, status) and ``drifted`` (joint names) (their order is
+  the order appended; :meth:`History.in_recorded_order` puts them on the recorded time's
+  axis); a monitored weld's
   entry (``fsw-ident monitor --history``) has ``"kind": "weld"`` and the stiffness the weld
   implies as its file, and is never the calibration a recalibration compares with;
 * ``.lock``: the lock file. A writer holds an exclusive ``flock`` on it while it numbers, writes
@@ -27,6 +29,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
 
 from fsw_ident.errors import InputError
@@ -67,11 +70,42 @@ class History:
         path = self.folder / latest
         return path, read_stiffness(path)
 
+    def in_recorded_order(self) -> list[dict]:
+        """The entries on one time axis, load tests and welds alike: by their ``recorded``
+        time (the first sample of their logs, UTC), not the order they were appended in; an
+        entry whose recorded time is missing or unreadable after them; equal times in the
+        order appended."""
+        def key(entry):
+            recorded = recorded_time(entry.get("recorded"))
+            return (recorded is None, recorded or 0.0, entry["number"])
+        return sorted(self.entries, key=key)
+
     def orphans(self) -> list[str]:
         """Calibration files in the folder that the index does not list (an interrupted write)."""
         listed = {entry["file"] for entry in self.entries}
         return sorted(p.name for p in self.folder.iterdir()
                       if _FILE.match(p.name) and p.name not in listed)
+
+
+def recorded_time(text) -> float | None:
+    """An entry's ``recorded`` (ISO 8601, ``Z`` or an offset; no zone: UTC) as seconds since
+    the epoch, or None when it is missing or not such a time."""
+    if not isinstance(text, str):
+        return None
+    try:
+        when = datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError:
+        return None
+    return (when if when.tzinfo else when.replace(tzinfo=timezone.utc)).timestamp()
+
+
+def recorded_utc(entry: dict) -> str:
+    """An entry's recorded time as UTC, ``YYYY-MM-DDTHH:MM:SSZ`` (as given when it is not a
+    time, ``-`` when it has none)."""
+    when = recorded_time(entry.get("recorded"))
+    if when is None:
+        return str(entry.get("recorded") or "-")
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(when))
 
 
 def read_history(folder: Path, must_exist: bool = True) -> History:
