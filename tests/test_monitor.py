@@ -168,6 +168,9 @@ def test_an_unchanged_robot_is_not_flagged_and_the_unseen_joint_is_said(capsys, 
     assert "NOT IDENTIFIED" in _status(out, "joint_6")
     unseen = [line for line in out.splitlines() if line.strip().startswith("joint_6 ")]
     assert "not seen: its torque" in unseen[-1]
+    # which seams would: the force's line meets joint 6's axis; the torque that identifies it
+    assert "the tool point lies on its axis: seams welded with the tool point off" in unseen[-1]
+    assert "N*m RMS would identify it" in unseen[-1]
     for joint in ("joint_1", "joint_2", "joint_3", "joint_5"):
         line = next(line for line in out.splitlines() if line.strip().startswith(f"{joint} ")
                     and "relative std" in line)

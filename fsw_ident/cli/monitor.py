@@ -8,6 +8,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from fsw_ident.cli.arguments import number_in
 from fsw_ident.cli.options import (EXIT_CODES, add_drift_options, add_max_relative_std,
                                    add_recording_options, add_sensor_options, equipment,
@@ -88,8 +90,7 @@ def _visibility(visibility, max_change: float, welds: int) -> str:
         if v.status == UNSEEN:
             lines.append(f"  {v.name:<10} not seen: its torque within the windows is "
                          f"{v.torque_rms:.3g} N*m RMS; no number of welds like these identifies "
-                         "it (the process force acts on or near its axis): a load test, or "
-                         "seams whose forces turn it")
+                         "it" + _what_would(v, max_change, welds))
             continue
         state = "identified" if v.status == IDENTIFIED else "weakly seen, not identified"
         if v.more_welds == 0:
@@ -104,8 +105,40 @@ def _visibility(visibility, max_change: float, welds: int) -> str:
             more = (f"{v.more_welds} more weld(s) like these would resolve --max-change "
                     f"{100 * max_change:g} %")
         lines.append(f"  {v.name:<10} {state}: relative std {100 * v.relative_std:.3g} %, "
-                     f"resolves a change of {100 * v.resolved_change:.3g} %; {more}")
+                     f"resolves a change of {100 * v.resolved_change:.3g} %; {more}"
+                     + ("" if v.status == IDENTIFIED else _what_would(v, max_change, welds)))
     return "\n".join(lines)
+
+
+#: Below this distance (m) between the force's line and a joint's axis, the tool point lies on
+#: the axis; below this angle (rad), the force runs along it.
+ON_AXIS_M, ALONG_AXIS_RAD = 0.005, 0.17
+
+
+def _what_would(v, max_change: float, welds: int) -> str:
+    """Which seams would identify a joint the welds do not: how the process force lies to its
+    axis, what that lacks and the torque about it a seam would need."""
+    if not np.isfinite(v.line_distance):
+        return ": a load test, or seams whose forces turn it"
+    lacks = (f"the tool point lies on its axis: seams welded with the tool point off the axis "
+             f"(a tool offset from it, or the tool tilted so that its axis misses the joint's)"
+             if v.line_distance < ON_AXIS_M else
+             "the force runs along its axis: seams that put the force across the axis (the "
+             "tool tilted against it)" if v.line_angle < ALONG_AXIS_RAD else
+             "seams whose force passes further from its axis, or more across it")
+    text = (f"; the process force's line passes {1e3 * v.line_distance:.3g} mm from its axis at "
+            f"{np.degrees(v.line_angle):.0f} deg to it (the torque about a joint is the force "
+            f"times that distance times the angle's sine); {lacks}")
+    needed = []
+    if np.isfinite(v.torque_to_identify):
+        needed.append(f"about {v.torque_to_identify:.2g} N*m RMS would identify it")
+    if np.isfinite(v.torque_to_resolve):
+        needed.append(f"{v.torque_to_resolve:.2g} N*m resolve --max-change "
+                      f"{100 * max_change:g} %")
+    if needed:
+        text += (f"; a seam whose force turns it within the windows by {', '.join(needed)}, in "
+                 f"{welds} weld(s) like these")
+    return text + "; or a load test"
 
 
 def _entry(comparison, current_path: Path) -> dict:
@@ -145,8 +178,8 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"history {args.history}: is the history of robot "
                              f"{history.robot}, not {robot.name}")
     monitoring = monitor_welds(
-        args.logs, robot, current, args.stiffness, equipment(args), args.z_threshold, args.max_change,
-        args.max_relative_std, topic_names(args),
+        args.logs, robot, current, args.stiffness, equipment(args), args.z_threshold,
+        args.max_change, args.max_relative_std, topic_names(args),
         args.target_frame or current.metadata.get("target_frame"), SETUP_CHOICES[args.setup],
         args.time, args.crc_check, args.window)
     warn(monitoring.warnings)

@@ -23,6 +23,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
                           "evaluate_design", "expected_observations", "sensor_noise"],
     "weld_observations": ["WeldInformation", "weld_information"],
     "weld_fit": ["bounded_scale"],
+    "force_lines": ["force_lines"],
     "validation": ["CrossValidation", "ErrorSummary", "SetupComparison", "compare_predictions",
                    "cross_validate", "per_pose", "summarize"],
 })

@@ -86,7 +86,9 @@ class WeldInformation:
     the RMS of the wrench's torque within the windows and of the part of it the wrench's noise
     makes (N*m), and
     of the deflection the current stiffness predicts (rad); how many samples and windows were
-    used, each set-up's noise."""
+    used, each set-up's noise; how the process force lies to each joint's axis
+    (:func:`force_line_summary`): ``line_distance`` (n,) m and ``line_angle`` (n,) rad, and
+    ``force_rms`` the RMS of its magnitude within the windows (N)."""
 
     joint_names: tuple[str, ...]
     information: np.ndarray
@@ -99,11 +101,20 @@ class WeldInformation:
     windows: int
     sigma: dict[str, float]
     welds: int = 1
+    line_distance: np.ndarray | None = None
+    line_angle: np.ndarray | None = None
+    force_rms: float = np.nan
 
     def __add__(self, other: "WeldInformation") -> "WeldInformation":
+        total = max(self.samples + other.samples, 1)
+
         def rms(a, b):
-            return np.sqrt((self.samples * a ** 2 + other.samples * b ** 2)
-                           / max(self.samples + other.samples, 1))
+            return np.sqrt((self.samples * a ** 2 + other.samples * b ** 2) / total)
+
+        def mean(a, b):
+            if a is None or b is None:
+                return None
+            return (self.samples * a + other.samples * b) / total
         return WeldInformation(self.joint_names, self.information + other.information,
                                self.moment + other.moment,
                                rms(self.torque_rms, other.torque_rms),
@@ -111,7 +122,10 @@ class WeldInformation:
                                rms(self.predicted_rms, other.predicted_rms),
                                self.samples + other.samples, self.rejected + other.rejected,
                                self.windows + other.windows,
-                               {**other.sigma, **self.sigma}, self.welds + other.welds)
+                               {**other.sigma, **self.sigma}, self.welds + other.welds,
+                               mean(self.line_distance, other.line_distance),
+                               mean(self.line_angle, other.line_angle),
+                               float(rms(self.force_rms, other.force_rms)))
 
     @property
     def turned(self) -> np.ndarray:
@@ -273,6 +287,36 @@ def setup_samples(series: RecordingSeries, robot: RobotModel, compliance: np.nda
     return stamp, y, mapping, load_torque, load_torque - gravity_torque(robot, theta), noise
 
 
+#: The samples whose force is at least this share of the weld's largest describe how it lies to
+#: the joints (the plunge's and the exit's ramps left out).
+LOADED_SHARE = 0.5
+#: At most this many samples describe it (evenly spread over the weld).
+LINE_SAMPLES = 2000
+
+
+def force_line_summary(series: RecordingSeries, robot: RobotModel, window_s: float = WINDOW_S
+                       ) -> tuple[np.ndarray, np.ndarray, float]:
+    """How a weld's process force lies to each joint's axis (:func:`fsw_ident.fit.force_lines.
+    force_lines`, at the motor-side angles: the deflection moves it by far less than it
+    matters here): the median distance (n,) m and angle (n,) rad over the samples under load
+    (:data:`LOADED_SHARE`), and the RMS of the force's magnitude within the windows (N), what
+    a joint's torque fluctuates by per metre of its lever."""
+    from fsw_ident.fit.force_lines import force_lines
+    wrench, joints = series.wrench, series.joint_states
+    stamp, values, _ = without_spikes(wrench.stamp, wrench.values)
+    inside = _covered(stamp, joints.stamp)
+    stamp, values = stamp[inside], values[inside]
+    magnitude = np.linalg.norm(values[:, :3], axis=1)
+    window = window_index(stamp, window_s)
+    fluctuation = float(np.sqrt(np.mean(detrended(magnitude, stamp, window) ** 2)))
+    loaded = np.flatnonzero(magnitude >= LOADED_SHARE * magnitude.max())
+    loaded = loaded[np.linspace(0, len(loaded) - 1, min(len(loaded), LINE_SAMPLES)).astype(int)]
+    q = _on(stamp[loaded], joints.stamp, joints.position)
+    rotation, _ = robot.frame_pose(q, wrench.frame_id)
+    distance, angle = force_lines(robot.jacobian(q, wrench.frame_id), rotation, values[loaded])
+    return np.nanmedian(distance, axis=0), np.nanmedian(angle, axis=0), fluctuation
+
+
 def setup_rows(name: str, stamp: np.ndarray, y: np.ndarray, mapping: np.ndarray,
                predicted: np.ndarray, window_s: float = WINDOW_S) -> SetupRows:
     """A set-up's rows with the windows' lines taken out, its outliers left out (a second pass
@@ -342,7 +386,7 @@ def weld_information(series: RecordingSeries, robot: RobotModel, compliance: np.
 
     result = WeldInformation(tuple(robot.joint_names), information, moment, rms(torque_square),
                              rms(noise_square), rms(predicted_square), samples, rejected,
-                             windows, sigma)
+                             windows, sigma, 1, *force_line_summary(series, robot, window_s))
     if not result.turned.any():
         raise InputError(f"{series.source.path}: no process force: the wrench on "
                          f"{series.wrench.topic} turns no joint beyond its own noise (at most "

@@ -31,7 +31,8 @@ from fsw_ident import __version__
 from fsw_ident.files.json_text import json_text
 from fsw_ident.files.provenance import file_sha256
 from fsw_ident.fit.systematic_uncertainty import Equipment
-from fsw_ident.fit.weld_observations import SETUPS, WINDOW_S, WeldInformation, weld_information
+from fsw_ident.fit.weld_observations import (SETUPS, TORQUE_SIGNIFICANCE, WINDOW_S,
+                                             WeldInformation, weld_information)
 from fsw_ident.lifecycle.calibration import json_numbers
 from fsw_ident.lifecycle.recalibration import JointChange, compare_calibrations
 from fsw_ident.logs.recording import TopicNames
@@ -62,6 +63,14 @@ class JointVisibility:
     more_welds: int | None
     torque_rms: float
     resolvable: bool = True       # False: what more welds do not reduce exceeds max_change
+    #: how the process force lies to the joint's axis (m, rad; :func:`force_line_summary`)
+    line_distance: float = np.nan
+    line_angle: float = np.nan
+    #: the RMS of the torque within the windows (N*m) the process force would need to turn the
+    #: joint by to identify it (``max_relative_std``) and to resolve ``max_change``, in as
+    #: many welds (:func:`needed_torque`); NaN: not known
+    torque_to_identify: float = np.nan
+    torque_to_resolve: float = np.nan
 
 
 @dataclass
@@ -129,7 +138,7 @@ def implied_stiffness(current: JointStiffness, information: WeldInformation, rob
     reasons = {name: (f"the welds leave it uncertain by {100 * relative[i]:.3g} %"
                       if information.turned[i] and np.isfinite(relative[i])
                       else "the welds' process force does not turn it beyond the wrench's "
-                           "noise")
+                           "noise" + _line_text(information, i))
                for i, name in enumerate(current.joint_names) if not identified[i]}
     metadata = {
         "kind": "weld",
@@ -174,7 +183,8 @@ def identifiability(information: WeldInformation, z_threshold: float, max_change
     std, in quadrature); how many more welds like these would resolve ``max_change`` (the
     statistical std falls as one over the root of their number); :data:`UNSEEN` when more than
     :data:`MAX_WELDS` would be needed to identify it, or the force does not turn it
-    (:attr:`WeldInformation.turned`)."""
+    (:attr:`WeldInformation.turned`); the torque a seam would need to turn each joint by
+    (:func:`needed_torque`)."""
     scale, covariance = information.scale()
     std = np.sqrt(np.diag(covariance))
     welds = information.welds
@@ -192,10 +202,42 @@ def identifiability(information: WeldInformation, z_threshold: float, max_change
             status = IDENTIFIED
         else:
             status = WEAK
+        needed = [needed_torque(information, i, target) for target in
+                  (max_relative_std, np.sqrt(room) if room > 0 else np.nan)]
         out.append(JointVisibility(name, status, float(relative),
                                    float(z_threshold * np.hypot(relative, floor[i])), more,
-                                   float(information.torque_rms[i]), bool(room > 0)))
+                                   float(information.torque_rms[i]), bool(room > 0),
+                                   *_line(information, i), *needed))
     return out
+
+
+def _line_text(information: WeldInformation, joint: int) -> str:
+    """How the process force lies to a joint's axis, in words ("" when not known)."""
+    distance, angle = _line(information, joint)
+    if not np.isfinite(distance):
+        return ""
+    return (f" (its line passes {1e3 * distance:.3g} mm from the axis at "
+            f"{np.degrees(angle):.0f} deg to it)")
+
+
+def _line(information: WeldInformation, joint: int) -> tuple[float, float]:
+    if information.line_distance is None:
+        return np.nan, np.nan
+    return float(information.line_distance[joint]), float(information.line_angle[joint])
+
+
+def needed_torque(information: WeldInformation, joint: int, relative_std: float) -> float:
+    """The RMS of the torque within the windows (N*m) that the process force would need to turn
+    ``joint`` by to leave its compliance's relative std at ``relative_std`` in as many welds
+    like these, and beyond the wrench's noise: the joint's own information (as if no other
+    joint shared it) grows as the square of its torque, so ``torque_rms * r0 / relative_std``
+    with ``r0 = 1 / sqrt(I_ii)``, at least :data:`TORQUE_SIGNIFICANCE` times the noise's. NaN
+    when it cannot be said."""
+    own = information.information[joint, joint]
+    if not (np.isfinite(relative_std) and relative_std > 0 and own > 0):
+        return np.nan
+    return float(max(information.torque_rms[joint] / (np.sqrt(own) * relative_std),
+                     TORQUE_SIGNIFICANCE * information.torque_noise_rms[joint]))
 
 
 def compare_welds(infos: list[WeldInformation], welds: list[tuple[list[dict], str]],
