@@ -21,7 +21,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "systematic_uncertainty": ["Budget", "Equipment", "combined_uncertainty", "systematic_budget"],
     "experiment_design": ["CRITERIA", "Design", "NoiseModel", "candidate_poses", "choose_poses",
                           "evaluate_design", "expected_observations", "sensor_noise"],
-    "weld_observations": ["WeldInformation", "weld_information"],
+    "weld_observations": ["WeldInformation", "streamed_weld_information", "weld_information"],
     "weld_fit": ["bounded_scale"],
     "force_lines": ["force_lines"],
     "validation": ["CrossValidation", "ErrorSummary", "SetupComparison", "compare_predictions",

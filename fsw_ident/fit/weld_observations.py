@@ -34,18 +34,25 @@ cubic spline), the deflection's samples near it are not compared, and samples wh
 residual is beyond :data:`OUTLIER` robust standard deviations are left out and the windows
 fitted again. The information of
 several welds adds up.
+
+A weld is compared a segment at a time (:data:`SEGMENT_S`, a whole number of windows on one
+grid from the wrench's first sample): each segment's spikes, wrench noise, outliers and
+per-sample noise are its own, and the segments' information adds up as the welds' does. So a
+weld read a batch of chunks at a time (:func:`streamed_weld_information`, bounded memory) gives
+what it gives read whole (:func:`weld_information`), and a noise that changes over a long weld
+is weighed where it is.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from fsw_ident.errors import InputError
 from fsw_ident.fit.observations import predicted_joint_deflection
 from fsw_ident.fit.stiffness_fit import parameter_covariance
-from fsw_ident.logs.recording_series import RecordingSeries
+from fsw_ident.logs.recording_series import RecordingSeries, SeriesStream, series_segments
 from fsw_ident.model.gravity import gravity_torque
 from fsw_ident.model.robot import RobotModel
 
@@ -61,6 +68,14 @@ SPIKE_MARGIN = 8
 #: A joint counts as turned by the process force when its torque's RMS within the windows is
 #: this many times what the wrench's noise makes (the noise then biases its scale by 1 %).
 TORQUE_SIGNIFICANCE = 10.0
+#: A weld is compared a segment of about this long at a time (s; a whole number of windows):
+#: each segment's spikes, noise and outliers its own, their information summed, so that a weld
+#: of any length is read in bounded memory (:class:`fsw_ident.logs.recording_series.
+#: SeriesStream`) and gives what it gives read whole.
+SEGMENT_S = 30.0
+#: A segment reads the other topics this far beyond its ends (s), for the interpolation at its
+#: samples and the spikes near them (:data:`SPIKE_MARGIN` wrench periods).
+MARGIN_S = 0.5
 #: The set-ups a weld may observe, by name, and the unit of their samples.
 SETUPS = {"joint_deflection": "rad", "tracker": "m"}
 
@@ -87,8 +102,9 @@ class WeldInformation:
     makes (N*m), and
     of the deflection the current stiffness predicts (rad); how many samples and windows were
     used, each set-up's noise; how the process force lies to each joint's axis
-    (:func:`force_line_summary`): ``line_distance`` (n,) m and ``line_angle`` (n,) rad, and
-    ``force_rms`` the RMS of its magnitude within the windows (N)."""
+    (:func:`force_line_summary`): ``line_distance`` (n,) m and ``line_angle`` (n,) rad,
+    ``force_rms`` the RMS of its magnitude within the windows (N) and ``line_weight`` what the
+    lines of several are weighted by."""
 
     joint_names: tuple[str, ...]
     information: np.ndarray
@@ -104,6 +120,7 @@ class WeldInformation:
     line_distance: np.ndarray | None = None
     line_angle: np.ndarray | None = None
     force_rms: float = np.nan
+    line_weight: float = 0.0
 
     def __add__(self, other: "WeldInformation") -> "WeldInformation":
         total = max(self.samples + other.samples, 1)
@@ -114,7 +131,18 @@ class WeldInformation:
         def mean(a, b):
             if a is None or b is None:
                 return None
-            return (self.samples * a + other.samples * b) / total
+            weights = np.array([self.line_weight, other.line_weight])
+            if weights.sum() <= 0:
+                return a
+            both = np.array([a, b])
+            known = np.isfinite(both) & (weights[:, None] > 0)
+            with np.errstate(invalid="ignore"):
+                return (np.sum(np.where(known, both * weights[:, None], 0.0), axis=0)
+                        / np.sum(known * weights[:, None], axis=0))
+        sigma = {name: float(rms(self.sigma[name], other.sigma[name]))
+                 if name in self.sigma and name in other.sigma
+                 else self.sigma.get(name, other.sigma.get(name))
+                 for name in {**self.sigma, **other.sigma}}
         return WeldInformation(self.joint_names, self.information + other.information,
                                self.moment + other.moment,
                                rms(self.torque_rms, other.torque_rms),
@@ -122,10 +150,11 @@ class WeldInformation:
                                rms(self.predicted_rms, other.predicted_rms),
                                self.samples + other.samples, self.rejected + other.rejected,
                                self.windows + other.windows,
-                               {**other.sigma, **self.sigma}, self.welds + other.welds,
+                               sigma, self.welds + other.welds,
                                mean(self.line_distance, other.line_distance),
                                mean(self.line_angle, other.line_angle),
-                               float(rms(self.force_rms, other.force_rms)))
+                               float(rms(self.force_rms, other.force_rms)),
+                               self.line_weight + other.line_weight)
 
     @property
     def turned(self) -> np.ndarray:
@@ -152,9 +181,12 @@ class WeldInformation:
         return estimate, covariance
 
 
-def window_index(stamp: np.ndarray, window_s: float = WINDOW_S) -> np.ndarray:
-    """``(K,)`` the window of each (sorted) time, s."""
-    return np.floor((stamp - stamp[0]) / window_s).astype(np.int64)
+def window_index(stamp: np.ndarray, window_s: float = WINDOW_S,
+                 origin: float | None = None) -> np.ndarray:
+    """``(K,)`` the window of each (sorted) time, s: windows of ``window_s`` from ``origin``
+    (default: the first time)."""
+    origin = stamp[0] if origin is None else origin
+    return np.floor((stamp - origin) / window_s).astype(np.int64)
 
 
 def detrended(values: np.ndarray, stamp: np.ndarray, window: np.ndarray) -> np.ndarray:
@@ -238,14 +270,16 @@ def _covered(stamp: np.ndarray, *others: np.ndarray) -> np.ndarray:
 
 
 def setup_samples(series: RecordingSeries, robot: RobotModel, compliance: np.ndarray,
-                  setup: str, target_frame: str | None = None
-                  ) -> tuple[np.ndarray, ...]:
+                  setup: str, target_frame: str | None = None,
+                  span: tuple[float, float] = (-np.inf, np.inf)) -> tuple[np.ndarray, ...]:
     """One set-up's samples on its own stamps: ``stamp (K,)``, the measurement ``y (K, d)``,
     ``M (K, d, n)``, the joint torques of the wrench ``J_s^T W`` and with gravity's,
     ``tau (K, n)`` N*m, and the standard deviation of each torque that the wrench's noise makes
     ``(K, n)`` N*m. The link-side angles (where the wrench's and the target's Jacobians and
     the gravity torque are taken) are the measured ones with joint-side encoders, those
-    ``compliance`` (n, n) predicts with a tracker."""
+    ``compliance`` (n, n) predicts with a tracker. Only the set-up's samples within ``span``
+    (s, from its start to before its end) are compared; the others topics' beyond it are read
+    for the interpolation."""
     where = f"{series.source.path}"
     joints, wrench = series.joint_states, series.wrench
     if wrench.frame_id not in robot.frames:
@@ -257,7 +291,8 @@ def setup_samples(series: RecordingSeries, robot: RobotModel, compliance: np.nda
     # no sample where the wrench is interpolated across a spike or a step (a cubic rings
     # there, by about a quarter less from one sample to the next)
     inside = (_covered(measured.stamp, joints.stamp, wrench.stamp)
-              & far_from(measured.stamp, left_out, SPIKE_MARGIN * period))
+              & far_from(measured.stamp, left_out, SPIKE_MARGIN * period)
+              & (measured.stamp >= span[0]) & (measured.stamp < span[1]))
     stamp = measured.stamp[inside]
     q = _on(stamp, joints.stamp, joints.position)
     n = robot.n_joints
@@ -294,35 +329,45 @@ LOADED_SHARE = 0.5
 LINE_SAMPLES = 2000
 
 
-def force_line_summary(series: RecordingSeries, robot: RobotModel, window_s: float = WINDOW_S
-                       ) -> tuple[np.ndarray, np.ndarray, float]:
-    """How a weld's process force lies to each joint's axis (:func:`fsw_ident.fit.force_lines.
-    force_lines`, at the motor-side angles: the deflection moves it by far less than it
-    matters here): the median distance (n,) m and angle (n,) rad over the samples under load
-    (:data:`LOADED_SHARE`), and the RMS of the force's magnitude within the windows (N), what
-    a joint's torque fluctuates by per metre of its lever."""
+def force_line_summary(series: RecordingSeries, robot: RobotModel, window_s: float = WINDOW_S,
+                       span: tuple[float, float] = (-np.inf, np.inf),
+                       origin: float | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """How a weld's process force (its samples within ``span``, s) lies to each joint's axis
+    (:func:`fsw_ident.fit.force_lines.force_lines`, at the motor-side angles: the deflection
+    moves it by far less than it matters here): the median distance (n,) m and angle (n,) rad
+    over the samples under load (:data:`LOADED_SHARE`), the RMS of the force's magnitude within
+    the windows (N) and the sum of the squared force over those samples (N^2, what the medians
+    of several segments are weighted by)."""
     from fsw_ident.fit.force_lines import force_lines
     wrench, joints = series.wrench, series.joint_states
     stamp, values, _ = without_spikes(wrench.stamp, wrench.values)
-    inside = _covered(stamp, joints.stamp)
+    inside = _covered(stamp, joints.stamp) & (stamp >= span[0]) & (stamp < span[1])
     stamp, values = stamp[inside], values[inside]
+    n = robot.n_joints
+    if len(stamp) < 2:
+        return np.full(n, np.nan), np.full(n, np.nan), 0.0, 0.0
     magnitude = np.linalg.norm(values[:, :3], axis=1)
-    window = window_index(stamp, window_s)
+    window = window_index(stamp, window_s, origin)
     fluctuation = float(np.sqrt(np.mean(detrended(magnitude, stamp, window) ** 2)))
     loaded = np.flatnonzero(magnitude >= LOADED_SHARE * magnitude.max())
     loaded = loaded[np.linspace(0, len(loaded) - 1, min(len(loaded), LINE_SAMPLES)).astype(int)]
     q = _on(stamp[loaded], joints.stamp, joints.position)
     rotation, _ = robot.frame_pose(q, wrench.frame_id)
     distance, angle = force_lines(robot.jacobian(q, wrench.frame_id), rotation, values[loaded])
-    return np.nanmedian(distance, axis=0), np.nanmedian(angle, axis=0), fluctuation
+    with np.errstate(all="ignore"):
+        return (np.nanmedian(distance, axis=0), np.nanmedian(angle, axis=0), fluctuation,
+                float(np.sum(magnitude[loaded] ** 2)))
 
 
 def setup_rows(name: str, stamp: np.ndarray, y: np.ndarray, mapping: np.ndarray,
-               predicted: np.ndarray, window_s: float = WINDOW_S) -> SetupRows:
-    """A set-up's rows with the windows' lines taken out, its outliers left out (a second pass
-    without them) and its noise from the residuals."""
+               predicted: np.ndarray, window_s: float = WINDOW_S,
+               origin: float | None = None) -> SetupRows:
+    """A set-up's rows with the windows' lines taken out (windows from ``origin``), its
+    outliers left out (a second pass without them) and its noise from the residuals."""
     design = mapping * predicted[:, None, :]
-    window = window_index(stamp, window_s)
+    window = window_index(stamp, window_s, origin)
+    window = window - window[0]
     counts = np.bincount(window)
     kept = counts[window] >= MIN_WINDOW_SAMPLES
     for attempt in range(3):
@@ -345,12 +390,15 @@ def setup_rows(name: str, stamp: np.ndarray, y: np.ndarray, mapping: np.ndarray,
     return SetupRows(name, full_design, full_target, window, kept, sigma)
 
 
-def weld_information(series: RecordingSeries, robot: RobotModel, compliance: np.ndarray,
-                     target_frame: str | None = None, setups: tuple[str, ...] = tuple(SETUPS),
-                     window_s: float = WINDOW_S) -> WeldInformation:
-    """What one weld's recording tells of the scales of the joints' compliance ``compliance``
-    (n, n) rad/(N*m) (the current stiffness's), from the deflection set-ups it recorded among
-    ``setups``."""
+def segment_information(series: RecordingSeries, robot: RobotModel, compliance: np.ndarray,
+                        target_frame: str | None = None,
+                        setups: tuple[str, ...] = tuple(SETUPS), window_s: float = WINDOW_S,
+                        span: tuple[float, float] = (-np.inf, np.inf),
+                        origin: float | None = None) -> WeldInformation | None:
+    """What one segment of a weld's recording (its samples within ``span``, s; the windows from
+    ``origin``) tells of the scales of the joints' compliance ``compliance`` (n, n)
+    rad/(N*m), from the deflection set-ups it recorded among ``setups``; None when no set-up
+    has samples enough in it."""
     n = robot.n_joints
     information, moment = np.zeros((n, n)), np.zeros(n)
     torque_square, predicted_square, noise_square = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -361,15 +409,20 @@ def weld_information(series: RecordingSeries, robot: RobotModel, compliance: np.
     if not present:
         raise InputError(f"{series.source.path}: none of the deflection set-ups "
                          f"{', '.join(setups)} is recorded")
+    if min(len(series.joint_states.stamp), len(series.wrench.stamp)) < 2:
+        return None
     for name in present:
-        stamp, y, mapping, load_torque, torque, noise = setup_samples(series, robot, compliance,
-                                                                      name, target_frame)
+        if len(recorded[name].stamp) < 2 * MIN_WINDOW_SAMPLES:
+            continue
+        stamp, y, mapping, load_torque, torque, noise = setup_samples(
+            series, robot, compliance, name, target_frame, span)
         if len(stamp) < 2 * MIN_WINDOW_SAMPLES:
-            raise InputError(f"{series.source.path}: {name}: {len(stamp)} samples where the "
-                             "joint states and the wrench were recorded too; too few to compare")
+            continue
         predicted = predicted_joint_deflection(compliance, torque)
-        rows = setup_rows(name, stamp, y, mapping, predicted, window_s)
+        rows = setup_rows(name, stamp, y, mapping, predicted, window_s, origin)
         kept = rows.kept
+        if not kept.any():
+            continue
         a = rows.design[kept].reshape(-1, n) / rows.sigma
         information += a.T @ a
         moment += a.T @ (rows.target[kept].reshape(-1) / rows.sigma)
@@ -381,15 +434,68 @@ def weld_information(series: RecordingSeries, robot: RobotModel, compliance: np.
         rejected += int((~kept).sum())
         windows += len(np.unique(window))
         sigma[name] = rows.sigma
-    def rms(square):
-        return np.sqrt(square / max(samples, 1))
+    if not samples:
+        return None
 
-    result = WeldInformation(tuple(robot.joint_names), information, moment, rms(torque_square),
-                             rms(noise_square), rms(predicted_square), samples, rejected,
-                             windows, sigma, 1, *force_line_summary(series, robot, window_s))
-    if not result.turned.any():
-        raise InputError(f"{series.source.path}: no process force: the wrench on "
-                         f"{series.wrench.topic} turns no joint beyond its own noise (at most "
-                         f"{np.max(result.torque_rms):.3g} N*m RMS within the windows); is it "
-                         "the recording of a weld?")
-    return result
+    def rms(square):
+        return np.sqrt(square / samples)
+
+    return WeldInformation(tuple(robot.joint_names), information, moment, rms(torque_square),
+                           rms(noise_square), rms(predicted_square), samples, rejected,
+                           windows, sigma, 1,
+                           *force_line_summary(series, robot, window_s, span, origin))
+
+
+def segment_length(window_s: float = WINDOW_S) -> float:
+    """The length of a segment (s): a whole number of windows, about :data:`SEGMENT_S`."""
+    return window_s * max(1, round(SEGMENT_S / window_s))
+
+
+def combined_information(parts, path, wrench_topic: str, setups: tuple[str, ...]
+                         ) -> WeldInformation:
+    """One weld's information from its segments' (``parts``, None for a segment without samples
+    enough): their sum, one weld. Refused: a weld with no samples to compare, or whose wrench
+    turns no joint beyond its own noise (no process force)."""
+    total = None
+    for part in parts:
+        if part is not None:
+            total = part if total is None else total + part
+    if total is None:
+        raise InputError(f"{path}: {', '.join(setups)}: too few samples where the joint states "
+                         "and the wrench were recorded too; too few to compare")
+    total = replace(total, welds=1)
+    if not total.turned.any():
+        raise InputError(f"{path}: no process force: the wrench on {wrench_topic} turns no "
+                         f"joint beyond its own noise (at most {np.max(total.torque_rms):.3g} "
+                         "N*m RMS within the windows); is it the recording of a weld?")
+    return total
+
+
+def weld_information(series: RecordingSeries, robot: RobotModel, compliance: np.ndarray,
+                     target_frame: str | None = None, setups: tuple[str, ...] = tuple(SETUPS),
+                     window_s: float = WINDOW_S) -> WeldInformation:
+    """What one weld's recording, read whole, tells of the scales of the joints' compliance
+    ``compliance`` (n, n) rad/(N*m) (the current stiffness's), from the deflection set-ups it
+    recorded among ``setups``: its segments' (:func:`segment_information`, cut by
+    :func:`fsw_ident.logs.recording_series.series_segments`) together."""
+    parts = (segment_information(part, robot, compliance, target_frame, setups, window_s, span,
+                                 series.first)
+             for part, span in series_segments(series, segment_length(window_s), MARGIN_S))
+    return combined_information(parts, series.source.path, series.wrench.topic, setups)
+
+
+def streamed_weld_information(stream: SeriesStream, robot: RobotModel, compliance: np.ndarray,
+                              target_frame: str | None = None,
+                              setups: tuple[str, ...] = tuple(SETUPS),
+                              window_s: float = WINDOW_S) -> WeldInformation:
+    """:func:`weld_information` of a recording read a batch of chunks at a time
+    (:class:`fsw_ident.logs.recording_series.SeriesStream`): the same segments, in bounded
+    memory."""
+    origin = []
+
+    def parts():
+        for part, span in stream.segments(segment_length(window_s), MARGIN_S):
+            origin.append(span[0] if not origin else origin[0])
+            yield segment_information(part, robot, compliance, target_frame, setups, window_s,
+                                      span, origin[0])
+    return combined_information(parts(), stream.path, stream.topics.wrench, setups)

@@ -32,11 +32,11 @@ from fsw_ident.files.json_text import json_text
 from fsw_ident.files.provenance import file_sha256
 from fsw_ident.fit.systematic_uncertainty import Equipment
 from fsw_ident.fit.weld_observations import (SETUPS, TORQUE_SIGNIFICANCE, WINDOW_S,
-                                             WeldInformation, weld_information)
+                                             WeldInformation, streamed_weld_information)
 from fsw_ident.lifecycle.calibration import json_numbers
 from fsw_ident.lifecycle.recalibration import JointChange, compare_calibrations
 from fsw_ident.logs.recording import TopicNames
-from fsw_ident.logs.recording_series import read_series
+from fsw_ident.logs.recording_series import SeriesStream
 from fsw_ident.model.robot import RobotModel
 from fsw_ident.model.stiffness_file import JointStiffness
 
@@ -273,19 +273,20 @@ def read_welds(paths: list[Path], robot: RobotModel, compliance: np.ndarray,
                time_source: str = "auto", check_crc: bool = True, window_s: float = WINDOW_S
                ) -> tuple[list[tuple[float, WeldInformation, list[dict]]], list[str]]:
     """Each weld recording's information on the scales of ``compliance`` (n, n) rad/(N*m), one
-    file at a time, in the order of their first samples: (its first sample's time in s, its
+    file at a time and each a batch of chunks at a time (bounded memory), in the order of
+    their first samples: (its first sample's time in s, its
     information, its sources: the file and the F/T sensor's calibration), and the readings'
     warnings."""
     read, warnings = [], []
     for path in paths:
-        series = read_series(path, tuple(robot.joint_names), robot.name, topics, time_source,
-                             check_crc)
-        warnings += series.warnings
-        information = weld_information(series, robot, compliance, target_frame, setups,
-                                       window_s)
-        source = {"path": str(series.source.path), "sha256": series.source.sha256,
-                  "bytes": series.source.size}
-        read.append((series.first, information, [source] + (
+        stream = SeriesStream(path, tuple(robot.joint_names), robot.name, topics, time_source,
+                              check_crc)
+        information = streamed_weld_information(stream, robot, compliance, target_frame,
+                                                setups, window_s)
+        warnings += stream.warnings
+        source = {"path": str(stream.source.path), "sha256": stream.source.sha256,
+                  "bytes": stream.source.size}
+        read.append((stream.first, information, [source] + (
             [] if equipment.sensor is None else [equipment.sensor])))
     read.sort(key=lambda item: item[0])
     return read, warnings
