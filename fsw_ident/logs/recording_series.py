@@ -138,11 +138,11 @@ def read_series(path: str | Path, robot_joints: tuple[str, ...], robot_name: str
 
 
 def _part(series, start: float, end: float):
-    """A series' samples (JointMatrix or VectorSeries, or None) from ``start`` to before
-    ``end`` (s)."""
+    """A series' samples (JointMatrix or VectorSeries in time order, or None) from ``start`` to
+    before ``end`` (s)."""
     if series is None:
         return None
-    keep = (series.stamp >= start) & (series.stamp < end)
+    keep = slice(*np.searchsorted(series.stamp, [start, end]))    # sorted: views, no copies
     if isinstance(series, JointMatrix):
         return JointMatrix(series.topic, series.names, series.stamp[keep],
                            series.position[keep],
@@ -280,7 +280,7 @@ class SeriesStream:
                         early = part.stamp < released
                         late += int(np.count_nonzero(early))
                         part = _part(part, released, np.inf)
-                    held.setdefault(name, []).append(part)
+                    held[name] = [_joined(held.get(name, []) + [part])]
                     latest[name] = max(latest.get(name, -np.inf), float(part.stamp[-1]))
                     if name == t.wrench and origin is None:
                         origin = self.first = float(part.stamp[0])
@@ -294,7 +294,7 @@ class SeriesStream:
                     end = start + segment_s
                     if start > max(latest.values()) or end + margin_s > reached:
                         break
-                    whole = {name: _joined(parts) for name, parts in held.items()}
+                    whole = {name: parts[0] for name, parts in held.items()}
                     yield RecordingSeries(
                         self.source,
                         *[_part(whole.get(name), start - margin_s, end + margin_s)
@@ -318,6 +318,8 @@ class SeriesStream:
 def _joined(parts: list):
     """Held parts of one topic as one series in time order (a stable sort)."""
     first = parts[0]
+    if len(parts) == 1:
+        return first
     stamp = np.concatenate([p.stamp for p in parts])
     order = np.argsort(stamp, kind="stable") if np.any(np.diff(stamp) < 0) else slice(None)
     if isinstance(first, JointMatrix):
