@@ -7,6 +7,7 @@ The welds are small (every 20th point of the reference plan, the traverse eight 
 streams at a fifth of a cell's rates), as in ``test_monitor.py``; the coverage over many seeded
 repetitions is in ``benchmarks/weld_fit_coverage.py``."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -32,18 +33,22 @@ PROFILE = ForceProfile(plunge_s=2.0, dwell_s=1.0, exit_s=1.0)
 TRUTH = NOMINAL_K * np.array([1.06, 0.8, 0.93, 1.1, 0.95, 1.0])
 
 
-@pytest.fixture(scope="module")
-def welds(tmp_path_factory):
-    cell = load_cell(CELL)
+def _weld(path, cell, seed, rates=RATES):
+    """The reference plan's weld (every 20th point, eight times faster) on the robot of
+    :data:`TRUTH`."""
     table = pd.read_csv(REFERENCE / "plan.csv").iloc[::20].reset_index(drop=True)
     poses = plan_poses(cell, table, "plan", REFERENCE)
     traverse = table["time_s"].to_numpy(float)[poses.rows] / 8.0
     truth = JointStiffness(tuple(cell.robot.joint_names), TRUTH)
+    return write_log(path, weld_topics(cell, poses, traverse, truth, np.random.default_rng(seed),
+                                       PROFILE, CellSensors(rates_hz=rates)))
+
+
+@pytest.fixture(scope="module")
+def welds(tmp_path_factory):
     folder = tmp_path_factory.mktemp("welds")
-    return [write_log(folder / f"weld-{seed}.mcap",
-                      weld_topics(cell, poses, traverse, truth, np.random.default_rng(seed),
-                                  PROFILE, CellSensors(rates_hz=RATES)))
-            for seed in (11, 12)]
+    cell = load_cell(CELL)
+    return [_weld(folder / f"weld-{seed}.mcap", cell, seed) for seed in (11, 12)]
 
 
 def _fit(capsys, *argv):
@@ -125,3 +130,19 @@ def test_load_test_options_are_refused_for_welds(capsys, tmp_path, welds):
     assert code == 2 and err.count("\n") == 1
     assert "no load plateaus" in err and "--cv" in err
     assert not (tmp_path / "cv.json").exists()
+
+
+def test_welds_without_a_deflection_or_without_a_process_force_are_one_line(capsys, tmp_path):
+    cell = load_cell(CELL)
+    rates = {"joint_states": 20.0, "wrench": 50.0, "joint_deflection": 20.0, "tracker": 0.0}
+    no_deflection = _weld(tmp_path / "no-deflection.mcap", cell, 3,
+                          {**rates, "joint_deflection": 0.0})
+    code, _, err = _fit(capsys, no_deflection, "-o", tmp_path / "a.json")
+    assert code == 2 and err.count("\n") == 1
+    assert "no messages on topic /joint_deflection" in err
+    assert "link-side (secondary) encoders" in err and "laser tracker" in err
+    idle = replace(cell, process=replace(cell.process, forging_force=0.0, lateral_force=0.0))
+    not_welding = _weld(tmp_path / "not-welding.mcap", idle, 4, rates)
+    code, _, err = _fit(capsys, not_welding, "-o", tmp_path / "b.json")
+    assert code == 2 and err.count("\n") == 1 and "no process force" in err
+    assert not (tmp_path / "a.json").exists() and not (tmp_path / "b.json").exists()

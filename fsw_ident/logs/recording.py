@@ -47,6 +47,14 @@ CLOCK_MISMATCH_S = 0.05
 TIME_SOURCES = ("auto", "header", "log")
 
 
+#: What a cell needs to measure the deflection under a load (the refusal's words: a load
+#: test's, a weld's).
+DEFLECTION_NEEDED = ("the deflection under the load must be measured: link-side "
+                     "(secondary) encoders publishing {joint} (link minus motor angle, "
+                     "sensor_msgs/msg/JointState), or a laser tracker following a target on the "
+                     "tool publishing {tracker} (geometry_msgs/msg/PointStamped)")
+
+
 @dataclass(frozen=True)
 class TopicNames:
     """Topic names of the log contract."""

@@ -28,15 +28,9 @@ from fsw_ident.errors import InputError, MissingTopic
 from fsw_ident.files.provenance import file_sha256
 from fsw_ident.files.readable import check_readable
 from fsw_ident.logs.mcap_reader import read_log
-from fsw_ident.logs.recording import (TIME_SOURCES, JointMatrix, SourceFile, TopicNames,
-                                      VectorSeries, clock_choice, joint_series, sorted_finite,
-                                      vector_series)
-
-#: What a cell needs before its welds can be compared with a stiffness (the refusal's words).
-DEFLECTION_NEEDED = ("the deflection under the process force must be measured: link-side "
-                     "(secondary) encoders publishing {joint} (link minus motor angle, "
-                     "sensor_msgs/msg/JointState), or a laser tracker following a target on the "
-                     "tool publishing {tracker} (geometry_msgs/msg/PointStamped)")
+from fsw_ident.logs.recording import (DEFLECTION_NEEDED, TIME_SOURCES, JointMatrix, SourceFile,
+                                      TopicNames, VectorSeries, clock_choice, joint_series,
+                                      sorted_finite, vector_series)
 
 
 @dataclass

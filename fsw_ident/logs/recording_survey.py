@@ -21,9 +21,9 @@ from fsw_ident.logs.mcap_reader import LogStream
 from fsw_ident.logs.mcap_topics import TopicInfo
 from fsw_ident.logs.plateaus import TRIM, noise_from, second_differences, window_samples
 from fsw_ident.logs.quantiles import StreamQuantile
-from fsw_ident.logs.recording import (SourceFile, TopicNames, TopicSummary, clock_mismatches,
-                                      joined_series, joint_series, missing_joints, transform_series,
-                                      vector_series)
+from fsw_ident.logs.recording import (DEFLECTION_NEEDED, SourceFile, TopicNames, TopicSummary,
+                                      clock_mismatches, joined_series, joint_series,
+                                      missing_joints, transform_series, vector_series)
 from fsw_ident.logs.recording_topic import _Hints, _quantile, _Topic
 
 #: The most bytes of sorted blocks the survey keeps for the plateau reading, which then reads
@@ -171,18 +171,19 @@ def _survey(paths, order: list[int], topics: TopicNames, require_deflection, req
     def has(topic):
         return present.get(topic, ("", 0))[1] > 0
 
-    def require(topic):
+    def require(topic, need=""):
         if not has(topic):
             listed = ", ".join(f"{name} ({kind or 'no schema'})"
                                for name, (kind, _) in sorted(present.items()))
             raise MissingTopic(f"{where}: no messages on topic {topic} "
-                               f"(topics present: {listed or 'none'})")
+                               f"(topics present: {listed or 'none'})" + need)
 
     if require_joints:
         require(topics.joint_states)
     require(topics.wrench)
     if require_deflection and not (has(topics.joint_deflection) or has(topics.tracker)):
-        require(topics.joint_deflection)
+        require(topics.joint_deflection, ": " + DEFLECTION_NEEDED.format(
+            joint=topics.joint_deflection, tracker=topics.tracker))
     read = {topic: t for topic, t in state.items() if has(topic)}
     if any(t.newly_held for t in read.values()):
         raise _Again                  # read again, holding them from the start
