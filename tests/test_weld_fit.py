@@ -99,6 +99,7 @@ def test_welds_are_fitted_to_the_robots_stiffness_within_their_stated_std(capsys
     code, text, err = _fit(capsys, *welds, "--prior", NOMINAL_STIFFNESS, "-o", out)
     assert code == 0, err
     assert "2 weld recording(s), no load plateaus" in text
+    assert "from prior" in next(line for line in text.splitlines() if line.startswith("joint_6"))
     fitted = read_stiffness(out)
     metadata = fitted.metadata
     assert metadata["kind"] == "weld fit"
@@ -146,3 +147,23 @@ def test_welds_without_a_deflection_or_without_a_process_force_are_one_line(caps
     code, _, err = _fit(capsys, not_welding, "-o", tmp_path / "b.json")
     assert code == 2 and err.count("\n") == 1 and "no process force" in err
     assert not (tmp_path / "a.json").exists() and not (tmp_path / "b.json").exists()
+
+
+def test_welds_that_stand_still_at_the_plunge_and_exit_are_read_as_welds(capsys, tmp_path):
+    """The default force profile holds the robot still for 15 s at the plunge and dwell and 5 s
+    at the exit: poses without a loaded plateau, in each weld; still welds."""
+    cell = load_cell(CELL)
+    table = pd.read_csv(REFERENCE / "plan.csv").iloc[::40].reset_index(drop=True)
+    poses = plan_poses(cell, table, "plan", REFERENCE)
+    traverse = table["time_s"].to_numpy(float)[poses.rows] / 8.0
+    truth = JointStiffness(tuple(cell.robot.joint_names), TRUTH)
+    rates = {"joint_states": 20.0, "wrench": 100.0, "joint_deflection": 20.0, "tracker": 0.0}
+    paths = [write_log(tmp_path / f"weld-{seed}.mcap",
+                       weld_topics(cell, poses, traverse, truth, np.random.default_rng(seed),
+                                   ForceProfile(), CellSensors(rates_hz=rates)))
+             for seed in (1, 2)]
+    code, text, err = _fit(capsys, *paths, "--prior", NOMINAL_STIFFNESS, "-o",
+                           tmp_path / "k.json")
+    assert code == 0, err
+    assert "2 weld recording(s), no load plateaus" in text
+    assert read_stiffness(tmp_path / "k.json").metadata["identified"][:5] == [True] * 5

@@ -168,5 +168,5 @@ def _fit_welds(args: argparse.Namespace, robot, prior, forced: list[str], out: P
     if args.json:
         print(json_text(stiffness_document(stiffness)))
     else:
-        print(weld_fit_table(calibration, nominal_k(robot)))
+        print(weld_fit_table(calibration, nominal_k(robot), from_prior=prior is not None))
     return _written(args, out, stiffness, calibration, identified_only=prior is None)

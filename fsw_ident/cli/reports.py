@@ -177,9 +177,11 @@ def recording_table(recording: Recording, segmentation: Segmentation) -> str:
     return "\n".join(lines)
 
 
-def weld_fit_table(calibration: WeldCalibration, nominal: dict[str, float] | None = None) -> str:
+def weld_fit_table(calibration: WeldCalibration, nominal: dict[str, float] | None = None,
+                   from_prior: bool = False) -> str:
     """A fit of welds as a table: joint, k, statistical std, relative %, Type B std, the 95 %
-    interval of both combined, nominal; then why each joint not identified is not."""
+    interval of both combined, nominal; then why each joint not identified is not (with
+    ``from_prior``, such a joint is the prior's)."""
     info, metadata = calibration.information, calibration.stiffness.metadata
     stiffness = calibration.stiffness
     noise = ", ".join(f"{name} {value:.3g} {'rad' if name == 'joint_deflection' else 'm'}"
@@ -196,8 +198,7 @@ def weld_fit_table(calibration: WeldCalibration, nominal: dict[str, float] | Non
                   metadata["interval95"], metadata["from_prior"])
     for name, k, std, relative, type_b, interval, prior in columns:
         reference = (nominal or {}).get(name)
-        note = ("from prior" if name not in calibration.reasons else "NOT IDENTIFIED") \
-            if prior else ""
+        note = ("from prior" if from_prior else "NOT IDENTIFIED") if prior else ""
         if name in calibration.at_bound:
             note = (note + " at bound").strip()
         known = std is not None

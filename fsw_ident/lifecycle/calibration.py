@@ -241,14 +241,13 @@ def read_test_recording(paths: list[Path], robot: RobotModel, topics: TopicNames
 
 def without_load_plateaus(recording: Recording) -> bool:
     """What a production weld's recording is, the robot moving under a force that never rests:
-    no loaded plateau, the robot held still at one pose at most (a weld's dwell), and not
-    because the holds are shorter than the minimum hold (which a shorter one reads). A load
-    test's recording without loaded plateaus (several poses, or short holds) is not."""
+    no loaded plateau (where the robot stands still, at a weld's plunge, dwell and exit, the
+    force ramps or fluctuates), and not because the holds are shorter than the minimum hold
+    (a load test that a shorter one reads)."""
     segmentation = recording.plateaus.segmentation
     hold = segmentation.readable_hold_s
     short_holds = hold is not None and hold < segmentation.min_hold_s
-    return (not np.any(~np.asarray(segmentation.is_reference, dtype=bool))
-            and len(segmentation.poses) <= 1 and not short_holds)
+    return not np.any(~np.asarray(segmentation.is_reference, dtype=bool)) and not short_holds
 
 
 def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: str | None = None,
