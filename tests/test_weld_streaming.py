@@ -27,12 +27,12 @@ RATES = {"joint_states": 100.0, "wrench": 500.0, "joint_deflection": 100.0, "tra
 
 def test_a_weld_read_a_few_chunks_at_a_time_gives_what_it_gives_read_whole(tmp_path,
                                                                          monkeypatch):
-    """Small chunks, two to a batch, and segments of 7 s: the weld of about 30 s is read in
+    """Small chunks, two to a batch, and segments of 3 s: the weld of about 16 s is read in
     many batches and five segments, both set-ups, and its information is the whole file's."""
     cell = load_cell(CELL)
     table = pd.read_csv(REFERENCE / "plan.csv").iloc[::20].reset_index(drop=True)
     poses = plan_poses(cell, table, "plan", REFERENCE)
-    traverse = table["time_s"].to_numpy(float)[poses.rows] / 8.0
+    traverse = table["time_s"].to_numpy(float)[poses.rows] / 16.0
     truth = JointStiffness(tuple(cell.robot.joint_names), NOMINAL_K * 0.9)
     path = tmp_path / "weld.mcap"
     with LogWriter(path, chunk_size=16 << 10) as writer:
@@ -42,13 +42,13 @@ def test_a_weld_read_a_few_chunks_at_a_time_gives_what_it_gives_read_whole(tmp_p
                                              CellSensors(rates_hz=RATES)))
     monkeypatch.setattr(mcap_chunks, "_BATCH_CHUNKS", 2)
     monkeypatch.setattr(mcap_chunks, "_BATCH_BYTES", 1)
-    monkeypatch.setattr(weld_observations, "SEGMENT_S", 7.0)
+    monkeypatch.setattr(weld_observations, "SEGMENT_S", 3.0)
     with LogStream(path, TopicNames().types()) as stream:
         assert sum(1 for _ in stream.batches()) > 20
     robot, names = cell.robot, tuple(cell.robot.joint_names)
     compliance = read_stiffness(NOMINAL_STIFFNESS).compliance()
     series = read_series(path, names, robot.name)
-    assert len(list(series_segments(series, 7.0, weld_observations.MARGIN_S))) >= 5
+    assert len(list(series_segments(series, 3.0, weld_observations.MARGIN_S))) >= 5
     whole = weld_observations.weld_information(series, robot, compliance)
     streamed = weld_observations.streamed_weld_information(SeriesStream(path, names, robot.name),
                                                            robot, compliance)
