@@ -33,21 +33,14 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
+from weld_monitoring import shipped_welding
 
-from fsw_ident.files.shipped import DEFAULT_CELL
 from fsw_ident.lifecycle.calibration import equipment_uncertainty
 from fsw_ident.lifecycle.weld_calibration import calibrate_welds
 from fsw_ident.logs import write_log
 from fsw_ident.model import JointStiffness
-from fsw_plan.cell.cell_file import load_cell
-from fsw_plan.cell.robot_stiffness import load_stiffness_for
 from fsw_plan.weld.recording import CellSensors, weld_topics
-from fsw_plan.weld.simulation import DEFAULT_RATES_HZ, ForceProfile
-from fsw_plan.weld.verify import plan_poses
-
-ROOT = Path(__file__).resolve().parent.parent
-REFERENCE = ROOT / "tests" / "data" / "reference_outputs"
+from fsw_plan.weld.simulation import ForceProfile
 
 
 def with_gain(topics, topic: str, gain: float):
@@ -68,12 +61,8 @@ def main(argv=None) -> int:
                         help="the streams' rates times this")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    cell = load_cell(DEFAULT_CELL)
-    nominal, nominal_path = load_stiffness_for(cell.robot)
-    table = pd.read_csv(REFERENCE / "plan.csv").iloc[::args.every].reset_index(drop=True)
-    poses = plan_poses(cell, table, "plan", REFERENCE)
-    traverse = table["time_s"].to_numpy(float)[poses.rows] / args.speed_up
-    rates = {name: rate * args.rate_scale for name, rate in DEFAULT_RATES_HZ.items()}
+    cell, nominal, nominal_path, poses, traverse, rates = shipped_welding(
+        args.every, args.rate_scale, args.speed_up)
     rates["tracker"] = 0.0
     sensors = CellSensors(rates_hz=rates)
     profile = ForceProfile(plunge_s=2.0, dwell_s=1.0, exit_s=1.0)

@@ -47,6 +47,19 @@ ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = ROOT / "tests" / "data" / "reference_outputs"
 
 
+def shipped_welding(every: int, rate_scale: float, speed_up: float = 1.0):
+    """The shipped cell, its nominal stiffness and that file's path, the reference plan's poses
+    at every ``every``-th seam point, their traverse times (s, ``speed_up`` times faster than
+    the plan's) and the cell's rates times ``rate_scale`` (Hz)."""
+    cell = load_cell(DEFAULT_CELL)
+    nominal, nominal_path = load_stiffness_for(cell.robot)
+    table = pd.read_csv(REFERENCE / "plan.csv").iloc[::every].reset_index(drop=True)
+    poses = plan_poses(cell, table, "plan", REFERENCE)
+    traverse = table["time_s"].to_numpy(float)[poses.rows] / speed_up
+    rates = {name: rate * rate_scale for name, rate in DEFAULT_RATES_HZ.items()}
+    return cell, nominal, nominal_path, poses, traverse, rates
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--welds", type=int, default=20)
@@ -55,12 +68,7 @@ def main(argv=None) -> int:
                         help="the streams' rates times this")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    cell = load_cell(DEFAULT_CELL)
-    nominal, nominal_path = load_stiffness_for(cell.robot)
-    table = pd.read_csv(REFERENCE / "plan.csv").iloc[::args.every].reset_index(drop=True)
-    poses = plan_poses(cell, table, "plan", REFERENCE)
-    traverse = table["time_s"].to_numpy(float)[poses.rows]
-    rates = {name: rate * args.rate_scale for name, rate in DEFAULT_RATES_HZ.items()}
+    cell, nominal, _, poses, traverse, rates = shipped_welding(args.every, args.rate_scale)
     sensors = CellSensors(rates_hz=rates)
     names = cell.robot.joint_names
     equipment = equipment_uncertainty()
