@@ -39,7 +39,8 @@ def add_parser(commands) -> None:
                     "out). Report each joint's implied change with its "
                     "uncertainty, per weld and for all welds together, and which joints the "
                     "welds identify (the information matrix on their own poses and forces) and "
-                    "how many more welds would. Exit 4 when, over all the welds, a joint "
+                    "how many more welds would, or for a joint they do not turn, how the process "
+                    "force lies to its axis and what seams would. Exit 4 when, over all the welds, a joint "
                     "drifted: |z| above --z-threshold and the change above --max-change; exit 3 "
                     "when no joint drifted but the welds cannot see some joint (no verdict on "
                     "it).", epilog=EXIT_CODES)
