@@ -40,10 +40,10 @@ def add_parser(commands) -> None:
                     "uncertainty, per weld and for all welds together, and which joints the "
                     "welds identify (the information matrix on their own poses and forces) and "
                     "how many more welds would, or for a joint they do not turn, how the process "
-                    "force lies to its axis and what seams would. Exit 4 when, over all the welds, a joint "
-                    "drifted: |z| above --z-threshold and the change above --max-change; exit 3 "
-                    "when no joint drifted but the welds cannot see some joint (no verdict on "
-                    "it).", epilog=EXIT_CODES)
+                    "force lies to its axis and what seams would. Exit 4 when, over all the "
+                    "welds, a joint drifted: |z| above --z-threshold and the change above "
+                    "--max-change; exit 3 when no joint drifted but the welds cannot see some "
+                    "joint (no verdict on it).", epilog=EXIT_CODES)
     add_recording_options(monitor)
     monitor.add_argument("--stiffness", type=Path, required=True, metavar="CURRENT.json",
                          help="the robot's current stiffness (its latest calibration)")
