@@ -126,6 +126,22 @@ class JointModels:
         return np.stack([law.compliance(torque[..., i]) for i, law in enumerate(self.laws)],
                         axis=-1)
 
+    def deflection_change(self, torque_from: np.ndarray, torque_to: np.ndarray) -> np.ndarray:
+        """``(..., n)`` the deflections' change (rad) when the gearbox torques go from
+        ``torque_from`` to ``torque_to`` (N*m, ``(..., n)`` each): the state a deflection is
+        counted from (a taught pose under the arm's weight) and the loaded one, both known where
+        the law is evaluated."""
+        return self.deflection(torque_to) - self.deflection(torque_from)
+
+    def tangent_stiffness(self, torque: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """``(..., n)`` each joint's stiffness ``d tau / d dtheta`` (N*m/rad) at the gearbox
+        torques ``torque`` (N*m) and link-side angles ``theta`` (rad): the law's tangent slope
+        and its compensator's ``-d tau_c / d theta`` in parallel."""
+        stiffness = 1.0 / self.compliance(torque)
+        for joint, compensator in self.compensators.items():
+            stiffness[..., joint] += compensator.stiffness(np.asarray(theta)[..., joint])
+        return stiffness
+
     def link_torque(self, theta: np.ndarray) -> np.ndarray:
         """``(..., n)`` the compensators' torques (N*m) at the link-side angles ``theta``."""
         theta = np.asarray(theta, dtype=float)

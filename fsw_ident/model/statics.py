@@ -11,13 +11,15 @@ its gearbox carries, and the compensators' link-side torques ``tau_c``.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from fsw_ident.model.joint_laws import JointModels
 from fsw_ident.model.robot import RobotModel
 
 
-def equilibrium_deflection(torque_of, compliance: np.ndarray | JointModels,
+def equilibrium_deflection(torque_of, compliance: np.ndarray | JointModels | Callable,
                            shape: tuple[int, ...],
                            iterations: int = 4, tolerance: float | None = None) -> np.ndarray:
     """Link minus motor angles ``(..., n)`` (rad) at the static equilibrium
@@ -25,12 +27,15 @@ def equilibrium_deflection(torque_of, compliance: np.ndarray | JointModels,
 
     ``torque_of(dtheta)`` gives the ``(..., n)`` joint torques (N*m) the loads exert at the
     deflected angles; ``compliance`` is ``C = K_theta^-1`` (``(n, n)``, rad/(N*m)), or the
-    joint laws that give the deflections from the torques. Runs ``iterations`` steps, or with
+    joint laws that give the deflections from the torques, or a function of the torques that
+    gives them (a deflection counted from another state than zero torque). Runs ``iterations`` steps, or with
     ``tolerance`` (rad) stops earlier once no angle changes by more than it. The map contracts
     by about ``|C d tau/d theta|`` (``C`` the laws' largest slope), small for a stiff arm.
     """
     if isinstance(compliance, JointModels):
         deflection_of = compliance.deflection
+    elif callable(compliance):
+        deflection_of = compliance
     else:
         def deflection_of(torque):
             return torque @ compliance.T
