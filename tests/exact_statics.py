@@ -24,6 +24,19 @@ from fsw_ident.model.gravity import gravity_torque
 from fsw_ident.rig.load_test import LoadProtocol, MeasurementNoise
 
 
+def finite_difference_jacobian(robot, angles: np.ndarray, frame: str,
+                               step: float = 1e-7) -> np.ndarray:
+    """``(3, n)`` the translational Jacobian of ``frame``'s origin at ``angles`` (n,) rad by
+    central differences of the forward kinematics (not the model's analytic Jacobian)."""
+    columns = []
+    for j in range(len(angles)):
+        offset = np.zeros(len(angles))
+        offset[j] = step
+        columns.append((robot.frame_pose(angles + offset, frame)[1]
+                        - robot.frame_pose(angles - offset, frame)[1]) / (2 * step))
+    return np.stack(columns, -1)
+
+
 def equilibrium(robot, q: np.ndarray, wrench: np.ndarray, k_theta: np.ndarray,
                 wrench_frame: str, tolerance_rad: float = 1e-15,
                 iterations: int = 60) -> np.ndarray:

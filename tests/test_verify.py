@@ -8,6 +8,7 @@ import pytest
 import scipy.optimize
 from cell_measurements import true_cell, write_true_cell
 from conftest import CELL, NOMINAL_STIFFNESS, SEAM, random_poses
+from exact_statics import finite_difference_jacobian
 
 from fsw_ident.logs.mcap_reader import read_log
 from fsw_ident.model.stiffness_file import read_stiffness
@@ -42,19 +43,10 @@ def test_equilibrium_agrees_with_an_independent_solve(cell):
     k = read_stiffness(NOMINAL_STIFFNESS)
     theta = loaded_joints(robot, "tcp", q, force, k.compliance())
 
-    def finite_difference_jacobian(angles):
-        step = 1e-7
-        columns = []
-        for j in range(6):
-            offset = np.zeros(6)
-            offset[j] = step
-            columns.append((robot.frame_pose(angles + offset, "tcp")[1]
-                            - robot.frame_pose(angles - offset, "tcp")[1]) / (2 * step))
-        return np.stack(columns, -1)
-
     for i in range(len(q)):
         def residual(angles, i=i):
-            return k.matrix() @ (angles - q[i]) - finite_difference_jacobian(angles).T @ force[i]
+            return (k.matrix() @ (angles - q[i])
+                    - finite_difference_jacobian(robot, angles, "tcp").T @ force[i])
 
         independent = scipy.optimize.root(residual, q[i], tol=1e-14).x
         assert np.abs(theta[i] - independent).max() < 1e-9

@@ -15,7 +15,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "collision": ["CellGeometry", "share_cores", "smallest_pair"],
     "seam": ["MAX_SEAM_POINTS", "Seam", "read_seam", "seam_warnings"],
     "body_view": ["close_pairs", "plot_bodies"],
-    "robot_stiffness": ["load_stiffness_for", "robot_warnings"],
+    "robot_stiffness": ["deflection_model", "load_stiffness_for", "robot_warnings"],
     "positioner_chain": ["ChainGeometry", "Parameter", "chain_geometry", "corrected",
                          "parameters", "predict", "table_pose"],
     "cell_calibration": ["CellCalibration", "Measurements", "calibrate", "sweeps"],

@@ -36,3 +36,15 @@ def robot_warnings(robot: RobotModel, stiffnesses: dict[Path, JointStiffness]) -
     ``robot`` although they are for another (``--force-robot``): one per such file."""
     return [warning for path, stiffness in stiffnesses.items()
             for warning in stiffness.forced_robot_warnings(robot, f"stiffness file {path.name}")]
+
+
+def deflection_model(stiffness: JointStiffness, where: str = "stiffness file"):
+    """How the robot of ``stiffness`` deflects: its joint laws
+    (:class:`fsw_ident.model.JointModels`) when the file's ``joint_models`` section has any
+    beyond the linear spring, else its compliance ``K_theta^-1`` ``(n, n)`` rad/(N*m) (the
+    paper's linear model, and a full ``k_theta``'s)."""
+    if stiffness.is_diagonal and stiffness.metadata.get("joint_models") is not None:
+        models = stiffness.joint_models(where)
+        if not models.is_linear:
+            return models
+    return stiffness.compliance()

@@ -14,5 +14,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "ellipsoid": ["TangentSection", "ellipsoid_axes", "tangent_section"],
     "stiffness_index": ["FORWARD_TO_NORMAL_RATIO", "VF_VARIANTS"],
     "deflection": ["AXES", "process_force", "seam_axes", "tool_deflection"],
+    "joint_deflection": ["deflection_change", "joint_deflection", "loaded_compliance",
+                         "taught_torque"],
     "evaluate": ["PoseStiffness", "pose_stiffness"],
 })

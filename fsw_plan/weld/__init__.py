@@ -9,8 +9,9 @@ May import :mod:`fsw_plan.cell`, :mod:`fsw_plan.index`, :mod:`fsw_plan.kinematic
 import lazy_loader
 
 __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
-    "simulation": ["ForceProfile", "WeldSchedule", "compensated_command", "loaded_joints",
-                   "phase_at", "process_force", "weld_schedule"],
+    "simulation": ["ForceProfile", "ReferenceState", "WeldSchedule", "compensated_command",
+                   "loaded_joints", "phase_at", "process_force", "rigid_reference",
+                   "taught_state", "weld_schedule"],
     "recording": ["CellSensors", "drifted_stiffness", "record_welds", "weld_topics"],
     "verify": ["CASES", "PlanPoses", "Weld", "error_stats", "schedule_commands",
                "verify_plan"],

@@ -12,7 +12,15 @@ links turn to the exact, nonlinear static equilibrium of compliant joints and ri
     K_theta (theta - q) = J(theta)^T [F; 0],
 
 solved by the fixed-point iteration the virtual rig deflects its robot by
-(:func:`fsw_ident.model.statics.equilibrium_deflection`) to a tolerance. The compensated command
+(:func:`fsw_ident.model.statics.equilibrium_deflection`) to a tolerance. A stiffness file with
+joint laws beyond the linear spring (lost motion, a multilinear curve, a compensator:
+``joint_models``) welds by them: the pose was taught under the arm's weight alone
+(:func:`taught_state`: the plan's joints are the link-side angles there, the gearboxes carrying
+gravity's and the compensator's torques), and each joint turns from that taught state to the
+loaded one, ``theta = theta_t + (q - q_t) + f(tau_L) - f(tau_t)`` with
+``tau = J(theta)^T [F; 0] - g(theta) + tau_c(theta)`` (the weight linearized about the taught
+pose), so that a soft zone counts where the process force takes a joint's torque through zero.
+The compensated command
 (:func:`compensated_command`) is the ``q`` whose loaded tool pose is the planned one, under a
 model stiffness: the first-order step ``q += J(theta)^-1 e`` (``e`` the pose error at the
 equilibrium), iterated until ``e`` is below a tolerance. With the true stiffness as the model the
@@ -25,7 +33,7 @@ robot's base frame unless said otherwise.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -127,24 +135,94 @@ def process_force(time_s: np.ndarray, phase: np.ndarray, traverse_end_s: float,
                      process.lateral_force * moving, normal], -1)
 
 
+@dataclass(frozen=True)
+class ReferenceState:
+    """The state of the arm a weld's deflections are counted from, per sample: link-side
+    angles ``theta (K, n)`` rad held by the motor command ``command (K, n)`` rad, the gearboxes'
+    torques ``torque (K, n)`` N*m there, and the arm's weight linearized there, ``(g, dg/dtheta)``
+    ((K, n), (K, n, n)), or None (left out)."""
+
+    theta: np.ndarray
+    command: np.ndarray
+    torque: np.ndarray
+    gravity: tuple[np.ndarray, np.ndarray] | None = None
+
+    def at(self, rows: np.ndarray) -> "ReferenceState":
+        """The states of samples ``rows`` (indices)."""
+        gravity = None if self.gravity is None else tuple(g[rows] for g in self.gravity)
+        return ReferenceState(self.theta[rows], self.command[rows], self.torque[rows], gravity)
+
+    def with_command(self, command: np.ndarray) -> "ReferenceState":
+        """The same state held by another command (the one the controller was taught)."""
+        return replace(self, command=command)
+
+
+def rigid_reference(q: np.ndarray,
+                    gravity: tuple[np.ndarray, np.ndarray] | None = None) -> ReferenceState:
+    """The unloaded, undeflected arm at ``q (K, n)`` rad (no torque in the gearboxes): the
+    deflections counted from it are the whole ones; ``gravity`` linearized about ``q``."""
+    return ReferenceState(q, q, np.zeros_like(q), gravity)
+
+
+def taught_state(robot: RobotModel, theta: np.ndarray, joints) -> ReferenceState:
+    """The arm taught at the link-side angles ``theta (K, n)`` rad under its weight alone, for
+    ``joints`` (a compliance ``(n, n)`` or :class:`fsw_ident.model.JointModels`,
+    :func:`fsw_plan.cell.robot_stiffness.deflection_model`).
+
+    With joint laws the gearboxes carry gravity's and the compensators' torques there
+    (:func:`fsw_plan.index.joint_deflection.taught_torque`), which sets where on its curve each
+    joint works; the command is ``theta - f(tau_t)``. Linear springs (the paper's model) are
+    taught as before, the weight left out: a spring's deflection from the taught state does not
+    depend on where on its line it starts, only on gravity's own slope ``dg/dtheta`` (0.07 to
+    0.19 % of the joint stiffness of the ZK3000-500), which the linear model leaves out."""
+    from fsw_plan.index.joint_deflection import is_laws, taught_torque
+    if not is_laws(joints):
+        return rigid_reference(theta)
+    from fsw_ident.model import gravity_and_slope
+    gravity = gravity_and_slope(robot, theta)
+    torque = taught_torque(gravity[0], joints, theta)
+    return ReferenceState(theta, theta - joints.deflection(torque), torque, gravity)
+
+
 def loaded_joints(robot: RobotModel, frame: str, q: np.ndarray, force: np.ndarray,
-                  compliance: np.ndarray, tolerance: float = EQUILIBRIUM_TOLERANCE,
-                  gravity: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
-    """``theta (K, n)``: link-side angles at ``K_theta (theta - q) = J(theta)^T [F; 0]`` for
-    commands ``q (K, n)`` rad and forces ``force (K, 3)`` N (base axes) at ``frame``'s origin;
-    ``compliance`` is ``K_theta^-1``. With ``gravity``, ``(g(q), dg/dq(q))`` ((K, n),
-    (K, n, n); :func:`fsw_ident.model.gravity_and_slope`), the arm's weight sags it too:
+                  compliance, tolerance: float = EQUILIBRIUM_TOLERANCE,
+                  gravity: tuple[np.ndarray, np.ndarray] | None = None,
+                  reference: ReferenceState | None = None) -> np.ndarray:
+    """``theta (K, n)``: link-side angles at the equilibrium ``theta - q = f(tau)`` of the
+    commands ``q (K, n)`` rad under forces ``force (K, 3)`` N (base axes) at ``frame``'s origin;
+    ``compliance`` is ``K_theta^-1`` (``f(tau) = C tau``) or the joint laws
+    (:class:`fsw_ident.model.JointModels`, whose compensators add their torques), and the
+    gearboxes carry ``tau = J(theta)^T [F; 0]``.
+
+    With ``reference`` (a :class:`ReferenceState` of the same samples, e.g. the taught state,
+    :func:`taught_state`) the deflection is counted from it: ``theta = theta_r + (q - q_r) +
+    f(tau) - f(tau_r)``, the weight linearized about ``theta_r``, the law evaluated between the
+    reference's gearbox torques and the loaded ones. Without it, from the rigid arm at ``q``
+    (:func:`rigid_reference`), with ``gravity`` ``(g(q), dg/dq(q))`` ((K, n), (K, n, n);
+    :func:`fsw_ident.model.gravity_and_slope`) the arm's weight sagging it too:
     ``- g(q) - dg/dq (theta - q)`` is added to the torque."""
     from fsw_ident.model import equilibrium_deflection
+    from fsw_plan.index.joint_deflection import deflection_change, is_laws
+    reference = rigid_reference(q, gravity) if reference is None else reference
+    start = q + (reference.theta - reference.command)
+    compensated = is_laws(compliance) and bool(compliance.compensators)
 
     def torque_of(deflection):
-        jacobian = robot.jacobian(q + deflection, frame)
+        theta = start + deflection
+        jacobian = robot.jacobian(theta, frame)
         torque = np.einsum("kri,kr->ki", jacobian[:, :3, :], force)
-        if gravity is not None:
-            torque = torque - gravity[0] - np.einsum("kij,kj->ki", gravity[1], deflection)
+        if reference.gravity is not None:
+            torque = torque - reference.gravity[0] - np.einsum(
+                "kij,kj->ki", reference.gravity[1], deflection + (start - reference.theta))
+        if compensated:
+            torque = torque + compliance.link_torque(theta)
         return torque
 
-    return q + equilibrium_deflection(torque_of, compliance, q.shape, MAX_ITERATIONS, tolerance)
+    def deflection_of(torque):
+        return deflection_change(compliance, reference.torque, torque)
+
+    return start + equilibrium_deflection(torque_of, deflection_of, q.shape, MAX_ITERATIONS,
+                                          tolerance)
 
 
 def pose_error(robot: RobotModel, frame: str, theta: np.ndarray, target_rotation: np.ndarray,
@@ -159,11 +237,14 @@ def pose_error(robot: RobotModel, frame: str, theta: np.ndarray, target_rotation
 
 def compensated_command(robot: RobotModel, frame: str, q_planned: np.ndarray,
                         target_rotation: np.ndarray, target_position: np.ndarray,
-                        force: np.ndarray, compliance: np.ndarray,
-                        tolerance: float = COMPENSATION_TOLERANCE) -> tuple[np.ndarray, int]:
-    """Commands ``(K, n)`` whose loaded pose (under ``force``, with the model ``compliance``) is
-    the target pose (``(K, 3, 3)``, ``(K, 3)`` m, base frame), starting from the planned
-    commands ``q_planned``, and the number of iterations it took.
+                        force: np.ndarray, compliance,
+                        tolerance: float = COMPENSATION_TOLERANCE,
+                        reference: ReferenceState | None = None) -> tuple[np.ndarray, int]:
+    """Commands ``(K, n)`` whose loaded pose (under ``force``, with the model ``compliance``, a
+    matrix or joint laws as :func:`loaded_joints` takes them, its deflection counted from
+    ``reference``) is the target pose (``(K, 3, 3)``, ``(K, 3)`` m, base frame), starting from
+    the planned commands ``q_planned`` (the reference's command where there is one), and the
+    number of iterations it took.
 
     Each iteration solves the equilibrium at the current command and moves the command by
     ``J(theta)^-1 e``; it converges at about the rate ``|C dJ^T F/dtheta|`` (a few iterations
@@ -172,7 +253,7 @@ def compensated_command(robot: RobotModel, frame: str, q_planned: np.ndarray,
     """
     q = q_planned.copy()
     for iteration in range(1, MAX_ITERATIONS + 1):
-        theta = loaded_joints(robot, frame, q, force, compliance)
+        theta = loaded_joints(robot, frame, q, force, compliance, reference=reference)
         error = pose_error(robot, frame, theta, target_rotation, target_position)
         if np.max(np.abs(error), initial=0.0) <= tolerance:
             return q, iteration

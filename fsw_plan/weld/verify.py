@@ -21,10 +21,11 @@ import pandas as pd
 from fsw_ident.errors import InputError
 from fsw_ident.model import JointStiffness
 from fsw_plan.cell.cell_file import Cell
-from fsw_plan.index.cartesian import cartesian_compliance
-from fsw_plan.index.deflection import AXES, seam_axes, tool_deflection
+from fsw_plan.cell.robot_stiffness import deflection_model
+from fsw_plan.index.deflection import AXES, seam_axes
+from fsw_plan.index.joint_deflection import joint_deflection
 from fsw_plan.weld.simulation import (ForceProfile, WeldSchedule, compensated_command,
-                                      loaded_joints, weld_schedule)
+                                      loaded_joints, taught_state, weld_schedule)
 
 #: The welds simulated, in order: (name, which poses, compensated).
 CASES = (("default", "default", False), ("default compensated", "default", True),
@@ -112,25 +113,33 @@ def poses_in_true_cell(true_cell: Cell, poses: PlanPoses, table: pd.DataFrame) -
 
 
 def schedule_commands(cell: Cell, poses: PlanPoses, schedule: WeldSchedule,
-                      model: JointStiffness | None, name: str, actual: PlanPoses | None = None
+                      model: JointStiffness | None, name: str, actual: PlanPoses | None = None,
+                      taught: np.ndarray | None = None
                       ) -> tuple[np.ndarray, np.ndarray, int]:
     """The joint commands ``(K, 6)`` rad of the samples of ``schedule`` along ``poses``: the
-    planned joints, or compensated with ``model`` for the samples' forces (unless it is None);
+    taught commands, or compensated with ``model`` for the samples' forces (unless it is None);
     the forces ``(K, 3)`` N in the robot's base axes and the compensation's iterations.
-    ``actual``: the same poses where the seam really is (a true cell's), whose axes the process
-    forces follow; the compensation knows only ``poses``."""
+    ``taught``: the commands ``(N, 6)`` rad that hold the poses' joints under the arm's weight
+    alone (what the robot was taught; default the planned joints, the program's points); the
+    compensation moves them by what ``model`` predicts from the taught state to the loaded one
+    (:func:`fsw_plan.weld.simulation.taught_state`). ``actual``: the same poses where the seam
+    really is (a true cell's), whose axes the process forces follow; the compensation knows
+    only ``poses``."""
     robot, frame = cell.robot, cell.ik.frame
     actual = poses if actual is None else actual
+    taught = poses.q if taught is None else taught
     at = schedule.point
     force = np.einsum("kj,kji->ki", schedule.force_seam, actual.axes[at])
-    command, iterations = poses.q[at], 0
+    command, iterations = taught[at], 0
     if model is not None:
-        rotation, _ = robot.frame_pose(command, frame)
+        joints = deflection_model(model, f"weld {name}: the compensation's stiffness file")
+        reference = taught_state(robot, poses.q, joints).with_command(taught).at(at)
+        rotation, _ = robot.frame_pose(poses.q[at], frame)
         believed = np.einsum("kj,kji->ki", schedule.force_seam, poses.axes[at])
         try:
             command, iterations = compensated_command(robot, frame, command, rotation,
-                                                      poses.point[at], believed,
-                                                      model.compliance())
+                                                      poses.point[at], believed, joints,
+                                                      reference=reference)
         except ValueError as error:            # a model far from this robot
             raise InputError(f"weld {name}: {error}; is the compensation's stiffness file "
                              "(--compensate) this robot's?") from None
@@ -139,15 +148,19 @@ def schedule_commands(cell: Cell, poses: PlanPoses, schedule: WeldSchedule,
 
 def simulate(cell: Cell, poses: PlanPoses, schedule: WeldSchedule, truth: JointStiffness,
              model: JointStiffness | None, name: str, actual: PlanPoses | None = None) -> Weld:
-    """The weld of ``poses`` on the robot of stiffness ``truth``; compensated with ``model``
-    unless it is None. ``actual``: the same poses where the seam really is (a true cell's),
-    which the process forces follow and the error is measured against; the compensation
-    knows only ``poses``."""
+    """The weld of ``poses`` on the robot of stiffness ``truth`` (taught at the poses' joints
+    under its weight alone, :func:`fsw_plan.weld.simulation.taught_state`); compensated with
+    ``model`` unless it is None. ``actual``: the same poses where the seam really is (a true
+    cell's), which the process forces follow and the error is measured against; the
+    compensation knows only ``poses``."""
     robot, frame = cell.robot, cell.ik.frame
     actual = poses if actual is None else actual
     at = schedule.point
-    command, force, iterations = schedule_commands(cell, poses, schedule, model, name, actual)
-    theta = loaded_joints(robot, frame, command, force, truth.compliance())
+    joints = deflection_model(truth, f"weld {name}: the true stiffness file")
+    taught = taught_state(robot, poses.q, joints)
+    command, force, iterations = schedule_commands(cell, poses, schedule, model, name, actual,
+                                                   taught.command)
+    theta = loaded_joints(robot, frame, command, force, joints, reference=taught.at(at))
     _, tool = robot.frame_pose(theta, frame)
     error = np.einsum("kij,kj->ki", actual.axes[at], tool - actual.point[at])
     tool_table = np.einsum("kji,kj->ki", actual.table_rotation[at],
@@ -158,20 +171,26 @@ def simulate(cell: Cell, poses: PlanPoses, schedule: WeldSchedule, truth: JointS
 def first_order_agreement(cell: Cell, poses: PlanPoses, table: pd.DataFrame,
                           truth: JointStiffness) -> dict:
     """The exact equilibrium at the nominal process forces against the first-order deviation
-    ``(J C J^T)[:3, :3] F`` with the same (true) stiffness, and against the plan's own
-    prediction (``dev_*_mm``, made with the stiffness the plan was given): the largest and mean
-    difference relative to the exact deviation's length, and per axis the largest in mm."""
+    (the Jacobian held: ``(J C J^T)[:3, :3] F``, or with joint laws ``J dtheta`` by
+    :func:`fsw_plan.index.joint_deflection.joint_deflection`) with the same (true) stiffness,
+    and against the plan's own prediction (``dev_*_mm``, made with the stiffness the plan was
+    given), each counted from the taught state: the largest and mean difference relative to
+    the exact deviation's length, and per axis the largest in mm."""
     process = cell.process
     nominal = np.array([-process.forward_to_normal * process.forging_force,
                         process.lateral_force, process.forging_force])
     force = np.einsum("j,kji->ki", nominal, poses.axes)
-    compliance = truth.compliance()
-    theta = loaded_joints(cell.robot, cell.ik.frame, poses.q, force, compliance)
+    joints = deflection_model(truth, "the true stiffness file")
+    taught = taught_state(cell.robot, poses.q, joints)
+    theta = loaded_joints(cell.robot, cell.ik.frame, taught.command, force, joints,
+                          reference=taught)
     _, tool = cell.robot.frame_pose(theta, cell.ik.frame)
     exact = np.einsum("kij,kj->ki", poses.axes, tool - poses.point)
     jacobian = cell.robot.jacobian(poses.q, cell.ik.frame)
-    linear = tool_deflection(cartesian_compliance(jacobian, compliance), force)
-    first_order = np.einsum("kij,kj->ki", poses.axes, linear)
+    load = np.einsum("kri,kr->ki", jacobian[:, :3], force)
+    turn, _ = joint_deflection(joints, taught.torque, load, poses.q)
+    first_order = np.einsum("kij,kj->ki", poses.axes,
+                            np.einsum("kri,ki->kr", jacobian[:, :3], turn))
     planned = 1e-3 * table[[f"dev_{axis}_mm" for axis in AXES]].to_numpy(float)[poses.rows]
     length = np.linalg.norm(exact, axis=1)
 

@@ -1,0 +1,195 @@
+"""The weld with joint laws beyond the linear spring: the taught state under the arm's weight,
+the deflection from it to the loaded state (``fsw_plan.weld.simulation``), the first-order
+prediction by the laws (``fsw_plan.index.joint_deflection``) and the compensation."""
+
+import json
+
+import numpy as np
+import pytest
+import scipy.optimize
+from conftest import CELL, NOMINAL_STIFFNESS, ROOT, random_poses
+from exact_joint_laws import Spring, lost_motion, multilinear
+from exact_statics import finite_difference_jacobian
+
+from fsw_ident.model.gravity import gravity_torque
+from fsw_ident.model.joint_laws import JointLaw, JointModels
+from fsw_ident.model.stiffness_file import JointStiffness, read_stiffness
+from fsw_plan.cell.cell_file import load_cell
+from fsw_plan.cell.robot_stiffness import deflection_model
+from fsw_plan.index.deflection import seam_axes
+from fsw_plan.index.joint_deflection import joint_deflection, loaded_compliance
+from fsw_plan.weld.simulation import (compensated_command, loaded_joints, taught_state,
+                                      weld_schedule)
+from fsw_plan.weld.verify import PlanPoses, simulate
+
+TRUTH = ROOT / "data" / "samples" / "truth-gearbox.json"
+FORCE = np.array([-7500.0, 500.0, 10000.0])        # the shipped process forces, N
+
+
+@pytest.fixture(scope="module")
+def cell():
+    return load_cell(CELL)
+
+
+@pytest.fixture(scope="module")
+def truth():
+    return read_stiffness(TRUTH)
+
+
+def _catalogue_laws(document):
+    """The truth file's laws written from their definitions (tests/exact_joint_laws.py), and its
+    spring, without the toolkit's law classes."""
+    k = document["k_theta"]
+    entries = document["joint_models"]["joints"]
+    laws = []
+    for i, name in enumerate(document["joint_names"]):
+        entry = entries.get(name, {"law": "linear"})
+        if entry["law"] == "lost-motion":
+            laws.append(lambda t, k=k[i], e=entry: lost_motion(t, k, e["width_rad"],
+                                                                e["torque_scale_nm"]))
+        elif entry["law"] == "multilinear":
+            laws.append(lambda t, e=entry: multilinear(t, e["stiffness_nm_per_rad"],
+                                                       e["breakpoints_nm"]))
+        else:
+            laws.append(lambda t, k=k[i]: t / k)
+    spring = entries["joint_2"]["compensator"]
+    return laws, Spring(spring["base_distance_m"], spring["arm_distance_m"],
+                        spring["angle_offset_rad"], spring["preload_n"], spring["rate_n_per_m"])
+
+
+def test_the_weld_equilibrium_agrees_with_an_independent_solve(cell, truth):
+    """theta - q = f(J(theta)^T F - g(theta) + tau_c(theta)), solved by scipy's root finder with
+    the laws from their catalogue definitions, Pinocchio's exact gravity at theta and a Jacobian
+    from central differences of the forward kinematics: from the taught command it holds the
+    taught pose without the force, and reaches the weld's equilibrium with it."""
+    robot = cell.robot
+    laws, spring = _catalogue_laws(json.loads(TRUTH.read_text()))
+    theta_taught = random_poses(robot, 3, seed=8)
+    force = np.array([FORCE, -FORCE, FORCE[[2, 0, 1]]])
+    joints = deflection_model(truth)
+    taught = taught_state(robot, theta_taught, joints)
+    theta = loaded_joints(robot, "tcp", taught.command, force, joints, reference=taught)
+
+    def residual(angles, command, load):
+        torque = (finite_difference_jacobian(robot, angles, "tcp").T @ load
+                  - gravity_torque(robot, angles[None])[0])
+        torque[1] += spring.torque(angles[1])
+        return angles - command - np.array([law(t) for law, t in zip(laws, torque)])
+
+    for i in range(3):
+        unloaded = scipy.optimize.root(residual, taught.command[i], (taught.command[i], 0 * FORCE),
+                                       tol=1e-14).x
+        assert np.abs(unloaded - theta_taught[i]).max() < 1e-9
+        independent = scipy.optimize.root(residual, taught.command[i],
+                                          (taught.command[i], force[i]), tol=1e-14).x
+        assert np.abs(theta[i] - independent).max() < 1e-8
+        assert np.abs(theta[i] - theta_taught[i]).max() > 1e-4      # a real deflection
+
+
+def _lost_motion_robot(width=2.9e-4, scale=45.0):
+    k = read_stiffness(NOMINAL_STIFFNESS).k_theta
+    laws = [JointLaw("linear", kk) for kk in k]
+    laws[4] = JointLaw("lost-motion", k[4], width, scale)
+    return JointModels(tuple(laws)), k
+
+
+def test_the_soft_zone_counts_when_the_load_reverses_a_joints_torque():
+    """One joint analytically: taught at -500 N*m, loaded by +1000 N*m, it turns by the
+    slope's 1000/k and (nearly) the whole zone b; loaded by -1000 N*m (no reversal) by the slope
+    alone (the zone's tail)."""
+    models, k = _lost_motion_robot()
+    taught = np.array([0.0, 0.0, 0.0, 0.0, -500.0, 0.0])
+    for load, zone in ((1000.0, 2.9e-4), (-1000.0, 0.0)):
+        w = np.zeros(6)
+        w[4] = load
+        turn, loaded = joint_deflection(models, taught, w, np.zeros(6))
+        assert loaded[4] == taught[4] + load
+        assert turn[4] == pytest.approx(load / k[4] + np.sign(load) * zone, abs=1e-8)
+        assert np.allclose(np.delete(turn, 4), np.delete(w / k, 4), rtol=1e-14, atol=0)
+        # the tangent compliance at the loaded torque: the slope's, the zone long taken up
+        assert np.allclose(np.diag(loaded_compliance(models, loaded, np.zeros(6))), 1 / k,
+                           rtol=1e-6)
+
+
+def test_the_weld_counts_the_zone_from_the_taught_to_the_loaded_state(cell):
+    """On the arm, a wrist joint whose gravity torque the process force reverses turns by the
+    zone more than a linear joint's, one whose torque keeps its sign does not: the tool moves by
+    the joint's Jacobian column times what the zone adds."""
+    robot = cell.robot
+    models, k = _lost_motion_robot()
+    q = random_poses(robot, 40, seed=2)
+    force = np.tile(FORCE, (40, 1))
+    linear = np.diag(1 / k)
+    taught = taught_state(robot, q, models)
+    theta = loaded_joints(robot, "tcp", taught.command, force, models, reference=taught)
+    theta_linear = loaded_joints(robot, "tcp", q, force, linear)
+    load = np.einsum("kri,kr->ki", robot.jacobian(q, "tcp")[:, :3], force)
+    before, after = taught.torque[:, 4], taught.torque[:, 4] + load[:, 4]
+    reversed_, kept = ((np.sign(before) != np.sign(after)) & (np.minimum(abs(before), abs(after))
+                                                             > 300),
+                       (np.sign(before) == np.sign(after)) & (abs(before) > 300))
+    assert reversed_.sum() >= 3 and kept.sum() >= 3
+    extra = (theta - taught.theta) - (theta_linear - q)
+    assert np.allclose(extra[reversed_, 4], 2.9e-4 * np.sign(after[reversed_]), rtol=0.01)
+    assert np.abs(extra[kept, 4]).max() < 0.01 * 2.9e-4
+    # the other joints turn as linear ones, to the weight's slope and the geometry's change
+    assert np.abs(np.delete(extra, 4, axis=1)).max() < 0.01 * 2.9e-4 + 3e-3 * np.abs(
+        theta_linear - q).max()
+
+
+def test_linear_laws_weld_as_the_compliance_does(cell):
+    """A file whose joint_models are all linear welds by its compliance; the laws' path given
+    linear laws from the rigid arm is the same equilibrium."""
+    robot = cell.robot
+    nominal = read_stiffness(NOMINAL_STIFFNESS)
+    document = json.loads(NOMINAL_STIFFNESS.read_text())
+    document["joint_models"] = {"version": 1, "joints": {"joint_5": {"law": "linear"}}}
+    model = deflection_model(JointStiffness(nominal.joint_names, nominal.k_theta,
+                                            {"joint_models": document["joint_models"]}))
+    assert isinstance(model, np.ndarray) and np.array_equal(model, nominal.compliance())
+    q = random_poses(robot, 4, seed=4)
+    force = np.tile(FORCE, (4, 1))
+    by_laws = loaded_joints(robot, "tcp", q, force, JointModels.linear(nominal.k_theta))
+    assert np.abs(by_laws - loaded_joints(robot, "tcp", q, force, model)).max() < 1e-15
+    turn, _ = joint_deflection(model, np.zeros((4, 6)), force[:, :1] * np.ones(6), q)
+    assert np.allclose(turn, force[:, :1] * np.ones(6) @ model.T, rtol=1e-15)
+
+
+def _poses(cell, count, seed):
+    """Seam-like poses: random joints, the tool tip the seam point, a normal along the tool."""
+    q = random_poses(cell.robot, count, seed=seed)
+    rotation, point = cell.robot.frame_pose(q, "tcp")
+    axes = seam_axes(-rotation[..., 2], rotation[..., 0])
+    identity = np.broadcast_to(np.eye(3), (count, 3, 3))
+    return PlanPoses(np.arange(count), np.zeros((count, 2)), q, point, axes, identity,
+                     np.zeros((count, 3)))
+
+
+def test_compensation_with_the_true_laws_lands_on_the_seam(cell, truth):
+    """The robot of the gearbox truth, compensated with its own laws, welds to the solver's
+    tolerance; uncompensated it misses by its deflection, and compensated with its linear
+    high-load slopes by what the soft zones, the low slope and the compensator add."""
+    poses = _poses(cell, 6, seed=6)
+    schedule = weld_schedule(np.linspace(0.0, 5.0, 6), cell.process)
+    linear = JointStiffness(truth.joint_names, truth.k_theta)
+    errors = {}
+    for name, model in (("plan", None), ("compensated", truth), ("linear", linear)):
+        weld = simulate(cell, poses, schedule, truth, model, name)
+        errors[name] = 1e3 * np.linalg.norm(weld.error, axis=1).max()
+    assert errors["compensated"] < 1e-6
+    assert errors["plan"] > 0.3
+    assert 0.005 < errors["linear"] < 0.5 * errors["plan"]
+
+
+def test_compensated_command_converges_under_the_laws(cell, truth):
+    robot = cell.robot
+    joints = deflection_model(truth)
+    q = random_poses(robot, 5, seed=9)
+    taught = taught_state(robot, q, joints)
+    rotation, position = robot.frame_pose(q, "tcp")
+    force = np.tile(FORCE, (5, 1))
+    command, iterations = compensated_command(robot, "tcp", taught.command, rotation, position,
+                                              force, joints, reference=taught)
+    assert iterations <= 8
+    loaded = loaded_joints(robot, "tcp", command, force, joints, reference=taught)
+    assert np.abs(robot.frame_pose(loaded, "tcp")[1] - position).max() < 1e-9
