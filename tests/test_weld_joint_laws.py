@@ -193,3 +193,78 @@ def test_compensated_command_converges_under_the_laws(cell, truth):
     assert iterations <= 8
     loaded = loaded_joints(robot, "tcp", command, force, joints, reference=taught)
     assert np.abs(robot.frame_pose(loaded, "tcp")[1] - position).max() < 1e-9
+
+
+def test_the_planners_deviation_is_the_exact_weld_from_the_taught_state(cell, truth):
+    """WeldProblem with joint laws: every feasible branch's predicted deviation (the Jacobian
+    held) against the exact equilibrium from the taught state, to the geometry's first order;
+    wrist twins evaluated apart (gravity and joint 5's torque differ); V_f from the tangent
+    stiffness at the loaded state, here taken by central differences of the catalogue laws."""
+    from fsw_plan.cell.seam import read_seam
+    from fsw_plan.index.deflection import process_force
+    from fsw_plan.index.evaluate import pose_stiffness
+    from fsw_plan.search.weld_problem import ProblemSettings, WeldProblem
+    from conftest import SEAM
+    problem = WeldProblem(cell, truth, read_seam(SEAM),
+                          ProblemSettings(objective="vf", kfd="compliance")).at_points([40, 200])
+    x = np.random.default_rng(3).uniform(problem.lower, problem.upper, (2, 4, 2))
+    evaluation = problem.evaluate(x)
+    valid = evaluation.valid
+    assert valid.sum() >= 4
+    q = evaluation.q[valid]
+    _, normal, tangent = problem.points(x)
+    normals = np.broadcast_to(normal[:, :, None], valid.shape + (3,))[valid]
+    tangents = np.broadcast_to(tangent[:, :, None], valid.shape + (3,))[valid]
+    force = process_force(normals, tangents, cell.process)
+    joints = deflection_model(truth)
+    taught = taught_state(cell.robot, q, joints)
+    theta = loaded_joints(cell.robot, "tcp", taught.command, force, joints, reference=taught)
+    moved = cell.robot.frame_pose(theta, "tcp")[1] - cell.robot.frame_pose(q, "tcp")[1]
+    exact = np.einsum("kij,kj->ki", seam_axes(normals, tangents), moved)
+    relative = np.linalg.norm(evaluation.deviation[valid] - exact, axis=1) / np.linalg.norm(
+        exact, axis=1)
+    assert relative.max() < 0.01
+    # the tangent stiffness at the loaded torques, by central differences of the laws
+    laws, spring = _catalogue_laws(json.loads(TRUTH.read_text()))
+    jacobian = cell.robot.jacobian(q, "tcp")
+    load = np.einsum("kri,kr->ki", jacobian[:, :3], force)
+    _, loaded = joint_deflection(joints, taught.torque, load, q)
+    step = 1e-3
+    stiffness = np.stack([2 * step / (law(loaded[:, i] + step) - law(loaded[:, i] - step))
+                          for i, law in enumerate(laws)], -1)
+    stiffness[:, 1] -= (spring.torque(q[:, 1] + step) - spring.torque(q[:, 1] - step)) / (2 * step)
+    direct = np.array([pose_stiffness(j[None], np.diag(k), n[None], "compliance").vf[0]
+                       for j, k, n in zip(jacobian, stiffness, normals)])
+    assert np.allclose(evaluation.vf[valid], direct, rtol=1e-4)
+
+
+def test_evaluate_reports_the_laws_tangent_stiffness_and_the_deflection(truth, capsys,
+                                                                         tmp_path):
+    """fsw-plan evaluate with joint laws: the deflection under --wrench from the taught pose
+    (the exact equilibrium's, to the geometry's first order) and the joints' tangent stiffness;
+    the same file without its laws: its K_theta as it is, another deflection."""
+    from fsw_ident.model.robot import load_robot
+    from fsw_plan import cli
+    robot = load_robot(ROOT / "data" / "robots" / "zk3000_500.urdf")
+    q_deg, force = [10, -70, 100, 20, 50, -30], [3000.0, -2000.0, -10000.0]
+    slopes = tmp_path / "slopes.json"
+    slopes.write_text(json.dumps({"joint_names": list(truth.joint_names),
+                                  "k_theta": truth.k_theta.tolist()}))
+    results = {}
+    for name, path in (("laws", TRUTH), ("linear", slopes)):
+        assert cli.main(["evaluate", "--stiffness", str(path), "--q",
+                         ",".join(map(str, q_deg)), "--deg", "--normal", "0,0,1", "--wrench",
+                         ",".join(map(str, force + [0, 0, 0])), "--json"]) == 0
+        results[name] = json.loads(capsys.readouterr().out)
+    assert results["laws"]["joint_laws"] and not results["linear"]["joint_laws"]
+    assert results["linear"]["joint_stiffness_nm_per_rad"] == truth.k_theta.tolist()
+    q = np.radians(q_deg)[None]
+    joints = deflection_model(truth)
+    taught = taught_state(robot, q, joints)
+    theta = loaded_joints(robot, "tcp", taught.command, np.array([force]), joints,
+                          reference=taught)
+    moved = 1e3 * (robot.frame_pose(theta, "tcp")[1] - robot.frame_pose(q, "tcp")[1])[0]
+    deflection = np.array(results["laws"]["deflection_mm"])
+    assert np.linalg.norm(deflection - moved) < 0.01 * np.linalg.norm(moved)
+    linear = np.array(results["linear"]["deflection_mm"])
+    assert np.linalg.norm(deflection - linear) > 0.01 * np.linalg.norm(linear)   # the laws

@@ -82,6 +82,14 @@ class JointStiffness:
             raise InputError(f"{where}: a full k_theta has no per-joint laws")
         return parse_joint_models(section, self.joint_names, self.k_theta, where)
 
+    def nonlinear_joint_models(self, where: str = "stiffness file") -> JointModels | None:
+        """The file's joint laws when it has any beyond the linear spring (a ``joint_models``
+        section not all linear), else None: the robot is ``k_theta``'s linear springs."""
+        if not self.is_diagonal or self.metadata.get("joint_models") is None:
+            return None
+        models = self.joint_models(where)
+        return None if models.is_linear else models
+
     @property
     def robot_name(self) -> str | None:
         """The robot the file says it is for (``robot`` as a name or as ``{"name": ...}``)."""

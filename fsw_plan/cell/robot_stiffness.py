@@ -43,8 +43,5 @@ def deflection_model(stiffness: JointStiffness, where: str = "stiffness file"):
     (:class:`fsw_ident.model.JointModels`) when the file's ``joint_models`` section has any
     beyond the linear spring, else its compliance ``K_theta^-1`` ``(n, n)`` rad/(N*m) (the
     paper's linear model, and a full ``k_theta``'s)."""
-    if stiffness.is_diagonal and stiffness.metadata.get("joint_models") is not None:
-        models = stiffness.joint_models(where)
-        if not models.is_linear:
-            return models
-    return stiffness.compliance()
+    models = stiffness.nonlinear_joint_models(where)
+    return stiffness.compliance() if models is None else models

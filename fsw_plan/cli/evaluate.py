@@ -12,9 +12,10 @@ import numpy as np
 from fsw_ident.cli import add_force_robot, number_in, parse_numbers
 from fsw_ident.errors import InputError
 from fsw_ident.files import DEFAULT_ROBOT, json_text
-from fsw_plan.cell.robot_stiffness import load_stiffness_for, robot_warnings
+from fsw_plan.cell.robot_stiffness import deflection_model, load_stiffness_for, robot_warnings
 from fsw_plan.cli.program import PROGRAM
 from fsw_plan.index.cartesian import KFD_READINGS, complementary_stiffness
+from fsw_plan.index.joint_deflection import is_laws, joint_deflection, taught_torque
 from fsw_plan.index.stiffness_index import FORWARD_TO_NORMAL_RATIO, VF_VARIANTS
 
 #: Jacobian condition number above which a pose counts as singular (K is not defined there).
@@ -107,9 +108,12 @@ def run(args: argparse.Namespace) -> int:
     if not np.isfinite(condition) or condition > SINGULAR_CONDITION:
         raise InputError(f"--q: the pose is singular at frame {frame} (Jacobian condition number "
                          f"{condition:.3g}); the Cartesian stiffness is not defined there")
-    joint_stiffness, wrench = stiffness.matrix(), None
-    if args.wrench is not None:
-        wrench = parse_numbers(args.wrench, 6, "--wrench", LARGEST_WRENCH)
+    wrench = (None if args.wrench is None
+              else parse_numbers(args.wrench, 6, "--wrench", LARGEST_WRENCH))
+    joints = deflection_model(stiffness, f"stiffness file {stiffness_path}")
+    turn, joint_stiffness = loaded_joints(robot, q, jacobian, stiffness, joints, wrench)
+    tangent = np.diag(joint_stiffness).copy()
+    if wrench is not None:
         joint_stiffness = joint_stiffness - complementary_stiffness(
             robot.kinematic_hessian(q, frame), wrench)
         if np.linalg.eigvalsh(0.5 * (joint_stiffness + joint_stiffness.T)).min() <= 0:
@@ -128,6 +132,9 @@ def run(args: argparse.Namespace) -> int:
         "kfd": args.kfd, "vf_variant": args.vf, "ratio": args.ratio,
         "wrench": None if wrench is None else wrench.tolist(),
         "jacobian_condition": condition,
+        "joint_laws": is_laws(joints),
+        "joint_stiffness_nm_per_rad": tangent.tolist(),
+        "deflection_mm": None if wrench is None else (1e3 * jacobian[:3] @ turn).tolist(),
         "K_fd": result.k_fd.tolist(),
         "semi_axes": (semi_axes / 1e3).tolist(),
         "semi_axis_directions": directions.T.tolist(),
@@ -145,6 +152,22 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def loaded_joints(robot, q: np.ndarray, jacobian: np.ndarray, stiffness, joints,
+                  wrench: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The joints' turn ``(n,)`` rad under ``wrench`` (N, N*m at the frame, base axes; None: no
+    load) from the pose taught under the arm's weight alone, the Jacobian ``(6, n)`` held, and
+    the joint stiffness ``(n, n)`` N*m/rad the paper's quantities are taken from: with joint
+    laws (``joints``) each joint's tangent stiffness at the loaded state
+    (:mod:`fsw_plan.index.joint_deflection`), else the file's ``K_theta``."""
+    load = np.zeros(robot.n_joints) if wrench is None else jacobian.T @ wrench
+    if not is_laws(joints):
+        return load @ joints.T, stiffness.matrix()
+    from fsw_ident.model import gravity_torque
+    taught = taught_torque(gravity_torque(robot, q[None])[0], joints, q)
+    turn, loaded = joint_deflection(joints, taught, load, q)
+    return turn, np.diag(joints.tangent_stiffness(loaded, q))
+
+
 def format_report(report: dict, q_shown: np.ndarray, unit: str) -> str:
     """The human-readable table of ``fsw-plan evaluate``."""
     def vector(values, digits=4):
@@ -160,8 +183,14 @@ def format_report(report: dict, q_shown: np.ndarray, unit: str) -> str:
         f"{report['jacobian_condition']:.3g}",
         f"normal      {vector(report['normal'])} (base frame)",
     ]
+    if report["joint_laws"]:
+        lines.append("joints      the file's laws: tangent stiffness at the loaded state (the "
+                     "arm's weight" + (" and W" if report["wrench"] is not None else "")
+                     + f"), {vector(report['joint_stiffness_nm_per_rad'])} N*m/rad")
     if report["wrench"] is not None:
         lines.append(f"load        W = {vector(report['wrench'])} N, N*m (CCT stiffness included)")
+        lines.append(f"deflection  {vector(report['deflection_mm'])} mm under W (base axes, "
+                     "from the taught pose, the Jacobian held)")
     lines.append(f"K_fd ({report['kfd']} reading), N/mm:")
     lines += ["    " + "  ".join(f"{v:11.1f}" for v in row) for row in k_fd]
     lines += [

@@ -8,7 +8,10 @@ so the heel of the shoulder trails lower), x along the travel direction turned b
 angle. Every IK branch of the robot is solved and the fitness is the best branch's: with
 ``objective="deflection"`` (the default) ``1 / (weighted deviation in mm + 1 um)``, the weighted
 deviation being ``sqrt(sum_i (w_i d_i)^2)`` of the tool's predicted deviation ``d`` under the
-process forces in seam axes (travel, lateral, normal) with the weights ``w``; with
+process forces in seam axes (travel, lateral, normal) with the weights ``w`` (with joint laws
+beyond the linear spring, from the taught state under the arm's weight to the loaded one:
+:mod:`fsw_plan.index.joint_deflection`, V_f then from the joints' tangent stiffness at the
+loaded state); with
 ``objective="vf"`` the paper's index V_f (N/mm).
 Infeasible candidates (no branch inside the joint limits less a margin, too close to a wrist
 singularity, or colliding: two checked bodies of the cell closer than ``clearance``,
@@ -28,9 +31,12 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from fsw_ident.model import JointStiffness
+from fsw_plan.cell.robot_stiffness import deflection_model
 from fsw_plan.index.cartesian import KFD_READINGS, cartesian_compliance
 from fsw_plan.index.deflection import in_seam_axes, process_force
 from fsw_plan.index.evaluate import stiffness_of_compliance
+from fsw_plan.index.joint_deflection import (is_laws, joint_deflection, loaded_compliance,
+                                             taught_torque)
 from fsw_plan.index.stiffness_index import VF_VARIANTS
 
 if TYPE_CHECKING:                # annotations only: fsw-plan --help need not load Pinocchio
@@ -119,6 +125,12 @@ class WeldProblem:
     stiffness: JointStiffness
     seam: Seam
     settings: ProblemSettings = ProblemSettings()
+
+    @cached_property
+    def joints(self):
+        """How the robot deflects: the stiffness file's joint laws, or its compliance
+        (:func:`fsw_plan.cell.robot_stiffness.deflection_model`)."""
+        return deflection_model(self.stiffness)
 
     @property
     def dimension(self) -> int:
@@ -241,7 +253,9 @@ class WeldProblem:
         # A closed-form branch and its wrist-flipped twin (joint 5 negated, joints 4 and 6 turned
         # by pi) differ only in the sign of joint 5's Jacobian column, so with a diagonal K_theta
         # they have the same J C J^T: one of each pair is evaluated.
-        twins = self.cell.ik.closed_form and self.stiffness.is_diagonal
+        # With joint laws the twins' gravity torques and joint 5's torque differ: both evaluated.
+        twins = (self.cell.ik.closed_form and self.stiffness.is_diagonal
+                 and not is_laws(self.joints))
         if twins:
             pairs = valid.reshape(valid.shape[:-1] + (-1, 2))
             member = np.where(pairs[..., 0], 0, 1)
@@ -254,15 +268,27 @@ class WeldProblem:
         at = chosen[:-1]
         deviation = np.full(used.shape + (3,), np.nan)
         jacobian = self.cell.robot.jacobian(q_used[chosen], self.cell.ik.frame)
+        compliance = self.stiffness.compliance()
         if chosen[0].size:
             # J C J^T F from right to left: the 6 x 6 compliance only where V_f is asked for
             force = process_force(normal[at], tangent[at], self.cell.process)
             linear = jacobian[:, :3]
             joint_load = np.swapaxes(linear, -1, -2) @ force[..., None]
-            displacement = (linear @ (self.stiffness.compliance() @ joint_load))[..., 0]
+            if is_laws(self.joints):
+                # from the taught state (the arm's weight alone) to the loaded one, by the laws;
+                # V_f from the tangent compliance at the loaded state
+                from fsw_ident.model import gravity_torque
+                theta = q_used[chosen]
+                taught = taught_torque(gravity_torque(self.cell.robot, theta), self.joints,
+                                       theta)
+                turn, loaded = joint_deflection(self.joints, taught, joint_load[..., 0], theta)
+                displacement = (linear @ turn[..., None])[..., 0]
+                compliance = loaded_compliance(self.joints, loaded, theta)
+            else:
+                displacement = (linear @ (compliance @ joint_load))[..., 0]
             deviation[chosen] = in_seam_axes(displacement, normal[at], tangent[at])
-        vf_of = partial(self._vf, jacobian, chosen, normal[at], tangent[at], used.shape,
-                        valid if twins else None)
+        vf_of = partial(self._vf, jacobian, compliance, chosen, normal[at], tangent[at],
+                        used.shape, valid if twins else None)
         if twins:
             deviation = np.where(valid[..., None], np.repeat(deviation, 2, axis=-2), np.nan)
         if self.settings.objective == "vf":
@@ -303,14 +329,16 @@ class WeldProblem:
         return (np.where(first >= 0, entry // branches, 0),
                 np.where(first >= 0, flat[np.arange(m), entry], 0.0))
 
-    def _vf(self, jacobian, chosen, normal, tangent, shape, twins_valid) -> np.ndarray:
+    def _vf(self, jacobian, joint_compliance, chosen, normal, tangent, shape,
+            twins_valid) -> np.ndarray:
         """V_f (N/mm) of the evaluated branches ``chosen`` (indices into ``shape``; their
-        Jacobians ``(n, 6, 6)``, normal and travel directions ``(n, 3)``), NaN elsewhere;
+        Jacobians ``(n, 6, 6)``, joint compliances ``(6, 6)`` or ``(n, 6, 6)``, normal and
+        travel directions ``(n, 3)``), NaN elsewhere;
         ``twins_valid``: the branch mask when one of each wrist twin was evaluated (see
         :meth:`evaluate`), None otherwise."""
         vf = np.full(shape, np.nan)
         if chosen[0].size:
-            compliance = cartesian_compliance(jacobian, self.stiffness.compliance())
+            compliance = cartesian_compliance(jacobian, joint_compliance)
             vf[chosen] = stiffness_of_compliance(
                 compliance, normal, self.settings.kfd, self.settings.vf_variant,
                 self.cell.process.forward_to_normal, travel=tangent).vf
