@@ -21,7 +21,8 @@ SUMMARY = "how well a stiffness file predicts measured deflections"
 def add_parser(commands) -> None:
     validate = commands.add_parser(
         "validate", help=SUMMARY,
-        description="Predict every loaded plateau's deflection with the file's K_theta and "
+        description="Predict every loaded plateau's deflection with the file's K_theta (or "
+                    "its joint laws, where it has them) and "
                     "compare with the measurement: RMS and max error per pose and overall, "
                     "against the noise of the measurement and the robot's nominal stiffness. "
                     "Use logs the fit did not use (held out).", epilog=EXIT_CODES)
@@ -80,13 +81,14 @@ def run(args: argparse.Namespace) -> int:
     warn(frame_notes + observations.notes)
     if observations.loaded == 0:
         raise InputError(f"{args.logs[0]}: no loaded plateau to validate against")
-    models = {f"{args.stiffness.name}": stiffness.compliance()}
+    models = {f"{args.stiffness.name}": stiffness}
     nominal_path = nominal_stiffness_path(robot.source)
     if nominal_path.is_file():
-        nominal = read_stiffness(nominal_path).for_robot(robot, f"stiffness file {nominal_path}")
-        models["nominal"] = nominal.compliance()
-    comparisons = {label: compare_predictions(observations, robot, compliance)
-                   for label, compliance in models.items()}
+        models["nominal"] = read_stiffness(nominal_path).for_robot(
+            robot, f"stiffness file {nominal_path}")
+    comparisons = {label: compare_predictions(observations, robot, model.compliance(),
+                                              model.nonlinear_joint_models())
+                   for label, model in models.items()}
     warn([f"{c.setup}: {c.dropped} loaded plateaus have no finite measurement (e.g. the "
            "tracker lost its target) and are left out" for c in next(iter(comparisons.values()))
            if c.dropped])

@@ -3,7 +3,8 @@
 For every loaded plateau (a torque well above the wrench noise) the model predicts the change of
 the joint deflection, ``dtheta = C tau``, and of the tracker target, ``dp = J_t[:3] C tau``, with
 the Jacobians taken at the arm deflected by the same ``C`` (as the fit does), and compares them
-with the measured changes. Per set-up, per pose and overall:
+with the measured changes. A stiffness file with joint laws predicts each joint's change by its
+law, between the gearbox torques of the reference and of the loaded plateau. Per set-up, per pose and overall:
 
 * ``rms``: root mean square of the prediction error over all components (rad or m);
 * ``max``: the largest error of one component;
@@ -33,6 +34,7 @@ from fsw_ident.errors import InputError
 if TYPE_CHECKING:                # the fit's modules are imported where used: the demo's and the
     from fsw_ident.fit.observations import Observations  # report's start stays fast
     from fsw_ident.fit.stiffness_fit import FitSettings
+    from fsw_ident.model.joint_laws import JointModels
     from fsw_ident.model.robot import RobotModel
 
 #: Display scale and unit of each measured quantity.
@@ -77,27 +79,47 @@ class ErrorSummary:
 
 
 def compare_predictions(observations: Observations, robot: RobotModel,
-                        compliance: np.ndarray) -> list[SetupComparison]:
+                        compliance: np.ndarray,
+                        laws: JointModels | None = None) -> list[SetupComparison]:
     """Predictions of ``compliance`` (n, n), rad/(N*m), against the measurements of the loaded
-    plateaus, one comparison per set-up present."""
-    from fsw_ident.fit.observations import predicted_joint_deflection, predicted_point
+    plateaus, one comparison per set-up present. With ``laws`` (a stiffness file's joint
+    models; ``compliance`` then their high-load slopes') each joint's change is its law's
+    between the gearbox torques of the plateau's reference and of the loaded plateau
+    (:func:`law_deflection`)."""
+    from fsw_ident.fit.observations import predicted_joint_deflection
     from fsw_ident.fit.relinearization import relinearized
     deflected = relinearized(observations, robot, compliance)
     loaded = observations.loaded_mask
+    if laws is None:
+        joints = predicted_joint_deflection(compliance, deflected.torque)
+    else:
+        joints = law_deflection(observations, deflected, robot, compliance, laws)
     comparisons = []
     if deflected.joint_deflection is not None:
         measured = deflected.joint_deflection
         comparisons.append(SetupComparison.of_finite(
             "joint_deflection", deflected.pose[loaded], measured.value[loaded],
-            predicted_joint_deflection(compliance, deflected.torque)[loaded],
-            measured.se[loaded]))
+            joints[loaded], measured.se[loaded]))
     if deflected.point is not None:
         measured = deflected.point
         comparisons.append(SetupComparison.of_finite(
             "tracker", deflected.pose[loaded], measured.value[loaded],
-            predicted_point(compliance, deflected.target_jacobian, deflected.torque)[loaded],
+            np.einsum("kri,ki->kr", deflected.target_jacobian, joints)[loaded],
             measured.se[loaded]))
     return comparisons
+
+
+def law_deflection(observations: Observations, deflected: Observations, robot: RobotModel,
+                   compliance: np.ndarray, laws: JointModels) -> np.ndarray:
+    """``(K, n)`` each plateau's joint deflection change (rad) by the joint laws: from the
+    gearbox torques at the pose's reference (gravity's and the compensators' at its link-side
+    angles) to those loaded (the load's torque change added, the compensators' at the loaded
+    angles), as the fit's columns take them (:func:`fsw_ident.fit.joint_model_fit.law_data`)."""
+    from fsw_ident.fit.joint_model_fit import law_data
+    data = law_data(observations, deflected, robot, compliance)
+    reference = data.reference_torque + laws.link_torque(data.reference_angle)
+    loaded = data.reference_torque + data.torque + laws.link_torque(data.loaded_angle)
+    return laws.deflection_change(reference, loaded)
 
 
 def summarize(comparison: SetupComparison, rows: np.ndarray | None = None) -> ErrorSummary:
