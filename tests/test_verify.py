@@ -270,3 +270,28 @@ def test_a_true_cell_whose_positioner_differs_puts_the_weld_off_the_seam(plan_fo
     off = results["off"]["welds"]["plan compensated"]["error_mm"]["total"]
     same = results["same"]["welds"]["plan compensated"]["error_mm"]["total"]
     assert same["max"] < 1e-6 and 2.0 < off["rms"] < 30.0
+
+
+def test_compare_welds_the_same_poses_compensated_with_another_stiffness(plan_folder, capsys,
+                                                                        tmp_path):
+    """The gearbox truth (joint laws) compensated with itself and, compared, with its linear
+    high-load slopes: the laws land on the seam, the slopes leave what the laws add."""
+    truth = NOMINAL_STIFFNESS.parent.parent / "samples" / "truth-gearbox.json"
+    slopes = tmp_path / "slopes.json"
+    document = json.loads(truth.read_text())
+    slopes.write_text(json.dumps({"joint_names": document["joint_names"],
+                                  "k_theta": document["k_theta"]}))
+    out = tmp_path / "weld"
+    code, stdout, err = _verify(capsys, plan_folder, "--stiffness", truth, "--compare", slopes,
+                                "--out", out)
+    assert code == 0, err
+    summary = json.loads((out / "verify.json").read_text())
+    welds = summary["welds"]
+    assert list(welds) == ["default", "default compensated", "plan", "plan compensated",
+                           "default compared", "plan compared"]
+    assert summary["compared_stiffness_file"] == "../slopes.json"     # seen from the folder
+    assert welds["plan compensated"]["error_mm"]["total"]["max"] < 1e-6
+    compared = welds["plan compared"]["error_mm"]["total"]["max"]
+    assert 0.005 < compared < 0.5 * welds["plan"]["error_mm"]["total"]["max"]
+    assert "plan compared" in stdout and "'compared': compensation with" in stdout
+    assert set(pd.read_csv(out / "weld.csv")["weld"]) == set(welds)

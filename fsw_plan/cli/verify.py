@@ -32,6 +32,10 @@ def add_parser(commands) -> None:
     verify.add_argument("--compensate", type=Path, metavar="MODEL.json",
                         help="the stiffness the compensation believes (e.g. a fitted one; "
                              "default: the true stiffness)")
+    verify.add_argument("--compare", type=Path, metavar="OTHER.json",
+                        help="another stiffness to compensate with, beside --compensate (e.g. "
+                             "a linear fit of the same recording): adds the welds 'default "
+                             "compared' and 'plan compared'")
     verify.add_argument("--cell", type=Path,
                         help="the cell the plan was made for (default: the plan's own cell "
                              "file, summary.json's cell_file)")
@@ -82,7 +86,13 @@ def run(args: argparse.Namespace) -> int:
     table, cell, truth, truth_path = plan_and_truth(args)
     model, model_path = ((truth, truth_path) if args.compensate is None
                          else load_stiffness_for(cell.robot, args.compensate, args.force_robot))
-    warnings = tuple(robot_warnings(cell.robot, {truth_path: truth, model_path: model}))
+    compared, compared_path = ((None, None) if args.compare is None
+                               else load_stiffness_for(cell.robot, args.compare,
+                                                       args.force_robot))
+    used = {truth_path: truth, model_path: model}
+    if compared is not None:
+        used[compared_path] = compared
+    warnings = tuple(robot_warnings(cell.robot, used))
     true_cell = None
     if args.true_cell is not None:
         from fsw_plan.cell.cell_file import load_cell
@@ -92,10 +102,10 @@ def run(args: argparse.Namespace) -> int:
     started, when = time.perf_counter(), run_time()
     welds, agreement = verify_plan(cell, table, folder, truth, model, profile,
                                    Progress(f"{PROGRAM} verify: welding", every_s=2.0),
-                                   true_cell)
+                                   true_cell, compared)
     sources = verification_sources(out, folder, cell.source, truth_path, model_path,
                                    time.perf_counter() - started,
-                                   time_text(when), warnings, args.true_cell)
+                                   time_text(when), warnings, args.true_cell, compared_path)
     result = write_verification(out, welds, agreement, table, sources, profile, cell,
                                 round(when * 1e9))
     print(format_verification(result, out))
@@ -114,7 +124,9 @@ def format_verification(summary: dict, out: Path) -> str:
              f"at {60 * profile['spindle_hz']:g} rpm); compensation with {compensation}; "
              f"{summary['seconds']:.1f} s"
              + (f"; in the true cell {summary['true_cell_file']}" if "true_cell_file" in summary
-                else ""),
+                else "")
+             + (f"; 'compared': compensation with {summary['compared_stiffness_file']}"
+                if "compared_stiffness_file" in summary else ""),
              "error of the tool tip against the seam over the weld (mm):",
              f"  {'weld':<20} {'across the seam':>17} {'along the seam':>17} {'total':>17}",
              f"  {'':<20} {'max':>8} {'RMS':>8} {'max':>8} {'RMS':>8} {'max':>8} {'RMS':>8}"]

@@ -65,11 +65,13 @@ def verify_summary(welds: list[Weld], agreement: dict, sources: dict,
 def verification_sources(out: str | Path | None, plan_folder: Path | None, cell_file: Path,
                          stiffness_file: Path, compensation_file: Path, seconds: float,
                          created: str, warnings: tuple[str, ...] = (),
-                         true_cell_file: Path | None = None) -> dict:
+                         true_cell_file: Path | None = None,
+                         compared_file: Path | None = None) -> dict:
     """The inputs of a verification as its folder ``out`` records them (relative to it where
     they lie beside it; absolute without ``out``), with the stiffness files' SHA-256 (and the
-    true cell's, when the weld was in one), and the ``warnings`` about them (a stiffness file
-    for another robot used with --force-robot)."""
+    true cell's, when the weld was in one; the compared compensation's, when there was one),
+    and the ``warnings`` about them (a stiffness file for another robot used with
+    --force-robot)."""
     folder = None if out is None else Path(out)
 
     def seen(path):
@@ -77,11 +79,14 @@ def verification_sources(out: str | Path | None, plan_folder: Path | None, cell_
 
     true_cell = {} if true_cell_file is None else {
         "true_cell_file": seen(true_cell_file), "true_cell_sha256": file_sha256(true_cell_file)}
+    compared = {} if compared_file is None else {
+        "compared_stiffness_file": seen(compared_file),
+        "compared_stiffness_sha256": file_sha256(compared_file)}
     return {"plan_folder": seen(plan_folder), "cell_file": seen(cell_file), **true_cell,
             "stiffness_file": seen(stiffness_file),
             "stiffness_sha256": file_sha256(stiffness_file),
             "compensation_stiffness_file": seen(compensation_file),
-            "compensation_stiffness_sha256": file_sha256(compensation_file),
+            "compensation_stiffness_sha256": file_sha256(compensation_file), **compared,
             "stiffness_warnings": list(warnings), "seconds": seconds, "created": created}
 
 
@@ -143,14 +148,17 @@ def _write_weld_log(path: Path, welds: list[Weld], table: pd.DataFrame, cell: Ce
 
 #: Line style of each weld in the plot.
 STYLES = {"default": ("tab:gray", "-"), "default compensated": ("tab:gray", "--"),
-          "plan": ("tab:blue", "-"), "plan compensated": ("tab:blue", "--")}
+          "plan": ("tab:blue", "-"), "plan compensated": ("tab:blue", "--"),
+          "default compared": ("tab:orange", ":"), "plan compared": ("tab:red", ":")}
 
 
 def _weld_title(sources: dict) -> str:
     """What the welds are of, for the plot's title: the plan, the truth and the compensation."""
     plan = sources.get("plan_folder") or "the plan"
+    compared = sources.get("compared_stiffness_file")
     return (f"{plan} welded on a robot of stiffness {sources['stiffness_file']}, compensated "
-            f"with {sources['compensation_stiffness_file']}")
+            f"with {sources['compensation_stiffness_file']}"
+            + ("" if compared is None else f";\ncompared: compensated with {compared}"))
 
 
 def _plot_welds(path: Path, samples: pd.DataFrame, title: str) -> None:
@@ -162,7 +170,7 @@ def _plot_welds(path: Path, samples: pd.DataFrame, title: str) -> None:
             axes.plot(weld["time_s"], weld[f"err_{axis}_mm"], color=color, linestyle=style,
                       label=name)
         loaded = weld[weld["force_normal_n"] > 0]           # no force, no error: left out
-        if name.endswith("compensated"):
+        if name.endswith(("compensated", "compared")):
             panels[3].semilogy(loaded["time_s"], loaded["err_mm"].clip(lower=1e-12),
                                color=color, linestyle=style, label=name)
     for axes, axis in zip(panels, AXES):

@@ -30,6 +30,8 @@ from fsw_plan.weld.simulation import (ForceProfile, WeldSchedule, compensated_co
 #: The welds simulated, in order: (name, which poses, compensated).
 CASES = (("default", "default", False), ("default compensated", "default", True),
          ("plan", "plan", False), ("plan compensated", "plan", True))
+#: The welds ``verify --compare MODEL.json`` adds: the same poses compensated with that model.
+COMPARED_CASES = (("default compared", "default"), ("plan compared", "plan"))
 #: How far (m) the plan's joints may put the tool from its seam point in the given cell.
 PLAN_CELL_TOLERANCE = 1e-5
 
@@ -142,7 +144,7 @@ def schedule_commands(cell: Cell, poses: PlanPoses, schedule: WeldSchedule,
                                                       reference=reference)
         except ValueError as error:            # a model far from this robot
             raise InputError(f"weld {name}: {error}; is the compensation's stiffness file "
-                             "(--compensate) this robot's?") from None
+                             "(--compensate, --compare) this robot's?") from None
     return command, force, iterations
 
 
@@ -219,16 +221,22 @@ def error_stats(error: np.ndarray) -> dict:
 def verify_plan(cell: Cell, table: pd.DataFrame, folder: Path, truth: JointStiffness,
                 model: JointStiffness, profile: ForceProfile = ForceProfile(),
                 progress=lambda fraction: None,
-                true_cell: Cell | None = None) -> tuple[list[Weld], dict]:
+                true_cell: Cell | None = None,
+                compared: JointStiffness | None = None) -> tuple[list[Weld], dict]:
     """The four welds of :data:`CASES` and the first-order check of the plan; with
     ``true_cell``, welded in that cell (the cell as it is, the plan's cell as it was believed
-    to be: :func:`simulate`'s ``actual``)."""
+    to be: :func:`simulate`'s ``actual``); with ``compared``, the welds of
+    :data:`COMPARED_CASES` beside them, compensated with that stiffness."""
     if true_cell is not None and true_cell.robot.joint_names != cell.robot.joint_names:
         raise InputError(f"true cell {true_cell.source}: its robot's joints "
                          f"({', '.join(true_cell.robot.joint_names)}) are not the plan's "
                          f"({', '.join(cell.robot.joint_names)})")
+    cases = [(name, which, model if compensated else None)
+             for name, which, compensated in CASES]
+    if compared is not None:
+        cases += [(name, which, compared) for name, which in COMPARED_CASES]
     welds, poses = [], {}
-    for number, (name, which, compensated) in enumerate(CASES):
+    for number, (name, which, compensation) in enumerate(cases):
         if which not in poses:
             poses[which] = plan_poses(cell, table, which, folder)
         chosen = poses[which]
@@ -237,9 +245,8 @@ def verify_plan(cell: Cell, table: pd.DataFrame, folder: Path, truth: JointStiff
         schedule = weld_schedule(table["time_s"].to_numpy(float)[chosen.rows], cell.process,
                                  profile)
         actual = None if true_cell is None else poses_in_true_cell(true_cell, chosen, table)
-        welds.append(simulate(cell, chosen, schedule, truth, model if compensated else None,
-                              name, actual))
-        progress((number + 1) / (len(CASES) + 1))
+        welds.append(simulate(cell, chosen, schedule, truth, compensation, name, actual))
+        progress((number + 1) / (len(cases) + 1))
     agreement = first_order_agreement(cell, poses["plan"], table, truth)
     progress(1.0)
     return welds, agreement
