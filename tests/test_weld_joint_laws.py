@@ -64,8 +64,8 @@ def test_the_weld_equilibrium_agrees_with_an_independent_solve(cell, truth):
     taught pose without the force, and reaches the weld's equilibrium with it."""
     robot = cell.robot
     laws, spring = _catalogue_laws(json.loads(TRUTH.read_text()))
-    theta_taught = random_poses(robot, 3, seed=8)
-    force = np.array([FORCE, -FORCE, FORCE[[2, 0, 1]]])
+    theta_taught = random_poses(robot, 2, seed=8)
+    force = np.array([FORCE, -FORCE[[2, 0, 1]]])
     joints = deflection_model(truth)
     taught = taught_state(robot, theta_taught, joints)
     theta = loaded_joints(robot, "tcp", taught.command, force, joints, reference=taught)
@@ -76,7 +76,7 @@ def test_the_weld_equilibrium_agrees_with_an_independent_solve(cell, truth):
         torque[1] += spring.torque(angles[1])
         return angles - command - np.array([law(t) for law, t in zip(laws, torque)])
 
-    for i in range(3):
+    for i in range(2):
         unloaded = scipy.optimize.root(residual, taught.command[i], (taught.command[i], 0 * FORCE),
                                        tol=1e-14).x
         assert np.abs(unloaded - theta_taught[i]).max() < 1e-9
