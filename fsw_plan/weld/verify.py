@@ -22,8 +22,9 @@ from fsw_ident.errors import InputError
 from fsw_ident.model import JointStiffness
 from fsw_plan.cell.cell_file import Cell
 from fsw_plan.cell.robot_stiffness import deflection_model
-from fsw_plan.index.deflection import AXES, seam_axes
-from fsw_plan.index.joint_deflection import joint_deflection
+from fsw_plan.index.cartesian import cartesian_compliance
+from fsw_plan.index.deflection import AXES, seam_axes, tool_deflection
+from fsw_plan.index.joint_deflection import is_laws, joint_deflection
 from fsw_plan.weld.simulation import (ForceProfile, WeldSchedule, compensated_command,
                                       loaded_joints, taught_state, weld_schedule)
 
@@ -189,10 +190,13 @@ def first_order_agreement(cell: Cell, poses: PlanPoses, table: pd.DataFrame,
     _, tool = cell.robot.frame_pose(theta, cell.ik.frame)
     exact = np.einsum("kij,kj->ki", poses.axes, tool - poses.point)
     jacobian = cell.robot.jacobian(poses.q, cell.ik.frame)
-    load = np.einsum("kri,kr->ki", jacobian[:, :3], force)
-    turn, _ = joint_deflection(joints, taught.torque, load, poses.q)
-    first_order = np.einsum("kij,kj->ki", poses.axes,
-                            np.einsum("kri,ki->kr", jacobian[:, :3], turn))
+    if is_laws(joints):
+        load = np.einsum("kri,kr->ki", jacobian[:, :3], force)
+        turn, _ = joint_deflection(joints, taught.torque, load, poses.q)
+        linear = np.einsum("kri,ki->kr", jacobian[:, :3], turn)
+    else:
+        linear = tool_deflection(cartesian_compliance(jacobian, joints), force)
+    first_order = np.einsum("kij,kj->ki", poses.axes, linear)
     planned = 1e-3 * table[[f"dev_{axis}_mm" for axis in AXES]].to_numpy(float)[poses.rows]
     length = np.linalg.norm(exact, axis=1)
 
