@@ -268,3 +268,21 @@ def test_evaluate_reports_the_laws_tangent_stiffness_and_the_deflection(truth, c
     assert np.linalg.norm(deflection - moved) < 0.01 * np.linalg.norm(moved)
     linear = np.array(results["linear"]["deflection_mm"])
     assert np.linalg.norm(deflection - linear) > 0.01 * np.linalg.norm(linear)   # the laws
+
+
+def test_a_law_too_soft_for_the_statics_is_refused_not_welded(cell, truth):
+    """Joint 5 a thousand times softer than the arm's load turns it by (1e3 N*m/rad up to
+    5000 N*m): the fixed point cannot follow it; the weld says so (InputError naming the weld
+    and the file) instead of returning the last iterate."""
+    from fsw_ident.errors import InputError
+    document = json.loads(TRUTH.read_text())
+    document["joint_models"]["joints"]["joint_5"] = {
+        "law": "multilinear", "stiffness_nm_per_rad": [1e3, truth.k_theta[4]],
+        "breakpoints_nm": [5000.0]}
+    soft = JointStiffness(truth.joint_names, truth.k_theta,
+                          {"joint_models": document["joint_models"]})
+    poses = _poses(cell, 3, seed=6)
+    schedule = weld_schedule(np.linspace(0.0, 2.0, 3), cell.process)
+    with pytest.raises(InputError, match="weld plan: the true stiffness file's joint laws: the "
+                                         "statics did not converge"):
+        simulate(cell, poses, schedule, soft, None, "plan")

@@ -49,6 +49,8 @@ EQUILIBRIUM_TOLERANCE = 1e-14
 #: Position (m) and rotation (rad) error at which the compensation iteration stops.
 COMPENSATION_TOLERANCE = 1e-10
 MAX_ITERATIONS = 50
+#: Joint angle change (rad) an equilibrium with joint laws may still show after its iterations.
+CONVERGED = 1e-10
 #: The streams a cell records of a weld and their default rates (Hz; 0 leaves a stream out):
 #: the controller's joint states, the F/T sensor, the link-side encoders, a tracker
 #: (:mod:`fsw_plan.weld.recording`).
@@ -221,8 +223,15 @@ def loaded_joints(robot: RobotModel, frame: str, q: np.ndarray, force: np.ndarra
     def deflection_of(torque):
         return deflection_change(compliance, reference.torque, torque)
 
-    return start + equilibrium_deflection(torque_of, deflection_of, q.shape, MAX_ITERATIONS,
-                                          tolerance)
+    deflection = equilibrium_deflection(torque_of, deflection_of, q.shape, MAX_ITERATIONS,
+                                        tolerance)
+    if compensated or is_laws(compliance):        # a law's soft zone can be too soft to follow
+        left = np.max(np.abs(deflection_of(torque_of(deflection)) - deflection), initial=0.0)
+        if not left <= CONVERGED:
+            raise ValueError(f"the statics did not converge in {MAX_ITERATIONS} iterations "
+                             f"(a joint angle still changing by {left:.3g} rad): a joint law "
+                             "softer than the arm's statics can follow")
+    return start + deflection
 
 
 def pose_error(robot: RobotModel, frame: str, theta: np.ndarray, target_rotation: np.ndarray,

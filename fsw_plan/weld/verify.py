@@ -163,7 +163,10 @@ def simulate(cell: Cell, poses: PlanPoses, schedule: WeldSchedule, truth: JointS
     taught = taught_state(robot, poses.q, joints)
     command, force, iterations = schedule_commands(cell, poses, schedule, model, name, actual,
                                                    taught.command)
-    theta = loaded_joints(robot, frame, command, force, joints, reference=taught.at(at))
+    try:
+        theta = loaded_joints(robot, frame, command, force, joints, reference=taught.at(at))
+    except ValueError as error:
+        raise InputError(f"weld {name}: the true stiffness file's joint laws: {error}") from None
     _, tool = robot.frame_pose(theta, frame)
     error = np.einsum("kij,kj->ki", actual.axes[at], tool - actual.point[at])
     tool_table = np.einsum("kji,kj->ki", actual.table_rotation[at],
