@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 import scipy.optimize
-from conftest import CELL, NOMINAL_STIFFNESS, ROOT, random_poses
+from conftest import CELL, NOMINAL_STIFFNESS, ROOT, SEAM, random_poses
 from exact_joint_laws import Spring, lost_motion, multilinear
 from exact_statics import finite_difference_jacobian
 
@@ -204,7 +204,6 @@ def test_the_planners_deviation_is_the_exact_weld_from_the_taught_state(cell, tr
     from fsw_plan.index.deflection import process_force
     from fsw_plan.index.evaluate import pose_stiffness
     from fsw_plan.search.weld_problem import ProblemSettings, WeldProblem
-    from conftest import SEAM
     problem = WeldProblem(cell, truth, read_seam(SEAM),
                           ProblemSettings(objective="vf", kfd="compliance")).at_points([40, 200])
     x = np.random.default_rng(3).uniform(problem.lower, problem.upper, (2, 4, 2))
@@ -283,6 +282,6 @@ def test_a_law_too_soft_for_the_statics_is_refused_not_welded(cell, truth):
                           {"joint_models": document["joint_models"]})
     poses = _poses(cell, 3, seed=6)
     schedule = weld_schedule(np.linspace(0.0, 2.0, 3), cell.process)
-    with pytest.raises(InputError, match="weld plan: the true stiffness file's joint laws: the "
-                                         "statics did not converge"):
+    with pytest.raises(InputError, match=r"weld plan: the true stiffness file's \(--stiffness\) "
+                                         "joint laws: the statics did not converge"):
         simulate(cell, poses, schedule, soft, None, "plan")

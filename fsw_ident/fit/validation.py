@@ -4,7 +4,8 @@ For every loaded plateau (a torque well above the wrench noise) the model predic
 the joint deflection, ``dtheta = C tau``, and of the tracker target, ``dp = J_t[:3] C tau``, with
 the Jacobians taken at the arm deflected by the same ``C`` (as the fit does), and compares them
 with the measured changes. A stiffness file with joint laws predicts each joint's change by its
-law, between the gearbox torques of the reference and of the loaded plateau. Per set-up, per pose and overall:
+law, between the gearbox torques of the reference and of the loaded plateau. Per set-up, per
+pose and overall:
 
 * ``rms``: root mean square of the prediction error over all components (rad or m);
 * ``max``: the largest error of one component;

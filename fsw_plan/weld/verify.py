@@ -166,7 +166,8 @@ def simulate(cell: Cell, poses: PlanPoses, schedule: WeldSchedule, truth: JointS
     try:
         theta = loaded_joints(robot, frame, command, force, joints, reference=taught.at(at))
     except ValueError as error:
-        raise InputError(f"weld {name}: the true stiffness file's joint laws: {error}") from None
+        raise InputError(f"weld {name}: the true stiffness file's (--stiffness) joint laws: "
+                         f"{error}") from None
     _, tool = robot.frame_pose(theta, frame)
     error = np.einsum("kij,kj->ki", actual.axes[at], tool - actual.point[at])
     tool_table = np.einsum("kji,kj->ki", actual.table_rotation[at],
