@@ -13,6 +13,7 @@ from synthetic import TINY, TRUE_K, write_synthetic_log
 
 from fsw_ident.cli import main
 from fsw_ident.errors import InputError
+from fsw_ident.files import path_seen_from
 from fsw_ident.lifecycle.history import INDEX, append_calibration, locked, read_history
 from fsw_ident.lifecycle.recalibration import (DRIFTED, NOT_IDENTIFIED, SIGNIFICANT, UNCERTAIN,
                                                UNCHANGED, compare_calibrations)
@@ -109,6 +110,29 @@ def test_recalibrate_end_to_end_flags_a_15_percent_drift(capsys, tmp_path, drift
     assert code == 0, err
     assert "2 calibration(s)" in out and "calibration-0002.json" in out and "joint_3" in out
     assert (history / "history-2.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_fit_history_starts_the_history_that_recalibrate_compares_with(capsys, tmp_path,
+                                                                      drift_logs):
+    first, history = tmp_path / "first.json", tmp_path / "history"
+    code, out, err = run(capsys, "fit", drift_logs["first"], "--target-frame", "tracker_target",
+                         "-o", first, "--history", history)
+    assert code == 0, err
+    assert f"wrote {history / 'calibration-0001.json'}" in out
+    (entry,) = json.loads((history / INDEX).read_text())["calibrations"]
+    assert entry["previous"] is None and entry["changes"] == [] and "kind" not in entry
+    assert entry["k_theta"] == json.loads(first.read_text())["k_theta"]
+    assert entry["sources"][0]["path"] == path_seen_from(history, drift_logs["first"])
+    code, out, err = run(capsys, "recalibrate", drift_logs["same"], "--history", history)
+    assert code == 0, err
+    second = json.loads((history / INDEX).read_text())["calibrations"][1]
+    assert second["previous"] == "calibration-0001.json"
+    other = tmp_path / "other"
+    append_calibration(other, JointStiffness(NAMES, TRUE_K), "kr16", _entry(TRUE_K))
+    code, out, err = run(capsys, "fit", drift_logs["first"], "--target-frame", "tracker_target",
+                         "-o", tmp_path / "again.json", "--history", other)
+    assert code == 2 and "is the history of robot kr16, not zk3000_500" in err
+    assert not (tmp_path / "again.json").exists()
 
 
 def test_a_joint_the_new_logs_cannot_identify_is_never_unchanged(capsys, tmp_path, drift_logs):

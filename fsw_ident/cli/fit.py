@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from fsw_ident.cli.arguments import number_in
-from fsw_ident.cli.options import (EXIT_CODES, add_fit_options, add_log_options, equipment,
-                                   fit_settings, log_stem, nominal_k, plateau_settings, topic_names,
-                                   warn)
+from fsw_ident.cli.options import (EXIT_CODES, add_fit_options, add_lock_timeout,
+                                   add_log_options, equipment, fit_settings, log_stem, nominal_k,
+                                   plateau_settings, topic_names, warn)
 from fsw_ident.files.atomic_write import check_output_path
 from fsw_ident.files.json_text import json_text
 from fsw_ident.files.readable import check_readable
@@ -41,6 +41,11 @@ def add_parser(commands) -> None:
                      help="per joint, the joint-side deflection beyond its high-load slope "
                           "against the gearbox torque, with what each fitted law predicts")
     fit.add_argument("--json", action="store_true", help="the stiffness document on stdout")
+    fit.add_argument("--history", type=Path, metavar="DIR",
+                     help="also add the stiffness file to this calibration history (created "
+                          "for the first calibration) as a load test compared with nothing; "
+                          "recalibrate and monitor then compare with it")
+    add_lock_timeout(fit)
     fit.set_defaults(handler=run)
 
 
@@ -64,6 +69,9 @@ def run(args: argparse.Namespace) -> int:
     check_readable(args.logs, "log")
     out = args.out or default_stiffness_name(args.logs[0])
     check_output_path(out, "-o")
+    if args.history is not None:
+        from fsw_ident.lifecycle.history import history_for_robot
+        history_for_robot(args.history, robot.name)       # before anything is fitted
     if args.plot is not None:
         check_output_path(args.plot, "--plot")
     calibration = calibrate(args.logs, robot, topic_names(args), args.target_frame, args.setup,
@@ -105,4 +113,28 @@ def run(args: argparse.Namespace) -> int:
     if not args.json:
         print(f"wrote {out}" + ("" if args.out else
                                 f" in the current folder ({Path.cwd()}); -o FILE to choose"))
+    if args.history is not None:
+        _add_to_history(args, calibration, robot.name, out, forced)
     return 0
+
+
+def _add_to_history(args: argparse.Namespace, calibration, robot_name: str, out: Path,
+                    forced: list[str]) -> None:
+    """Append the fit to ``args.history`` (its sources seen from the history's folder; with the
+    ``forced`` robot's warnings); if that fails, the stiffness file just written is removed
+    again (nothing half-done)."""
+    from fsw_ident.lifecycle.history import append_calibration
+    from fsw_ident.lifecycle.recalibration import load_test_entry
+    stiffness = calibration.stiffness(args.history)
+    stiffness.metadata["warnings"] += forced
+    entry = {**load_test_entry(calibration, stiffness), "previous": None, "changes": [],
+             "drifted": [], "stiffness_warnings": stiffness.metadata["warnings"]}
+    try:
+        path = append_calibration(
+            args.history, stiffness, robot_name, entry, args.lock_timeout,
+            on_wait=lambda: print(f"fsw-ident fit: waiting for another writer of "
+                                  f"{args.history}", file=sys.stderr))
+    except BaseException:
+        out.unlink(missing_ok=True)
+        raise
+    print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)

@@ -64,6 +64,12 @@ def add_drift_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--z-threshold", type=number_in(float, 0.0, 1e6, low_open=True),
                         default=3.0,
                         help="|z| beyond which a change is significant (default: 3)")
+    add_lock_timeout(parser)
+
+
+def add_lock_timeout(parser: argparse.ArgumentParser) -> None:
+    """How long a writer of a calibration history waits for another (recalibrate's, monitor's
+    and fit --history's)."""
     parser.add_argument("--lock-timeout", type=number_in(float, 0.0, 86400.0),
                         default=60.0, metavar="S",
                         help="how long to wait for another writer of the same history, "

@@ -5,23 +5,18 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from fsw_ident.cli.options import (EXIT_CODES, add_drift_options, add_fit_options,
                                    add_log_options, equipment, fit_settings, nominal_k,
                                    plateau_settings, topic_names, warn)
 from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
 from fsw_ident.files.provenance import file_sha256, path_seen_from
-from fsw_ident.lifecycle.history import append_calibration, read_history
+from fsw_ident.lifecycle.history import append_calibration, history_for_robot
 from fsw_ident.lifecycle.recalibration import (DRIFTED, NOT_IDENTIFIED, change_table,
-                                               compare_calibrations, diagonal_values,
-                                               identified_joints, same_sensor)
+                                               compare_calibrations, load_test_entry,
+                                               same_sensor)
 from fsw_ident.model.stiffness_file import read_stiffness
-
-if TYPE_CHECKING:                # the heavy modules are imported where the command uses them
-    from fsw_ident.logs.recording import Recording
 
 SUMMARY = "fit new logs, compare with the previous calibration, alarm on drift"
 
@@ -45,19 +40,12 @@ def add_parser(commands) -> None:
     recalibrate.set_defaults(handler=run)
 
 
-def _recorded(recording: Recording) -> str:
-    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(recording.wrench.first))
-
-
 def run(args: argparse.Namespace) -> int:
     from fsw_ident.cli.reports import fit_table
     from fsw_ident.lifecycle.calibration import calibrate, json_numbers
     from fsw_ident.model.robot import load_robot
     robot = load_robot(args.robot)
-    history = read_history(args.history, must_exist=False)
-    if history.robot is not None and history.robot != robot.name:
-        raise InputError(f"history {args.history}: is the history of robot {history.robot}, "
-                         f"not {robot.name}")
+    history = history_for_robot(args.history, robot.name)
     compared_with_latest = None
     if args.previous is not None:
         previous_path = args.previous
@@ -89,19 +77,13 @@ def run(args: argparse.Namespace) -> int:
     print(change_table(changes))
     drifted = [c.name for c in changes if c.status == DRIFTED]
     unidentified = [c.name for c in changes if c.status == NOT_IDENTIFIED]
-    entry = {"created": stiffness.metadata["created"], "recorded": _recorded(calibration.recording),
-             "k_theta": json_numbers(diagonal_values(stiffness, "k_theta")),
-             "k_theta_std": json_numbers(diagonal_values(stiffness, "k_theta_std")),
-             "k_theta_std_type_b": stiffness.metadata["k_theta_std_type_b"],
-             "interval95": json_numbers(calibration.combined()[1]),
-             "identified": identified_joints(stiffness).tolist(),
+    entry = {**load_test_entry(calibration, stiffness),
              "previous": (compared_with_latest if compared_with_latest is not None
                           else path_seen_from(args.history, previous_path)),
              "previous_sha256": file_sha256(previous_path),
              "changes": [{"joint": c.name, "change": json_numbers([c.change])[0],
                           "z": json_numbers([c.z])[0], "status": c.status} for c in changes],
-             "drifted": drifted, "stiffness_warnings": robot_warnings,
-             "sources": stiffness.metadata["sources"]}
+             "drifted": drifted, "stiffness_warnings": robot_warnings}
     path = append_calibration(
         args.history, stiffness, robot.name, entry, args.lock_timeout,
         on_wait=lambda: print(f"fsw-ident recalibrate: waiting for another recalibration of "

@@ -137,6 +137,16 @@ def read_history(folder: Path, must_exist: bool = True) -> History:
     return History(folder, document.get("robot"), document.get("joint_names"), entries)
 
 
+def history_for_robot(folder: Path, robot_name: str) -> History:
+    """:func:`read_history` of a history that may not exist yet, refused (InputError) when it
+    is another robot's."""
+    history = read_history(folder, must_exist=False)
+    if history.robot is not None and history.robot != robot_name:
+        raise InputError(f"history {folder}: is the history of robot {history.robot}, not "
+                         f"{robot_name}")
+    return history
+
+
 def _open_lock(path: Path):
     """The lock file, created if absent; never through a symbolic link (a dangling ``.lock``
     link would otherwise create its target)."""

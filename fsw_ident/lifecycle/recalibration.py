@@ -73,6 +73,25 @@ def identified_joints(stiffness: JointStiffness) -> np.ndarray:
     return identified & ~from_prior
 
 
+def load_test_entry(calibration, stiffness: JointStiffness) -> dict:
+    """A load test's entry in a calibration history (:mod:`fsw_ident.lifecycle.history`) without
+    its comparison: when its logs began (UTC), its k, standard deviations, 95 % intervals and
+    which joints it identified, from ``calibration`` (a
+    :class:`~fsw_ident.lifecycle.calibration.Calibration`) and its ``stiffness`` file."""
+    import time
+
+    from fsw_ident.lifecycle.calibration import json_numbers
+    return {"created": stiffness.metadata["created"],
+            "recorded": time.strftime("%Y-%m-%dT%H:%M:%SZ",
+                                      time.gmtime(calibration.recording.wrench.first)),
+            "k_theta": json_numbers(diagonal_values(stiffness, "k_theta")),
+            "k_theta_std": json_numbers(diagonal_values(stiffness, "k_theta_std")),
+            "k_theta_std_type_b": stiffness.metadata["k_theta_std_type_b"],
+            "interval95": json_numbers(calibration.combined()[1]),
+            "identified": identified_joints(stiffness).tolist(),
+            "sources": stiffness.metadata["sources"]}
+
+
 def sensor_identity(stiffness: JointStiffness) -> tuple[set[str], set[str]]:
     """The serials and calibration-file sha256 of the F/T sensor(s) in a file's ``sources``."""
     entries = [s for s in stiffness.metadata.get("sources", []) or []
