@@ -153,12 +153,15 @@ def write_csv(path: Path, rows: list[dict], unknown: tuple[str, ...] = ()) -> Pa
 def write_recording(path: Path, truth: TrueCell, point: tuple[float, float, float], noise: float,
                     seed: int, readings: np.ndarray | None = None, hold_s: float = 3.0,
                     move_s: float = 2.0, positioner_joints: tuple[str, str] | None = None,
-                    tracker_frame: str = "base_link") -> Path:
+                    tracker_frame: str = "base_link",
+                    registration: tuple[str, pin.SE3] | None = None) -> Path:
     """An MCAP recording of one target on the table: the positioner moves to each reading
     (``move_s``) and holds it (``hold_s``); ``/joint_states`` at 50 Hz names the robot's joints
     (still at home) and the positioner's (or ``positioner_joints``), ``/tracker/point`` at 20 Hz
     the target in the robot's base frame (labelled ``tracker_frame``) with Gaussian noise of
-    ``noise`` m, moving or not."""
+    ``noise`` m, moving or not. With ``registration`` ``(parent, placement)`` the points are in
+    the tracker's own frame ``tracker_frame``, placed by ``placement`` in the robot's frame
+    ``parent``, which ``/tf_static`` latches once before the first message."""
     from fsw_ident.logs import TopicData, cdr, write_log
     rng = np.random.default_rng(seed)
     cell = load_cell(DEFAULT_CELL)
@@ -180,12 +183,24 @@ def write_recording(path: Path, truth: TrueCell, point: tuple[float, float, floa
     measured = truth.points(positioner_at(tracker_t), target) \
         + rng.normal(0.0, noise, (len(tracker_t), 3))
     ns = 1_000_000_000
+    static = []
+    if registration is not None:
+        parent, placement = registration
+        in_parent = cell.robot.frames[parent]       # p_base = R_f p_f + t_f
+        measured = np.array([placement.actInv(in_parent.rotation.T @ (p - in_parent.translation))
+                             for p in measured])
+        x, y, z, w = pin.Quaternion(placement.rotation).coeffs()
+        latched = int(0.5e9)
+        static = [TopicData("/tf_static", cdr.TF_MESSAGE, np.array([latched]), "", {},
+                            encoded=[cdr.encode_tf_message(latched, [(
+                                parent, tracker_frame, placement.translation,
+                                np.array([x, y, z, w]))])])]
     topics = [TopicData("/joint_states", cdr.JOINT_STATE, (1e9 + joint_t * ns).astype(np.int64),
                         "", {"position": positions, "velocity": np.zeros((len(joint_t), 0)),
                              "effort": np.zeros((len(joint_t), 0))}, names),
               TopicData("/tracker/point", cdr.POINT_STAMPED,
                         (1e9 + tracker_t * ns).astype(np.int64), tracker_frame,
-                        {"point": measured})]
+                        {"point": measured})] + static
     return write_log(path, topics)
 
 

@@ -316,6 +316,27 @@ def test_a_recording_gives_one_row_per_pose_the_positioner_held(tmp_path):
     assert np.abs(rows.measured - expected).max() < 4 * NOISE / np.sqrt(6)   # 6+ samples each
 
 
+def test_a_recording_in_the_trackers_own_frame_is_registered_by_its_tf_static(tmp_path):
+    """The tracker's points in its own frame, 4 m off and turned 35 deg, with /tf_static
+    placing it on a frame of the robot fixed to its base: the same rows as in the base frame."""
+    truth, readings = true_cell(1), sweep_readings()[:4]
+    placement = pin.SE3(pin.rpy.rpyToMatrix(np.radians([2.0, -3.0, 35.0])),
+                        np.array([4.2, -1.5, 0.3]))
+    rows = [read_calibration_recording(write_recording(
+        tmp_path / f"{name}.mcap", truth, REFERENCE_POINTS["C"], 0.0, 0, readings, hold_s=1.5,
+        move_s=0.5, **change), shipped())
+        for name, change in (("base", {}), ("own", dict(tracker_frame="laser_tracker",
+                                                        registration=("base_link", placement))))]
+    np.testing.assert_allclose(rows[1].measured, rows[0].measured, atol=1e-9)
+    on_a_link = write_recording(tmp_path / "link.mcap", truth, REFERENCE_POINTS["C"], 0.0, 0,
+                                readings, hold_s=1.5, move_s=0.5, tracker_frame="laser_tracker",
+                                registration=("flange", placement))
+    with pytest.raises(InputError, match=r"frame 'laser_tracker', not a frame fixed to the "
+                                         r"robot's base \(base_link\), and /tf_static does not "
+                                         "fix it to one"):
+        read_calibration_recording(on_a_link, shipped())
+
+
 @pytest.mark.parametrize("change, message", [
     (dict(positioner_joints=("turntable_a", "turntable_b")),
      "/joint_states has no positioner joint positioner_tilt, positioner_rotate"),
@@ -338,3 +359,4 @@ def test_touch_ups_calibrate_and_say_what_limits_them(tmp_path, capsys):
     assert limit in capsys.readouterr().out and limit in out.read_text()
     error = _error_against(truth, chain_geometry(load_cell(out).positioner))
     assert error.max() < 1e-3             # 0.3 mm RMS touch-ups: within 1 mm over the range
+

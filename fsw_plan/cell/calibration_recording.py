@@ -6,8 +6,10 @@ One MCAP file is one target, named after the file (its table coordinates unknown
 A pose is a stretch of at least :data:`STILL_S` in which every positioner joint stays within
 :data:`STILL_RAD` of where the stretch began; its tracker samples, less :data:`TRIM` of the
 stretch at each end, are averaged, and the joints' median is its reading. Both topics are
-read on their header stamps (one clock). The tracker's frame must be a frame of the robot fixed
-to its base (its base link, usually); a frame only ``/tf_static`` connects is not read here.
+read on their header stamps (one clock). The tracker's frame must be fixed to the robot's base:
+one of the robot's frames (its base link, usually), or the tracker's own frame where the
+recording's ``/tf_static`` (``tf2_msgs/msg/TFMessage``) holds its registration, a transform (or
+a chain of them) that connects it to such a frame.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from fsw_ident.errors import InputError
-from fsw_ident.logs import cdr, joint_series, read_log, vector_series
+from fsw_ident.logs import (cdr, joint_series, read_log, transform_series, vector_series,
+                            with_tf_frames)
 from fsw_plan.cell.calibration_points import PointRows
 
 #: A pose holds every positioner joint within this of its first reading (rad: 0.006 deg) ...
@@ -45,12 +48,14 @@ def still_poses(stamp: np.ndarray, joints: np.ndarray) -> list[tuple[float, floa
 
 
 def read_calibration_recording(path: str | Path, cell, tracker_topic: str = "/tracker/point",
-                               joints_topic: str = "/joint_states") -> PointRows:
+                               joints_topic: str = "/joint_states",
+                               tf_static_topic: str = "/tf_static") -> PointRows:
     """One target's rows from one MCAP file (see the module docstring) in the robot's base
     frame; InputError naming the file and the topic when it cannot be read as one."""
     path = Path(path)
     where = f"recording {path}"
-    log = read_log(path, {tracker_topic: cdr.POINT_STAMPED, joints_topic: cdr.JOINT_STATE})
+    log = read_log(path, {tracker_topic: cdr.POINT_STAMPED, joints_topic: cdr.JOINT_STATE,
+                          tf_static_topic: cdr.TF_MESSAGE})
     for topic in (tracker_topic, joints_topic):
         if topic not in log.decoded or not log.decoded[topic].count:
             raise InputError(f"{where}: no {topic} messages")
@@ -65,11 +70,19 @@ def read_calibration_recording(path: str | Path, cell, tracker_topic: str = "/tr
     point_groups = log.decoded[tracker_topic].groups
     tracker = vector_series(tracker_topic, point_groups, [g.stamp for g in point_groups],
                             "point", {})
-    frame = cell.robot.frames.get(tracker.frame_id)
+    static = log.decoded.get(tf_static_topic)
+    transforms = [] if static is None else transform_series(tf_static_topic, static.groups)
+    try:
+        robot, _ = with_tf_frames(cell.robot, transforms, [tracker.frame_id])
+    except InputError as error:
+        raise InputError(f"{where}: {error}") from None
+    frame = robot.frames.get(tracker.frame_id)
     if frame is None or frame.parent != -1:
+        registered = "" if static is None else f", and {tf_static_topic} does not fix it to one"
         raise InputError(f"{where}: {tracker_topic} is in frame {tracker.frame_id!r}, not a "
-                         f"frame fixed to the robot's base ({', '.join(_base_frames(cell))}); "
-                         "register the tracker to the robot's base first")
+                         f"frame fixed to the robot's base ({', '.join(_base_frames(cell))})"
+                         f"{registered}; register the tracker to the robot's base first (its "
+                         f"transform in {tf_static_topic})")
     in_base = tracker.values @ frame.rotation.T + frame.translation
     readings, measured, lines = [], [], []
     for start, end in still_poses(joints.stamp, joints.position):

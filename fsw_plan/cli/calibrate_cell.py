@@ -43,7 +43,8 @@ def add_parser(commands) -> None:
                                 "theta_p2_deg,x_mm,y_mm,z_mm (optional theta_1_deg .. "
                                 "theta_6_deg for touch-ups, sigma_mm); or .mcap: one tracker "
                                 "target's /tracker/point while the positioner (/joint_states) "
-                                "holds still at each angle")
+                                "holds still at each angle, the tracker's registration to the "
+                                "robot's base in /tf_static where its frame is its own")
     calibrate.add_argument("--out", type=Path, required=True, metavar="CALIBRATED.toml",
                            help="the new cell file (never overwritten)")
     calibrate.add_argument("--sigma-mm", type=number_in(float, 0.0, 100.0, low_open=True),
@@ -61,7 +62,8 @@ def add_parser(commands) -> None:
     calibrate.add_argument("--plot", type=Path, metavar="PLOT.png",
                            help="the measured points on their predicted sweeps and the "
                                 "residuals")
-    for name, default in (("joint_states", "/joint_states"), ("tracker", "/tracker/point")):
+    for name, default in (("joint_states", "/joint_states"), ("tracker", "/tracker/point"),
+                          ("tf_static", "/tf_static")):
         calibrate.add_argument(f"--{name.replace('_', '-')}-topic", dest=f"{name}_topic",
                                default=default, metavar="TOPIC",
                                help=f"of a .mcap recording (default: {default})")
@@ -93,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--plot {args.plot}: expected a .png file name")
     cell = load_cell(args.cell_file)
     seam = read_seam(args.seam)
-    files = [read_calibration_recording(path, cell, args.tracker_topic, args.joint_states_topic)
+    files = [read_calibration_recording(path, cell, args.tracker_topic, args.joint_states_topic,
+                                        args.tf_static_topic)
              if path.suffix.lower() == ".mcap" else read_calibration_points(path)
              for path in args.measurements]
     data = cell_measurements(files, cell, 1e-3 * args.sigma_mm, 1e-3 * args.touch_up_sigma_mm)
@@ -157,6 +160,7 @@ def _write(args, cell, files, calibration, notes, error, uncertainty) -> list[Pa
 
 def _report_lines(cell, seam, calibration, notes, error, uncertainty) -> list[str]:
     """The printed report: the corrections, the residuals, the seam before and after (mm)."""
+    from fsw_ident.files import path_seen_from
     from fsw_plan.cell.calibration_report import parameter_lines, residual_lines
     data = calibration.measurements
     default = ", ".join(f"{v:g}" for v in np.degrees(cell.positioner.default))
@@ -164,8 +168,9 @@ def _report_lines(cell, seam, calibration, notes, error, uncertainty) -> list[st
             f"{len(data.names)} points",
             "change from the input cell, +- its standard deviation:",
             *parameter_lines(calibration), *residual_lines(calibration),
-            f"seam {seam.source} ({len(seam.points)} points), the input cell's error against "
-            "the calibrated one / the calibrated cell's 2-sigma uncertainty (mm):",
+            f"seam {path_seen_from(Path.cwd(), seam.source)} ({len(seam.points)} points), the "
+            "input cell's error against the calibrated one / the calibrated cell's 2-sigma "
+            "uncertainty (mm):",
             f"  at the default angles ({default} deg): max {1e3 * error[0].max():.3f} / "
             f"{1e3 * uncertainty[0].max():.3f}",
             f"  over the search range: max {1e3 * error.max():.3f} / "
