@@ -18,13 +18,14 @@ from cell_measurements import (HEADER, REFERENCE_POINTS, measurements, sweep_rea
 
 from fsw_ident.errors import InputError
 from fsw_ident.files import DEFAULT_CELL, DEFAULT_SEAM, file_sha256
+from fsw_ident.rig import MeasurementNoise
 from fsw_plan.cell.calibration_points import cell_measurements, read_calibration_points
 from fsw_plan.cell.calibration_recording import read_calibration_recording
 from fsw_plan.cell.cell_calibration import calibrate
 from fsw_plan.cell.cell_file import load_cell
 from fsw_plan.cell.positioner_chain import chain_geometry, parameters, predict, table_pose
 from fsw_plan.cell.seam import read_seam
-from fsw_plan.cli import main
+from fsw_plan.cli import main, simulate_calibration
 
 NOISE = 2e-5      # m, a laser tracker's per coordinate
 
@@ -360,3 +361,35 @@ def test_touch_ups_calibrate_and_say_what_limits_them(tmp_path, capsys):
     error = _error_against(truth, chain_geometry(load_cell(out).positioner))
     assert error.max() < 1e-3             # 0.3 mm RMS touch-ups: within 1 mm over the range
 
+
+def test_simulate_calibration_measures_the_true_cell_as_the_independent_generator_does(
+        tmp_path, capsys):
+    """fsw-plan simulate-calibration's points are where the Pinocchio model of the true cell
+    (tests/cell_measurements.py) puts the targets, their scatter the noise asked for; the
+    points calibrate the nominal cell to the true one."""
+    truth = true_cell(8)
+    true_file = write_true_cell(tmp_path / "true.toml", truth)
+    exact, noisy = tmp_path / "exact.csv", tmp_path / "noisy.csv"
+    assert main(["simulate-calibration", str(true_file), "--out", str(exact), "--noise-mm",
+                 "1e-6"]) == 0
+    assert "3 targets" in capsys.readouterr().out
+    rows = read_calibration_points(exact)
+    expected = truth.points(rows.readings, rows.table)
+    assert np.abs(rows.measured - expected).max() < 1e-8
+    assert np.ptp(np.degrees(rows.readings), axis=0).min() >= 89.0    # each axis swept widely
+    assert main(["simulate-calibration", str(true_file), "--out", str(noisy), "--seed",
+                 "2"]) == 0
+    noisy_rows = read_calibration_points(noisy)
+    scatter = (noisy_rows.measured - expected).std()
+    tracker = MeasurementNoise().tracker_m                 # the virtual rig's, by default
+    assert simulate_calibration.TRACKER_NOISE_MM == pytest.approx(1e3 * tracker, rel=1e-12)
+    assert 0.7 * tracker < scatter < 1.3 * tracker and np.allclose(noisy_rows.sigma, tracker)
+    out = tmp_path / "calibrated.toml"
+    assert main(["calibrate-cell", str(DEFAULT_CELL), str(noisy), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert _error_against(truth, chain_geometry(load_cell(out).positioner)).max() < 5e-5
+    assert main(["simulate-calibration", str(true_file), "--out", str(noisy)]) == 2
+    assert "exists already" in capsys.readouterr().err
+    assert main(["simulate-calibration", str(tmp_path / "none.toml"), "--out",
+                 str(tmp_path / "x.csv")]) == 2
+    assert not (tmp_path / "x.csv").exists()

@@ -8,7 +8,8 @@ wherever a path allows it (a warning says where none does).
 ``fsw-plan record PLAN_DIR --stiffness TRUE.json`` writes its welds as a cell records them;
 ``fsw-plan evaluate`` evaluates the stiffness chain at one robot pose;
 ``fsw-plan check-cell CELL.toml`` shows the cell's collision bodies and clearances;
-``fsw-plan calibrate-cell CELL.toml MEASUREMENTS.csv --out NEW.toml`` fits the positioner.
+``fsw-plan calibrate-cell CELL.toml MEASUREMENTS.csv --out NEW.toml`` fits the positioner;
+``fsw-plan simulate-calibration TRUE.toml --out POINTS.csv`` measures a simulated cell for it.
 ``fsw-plan report DIR`` makes the HTML report of a demo or plan folder again.
 ``fsw-plan export PLAN_DIR --format krl|rapid|ros2|csv`` writes a plan's weld as a robot program.
 """
@@ -29,13 +30,14 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from fsw_ident import __version__
 from fsw_ident.cli import help_text, join_number_lists, run_command
 from fsw_plan.cli import (calibrate_cell, check_cell, evaluate, export, plan, record, report,
-                          verify)
+                          simulate_calibration, verify)
 from fsw_plan.cli.program import PROGRAM
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: The sub-commands, in the order of --help.
-COMMANDS = (evaluate, verify, record, check_cell, calibrate_cell, export, report)
+COMMANDS = (evaluate, verify, record, check_cell, simulate_calibration, calibrate_cell, export,
+            report)
 
 
 def build_parser() -> argparse.ArgumentParser:
