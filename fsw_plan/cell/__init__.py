@@ -21,7 +21,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "cell_calibration": ["CellCalibration", "Measurements", "calibrate", "sweeps"],
     "calibration_points": ["PointRows", "cell_measurements", "read_calibration_points"],
     "calibration_recording": ["read_calibration_recording", "still_poses"],
-    "calibrated_cell_file": ["calibrated_cell_text", "geometry_keys"],
+    "calibrated_cell_file": ["calibrated_cell_text", "geometry_keys", "relocated_cell_text"],
     "calibration_sweeps": ["TARGETS", "calibration_csv", "procedure_readings", "tracker_points"],
     "calibration_report": ["parameter_lines", "report_document", "residual_lines",
                            "seam_errors", "search_readings"],

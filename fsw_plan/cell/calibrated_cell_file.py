@@ -54,6 +54,27 @@ def _moved_path(value: str, source_folder: Path, out_folder: Path) -> str:
     return path_seen_from(out_folder, (source_folder / value).resolve())
 
 
+def _relocate(document, source: Path, out: Path) -> None:
+    """Make the paths (URDFs, meshes) of a cell file's ``document`` (tomlkit), read from
+    ``source``, the paths a file at ``out`` must give."""
+    source_folder, out_folder = source.parent, out.parent
+    for table in (document.get("robot"), document.get("positioner")):
+        if table is not None and isinstance(table.get("urdf"), str):
+            table["urdf"] = _moved_path(table["urdf"], source_folder, out_folder)
+    for role in ("workpiece", "fixture"):
+        for entry in document.get(role, []):
+            if isinstance(entry.get("mesh"), str):
+                entry["mesh"] = _moved_path(entry["mesh"], source_folder, out_folder)
+
+
+def relocated_cell_text(source: Path, out: Path) -> str:
+    """The text of the cell file ``source`` as a copy of it at ``out`` must read: the same
+    cell, its paths seen from ``out``'s folder (a shipped file's as ``fsw-toolkit:data/...``)."""
+    document = tomlkit.parse(Path(source).read_text(encoding="utf-8"))
+    _relocate(document, Path(source), Path(out))
+    return tomlkit.dumps(document)
+
+
 def calibrated_cell_text(source_text: str, source: Path, out: Path, geometry: ChainGeometry,
                          header: list[str]) -> str:
     """The calibrated cell file's text (see the module docstring); ``header`` its comment
@@ -62,13 +83,6 @@ def calibrated_cell_text(source_text: str, source: Path, out: Path, geometry: Ch
     positioner = document["positioner"]
     for key, value in geometry_keys(geometry).items():
         positioner[key] = value
-    source_folder, out_folder = source.parent, out.parent
-    for table in (document.get("robot"), positioner):
-        if table is not None and isinstance(table.get("urdf"), str):
-            table["urdf"] = _moved_path(table["urdf"], source_folder, out_folder)
-    for role in ("workpiece", "fixture"):
-        for entry in document.get(role, []):
-            if isinstance(entry.get("mesh"), str):
-                entry["mesh"] = _moved_path(entry["mesh"], source_folder, out_folder)
+    _relocate(document, source, out)
     lines = "".join(f"# {line}".rstrip() + "\n" for line in header)
     return lines + "\n" + tomlkit.dumps(document)
