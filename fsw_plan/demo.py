@@ -4,11 +4,17 @@ One command runs, through the public commands: ``fsw-ident design`` on the ident
 protocol (and the Nano17 counter-example), ``fsw-ident simulate`` of the protocol on the virtual
 rig (the shipped robot with a true stiffness that is not the nominal one, the F/T sensor over the
 simulated CAN bus), a second simulated recording with another seed held out for validation,
-``fsw-ident fit``, ``fsw-ident validate`` on the held-out log, and ``fsw-plan`` of the shipped seam
-with the fitted stiffness and, for the comparison, with the nominal (Table 1) stiffness, and
-``fsw-plan verify`` of both plans on the simulated robot's truth: the weld's error with and
-without compensation (each plan compensated with the stiffness it was made with), and
-``fsw-plan export`` of the fitted plan's whole weld as a KRL, RAPID, ROS 2 and CSV program.
+``fsw-ident fit`` (into a calibration history), ``fsw-ident validate`` on the held-out log, the
+cell's calibration (``fsw-plan simulate-calibration``: tracker sweeps of a simulated cell whose
+positioner is off its drawing; ``fsw-plan calibrate-cell`` of the nominal cell file with them),
+``fsw-plan`` of the shipped seam with the fitted stiffness in the calibrated cell and, for the
+comparison, with the nominal (Table 1) stiffness in the nominal cell, ``fsw-plan verify`` of
+both plans on the simulated robot's truth, each in its own cell (the weld's error with and
+without compensation, each plan compensated with the stiffness it was made with) and both in
+the simulated cell as it really is (compensated with the fitted stiffness: what the cell's
+calibration buys), ``fsw-plan export`` of the fitted plan's whole weld as a KRL, RAPID, ROS 2
+and CSV program, and one production weld of it recorded (``fsw-plan record``) and monitored
+against the fitted stiffness (``fsw-ident monitor --history``, ``fsw-ident history``).
 Everything goes
 into one new folder with a self-contained ``report.html``; progress on stderr, a short summary on
 stdout.
@@ -31,12 +37,13 @@ from fsw_ident import __version__
 from fsw_ident.cli import main as ident_main
 from fsw_ident.cli import help_text, non_negative_int, run_command
 from fsw_ident.errors import UserError
-from fsw_ident.files import (DEFAULT_SEAM, build_folder_atomic, check_new_folder, data_path,
-                             json_text, path_seen_from, protocol_path)
+from fsw_ident.files import (DEFAULT_CELL, DEFAULT_SEAM, build_folder_atomic, check_new_folder,
+                             data_path, json_text, path_seen_from, protocol_path, run_time)
 from fsw_plan import cli as plan_cli
-from fsw_plan.output.demo_results import (AGREEMENT_STD, PLANS, PROGRAMS, WELDS, DemoResults,
-                                          design_verdict, get, joint_results, plan_comparison,
-                                          read_results, validation_rows, weld_rows)
+from fsw_plan.output.demo_results import (AGREEMENT_STD, CELL_CALIBRATION, CELL_WELDS, HISTORY,
+                                          PLANS, PROGRAMS, WELDS, DemoResults, design_verdict,
+                                          get, joint_results, plan_comparison, read_results,
+                                          validation_rows, weld_rows)
 from fsw_plan.output.report import write_report
 from fsw_plan.search.solvers import GaSettings
 
@@ -49,6 +56,15 @@ SEAM = DEFAULT_SEAM
 QUICK_SEAM = "seam-quick.csv"
 NANO17 = data_path("sensors", "nano17_si-25-0.25.cal")
 TARGET_FRAME = "tracker_target"
+#: The simulated cell as it really is (its positioner off the drawing), and the cell files'
+#: names in the demo folder: the nominal one (the shipped drawing's), the true and the calibrated.
+TRUE_CELL = data_path("samples", "cell_calibration.truth.toml")
+CELLS = {"plan": "cell-calibrated.toml", "plan-nominal": "cell.toml"}
+#: The rates of the demo's weld recording (Hz; the cell's are 500 and 1000): a fifth of the data,
+#: still ten samples per period of the spindle's 10 Hz.
+WELD_RATES = ("joint_states=100", "wrench=100", "joint_deflection=100")
+#: The recorded weld starts this long after the load test (s): the history's time axis.
+WELD_AFTER_S = 86400.0
 
 
 @dataclass(frozen=True)
@@ -127,7 +143,7 @@ def demo_command(args: argparse.Namespace) -> int:
     out = args.out.absolute()
     check_new_folder(out)                    # before anything runs
     settings = QUICK if args.quick else FULL
-    steps = demo_steps(settings, args.seed)
+    steps = demo_steps(settings, args.seed, run_time() + WELD_AFTER_S)
     print(f"{PROGRAM}: {len(steps)} steps into {args.out}/"
           + (" (quick settings)" if args.quick else ""), file=sys.stderr, flush=True)
     start = time.monotonic()
@@ -151,9 +167,15 @@ def demo_inputs(settings: DemoSettings) -> dict[Path, str]:
             NANO17: NANO17.name}
 
 
-def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
+#: The cell files the demo copies into its folder (their paths made relative to it): the nominal
+#: cell and the simulated true one, and their names there.
+CELL_INPUTS = {DEFAULT_CELL: CELLS["plan-nominal"], TRUE_CELL: "true-cell.toml"}
+
+
+def demo_steps(settings: DemoSettings, seed: int, weld_start: float) -> list[Step]:
     """The commands of the demo, with paths relative to the demo folder (its inputs are copied
-    into it: :func:`demo_inputs`)."""
+    into it: :func:`demo_inputs`, :data:`CELL_INPUTS`); the recorded weld starts at
+    ``weld_start`` (s since the epoch)."""
     protocol, held_out = settings.protocol, settings.held_out_protocol
     name = _protocol_name(settings.protocol)
     held_out_name = _protocol_name(settings.held_out_protocol)
@@ -171,31 +193,65 @@ def demo_steps(settings: DemoSettings, seed: int) -> list[Step]:
         Step(f"simulate: held-out recording {held_out_name} (seed {seed + 1})",
              *ident, ["simulate", "--protocol", held_out, "--truth", "truth.json", "--out",
                       "held-out", "--seed", str(seed + 1)], "simulate-held-out.txt"),
-        Step(f"fit: joint stiffness from ident/{name}.mcap",
-             *ident, ["fit", f"ident/{name}.mcap", "--target-frame", TARGET_FRAME, "-o",
-                      "stiffness.json"], "fit.txt"),
+        Step(f"fit: joint stiffness from ident/{name}.mcap, the first entry of the cell's "
+             "calibration history", *ident, ["fit", f"ident/{name}.mcap", "--target-frame",
+                                             TARGET_FRAME, "-o", "stiffness.json",
+                                             "--history", HISTORY], "fit.txt"),
         Step("validate: stiffness.json against the held-out log",
              *ident, ["validate", "stiffness.json", f"held-out/{held_out_name}.mcap", "--json",
                       "--plot", "stiffness.validation.png"],
              "validation.json"),
-    ] + [Step(f"plan: the shipped seam {label} (GA {settings.population} x "
+        Step(f"simulate-calibration: tracker sweeps of the positioner in true-cell.toml (seed "
+             f"{seed})", *plan, ["simulate-calibration", CELL_INPUTS[TRUE_CELL], "--out",
+                                 "cell-points.csv", "--seed", str(seed)],
+             "simulate-calibration.txt"),
+        Step(f"calibrate-cell: {CELLS['plan-nominal']} fitted to the tracker's points",
+             *plan, ["calibrate-cell", CELLS["plan-nominal"], "cell-points.csv", "--out",
+                     CELLS["plan"], "--report", CELL_CALIBRATION, "--plot",
+                     "cell-calibration.png"], "calibrate-cell.txt"),
+    ] + [Step(f"plan: the shipped seam {label} ({CELLS[folder]}; GA {settings.population} x "
               f"{settings.generations})",
-              *plan, ["--stiffness", "stiffness.json" if folder == "plan" else NOMINAL_NAME,
+              *plan, ["--cell", CELLS[folder],
+                      "--stiffness", "stiffness.json" if folder == "plan" else NOMINAL_NAME,
                       *seam, "--out", folder, "--seed", str(seed),
                       "--generations", str(settings.generations),
                       "--population", str(settings.population), "--no-blind-comparison"],
               f"{folder}.txt", beside=True)
          for folder, label in PLANS.items()
-         ] + [Step(f"verify: {plan_folder}/ welded on the simulated robot (truth.json), "
-                   f"compensated with the {label} stiffness",
+         ] + [Step(f"verify: {plan_folder}/ welded on the simulated robot (truth.json) in its "
+                   f"own cell, compensated with the {label} stiffness",
                    *plan, ["verify", plan_folder, "--stiffness", "truth.json", "--compensate",
                            "stiffness.json" if plan_folder == "plan" else NOMINAL_NAME,
                            "--out", folder], f"{folder}.txt")
               for folder, (plan_folder, label) in WELDS.items()
-              ] + [Step("export: plan/ as KRL, RAPID, ROS 2 and CSV programs, the whole weld "
-                        "home to home (compensated with the fitted stiffness)",
-                        *plan, ["export", "plan", "--format", ",".join(PROGRAMS.values()),
-                                "--compensate", "stiffness.json", "--out", "."], "export.txt")]
+              ] + [Step(f"verify: {plan_folder}/ (the {label} cell's) welded in the simulated "
+                        "cell as it really is (true-cell.toml), compensated with the fitted "
+                        "stiffness", *plan,
+                        ["verify", plan_folder, "--stiffness", "truth.json", "--compensate",
+                         "stiffness.json", "--true-cell", CELL_INPUTS[TRUE_CELL], "--out",
+                         folder], f"{folder}.txt")
+                   for folder, (plan_folder, label) in CELL_WELDS.items()
+                   ] + [Step("export: plan/ as KRL, RAPID, ROS 2 and CSV programs, the whole weld "
+                             "home to home (compensated with the fitted stiffness)",
+                             *plan, ["export", "plan", "--format", ",".join(PROGRAMS.values()),
+                                     "--compensate", "stiffness.json", "--out", "."],
+                             "export.txt"),
+                        Step("record: plan/ welded once on the simulated robot (truth.json), "
+                             "recorded as the cell records it (at 100 Hz)",
+                             *plan, ["record", "plan", "--stiffness", "truth.json", "--out",
+                                     "welds", "--rate", *WELD_RATES, "--start",
+                                     _iso_time(weld_start), "--seed", str(seed)], "record.txt"),
+                        Step("monitor: the weld against the fitted stiffness, into the history",
+                             *ident, ["monitor", "welds/weld-001.mcap", "--stiffness",
+                                      "stiffness.json", "--history", HISTORY], "monitor.txt",
+                             expected=(0, 3), quiet=True),
+                        Step("history: the load test and the weld on one time axis",
+                             *ident, ["history", HISTORY], "history.txt")]
+
+
+def _iso_time(seconds: float) -> str:
+    """A time (s since the epoch) as ISO 8601 in UTC, to the second."""
+    return time.strftime("%Y-%m-%dT%H:%M:%S+00:00", time.gmtime(seconds))
 
 
 def run_demo(folder: Path, steps: list[Step], settings: DemoSettings, args: argparse.Namespace,
@@ -208,8 +264,12 @@ def run_demo(folder: Path, steps: list[Step], settings: DemoSettings, args: argp
 
 def _run_steps(steps: list[Step], settings: DemoSettings, args: argparse.Namespace,
                start: float) -> None:
+    from fsw_plan.cell.calibrated_cell_file import relocated_cell_text
     for source, name in demo_inputs(settings).items():
         shutil.copyfile(source, name)
+    for source, name in CELL_INPUTS.items():
+        Path(name).write_text(relocated_cell_text(source, Path(name).absolute()),
+                              encoding="utf-8")
     if settings.seam_every > 1:
         lines = SEAM.read_text().splitlines()
         Path(QUICK_SEAM).write_text("\n".join(lines[:1] + lines[1::settings.seam_every]) + "\n")
@@ -224,8 +284,10 @@ def _run_steps(steps: list[Step], settings: DemoSettings, args: argparse.Namespa
     demo = {"tool": f"fsw-toolkit {__version__}", "seed": args.seed, "quick": args.quick,
             "protocol": settings.protocol, "held_out_protocol": settings.held_out_protocol,
             "held_out_seed": args.seed + 1, "truth_file": "truth.json",
-            "target_frame": TARGET_FRAME, "ga": {"population": settings.population,
-                                                 "generations": settings.generations},
+            "target_frame": TARGET_FRAME, "true_cell": CELL_INPUTS[TRUE_CELL],
+            "true_cell_source": path_seen_from(Path.cwd(), TRUE_CELL),
+            "cells": CELLS, "weld_rates_hz": list(WELD_RATES),
+            "ga": {"population": settings.population, "generations": settings.generations},
             "seam": path_seen_from(Path.cwd(), SEAM), "seam_every": settings.seam_every,
             "steps": records, "seconds": time.monotonic() - start,
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
@@ -332,7 +394,8 @@ def format_summary(results: DemoResults, out: Path) -> str:
     lines = [f"{PROGRAM}: the chain from the virtual rig to a welding plan"
              + (f" in {seconds:.0f} s" if seconds is not None else ""), ""]
     lines += _identification_lines(results) + [""] + _design_lines(results)
-    lines += _validation_lines(results) + [""] + _plan_lines(results) + [""]
+    lines += _validation_lines(results) + [""] + _calibration_lines(results)
+    lines += _plan_lines(results) + [""] + _monitoring_lines(results) + [""]
     lines += [f"report: {out / 'report.html'} (self-contained, opens offline)",
               f"files:  {out}/ (the fitted stiffness {out / 'stiffness.json'}, "
               f"the plan {out / 'plan'}/, its weld {out / 'weld'}/)"]
@@ -399,15 +462,55 @@ def _plan_lines(results: DemoResults) -> list[str]:
                   f"{c.deviation_default_mean:.2f} mm (max {c.deviation_default_max:.2f})"]
     rows = weld_rows(results)
     if rows:
-        lines += ["", "the welds on the simulated robot (fsw-plan verify with the truth): error "
-                  "of the tool tip against the seam, mm (max / RMS):",
-                  f"  {'plan and compensation with':<30} {'weld':<13} {'across the seam':>17} "
-                  f"{'along the seam':>17} {'total':>17}"]
-        for row in rows:
-            for weld, shown in (("plan", "uncompensated"), ("plan compensated", "compensated")):
-                errors = row.errors.get(weld, {})
-                lines.append(f"  {row.stiffness + ' stiffness':<30} {shown:<13} "
-                             + " ".join(f"{_g(get(errors, part, 'max'), '8.4f')} /"
-                                        f"{_g(get(errors, part, 'rms'), '7.4f')}"
-                                        for part in ("across_seam", "travel", "total")))
+        lines += ["", "the welds on the simulated robot (fsw-plan verify with the truth), each in "
+                  "its own cell: error of the tool tip against the seam, mm (max / RMS):"]
+        lines += _weld_table(rows, "plan and compensation with", " stiffness")
+    rows = weld_rows(results, CELL_WELDS)
+    if rows:
+        lines += ["", "the same plans welded in the cell as it really is (verify --true-cell "
+                  f"{get(results.demo, 'true_cell', default='-')}), compensated with the fitted "
+                  "stiffness, mm (max / RMS):"]
+        lines += _weld_table(rows, "plan made with the", " cell")
     return lines
+
+
+def _weld_table(rows, heading: str, suffix: str) -> list[str]:
+    """The welds of ``rows`` (:func:`weld_rows`), uncompensated and compensated, one line each:
+    max / RMS across, along and in total (mm); ``suffix`` after each row's label."""
+    lines = [f"  {heading:<30} {'weld':<13} {'across the seam':>17} {'along the seam':>17} "
+             f"{'total':>17}"]
+    for row in rows:
+        for weld, shown in (("plan", "uncompensated"), ("plan compensated", "compensated")):
+            errors = row.errors.get(weld, {})
+            lines.append(f"  {row.label + suffix:<30} {shown:<13} "
+                         + " ".join(f"{_g(get(errors, part, 'max'), '8.4f')} /"
+                                    f"{_g(get(errors, part, 'rms'), '7.4f')}"
+                                    for part in ("across_seam", "travel", "total")))
+    return lines
+
+
+def _calibration_lines(results: DemoResults) -> list[str]:
+    """The cell's calibration in two lines: its residuals, and how far the nominal cell was."""
+    report = results.cell_calibration
+    if report is None:
+        return []
+    residuals, seam = get(report, "residuals", default={}), get(report, "seam", default={})
+    return [f"cell calibration ({get(report, 'out')}): residuals "
+            f"{_g(get(residuals, 'rms_mm'), '0.4f')} mm RMS, "
+            f"{_g(get(residuals, 'scatter_ratio'), '0.2f')} x the tracker's noise; the nominal "
+            f"cell {get(report, 'cell_file')} put the seam up to "
+            f"{_g(get(seam, 'over_search_range', 'input_cell_error_max_mm'), '0.2f')} mm off "
+            "(over the positioner's search range)"]
+
+
+def _monitoring_lines(results: DemoResults) -> list[str]:
+    """The monitored weld's entry in the history: each joint's change and its status."""
+    welds = [e for e in get(results.history, "calibrations", default=[])
+             if e.get("kind") == "weld"]
+    if not welds:
+        return []
+    changes = ", ".join(
+        f"{c.get('joint')} {_g(None if c.get('change') is None else 100 * c['change'], '+0.2f')}"
+        f" % ({c.get('status')})" for c in welds[-1].get("changes", []))
+    return [f"monitored weld ({welds[-1].get('file')} in {HISTORY}/, against the fitted "
+            f"stiffness): {changes}"]

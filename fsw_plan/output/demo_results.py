@@ -4,7 +4,9 @@ A demo folder (written by ``fsw-demo``, or put together by hand) may hold: ``sti
 (from ``fsw-ident fit``), ``truth.json`` (the true stiffness of a simulated robot),
 ``validation.json`` (``fsw-ident validate --json``), ``design.json`` and ``design-nano17.json``
 (``fsw-ident design --json``), ``plan/summary.json`` and ``plan/plan.csv`` (``fsw-plan --out``),
-``program-krl/export.json`` (``fsw-plan export``) and ``demo.json`` (how the demo ran). Every
+``program-krl/export.json`` (``fsw-plan export``), ``cell-calibration.json`` (``fsw-plan
+calibrate-cell --report``), ``history/index.json`` (a calibration history with monitored welds)
+and ``demo.json`` (how the demo ran). Every
 file is optional; a missing file or key gives ``None``, so that the summary and the report show
 what is there.
 """
@@ -47,12 +49,27 @@ FILES = {
     "*.cal": "a copy of the shipped Nano17 sensor calibration (the design's counter-example)",
 }
 
-#: The demo's two plans (the default objective): folder -> the stiffness they are made with.
-PLANS = {"plan": "with the fitted stiffness",
-         "plan-nominal": "with the nominal (Table 1) stiffness"}
-#: The simulated welds of the plans on the robot's truth: folder -> (plan folder, label of the
-#: stiffness the plan and its compensation use).
+#: The demo's two plans (the default objective): folder -> the stiffness and the cell file they
+#: are made with.
+PLANS = {"plan": "with the fitted stiffness in the calibrated cell",
+         "plan-nominal": "with the nominal (Table 1) stiffness in the nominal cell"}
+#: The simulated welds of the plans on the robot's truth, each in the cell its plan was made for
+#: (the stiffness alone): folder -> (plan folder, label of the stiffness the plan and its
+#: compensation use).
 WELDS = {"weld": ("plan", "fitted"), "weld-nominal": ("plan-nominal", "nominal (Table 1)")}
+#: The same plans welded in the simulated cell as it really is (``verify --true-cell``), both
+#: compensated with the fitted stiffness (the cell file alone): folder -> (plan folder, label of
+#: the cell file the plan was made with).
+CELL_WELDS = {"weld-true-cell": ("plan", "calibrated"),
+              "weld-true-cell-nominal": ("plan-nominal", "nominal")}
+#: The cell files of a demo folder: the nominal one (the drawing's), the simulated cell as it
+#: really is, and the calibrated one.
+CELL_FILES = {"cell.toml": "a copy of the shipped cell file: the nominal cell, from drawings",
+              "true-cell.toml": "a copy of the shipped simulated cell as it really is "
+                                "(data/samples/cell_calibration.truth.toml: its positioner off "
+                                "the drawing)",
+              "cell-calibrated.toml": "fsw-plan calibrate-cell: cell.toml with the positioner's "
+                                      "fitted geometry"}
 
 
 #: The robot programs of the plan with the fitted stiffness: folder -> ``fsw-plan export``'s
@@ -103,6 +120,30 @@ for _folder, _format in PROGRAMS.items():
     FILES.update({_folder + suffix: text.format(what=_format.upper() if _format != "ros2"
                                                 else "ROS 2")
                   for suffix, text in {**PROGRAM_FILES, **PROGRAM_OWN_FILES[_format]}.items()})
+for _folder, (_plan, _cell) in CELL_WELDS.items():
+    FILES.update({_folder + suffix: text.format(what=_plan).replace(
+        "true robot", f"true robot in true-cell.toml (made with the {_cell} cell)")
+        for suffix, text in WELD_FILES.items()})
+FILES.update(CELL_FILES)
+FILES.update({
+    "cell-points.csv": "fsw-plan simulate-calibration: the tracker's points of three table "
+                       "targets at the positioner's sweeps in true-cell.toml",
+    "simulate-calibration.txt": "fsw-plan simulate-calibration: what it wrote",
+    "calibrate-cell.txt": "fsw-plan calibrate-cell: the corrections, residuals and the seam's "
+                          "error it printed",
+    "cell-calibration.json": "fsw-plan calibrate-cell --report: the corrections, points, "
+                             "residuals and the seam's error",
+    "cell-calibration.png": "fsw-plan calibrate-cell --plot: the measured points on their "
+                            "predicted sweeps, and the residuals",
+    "welds/*.mcap": "fsw-plan record: the weld of plan/ on the simulated robot as the cell "
+                    "records it (joint states, the wrench, the joint-side deflection)",
+    "record.txt": "fsw-plan record: what it wrote",
+    "monitor.txt": "fsw-ident monitor: the weld against the fitted stiffness, what it identifies",
+    "history/index.json": "the calibration history: the fit's load test and the monitored weld",
+    "history/calibration-*.json": "a stiffness file of the history (a load test's, or what a "
+                                  "weld implies)",
+    "history/history-*.png": "fsw-ident history: each k over the history's entries",
+    "history.txt": "fsw-ident history: the table it printed"})
 FILES["export.txt"] = ("fsw-plan export: the summary it printed (the whole weld home to home, "
                        "once for the four formats)")
 FILES["seam-quick.csv"] = "--quick: every third point of the shipped seam, what the plans use"
@@ -183,8 +224,11 @@ class DemoResults:
     nano17: dict | None
     plan_summaries: dict[str, dict | None]          # by plan folder (:data:`PLANS`)
     plan_tables: dict[str, pd.DataFrame | None]
-    welds: dict[str, dict | None]                   # verify.json by weld folder (:data:`WELDS`)
+    welds: dict[str, dict | None]                   # verify.json by weld folder (:data:`WELDS`
+                                                    # and :data:`CELL_WELDS`)
     program: dict | None = None                     # export.json of the first program folder
+    cell_calibration: dict | None = None            # calibrate-cell --report
+    history: dict | None = None                     # history/index.json
 
 
 def is_plan_folder(folder: Path) -> bool:
@@ -211,8 +255,15 @@ def read_results(folder: Path) -> DemoResults:
                        _json(folder / "design.json"), _json(folder / "design-nano17.json"),
                        {name: _json(folder / name / "summary.json") for name in plans},
                        {name: _csv(folder / name / "plan.csv") for name in plans},
-                       {name: _json(folder / name / "verify.json") for name in WELDS},
-                       _json(folder / PROGRAM_FOLDER / "export.json"))
+                       {name: _json(folder / name / "verify.json")
+                        for name in {**WELDS, **CELL_WELDS}},
+                       _json(folder / PROGRAM_FOLDER / "export.json"),
+                       _json(folder / CELL_CALIBRATION), _json(folder / HISTORY / "index.json"))
+
+
+#: calibrate-cell's report and the history folder in a demo folder.
+CELL_CALIBRATION = "cell-calibration.json"
+HISTORY = "history"
 
 
 #: The program folder whose motion the report shows (every format's motion is the same).
@@ -307,19 +358,21 @@ def plan_comparison(table: pd.DataFrame | None, points: int | None = None) -> Pl
 
 @dataclass(frozen=True)
 class WeldRow:
-    """One plan's simulated welds on the true robot: the stiffness it used, and per weld
-    (``plan``, ``plan compensated``, ``default``, ``default compensated``) the errors (mm) of
-    ``verify.json``: ``{"across_seam" | "travel" | "total": {"max", "rms"}}``."""
+    """One plan's simulated welds on the true robot: the label of the stiffness (or of the cell
+    file) it used, and per weld (``plan``, ``plan compensated``, ``default``, ``default
+    compensated``) the errors (mm) of ``verify.json``: ``{"across_seam" | "travel" | "total":
+    {"max", "rms"}}``."""
 
     folder: str
-    stiffness: str
+    label: str
     errors: dict[str, dict]
 
 
-def weld_rows(results: DemoResults) -> list[WeldRow]:
-    """The welds of each plan of :data:`WELDS` that the folder holds."""
+def weld_rows(results: DemoResults, welds: dict[str, tuple[str, str]] = WELDS) -> list[WeldRow]:
+    """The welds of each plan of ``welds`` (:data:`WELDS`, or :data:`CELL_WELDS`: their
+    ``stiffness`` then the cell's label) that the folder holds."""
     rows = []
-    for folder, (_, label) in WELDS.items():
+    for folder, (_, label) in welds.items():
         welds = get(results.welds.get(folder), "welds")
         if welds:
             rows.append(WeldRow(folder, label, {name: weld.get("error_mm", {})

@@ -2,7 +2,9 @@
 base64 data URIs, no external resources, so that it opens offline in any browser.
 
 Sections: identification (against the truth when the folder has one), validation on the held-out
-log, the design's verdict, the plan, the commands that made it and the files. Each section shows
+log, the design's verdict, the cell's calibration, the welds (the stiffness alone, then the cell
+file alone), the robot program, the monitored weld and the calibration history, the plans, the
+commands that made it and the files. Each section shows
 what the folder holds and says so when a file is missing, so any folder with some of the files of
 :data:`fsw_plan.output.demo_results.FILES` can have a report: ``write_report(folder)``.
 """
@@ -10,16 +12,17 @@ what the folder holds and says so when a file is missing, so any folder with som
 from __future__ import annotations
 
 import base64
+from dataclasses import replace
 from html import escape
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from fsw_ident.errors import InputError
 from fsw_ident.files import write_text_atomic
-from fsw_plan.output.demo_results import (AGREEMENT_STD, OWN_PLAN, PLANS, PROGRAM_FOLDER,
-                                          SETUP_UNITS, WELDS, DemoResults, describe,
-                                          design_verdict, get, is_plan_folder, joint_results,
-                                          nominal_stiffness,
+from fsw_plan.output.demo_results import (AGREEMENT_STD, CELL_CALIBRATION, CELL_WELDS,
+                                          HISTORY, OWN_PLAN, PLANS, PROGRAM_FOLDER, SETUP_UNITS,
+                                          WELDS, DemoResults, describe, design_verdict, get,
+                                          is_plan_folder, joint_results, nominal_stiffness,
                                           plan_comparison, read_results, validation_rows,
                                           weld_rows)
 
@@ -75,7 +78,8 @@ def render_report(results: DemoResults) -> str:
         return _document(body + [_other_plots(results.folder, "\n".join(body)), _files(results)])
     body = ["<h1>fsw-toolkit: from the virtual rig to a welding plan</h1>", _intro(results),
             _identification(results), _validation(results), _design(results),
-            _welds(results), _program(results),
+            _cell_calibration(results), _welds(results), _cell_welds(results),
+            _program(results), _monitoring(results),
             *[_plan(results, name, results.plan_summaries.get(name),
                     results.plan_tables.get(name)) for name in PLANS],
             _steps(results)]
@@ -169,8 +173,12 @@ def _intro(results: DemoResults) -> str:
         "virtual rig (the robot deflects by a true stiffness that is not the nominal one; the "
         "F/T sensor answers over a simulated CAN bus), its joint stiffness was fitted, checked "
         f"on a held-out recording ({held}, seed {get(demo, 'held_out_seed')}) the fit never "
-        "saw, the shipped seam was planned with the fitted stiffness and with the nominal one, "
-        "and both plans were welded on the simulated robot, with and without compensation.")
+        "saw; the cell's positioner, off its drawing in the simulated cell, was calibrated "
+        "from a laser tracker's sweeps; the shipped seam was planned with the fitted stiffness "
+        "in the calibrated cell and with the nominal stiffness in the nominal cell; both plans "
+        "were welded on the simulated robot, with and without compensation, in their own cells "
+        "and in the cell as it really is; and one production weld of the plan was recorded and "
+        "monitored against the fitted stiffness.")
 
 
 def _identification(results: DemoResults) -> str:
@@ -263,11 +271,14 @@ def _relative(design: dict, index: int) -> str:
     return shown + (" (not identifiable)" if reason else "")
 
 
-def _welds(results: DemoResults) -> str:
-    title = "The weld on the simulated robot: nominal against fitted stiffness"
-    rows = weld_rows(results)
-    if not rows:
-        return _section(title, _missing("weld/verify.json"))
+WELD_HEADERS = ["compensated"] + [f"{part} {stat} (\u00b5m)"
+                                  for part in ("across", "along", "total")
+                                  for stat in ("max", "RMS")]
+
+
+def _weld_cells(rows) -> list[list]:
+    """verify.json's errors of each row's welds (uncompensated and compensated, plan and
+    default poses), one table row each: the row's label, whether compensated, um."""
     cells = []
     for row in rows:
         for weld, shown in (("plan", "no"), ("plan compensated", "yes"),
@@ -276,21 +287,28 @@ def _welds(results: DemoResults) -> str:
             errors = row.errors.get(weld)
             if errors is None:
                 continue
-            cells.append([row.stiffness, shown] + [
+            cells.append([row.label, shown] + [
                 _micrometres(get(errors, part, stat))
                 for part in ("across_seam", "travel", "total") for stat in ("max", "rms")])
+    return cells
+
+
+def _welds(results: DemoResults) -> str:
+    title = "The weld on the simulated robot: nominal against fitted stiffness"
+    rows = weld_rows(results)
+    if not rows:
+        return _section(title, _missing("weld/verify.json"))
     text = _paragraph(
         "fsw-plan verify: each plan's joint commands welded on the simulated robot (the truth "
         "of this demo) under the process force profile (plunge, dwell, traverse with the "
         "forging force fluctuating, exit), each sample at its exact static equilibrium; "
         "compensated: the commands corrected, to convergence, with the stiffness the plan was "
-        "made with. With the fitted stiffness the compensated weld is off by what the "
-        "identification error costs; with the nominal (Table 1) stiffness by what using "
-        "Table 1 costs. Errors in \u00b5m: across the seam (lateral and normal), along it, "
-        "total.")
-    headers = ["plan and compensation with", "compensated"] + [
-        f"{part} {stat} (\u00b5m)" for part in ("across", "along", "total")
-        for stat in ("max", "RMS")]
+        "made with. Each plan is welded in the cell file it was made with, as if the cell were "
+        "exactly as that file says: these welds differ in the stiffness alone (the next "
+        "section welds them in the cell as it really is). With the fitted stiffness the "
+        "compensated weld is off by what the identification error costs; with the nominal "
+        "(Table 1) stiffness by what using Table 1 costs. Errors in \u00b5m: across the seam "
+        "(lateral and normal), along it, total.")
     images = [image(results.folder, f"{folder}/weld.png",
                     f"the plan {plan}/ made with the {label} stiffness, welded on the simulated "
                     f"robot (the truth), uncompensated and compensated with the {label} "
@@ -298,7 +316,107 @@ def _welds(results: DemoResults) -> str:
               for folder, (plan, label) in WELDS.items()]
     warnings = [warning for folder in WELDS
                 for warning in get(results.welds.get(folder), "stiffness_warnings", default=[])]
-    return _section(title, *_warnings(warnings), text, table(headers, cells, (0, 1)), *images)
+    return _section(title, *_warnings(warnings), text,
+                    table(["plan and compensation with"] + WELD_HEADERS, _weld_cells(rows),
+                          (0, 1)), *images)
+
+
+def _cell_calibration(results: DemoResults) -> str:
+    title = "The cell's calibration: where the positioner really is (fsw-plan calibrate-cell)"
+    report = results.cell_calibration
+    if report is None:
+        return _section(title, _missing(CELL_CALIBRATION))
+    residuals = get(report, "residuals", default={})
+    seam = get(report, "seam", default={})
+    files = ", ".join(get(m, "file", default="?") for m in get(report, "measurements",
+                                                              default=[]))
+    text = _paragraph(
+        f"The cell file {get(report, 'cell_file')} is the positioner as its drawing has it; "
+        f"the simulated cell of this demo ({get(results.demo, 'true_cell', default='-')}) has "
+        "it off by millimetres and tenths of a degree. A laser tracker measured targets on the "
+        f"table while each axis swept alone and at poses with both moved ({files}); the fit "
+        "gave the positioner's base, its axes' directions and places, their zero offsets and "
+        f"the table frame: {get(report, 'out')}. Residuals "
+        f"{_number(get(residuals, 'rms_mm'), '.4f')} mm RMS, "
+        f"{_number(get(residuals, 'scatter_ratio'), '.2f')} times the tracker's stated noise "
+        f"({_number(get(residuals, 'stated_noise_mm'), '.3g')} mm per coordinate). On the seam "
+        "the nominal cell is off the calibrated one by up to "
+        f"{_number(get(seam, 'at_default_angles', 'input_cell_error_max_mm'), '.2f')} mm at "
+        "the default positioner angles and "
+        f"{_number(get(seam, 'over_search_range', 'input_cell_error_max_mm'), '.2f')} mm over "
+        "the search range; the calibrated cell's own 2-sigma uncertainty there is "
+        f"{_number(get(seam, 'over_search_range', 'calibrated_2sigma_max_mm'), '.3f')} mm.")
+    rows = [[c.get("name", "?"), f"{_number(c.get('change'), '+.4f')} {c.get('unit', '')}",
+             f"{_number(c.get('std'), '.4f')} {c.get('unit', '')}"]
+            for c in get(report, "corrections", default=[])]
+    points = [[p.get("name", "?"), ", ".join(f"{v:.1f}" for v in p.get("table_mm", [])),
+               "fitted" if p.get("fitted") else "given", p.get("measurements", "-"),
+               _number(p.get("residual_rms_mm"), ".4f")]
+              for p in get(report, "points", default=[])]
+    notes = [_paragraph(f"Note: {note}") for note in get(report, "notes", default=[])]
+    return _section(title, text, *notes,
+                    table(["correction to the nominal cell", "change", "std"], rows, (0,)),
+                    table(["target", "on the table (mm)", "table coordinates", "measurements",
+                           "residual RMS (mm)"], points, (0, 1, 2)),
+                    image(results.folder, "cell-calibration.png",
+                          "the measured points on their predicted sweeps, and the residuals"))
+
+
+def _cell_welds(results: DemoResults) -> str:
+    title = "The weld in the cell as it really is: nominal against calibrated cell"
+    rows = weld_rows(results, CELL_WELDS)
+    if not rows:
+        return _section(title, _missing(f"{next(iter(CELL_WELDS))}/verify.json"))
+    true_cell = get(results.demo, "true_cell", default="the true cell")
+    text = _paragraph(
+        f"fsw-plan verify --true-cell {true_cell}: both plans welded on the simulated robot in "
+        "the simulated cell as it really is, both compensated with the fitted stiffness, so "
+        "that they differ in the cell file their joints were computed with alone: the "
+        "calibrated cell (plan/) and the nominal one, the drawing's (plan-nominal/). The "
+        "compensation knows only the plan's cell; the error is against the seam where the true "
+        "cell puts it. Errors in \u00b5m.")
+    rows = [replace(row, label=f"{row.label} cell ({CELL_WELDS[row.folder][0]}/)")
+            for row in rows]
+    images = [image(results.folder, f"{folder}/weld.png",
+                    f"the plan {plan}/, made with the {label} cell, welded in {true_cell} "
+                    "uncompensated and compensated with the fitted stiffness")
+              for folder, (plan, label) in CELL_WELDS.items()]
+    return _section(title, text, table(["plan made with the"] + WELD_HEADERS, _weld_cells(rows),
+                                       (0, 1)), *images)
+
+
+def _monitoring(results: DemoResults) -> str:
+    title = "A production weld, monitored: the calibration history (fsw-ident monitor)"
+    history = results.history
+    if history is None:
+        return _section(title, _missing(f"{HISTORY}/index.json"))
+    names = get(history, "joint_names", default=[])
+    entries = get(history, "calibrations", default=[])
+    rows = [[e.get("number", "-"), str(e.get("recorded", "-")), e.get("kind", "load test"),
+             e.get("file", "-")]
+            + [f"{k:.4e}" if seen else f"({k:.3e})"
+               for k, seen in zip(e.get("k_theta", []), e.get("identified", []))]
+            + [", ".join(e.get("drifted") or []) or "-"] for e in entries]
+    changes = [[e.get("number", "-"), c.get("joint", "?"),
+                _number(None if c.get("change") is None else 100 * c["change"], "+.2f"),
+                _number(c.get("z"), ".2f"), c.get("status", "-")]
+               for e in entries if e.get("kind") == "weld" for c in e.get("changes", [])]
+    rates = ", ".join(get(results.demo, "weld_rates_hz", default=[])) or "the cell's rates"
+    text = _paragraph(
+        "fsw-plan record welded plan/ once on the simulated robot (truth.json), written as the "
+        f"cell records it ({rates} Hz, in the plan's own cell); fsw-ident monitor compared the "
+        "deflection the weld's measured process force causes with what the fitted stiffness "
+        "predicts, and added the weld to the history that the fit began. k in N*m/rad; in "
+        "parentheses: not identified by that entry's data (a weld's force acts on the tool's "
+        "axis, so it never turns joint_6: monitor says so, exit 3, and gives no verdict on it).")
+    plots = sorted(path.name for path in (results.folder / HISTORY).glob("history-*.png"))
+    return _section(title, text,
+                    table(["#", "recorded (UTC)", "kind", "file", *names, "drifted"], rows,
+                          (1, 2, 3)),
+                    table(["entry", "joint", "change %", "z", "status"], changes, (1, 4)),
+                    *[image(results.folder, f"{HISTORY}/{name}",
+                            "each k over the history's entries with its 95 % interval")
+                      for name in plots[-1:]])
 
 
 def _program(results: DemoResults) -> str:
