@@ -33,6 +33,10 @@ BASE = {
                                      str(ROOT / "data" / "cells" / "zk3000_500_positioner.toml"),
                                      str(ROOT / "data" / "samples" / "cell_calibration.csv"),
                                      "--out", "OUT.toml"],
+    ("fsw-plan", "simulate-calibration"): ["simulate-calibration",
+                                           str(ROOT / "data" / "samples"
+                                               / "cell_calibration.truth.toml"),
+                                           "--out", "OUT.csv"],
 }
 #: Path options that are outputs or folders, not input files (their own tests check them).
 NOT_INPUT_FILES = {"-o", "--out", "--plot", "--png", "--report", "--history", "folder",
@@ -67,7 +71,7 @@ def argv_with(program, name, option, is_option, bad, tmp_path):
     if is_option:
         return argv + [option, bad]
     # a positional: the first path-like argument of the base stands in for it
-    positional = {"file": 1, "logs": 1, "stiffness": 1, "cell_file": 1,
+    positional = {"file": 1, "logs": 1, "stiffness": 1, "cell_file": 1, "true_cell": 1,
                   "measurements": 2}[option]
     if option == "logs" and name == "validate":
         positional = 2
