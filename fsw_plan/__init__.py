@@ -15,7 +15,8 @@ functions of numpy arrays, vectorised over a leading batch axis.
 import lazy_loader
 
 __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
-    "api": ["SeamPlan", "Verification", "load_cell", "plan_seam", "read_seam", "verify_plan"],
+    "api": ["CalibratedCell", "SeamPlan", "Verification", "calibrate_cell", "load_cell",
+            "plan_seam", "read_seam", "verify_plan"],
     "cell.robot_stiffness": ["load_stiffness_for"],
     "search.planning": ["PlanSettings"],
     "search.solvers": ["GaSettings"],

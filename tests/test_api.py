@@ -56,4 +56,27 @@ def test_the_packages_name_their_api():
     assert {"fit_recordings", "load_robot", "read_stiffness", "write_stiffness",
             "Calibration"} <= set(fsw_ident.__all__)
     assert {"plan_seam", "verify_plan", "load_cell", "read_seam", "SeamPlan",
-            "Verification"} <= set(fsw_plan.__all__)
+            "Verification", "calibrate_cell", "CalibratedCell"} <= set(fsw_plan.__all__)
+
+
+def test_calibrate_cell_gives_what_fsw_plan_calibrate_cell_writes(tmp_path, capsys):
+    """The shipped sample's calibration through the API: the command's numbers and files."""
+    from fsw_plan.cli import main
+    sample = Path(fsw_plan.api.DEFAULT_CELL).parent.parent / "samples" / "cell_calibration.csv"
+    calibrated = fsw_plan.calibrate_cell(None, [sample])
+    corrections = calibrated.to_frame()
+    assert len(corrections) == 14 and set(corrections["unit"]) == {"mm", "deg"}
+    assert calibrated.notes == ()                  # three points of known table coordinates
+    written = calibrated.write(tmp_path / "api.toml", report=tmp_path / "api.json")
+    assert written == [tmp_path / "api.toml", tmp_path / "api.json"]
+    assert main(["calibrate-cell", str(fsw_plan.api.DEFAULT_CELL), str(sample), "--out",
+                 str(tmp_path / "cli.toml"), "--report", str(tmp_path / "cli.json")]) == 0
+    assert capsys.readouterr().out.startswith("\n".join(calibrated.report_lines()[:3]))
+    api, cli = (json.loads((tmp_path / f"{name}.json").read_text()) for name in ("api", "cli"))
+    assert api["out"] == "api.toml" and cli["out"] == "cli.toml"
+    del api["out"], cli["out"]
+    assert api == cli
+    with pytest.raises(fsw_ident.InputError, match="exists already"):
+        calibrated.write(tmp_path / "api.toml")
+    with pytest.raises(fsw_ident.InputError, match="missing.csv"):
+        fsw_plan.calibrate_cell(None, [tmp_path / "missing.csv"])

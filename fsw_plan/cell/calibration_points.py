@@ -18,12 +18,15 @@ import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fsw_ident.errors import InputError
 from fsw_ident.files import read_input
-from fsw_plan.cell.cell_calibration import Measurements
+
+if TYPE_CHECKING:            # the fit (scipy) is imported where it is used: --help needs neither
+    from fsw_plan.cell.cell_calibration import Measurements
 
 REQUIRED = ("point", "x_table_mm", "y_table_mm", "z_table_mm", "theta_p1_deg", "theta_p2_deg",
             "x_mm", "y_mm", "z_mm")
@@ -32,6 +35,10 @@ ROBOT_JOINTS = tuple(f"theta_{i}_deg" for i in range(1, 7))
 LARGEST = 1e6
 #: Table coordinates of one point given on two rows may differ by this much (mm).
 SAME_POINT_MM = 1e-6
+#: The noise of a measurement per coordinate when its row gives no sigma_mm (mm): a laser
+#: tracker's, and a TCP touch-up's (the robot's absolute accuracy, the larger part).
+TRACKER_SIGMA_MM = 0.05
+TOUCH_UP_SIGMA_MM = 0.5
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,6 +150,7 @@ def cell_measurements(files: list[PointRows], cell, tracker_sigma: float,
     robot's kinematics of its tool frame, each row's noise its ``sigma_mm`` or the default of
     its kind (m). Rows of one point name (in any file) are one point; its table coordinates
     must agree where they are given."""
+    from fsw_plan.cell.cell_calibration import Measurements
     names, first = [], {}
     table, point, readings, measured, sigma, where = [], [], [], [], [], []
     for rows in files:
