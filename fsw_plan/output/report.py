@@ -394,7 +394,7 @@ def _monitoring(results: DemoResults) -> str:
     entries = get(history, "calibrations", default=[])
     rows = [[e.get("number", "-"), str(e.get("recorded", "-")), e.get("kind", "load test"),
              e.get("file", "-")]
-            + [f"{k:.4e}" if seen else f"({k:.3e})"
+            + [f"{k / 1e6:.4f}" if seen else f"({k / 1e6:.3f})"
                for k, seen in zip(e.get("k_theta", []), e.get("identified", []))]
             + [", ".join(e.get("drifted") or []) or "-"] for e in entries]
     changes = [[e.get("number", "-"), c.get("joint", "?"),
@@ -406,7 +406,7 @@ def _monitoring(results: DemoResults) -> str:
         "fsw-plan record welded plan/ once on the simulated robot (truth.json), written as the "
         f"cell records it ({rates} Hz, in the plan's own cell); fsw-ident monitor compared the "
         "deflection the weld's measured process force causes with what the fitted stiffness "
-        "predicts, and added the weld to the history that the fit began. k in N*m/rad; in "
+        "predicts, and added the weld to the history that the fit began. k in MN*m/rad; in "
         "parentheses: not identified by that entry's data (a weld's force acts on the tool's "
         "axis, so it never turns joint_6: monitor says so, exit 3, and gives no verdict on it).")
     plots = sorted(path.name for path in (results.folder / HISTORY).glob("history-*.png"))
