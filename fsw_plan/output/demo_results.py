@@ -369,8 +369,8 @@ class WeldRow:
 
 
 def weld_rows(results: DemoResults, welds: dict[str, tuple[str, str]] = WELDS) -> list[WeldRow]:
-    """The welds of each plan of ``welds`` (:data:`WELDS`, or :data:`CELL_WELDS`: their
-    ``stiffness`` then the cell's label) that the folder holds."""
+    """The welds of each plan of ``welds`` that the folder holds, each row labelled by the
+    stiffness (:data:`WELDS`) or by the cell file (:data:`CELL_WELDS`) its plan was made with."""
     rows = []
     for folder, (_, label) in welds.items():
         welds = get(results.welds.get(folder), "welds")
