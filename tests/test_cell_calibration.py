@@ -18,13 +18,14 @@ from cell_measurements import (HEADER, REFERENCE_POINTS, measurements, sweep_rea
 
 from fsw_ident.errors import InputError
 from fsw_ident.files import DEFAULT_CELL, DEFAULT_SEAM, file_sha256
+from fsw_ident.rig import MeasurementNoise
 from fsw_plan.cell.calibration_points import cell_measurements, read_calibration_points
 from fsw_plan.cell.calibration_recording import read_calibration_recording
 from fsw_plan.cell.cell_calibration import calibrate
 from fsw_plan.cell.cell_file import load_cell
 from fsw_plan.cell.positioner_chain import chain_geometry, parameters, predict, table_pose
 from fsw_plan.cell.seam import read_seam
-from fsw_plan.cli import main
+from fsw_plan.cli import main, simulate_calibration
 
 NOISE = 2e-5      # m, a laser tracker's per coordinate
 
@@ -316,6 +317,27 @@ def test_a_recording_gives_one_row_per_pose_the_positioner_held(tmp_path):
     assert np.abs(rows.measured - expected).max() < 4 * NOISE / np.sqrt(6)   # 6+ samples each
 
 
+def test_a_recording_in_the_trackers_own_frame_is_registered_by_its_tf_static(tmp_path):
+    """The tracker's points in its own frame, 4 m off and turned 35 deg, with /tf_static
+    placing it on a frame of the robot fixed to its base: the same rows as in the base frame."""
+    truth, readings = true_cell(1), sweep_readings()[:4]
+    placement = pin.SE3(pin.rpy.rpyToMatrix(np.radians([2.0, -3.0, 35.0])),
+                        np.array([4.2, -1.5, 0.3]))
+    rows = [read_calibration_recording(write_recording(
+        tmp_path / f"{name}.mcap", truth, REFERENCE_POINTS["C"], 0.0, 0, readings, hold_s=1.5,
+        move_s=0.5, **change), shipped())
+        for name, change in (("base", {}), ("own", dict(tracker_frame="laser_tracker",
+                                                        registration=("base_link", placement))))]
+    np.testing.assert_allclose(rows[1].measured, rows[0].measured, atol=1e-9)
+    on_a_link = write_recording(tmp_path / "link.mcap", truth, REFERENCE_POINTS["C"], 0.0, 0,
+                                readings, hold_s=1.5, move_s=0.5, tracker_frame="laser_tracker",
+                                registration=("flange", placement))
+    with pytest.raises(InputError, match=r"frame 'laser_tracker', not a frame fixed to the "
+                                         r"robot's base \(base_link\), and /tf_static does not "
+                                         "fix it to one"):
+        read_calibration_recording(on_a_link, shipped())
+
+
 @pytest.mark.parametrize("change, message", [
     (dict(positioner_joints=("turntable_a", "turntable_b")),
      "/joint_states has no positioner joint positioner_tilt, positioner_rotate"),
@@ -338,3 +360,36 @@ def test_touch_ups_calibrate_and_say_what_limits_them(tmp_path, capsys):
     assert limit in capsys.readouterr().out and limit in out.read_text()
     error = _error_against(truth, chain_geometry(load_cell(out).positioner))
     assert error.max() < 1e-3             # 0.3 mm RMS touch-ups: within 1 mm over the range
+
+
+def test_simulate_calibration_measures_the_true_cell_as_the_independent_generator_does(
+        tmp_path, capsys):
+    """fsw-plan simulate-calibration's points are where the Pinocchio model of the true cell
+    (tests/cell_measurements.py) puts the targets, their scatter the noise asked for; the
+    points calibrate the nominal cell to the true one."""
+    truth = true_cell(8)
+    true_file = write_true_cell(tmp_path / "true.toml", truth)
+    exact, noisy = tmp_path / "exact.csv", tmp_path / "noisy.csv"
+    assert main(["simulate-calibration", str(true_file), "--out", str(exact), "--noise-mm",
+                 "1e-6"]) == 0
+    assert "3 targets" in capsys.readouterr().out
+    rows = read_calibration_points(exact)
+    expected = truth.points(rows.readings, rows.table)
+    assert np.abs(rows.measured - expected).max() < 1e-8
+    assert np.ptp(np.degrees(rows.readings), axis=0).min() >= 89.0    # each axis swept widely
+    assert main(["simulate-calibration", str(true_file), "--out", str(noisy), "--seed",
+                 "2"]) == 0
+    noisy_rows = read_calibration_points(noisy)
+    scatter = (noisy_rows.measured - expected).std()
+    tracker = MeasurementNoise().tracker_m                 # the virtual rig's, by default
+    assert simulate_calibration.TRACKER_NOISE_MM == pytest.approx(1e3 * tracker, rel=1e-12)
+    assert 0.7 * tracker < scatter < 1.3 * tracker and np.allclose(noisy_rows.sigma, tracker)
+    out = tmp_path / "calibrated.toml"
+    assert main(["calibrate-cell", str(DEFAULT_CELL), str(noisy), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert _error_against(truth, chain_geometry(load_cell(out).positioner)).max() < 5e-5
+    assert main(["simulate-calibration", str(true_file), "--out", str(noisy)]) == 2
+    assert "exists already" in capsys.readouterr().err
+    assert main(["simulate-calibration", str(tmp_path / "none.toml"), "--out",
+                 str(tmp_path / "x.csv")]) == 2
+    assert not (tmp_path / "x.csv").exists()
