@@ -8,7 +8,8 @@ import numpy as np
 from fsw_ident.fit.experiment_design import Design
 from fsw_ident.fit.validation import DISPLAY, CrossValidation, ErrorSummary
 from fsw_ident.lifecycle.calibration import Calibration
-from fsw_ident.lifecycle.history import History
+from fsw_ident.lifecycle.history import History, recorded_utc
+from fsw_ident.lifecycle.weld_calibration import WeldCalibration
 from fsw_ident.logs.effort_check import effort_summary
 from fsw_ident.logs.inventory import Inventory
 from fsw_ident.logs.plateaus import Segmentation
@@ -176,6 +177,42 @@ def recording_table(recording: Recording, segmentation: Segmentation) -> str:
     return "\n".join(lines)
 
 
+def weld_fit_table(calibration: WeldCalibration, nominal: dict[str, float] | None = None,
+                   from_prior: bool = False) -> str:
+    """A fit of welds as a table: joint, k, statistical std, relative %, Type B std, the 95 %
+    interval of both combined, nominal; then why each joint not identified is not (with
+    ``from_prior``, such a joint is the prior's)."""
+    info, metadata = calibration.information, calibration.stiffness.metadata
+    stiffness = calibration.stiffness
+    noise = ", ".join(f"{name} {value:.3g} {'rad' if name == 'joint_deflection' else 'm'}"
+                      for name, value in sorted(info.sigma.items()))
+    lines = [f"{info.welds} weld recording(s), no load plateaus: fitted from the traverse's "
+             f"samples, {info.samples} in {info.windows} windows of {metadata['window_s']:g} s "
+             f"({info.rejected} left out); noise {noise}",
+             f"model diagonal, about the reference {metadata['reference']['path']}",
+             "",
+             f"{'joint':<10} {'k N*m/rad':>12} {'+- std':>10} {'rel %':>7} {'+- type B':>10} "
+             f"{'95 % interval':>27} {'nominal':>11}  note"]
+    columns = zip(stiffness.joint_names, stiffness.k_theta, metadata["k_theta_std"],
+                  metadata["relative_std"], metadata["k_theta_std_type_b"],
+                  metadata["interval95"], metadata["from_prior"])
+    for name, k, std, relative, type_b, interval, prior in columns:
+        reference = (nominal or {}).get(name)
+        note = ("from prior" if from_prior else "NOT IDENTIFIED") if prior else ""
+        if name in calibration.at_bound:
+            note = (note + " at bound").strip()
+        known = std is not None
+        lines.append(f"{name:<10} {k:12.4e} {std if known else np.nan:10.2e} "
+                     f"{100 * relative if known else np.nan:7.2f} "
+                     f"{type_b if known else np.nan:10.2e} "
+                     f"{_interval(*interval) if known else '-':>27} "
+                     f"{'-' if reference is None else f'{reference:.4e}':>11}  {note}")
+    lines += [f"  {name}: {reason}" for name, reason in calibration.reasons.items()]
+    lines += ["", "+- std: statistical (the windows' scatter); +- type B: the F/T calibration's "
+              "scale; the interval combines both"]
+    return "\n".join(lines)
+
+
 def _interval(low: float, high: float) -> str:
     return f"[{low:.4e}, {high:.4e}]" if np.isfinite(high) else f"[{low:.4e}, inf]"
 
@@ -275,17 +312,18 @@ def design_table(design: Design, nominal_label: str) -> str:
 
 
 def history_table(history: History) -> str:
-    """The calibrations of a history, one line each: k_i and what changed."""
+    """The calibrations of a history, one line each in the order they were recorded: k_i and
+    what changed."""
     names = history.joint_names or []
     lines = [f"history {history.folder}: robot {history.robot}, "
              f"{len(history.entries)} calibration(s)",
              f"{'#':>3} {'recorded (UTC)':<20} {'kind':<9} {'file':<22} "
              + " ".join(f"{name:>11}" for name in names) + "  drifted"]
-    for entry in history.entries:
+    for entry in history.in_recorded_order():
         k = " ".join(f"{v:11.4e}" if flag else f"{'(' + format(v, '.3e') + ')':>11}"
                      for v, flag in zip(entry["k_theta"], entry["identified"]))
         drifted = ", ".join(entry.get("drifted") or []) or "-"
-        lines.append(f"{entry['number']:>3} {str(entry.get('recorded', '-')):<20} "
+        lines.append(f"{entry['number']:>3} {recorded_utc(entry):<20} "
                      f"{entry.get('kind', 'load test'):<9} {entry['file']:<22} {k}  {drifted}")
     lines.append("(k in N*m/rad; in parentheses: not identified by that calibration's logs)")
     return "\n".join(lines)

@@ -31,11 +31,12 @@ from fsw_ident import __version__
 from fsw_ident.files.json_text import json_text
 from fsw_ident.files.provenance import file_sha256
 from fsw_ident.fit.systematic_uncertainty import Equipment
-from fsw_ident.fit.weld_observations import SETUPS, WINDOW_S, WeldInformation, weld_information
+from fsw_ident.fit.weld_observations import (SETUPS, TORQUE_SIGNIFICANCE, WINDOW_S,
+                                             WeldInformation, streamed_weld_information)
 from fsw_ident.lifecycle.calibration import json_numbers
 from fsw_ident.lifecycle.recalibration import JointChange, compare_calibrations
 from fsw_ident.logs.recording import TopicNames
-from fsw_ident.logs.recording_series import read_series
+from fsw_ident.logs.recording_series import SeriesStream
 from fsw_ident.model.robot import RobotModel
 from fsw_ident.model.stiffness_file import JointStiffness
 
@@ -62,6 +63,14 @@ class JointVisibility:
     more_welds: int | None
     torque_rms: float
     resolvable: bool = True       # False: what more welds do not reduce exceeds max_change
+    #: how the process force lies to the joint's axis (m, rad; :func:`force_line_summary`)
+    line_distance: float = np.nan
+    line_angle: float = np.nan
+    #: the RMS of the torque within the windows (N*m) the process force would need to turn the
+    #: joint by to identify it (``max_relative_std``) and to resolve ``max_change``, in as
+    #: many welds (:func:`needed_torque`); NaN: not known
+    torque_to_identify: float = np.nan
+    torque_to_resolve: float = np.nan
 
 
 @dataclass
@@ -85,7 +94,8 @@ class Monitoring:
     warnings: list[str]
 
 
-def _utc(seconds: float) -> str:
+def utc_text(seconds: float) -> str:
+    """A time (s since the epoch) as UTC, ``YYYY-MM-DDTHH:MM:SSZ``."""
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(seconds))
 
 
@@ -107,11 +117,13 @@ def _type_b(equipment: Equipment, information: WeldInformation) -> float:
 
 def implied_stiffness(current: JointStiffness, information: WeldInformation, robot: RobotModel,
                       equipment: Equipment, max_relative_std: float, sources: list[dict],
-                      extra: dict) -> JointStiffness:
+                      extra: dict, estimate: tuple[np.ndarray, np.ndarray] | None = None
+                      ) -> JointStiffness:
     """The stiffness a weld implies (a stiffness file's contents, diagonal): ``k_current / s``
     where the welds identify the joint (relative std of ``s`` at most ``max_relative_std``),
-    the current k marked ``from_prior`` where they do not."""
-    scale, covariance = information.scale()
+    the current k marked ``from_prior`` where they do not. ``estimate``: ``s`` and its
+    covariance (default: the information's own, :meth:`WeldInformation.scale`)."""
+    scale, covariance = information.scale() if estimate is None else estimate
     std = np.sqrt(np.diag(covariance))
     k_current = np.diag(current.matrix())
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -126,7 +138,7 @@ def implied_stiffness(current: JointStiffness, information: WeldInformation, rob
     reasons = {name: (f"the welds leave it uncertain by {100 * relative[i]:.3g} %"
                       if information.turned[i] and np.isfinite(relative[i])
                       else "the welds' process force does not turn it beyond the wrench's "
-                           "noise")
+                           "noise" + _line_text(information, i))
                for i, name in enumerate(current.joint_names) if not identified[i]}
     metadata = {
         "kind": "weld",
@@ -171,7 +183,8 @@ def identifiability(information: WeldInformation, z_threshold: float, max_change
     std, in quadrature); how many more welds like these would resolve ``max_change`` (the
     statistical std falls as one over the root of their number); :data:`UNSEEN` when more than
     :data:`MAX_WELDS` would be needed to identify it, or the force does not turn it
-    (:attr:`WeldInformation.turned`)."""
+    (:attr:`WeldInformation.turned`); the torque a seam would need to turn each joint by
+    (:func:`needed_torque`)."""
     scale, covariance = information.scale()
     std = np.sqrt(np.diag(covariance))
     welds = information.welds
@@ -189,10 +202,42 @@ def identifiability(information: WeldInformation, z_threshold: float, max_change
             status = IDENTIFIED
         else:
             status = WEAK
+        needed = [needed_torque(information, i, target) for target in
+                  (max_relative_std, np.sqrt(room) if room > 0 else np.nan)]
         out.append(JointVisibility(name, status, float(relative),
                                    float(z_threshold * np.hypot(relative, floor[i])), more,
-                                   float(information.torque_rms[i]), bool(room > 0)))
+                                   float(information.torque_rms[i]), bool(room > 0),
+                                   *_line(information, i), *needed))
     return out
+
+
+def _line_text(information: WeldInformation, joint: int) -> str:
+    """How the process force lies to a joint's axis, in words ("" when not known)."""
+    distance, angle = _line(information, joint)
+    if not np.isfinite(distance):
+        return ""
+    return (f" (its line passes {1e3 * distance:.3g} mm from the axis at "
+            f"{np.degrees(angle):.0f} deg to it)")
+
+
+def _line(information: WeldInformation, joint: int) -> tuple[float, float]:
+    if information.line_distance is None:
+        return np.nan, np.nan
+    return float(information.line_distance[joint]), float(information.line_angle[joint])
+
+
+def needed_torque(information: WeldInformation, joint: int, relative_std: float) -> float:
+    """The RMS of the torque within the windows (N*m) that the process force would need to turn
+    ``joint`` by to leave its compliance's relative std at ``relative_std`` in as many welds
+    like these, and beyond the wrench's noise: the joint's own information (as if no other
+    joint shared it) grows as the square of its torque, so ``torque_rms * r0 / relative_std``
+    with ``r0 = 1 / sqrt(I_ii)``, at least :data:`TORQUE_SIGNIFICANCE` times the noise's. NaN
+    when it cannot be said."""
+    own = information.information[joint, joint]
+    if not (np.isfinite(relative_std) and relative_std > 0 and own > 0):
+        return np.nan
+    return float(max(information.torque_rms[joint] / (np.sqrt(own) * relative_std),
+                     TORQUE_SIGNIFICANCE * information.torque_noise_rms[joint]))
 
 
 def compare_welds(infos: list[WeldInformation], welds: list[tuple[list[dict], str]],
@@ -222,6 +267,31 @@ def compare_welds(infos: list[WeldInformation], welds: list[tuple[list[dict], st
                                          floor)
 
 
+def read_welds(paths: list[Path], robot: RobotModel, compliance: np.ndarray,
+               equipment: Equipment = Equipment(), topics: TopicNames = TopicNames(),
+               target_frame: str | None = None, setups: tuple[str, ...] = tuple(SETUPS),
+               time_source: str = "auto", check_crc: bool = True, window_s: float = WINDOW_S
+               ) -> tuple[list[tuple[float, WeldInformation, list[dict]]], list[str]]:
+    """Each weld recording's information on the scales of ``compliance`` (n, n) rad/(N*m), one
+    file at a time and each a batch of chunks at a time (bounded memory), in the order of
+    their first samples: (its first sample's time in s, its
+    information, its sources: the file and the F/T sensor's calibration), and the readings'
+    warnings."""
+    read, warnings = [], []
+    for path in paths:
+        stream = SeriesStream(path, tuple(robot.joint_names), robot.name, topics, time_source,
+                              check_crc)
+        information = streamed_weld_information(stream, robot, compliance, target_frame,
+                                                setups, window_s)
+        warnings += stream.warnings
+        source = {"path": str(stream.source.path), "sha256": stream.source.sha256,
+                  "bytes": stream.source.size}
+        read.append((stream.first, information, [source] + (
+            [] if equipment.sensor is None else [equipment.sensor])))
+    read.sort(key=lambda item: item[0])
+    return read, warnings
+
+
 def monitor_welds(paths: list[Path], robot: RobotModel, current: JointStiffness,
                   current_path: Path, equipment: Equipment = Equipment(),
                   z_threshold: float = 3.0, max_change: float = 0.10,
@@ -231,24 +301,12 @@ def monitor_welds(paths: list[Path], robot: RobotModel, current: JointStiffness,
                   window_s: float = WINDOW_S) -> Monitoring:
     """Read the weld recordings one at a time, in the order of their first samples, and compare
     each, and all of them together, with ``current`` (in the robot's joint order)."""
-    compliance = current.compliance()
-    read = []
-    warnings = []
-    for path in paths:
-        series = read_series(path, tuple(robot.joint_names), robot.name, topics, time_source,
-                             check_crc)
-        warnings += series.warnings
-        information = weld_information(series, robot, compliance, target_frame, setups,
-                                       window_s)
-        source = {"path": str(series.source.path), "sha256": series.source.sha256,
-                  "bytes": series.source.size}
-        read.append((series.first, information, [source] + (
-            [] if equipment.sensor is None else [equipment.sensor])))
-    read.sort(key=lambda item: item[0])
+    read, warnings = read_welds(paths, robot, current.compliance(), equipment, topics,
+                                target_frame, setups, time_source, check_crc, window_s)
     extra = {"current": {"path": str(current_path), "sha256": file_sha256(current_path)},
              "window_s": window_s}
     each, pooled, visibility = compare_welds(
         [information for _, information, _ in read],
-        [(sources, _utc(first)) for first, _, sources in read], current, robot, equipment,
+        [(sources, utc_text(first)) for first, _, sources in read], current, robot, equipment,
         z_threshold, max_change, max_relative_std, extra)
     return Monitoring(each, pooled, visibility, warnings)
