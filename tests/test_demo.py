@@ -247,20 +247,6 @@ def test_steps_beside_each_other_run_at_once_and_a_failure_is_reported(tmp_path,
     assert not (tmp_path / "plan").exists()
 
 
-def _monitored(folder):
-    """The files fsw-ident monitor --history wrote: the history's index and the weld's entry."""
-    return [folder / "history" / "index.json", folder / "history" / "calibration-0002.json"]
-
-
-@pytest.mark.xfail(strict=True, reason="fsw-ident monitor --history names the current stiffness "
-                   "(the index's 'previous', fsw_ident/cli/monitor.py) and the robot (the weld's "
-                   "stiffness file, fsw_ident/lifecycle/monitoring.py) by absolute paths")
-def test_the_monitored_weld_names_no_absolute_path(quick_demo):
-    places = [str(quick_demo[0].parent), str(data_path().parent.resolve())]
-    for path in _monitored(quick_demo[0]):
-        assert not any(place in path.read_text() for place in places), path
-
-
 def _recorded_bytes(path):
     """What a file records that may name a file: its bytes; of an MCAP file its metadata and its
     text messages (the scene's /robot_description), decompressed."""
@@ -280,8 +266,7 @@ def test_no_absolute_path_and_the_moved_folder_runs_again(quick_demo, tmp_path):
     folder = quick_demo[0]
     places = [str(folder.parent).encode(), str(data_path().parent.resolve()).encode()]
     for path in folder.rglob("*"):
-        if path.is_file() and path.suffix not in (".png", ".cal") and path not in _monitored(
-                folder):                          # (their test: the one above)
+        if path.is_file() and path.suffix not in (".png", ".cal"):
             for data in _recorded_bytes(path):
                 assert not any(place in data for place in places), path
     moved = tmp_path / "elsewhere" / "renamed"

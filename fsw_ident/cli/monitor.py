@@ -16,7 +16,7 @@ from fsw_ident.cli.options import (EXIT_CODES, add_drift_options, add_max_relati
                                    topic_names, warn)
 from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
 from fsw_ident.files.atomic_write import check_output_path
-from fsw_ident.files.provenance import file_sha256
+from fsw_ident.files.provenance import file_sha256, path_seen_from
 from fsw_ident.files.readable import check_readable
 from fsw_ident.model.stiffness_file import read_stiffness, write_stiffness
 
@@ -121,8 +121,8 @@ def _what_would(v, max_change: float, welds: int) -> str:
     axis, what that lacks and the torque about it a seam would need."""
     if not np.isfinite(v.line_distance):
         return ": a load test, or seams whose forces turn it"
-    lacks = (f"the tool point lies on its axis: seams welded with the tool point off the axis "
-             f"(a tool offset from it, or the tool tilted so that its axis misses the joint's)"
+    lacks = ("the tool point lies on its axis: seams welded with the tool point off the axis "
+             "(a tool offset from it, or the tool tilted so that its axis misses the joint's)"
              if v.line_distance < ON_AXIS_M else
              "the force runs along its axis: seams that put the force across the axis (the "
              "tool tilted against it)" if v.line_angle < ALONG_AXIS_RAD else
@@ -142,30 +142,33 @@ def _what_would(v, max_change: float, welds: int) -> str:
     return text + "; or a load test"
 
 
-def _entry(comparison, current_path: Path) -> dict:
+def _entry(comparison, current_path: Path, history: Path) -> tuple:
+    """The weld's implied stiffness and its history entry, their paths seen from ``history``."""
     from fsw_ident.lifecycle.calibration import json_numbers
     from fsw_ident.lifecycle.history import WELD
     from fsw_ident.lifecycle.recalibration import DRIFTED, diagonal_values, identified_joints
-    implied = comparison.implied
-    return {"kind": WELD, "created": implied.metadata["created"],
-            "recorded": comparison.recorded,
-            "k_theta": json_numbers(diagonal_values(implied, "k_theta")),
-            "k_theta_std": json_numbers(diagonal_values(implied, "k_theta_std")),
-            "k_theta_std_type_b": implied.metadata["k_theta_std_type_b"],
-            "interval95": implied.metadata["interval95"],
-            "identified": identified_joints(implied).tolist(),
-            "previous": str(Path(current_path).resolve()),
-            "previous_sha256": file_sha256(current_path),
-            "changes": [{"joint": c.name, "change": json_numbers([c.change])[0],
-                         "z": json_numbers([c.z])[0], "status": c.status}
-                        for c in comparison.changes],
-            "drifted": [c.name for c in comparison.changes if c.status == DRIFTED],
-            "sources": comparison.sources}
+    from fsw_ident.lifecycle.monitoring import paths_seen_from
+    implied = paths_seen_from(comparison.implied, history)
+    entry = {"kind": WELD, "created": implied.metadata["created"],
+             "recorded": comparison.recorded,
+             "k_theta": json_numbers(diagonal_values(implied, "k_theta")),
+             "k_theta_std": json_numbers(diagonal_values(implied, "k_theta_std")),
+             "k_theta_std_type_b": implied.metadata["k_theta_std_type_b"],
+             "interval95": implied.metadata["interval95"],
+             "identified": identified_joints(implied).tolist(),
+             "previous": path_seen_from(history, current_path),
+             "previous_sha256": file_sha256(current_path),
+             "changes": [{"joint": c.name, "change": json_numbers([c.change])[0],
+                          "z": json_numbers([c.z])[0], "status": c.status}
+                         for c in comparison.changes],
+             "drifted": [c.name for c in comparison.changes if c.status == DRIFTED],
+             "sources": implied.metadata["sources"]}
+    return implied, entry
 
 
 def run(args: argparse.Namespace) -> int:
     from fsw_ident.lifecycle.history import append_entries, read_history
-    from fsw_ident.lifecycle.monitoring import monitor_welds
+    from fsw_ident.lifecycle.monitoring import monitor_welds, paths_seen_from
     from fsw_ident.lifecycle.recalibration import DRIFTED, NOT_IDENTIFIED, same_sensor
     from fsw_ident.model.robot import load_robot
     check_readable(args.logs, "log")
@@ -199,14 +202,14 @@ def run(args: argparse.Namespace) -> int:
     print()
     print(_visibility(monitoring.visibility, args.max_change, len(monitoring.welds)))
     if args.history is not None:
-        items = [(c.implied, _entry(c, args.stiffness)) for c in monitoring.welds]
+        items = [_entry(c, args.stiffness, args.history) for c in monitoring.welds]
         paths = append_entries(
             args.history, items, robot.name, args.lock_timeout,
             on_wait=lambda: print(f"fsw-ident monitor: waiting for another writer of "
                                   f"{args.history}", file=sys.stderr))
         print(f"wrote {', '.join(path.name for path in paths)} to the history {args.history}")
     if args.out is not None:
-        write_stiffness(args.out, pooled.implied)
+        write_stiffness(args.out, paths_seen_from(pooled.implied, args.out.absolute().parent))
         print(f"wrote {args.out}")
     changes = pooled.changes
     drifted = [c for c in changes if c.status == DRIFTED]

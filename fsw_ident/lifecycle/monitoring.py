@@ -21,7 +21,7 @@ likewise (``tracker_scale``) when the tracker is the only deflection measured.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +29,7 @@ from scipy import stats
 
 from fsw_ident import __version__
 from fsw_ident.files.json_text import json_text
-from fsw_ident.files.provenance import file_sha256
+from fsw_ident.files.provenance import file_sha256, path_seen_from, run_time, time_text
 from fsw_ident.fit.systematic_uncertainty import Equipment
 from fsw_ident.fit.weld_observations import (SETUPS, TORQUE_SIGNIFICANCE, WINDOW_S,
                                              WeldInformation, streamed_weld_information)
@@ -169,9 +169,27 @@ def implied_stiffness(current: JointStiffness, information: WeldInformation, rob
         "sources": sources,
         **extra,
         "tool": f"fsw-toolkit {__version__}",
-        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "created": time_text(run_time()),
     }
     return JointStiffness(tuple(current.joint_names), k, metadata)
+
+
+def paths_seen_from(stiffness: JointStiffness, folder: Path | None) -> JointStiffness:
+    """``stiffness`` implied by welds (or fitted from them) with the paths it records (its robot,
+    its sources, the stiffness it was compared with or fitted about) as a file in ``folder``
+    records them (:func:`fsw_ident.files.path_seen_from`; absolute without a folder)."""
+    metadata = dict(stiffness.metadata)
+
+    def seen(path):
+        return path_seen_from(folder, Path(path))
+
+    metadata["robot"] = {**metadata["robot"], "file": seen(metadata["robot"]["file"])}
+    metadata["sources"] = [{**source, "path": seen(source["path"])}
+                           for source in metadata["sources"]]
+    for key in ("current", "reference"):
+        if key in metadata:
+            metadata[key] = {**metadata[key], "path": seen(metadata[key]["path"])}
+    return replace(stiffness, metadata=metadata)
 
 
 def identifiability(information: WeldInformation, z_threshold: float, max_change: float,

@@ -20,12 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from fsw_ident.errors import UnidentifiableError
-from fsw_ident.files.provenance import file_sha256, path_seen_from
+from fsw_ident.files.provenance import file_sha256
 from fsw_ident.fit.stiffness_fit import FitSettings
 from fsw_ident.fit.systematic_uncertainty import Equipment
 from fsw_ident.fit.weld_fit import bounded_scale
 from fsw_ident.fit.weld_observations import SETUPS, WINDOW_S, WeldInformation
-from fsw_ident.lifecycle.monitoring import implied_stiffness, read_welds, utc_text
+from fsw_ident.lifecycle.monitoring import (implied_stiffness, paths_seen_from, read_welds,
+                                            utc_text)
 from fsw_ident.logs.recording import TopicNames
 from fsw_ident.model.robot import RobotModel
 from fsw_ident.model.stiffness_file import JointStiffness
@@ -75,14 +76,12 @@ def calibrate_welds(paths: list[Path], robot: RobotModel, reference: JointStiffn
         total = total + information
     k_reference = np.diag(reference.matrix())
     scale, covariance, bound = bounded_scale(total, k_reference, settings.k_bounds)
-    sources = {(s.get("kind"), s["path"], s["sha256"]): {**s, "path": path_seen_from(
-        folder, Path(s["path"]))} for _, _, weld in read for s in weld}
+    sources = {(s.get("kind"), s["path"], s["sha256"]): s for _, _, weld in read for s in weld}
     extra = {"kind": WELD_FIT, "k_bounds": list(settings.k_bounds), "window_s": window_s,
-             "reference": {"path": path_seen_from(folder, Path(reference_path)),
-                           "sha256": file_sha256(reference_path)},
+             "reference": {"path": str(reference_path), "sha256": file_sha256(reference_path)},
              "recorded": utc_text(read[0][0]), "target_frame": target_frame,
              "at_bound": [robot.joint_names[i] for i in bound], "warnings": warnings}
-    stiffness = implied_stiffness(reference, total, robot, equipment, settings.max_relative_std,
-                                  list(sources.values()), extra, (scale, covariance))
-    stiffness.metadata["robot"]["file"] = path_seen_from(folder, Path(robot.source))
+    stiffness = paths_seen_from(implied_stiffness(
+        reference, total, robot, equipment, settings.max_relative_std, list(sources.values()),
+        extra, (scale, covariance)), folder)
     return WeldCalibration(stiffness, total, extra["at_bound"], warnings)
