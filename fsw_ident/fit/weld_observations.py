@@ -467,7 +467,9 @@ def combined_information(parts, path, wrench_topic: str, setups: tuple[str, ...]
     if not total.turned.any():
         raise InputError(f"{path}: no process force: the wrench on {wrench_topic} turns no "
                          f"joint beyond its own noise (at most {np.max(total.torque_rms):.3g} "
-                         "N*m RMS within the windows); is it the recording of a weld?")
+                         "N*m RMS within the windows); is it the recording of a weld, and are "
+                         "its wrench and deflection recorded at rates that resolve the "
+                         "spindle's fluctuation?")
     return total
 
 
