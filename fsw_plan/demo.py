@@ -2,15 +2,19 @@
 
 One command runs, through the public commands: ``fsw-ident design`` on the identification
 protocol (and the Nano17 counter-example), ``fsw-ident simulate`` of the protocol on the virtual
-rig (the shipped robot with a true stiffness that is not the nominal one, the F/T sensor over the
-simulated CAN bus), a second simulated recording with another seed held out for validation,
-``fsw-ident fit`` (into a calibration history), ``fsw-ident validate`` on the held-out log, the
+rig (the shipped robot with a true stiffness that is not the nominal one and catalogue-like
+gearboxes: lost motion, a stiffness that grows with torque, a gravity compensator; the F/T
+sensor over the simulated CAN bus), a second simulated recording with another seed held out for
+validation, ``fsw-ident fit --model auto`` (each joint's law chosen by the data, into a
+calibration history) and a linear fit of the same recording (refused, then written with
+``--accept-residuals``), ``fsw-ident validate`` on the held-out log, the
 cell's calibration (``fsw-plan simulate-calibration``: tracker sweeps of a simulated cell whose
 positioner is off its drawing; ``fsw-plan calibrate-cell`` of the nominal cell file with them),
 ``fsw-plan`` of the shipped seam with the fitted stiffness in the calibrated cell and, for the
 comparison, with the nominal (Table 1) stiffness in the nominal cell, ``fsw-plan verify`` of
 both plans on the simulated robot's truth, each in its own cell (the weld's error with and
-without compensation, each plan compensated with the stiffness it was made with) and both in
+without compensation, each plan compensated with the stiffness it was made with; the fitted
+plan also with the linear fit, ``--compare``) and both in
 the simulated cell as it really is (compensated with the fitted stiffness: what the cell's
 calibration buys), ``fsw-plan export`` of the fitted plan's whole weld as a KRL, RAPID, ROS 2
 and CSV program, and one production weld of it recorded (``fsw-plan record``) and monitored
@@ -41,15 +45,19 @@ from fsw_ident.files import (DEFAULT_CELL, DEFAULT_SEAM, build_folder_atomic, ch
                              data_path, json_text, path_seen_from, protocol_path, run_time)
 from fsw_plan import cli as plan_cli
 from fsw_plan.output.demo_results import (AGREEMENT_STD, CELL_CALIBRATION, CELL_WELDS, HISTORY,
-                                          PLANS, PROGRAMS, WELDS, DemoResults, design_verdict,
-                                          get, joint_results, plan_comparison, read_results,
-                                          validation_rows, weld_rows)
+                                          JOINT_MODEL_PLOT, LINEAR_STIFFNESS, PLANS, PROGRAMS,
+                                          WELDS, DemoResults, chosen_model, design_verdict, get,
+                                          joint_law_rows, joint_results, plan_comparison,
+                                          read_results, residual_ratio, validation_rows,
+                                          weld_rows)
 from fsw_plan.output.report import write_report
 from fsw_plan.search.solvers import GaSettings
 
 PROGRAM = "fsw-demo"
 DEFAULT_OUT = Path("demo")
-TRUTH = data_path("samples", "truth.json")
+#: The simulated robot's truth: truth.json's stiffness as the high-load slopes, with
+#: catalogue-like gearboxes (its copy in the demo folder is truth.json).
+TRUTH = data_path("samples", "truth-gearbox.json")
 NOMINAL = data_path("robots", "zk3000_500.stiffness.json")
 NOMINAL_NAME = NOMINAL.name          # its copy in the demo folder
 SEAM = DEFAULT_SEAM
@@ -83,9 +91,10 @@ class DemoSettings:
 #: recording), the short recalibration protocol held out, the paper's GA size.
 FULL = DemoSettings("static-full.toml", "recalibration-short.toml", GaSettings.generations,
                     GaSettings.population)
-#: ``--quick``: the short protocol for the fit, the sample protocol held out, a small GA, every
-#: third seam point.
-QUICK = DemoSettings("recalibration-short.toml", "sample.toml", 20, 20, 3)
+#: ``--quick``: the short joint-law protocol for the fit (5 poses, about 5 min of recording: the
+#: recalibration protocol's 3 poses and positive loads cannot tell the gearboxes' laws apart),
+#: the sample protocol held out, a small GA, every third seam point.
+QUICK = DemoSettings("gearbox-short.toml", "sample.toml", 20, 20, 3)
 
 
 class StepFailed(UserError):
@@ -181,22 +190,30 @@ def demo_steps(settings: DemoSettings, seed: int, weld_start: float) -> list[Ste
     held_out_name = _protocol_name(settings.held_out_protocol)
     ident, plan = ("fsw-ident", ident_main), ("fsw-plan", plan_cli.main)
     seam = ["--seam", QUICK_SEAM] if settings.seam_every > 1 else []
+    linear_fit = ["fit", f"ident/{name}.mcap", "--target-frame", TARGET_FRAME, "--model",
+                  "diagonal", "-o", LINEAR_STIFFNESS]
     return [
         Step(f"design: predicted uncertainty of {name} (its sensor, encoders and tracker)",
              *ident, ["design", "--protocol", protocol, "--json"], "design.json"),
         Step("design: the same protocol with a Nano17 sensor and the tracker alone",
              *ident, ["design", "--protocol", protocol, "--sensor", NANO17.name, "--setup",
                       "tracker", "--json"], "design-nano17.json", expected=(0, 3), quiet=True),
-        Step(f"simulate: {name} on the virtual rig (true stiffness truth.json, seed {seed})",
+        Step(f"simulate: {name} on the virtual rig (the true robot truth.json, its gearboxes' "
+             f"laws included, seed {seed})",
              *ident, ["simulate", "--protocol", protocol, "--truth", "truth.json", "--out",
                       "ident", "--seed", str(seed)], "simulate.txt"),
         Step(f"simulate: held-out recording {held_out_name} (seed {seed + 1})",
              *ident, ["simulate", "--protocol", held_out, "--truth", "truth.json", "--out",
                       "held-out", "--seed", str(seed + 1)], "simulate-held-out.txt"),
-        Step(f"fit: joint stiffness from ident/{name}.mcap, the first entry of the cell's "
-             "calibration history", *ident, ["fit", f"ident/{name}.mcap", "--target-frame",
-                                             TARGET_FRAME, "-o", "stiffness.json",
-                                             "--history", HISTORY], "fit.txt"),
+        Step(f"fit: joint stiffness and each joint's law (--model auto) from ident/{name}.mcap, "
+             "the first entry of the cell's calibration history",
+             *ident, ["fit", f"ident/{name}.mcap", "--target-frame", TARGET_FRAME, "--model",
+                      "auto", "-o", "stiffness.json", "--plot", JOINT_MODEL_PLOT,
+                      "--history", HISTORY], "fit.txt"),
+        Step("fit: a linear fit of the same recording (every joint a linear spring): refused",
+             *ident, linear_fit, "fit-linear-refused.txt", expected=(3,), quiet=True),
+        Step("fit: the linear fit written all the same (--accept-residuals), to compensate a "
+             "weld with", *ident, [*linear_fit, "--accept-residuals"], "fit-linear.txt"),
         Step("validate: stiffness.json against the held-out log",
              *ident, ["validate", "stiffness.json", f"held-out/{held_out_name}.mcap", "--json",
                       "--plot", "stiffness.validation.png"],
@@ -219,9 +236,11 @@ def demo_steps(settings: DemoSettings, seed: int, weld_start: float) -> list[Ste
               f"{folder}.txt", beside=True)
          for folder, label in PLANS.items()
          ] + [Step(f"verify: {plan_folder}/ welded on the simulated robot (truth.json) in its "
-                   f"own cell, compensated with the {label} stiffness",
+                   f"own cell, compensated with the {label} stiffness"
+                   + (" and, compared, with the linear fit" if plan_folder == "plan" else ""),
                    *plan, ["verify", plan_folder, "--stiffness", "truth.json", "--compensate",
                            "stiffness.json" if plan_folder == "plan" else NOMINAL_NAME,
+                           *(["--compare", LINEAR_STIFFNESS] if plan_folder == "plan" else []),
                            "--out", folder], f"{folder}.txt")
               for folder, (plan_folder, label) in WELDS.items()
               ] + [Step(f"verify: {plan_folder}/ (the {label} cell's) welded in the simulated "
@@ -284,6 +303,8 @@ def _run_steps(steps: list[Step], settings: DemoSettings, args: argparse.Namespa
     demo = {"tool": f"fsw-toolkit {__version__}", "seed": args.seed, "quick": args.quick,
             "protocol": settings.protocol, "held_out_protocol": settings.held_out_protocol,
             "held_out_seed": args.seed + 1, "truth_file": "truth.json",
+            "truth_source": path_seen_from(Path.cwd(), TRUTH),
+            "linear_stiffness_file": LINEAR_STIFFNESS,
             "target_frame": TARGET_FRAME, "true_cell": CELL_INPUTS[TRUE_CELL],
             "true_cell_source": path_seen_from(Path.cwd(), TRUE_CELL),
             "cells": CELLS, "weld_rates_hz": list(WELD_RATES),
@@ -349,25 +370,30 @@ def _run_quietly(step: Step):
 
 def run_step(step: Step) -> dict:
     """Run one step, its stdout into ``step.output`` (a ``.txt`` summary with the warnings the
-    step gave on stderr after it); the record holds the warnings too (none of a ``quiet``
-    step). StepFailed on an unexpected exit code."""
+    step gave on stderr after it, and the refusal it ended with when its non-zero exit code is
+    expected); the record holds the warnings (none of a ``quiet`` step) and that refusal
+    (``None`` when it gave none). StepFailed on an unexpected exit code."""
     stdout, kept = io.StringIO(), io.StringIO()
     stderr = kept if step.quiet else _Both(sys.stderr, kept)
     began = time.monotonic()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
         code = step.program(list(step.argv))
-    warnings = [] if step.quiet else [line for line in kept.getvalue().splitlines()
-                                      if ": warning: " in line]
+    lines = kept.getvalue().splitlines()
+    warnings = [] if step.quiet else [line for line in lines if ": warning: " in line]
+    refusal = next((line for line in reversed(lines) if ": error: " in line), None) \
+        if code != 0 else None
     text = stdout.getvalue()
     if step.output.endswith(".txt"):        # a printed summary, not a JSON document
-        text += "".join(f"{line}\n" for line in warnings)
+        text += "".join(f"{line}\n" for line in warnings + ([refusal] if refusal else []))
     Path(step.output).write_text(text)
     if code not in step.expected:
-        raise StepFailed(f"step failed (exit {code}): {step.command}; nothing written",
-                         code or 1)
+        expected = "" if step.expected == (0,) else \
+            f", expected {' or '.join(map(str, step.expected))}"
+        raise StepFailed(f"step failed (exit {code}{expected}): {step.command}; nothing "
+                         "written", code or 1)
     return {"title": step.title, "command": step.command, "exit_code": code,
             "output": step.output, "seconds": round(time.monotonic() - began, 2),
-            "warnings": warnings}
+            "warnings": warnings, "refusal": refusal}
 
 
 class _Both(io.TextIOBase):
@@ -393,7 +419,8 @@ def format_summary(results: DemoResults, out: Path) -> str:
     seconds = get(results.demo, "seconds")
     lines = [f"{PROGRAM}: the chain from the virtual rig to a welding plan"
              + (f" in {seconds:.0f} s" if seconds is not None else ""), ""]
-    lines += _identification_lines(results) + [""] + _design_lines(results)
+    lines += _identification_lines(results) + [""] + _joint_law_lines(results)
+    lines += _design_lines(results)
     lines += _validation_lines(results) + [""] + _calibration_lines(results)
     lines += _plan_lines(results) + [""] + _monitoring_lines(results) + [""]
     lines += [f"report: {out / 'report.html'} (self-contained, opens offline)",
@@ -412,8 +439,42 @@ def _identification_lines(results: DemoResults) -> list[str]:
         verdict = {None: "", True: f"within {AGREEMENT_STD:g} std",
                    False: f"NOT within {AGREEMENT_STD:g} std"}[joint.agrees]
         lines.append(f"  {joint.name:<9} {joint.k:11.4e} {_g(joint.std, '9.2e')} "
-                     f"{_g(joint.truth, '11.4e')} {_g(joint.z, '9.2f')}  {verdict}")
+                     f"{_g(joint.truth, '11.4e')} {_g(joint.z, '9.2f')}  {verdict}"
+                     + (" (*)" if joint.truth_basis else ""))
+    lines += [f"  (*) {joint.name}'s k is its whole stiffness at its compensator's reference "
+              f"angle; true: {joint.truth_basis}" for joint in joint_results(results)
+              if joint.truth_basis]
     return lines
+
+
+def _joint_law_lines(results: DemoResults) -> list[str]:
+    """Each joint's law as the fit chose it against the truth's, how well the choice predicts
+    held-out plateaus, and the linear fit's residuals; then the fitted plan's weld compensated
+    with each (the total error's max and RMS, mm)."""
+    rows = joint_law_rows(results)
+    if not rows:
+        return []
+    chosen = chosen_model(results.stiffness)
+    lines = ["joint laws chosen by the fit (--model auto)"
+             + (f", held-out RMS / noise {chosen['by_pose']:.2f} over the poses and "
+                f"{chosen['by_load_step']:.2f} over the load steps:" if chosen else ":")]
+    lines += [f"  {row.joint:<9} {row.law:<34}"
+              + ("" if row.true_law is None else f" truth: {row.true_law}") for row in rows]
+    ratio = residual_ratio(results.linear_stiffness)
+    if ratio is not None:
+        lines.append(f"linear fit of the same recording ({LINEAR_STIFFNESS}): residuals "
+                     f"{ratio:.3g} times the plateaus' scatter, refused; written with "
+                     "--accept-residuals")
+    welds = get(results.welds.get("weld"), "welds", default={})
+    compensated = [(label, get(welds, weld, "error_mm", "total"))
+                   for weld, label in (("plan compensated", "the chosen joint laws"),
+                                       ("plan compared", "the linear fit"))]
+    if any(errors for _, errors in compensated):
+        lines += ["plan/ welded on the true robot (its gearboxes' laws), compensated with "
+                  "(total error of the tool tip, mm, max / RMS):"]
+        lines += [f"  {label:<22} {_g(get(errors, 'max'), '8.4f')} / "
+                  f"{_g(get(errors, 'rms'), '7.4f')}" for label, errors in compensated]
+    return lines + [""]
 
 
 def _g(value: float | None, spec: str) -> str:

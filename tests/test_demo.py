@@ -52,11 +52,11 @@ def test_every_output_exists_and_the_folder_is_complete(quick_demo):
     assert code == 0, err
     for pattern in FILES:
         assert [path for path in folder.glob(pattern) if path.is_file()], pattern
-    assert (folder / "ident" / "recalibration-short.mcap").is_file()
+    assert (folder / "ident" / "gearbox-short.mcap").is_file()
     assert (folder / "held-out" / "sample.mcap").is_file()
     assert [p.name for p in folder.parent.iterdir()] == ["demo"]     # no temporary left over
-    for number in range(1, 19):
-        assert f"[{number}/18]" in err
+    for number in range(1, 21):
+        assert f"[{number}/20]" in err
     assert str(folder / "report.html") in out
 
 
@@ -68,10 +68,87 @@ def test_fitted_stiffness_agrees_with_the_truth(quick_demo):
     k, std = np.array(fitted["k_theta"]), np.array(fitted["k_theta_std"])
     identified = np.array(fitted["identified"])
     assert identified.all()
-    assert np.all(np.abs(k - truth["k_theta"])[identified] <= TOLERANCE_STD * std[identified])
+    # every joint but the compensated one: its gearbox's high-load slope
+    gearbox = np.arange(6) != 1
+    assert np.all(np.abs(k - truth["k_theta"])[gearbox] <= TOLERANCE_STD * std[gearbox])
     nominal = json.loads(demo.data_path("robots", "zk3000_500.stiffness.json").read_text())
     assert np.all(np.abs(np.array(nominal["k_theta"]) - truth["k_theta"]) > 10 * std)
     assert "within 3 std" in quick_demo[2]
+
+
+def _true_spring_stiffness(spring: dict, theta: float) -> float:
+    """The true spring compensator's stiffness at joint angle ``theta`` (N*m/rad, the
+    compensator's part of the joint's stiffness k - d tau_c / d theta) by central differences
+    of its torque, written out from its geometry (docs/joint-models.md), not the toolkit's."""
+    a, r = spring["base_distance_m"], spring["arm_distance_m"]
+    length_0 = np.sqrt(a * a + r * r - 2 * a * r * np.cos(spring["angle_offset_rad"]))
+
+    def torque(angle):
+        phi = spring["angle_offset_rad"] + angle
+        length = np.sqrt(a * a + r * r - 2 * a * r * np.cos(phi))
+        force = spring["preload_n"] + spring["rate_n_per_m"] * (length_0 - length)
+        return force * a * r * np.sin(phi) / length
+    step = 1e-5
+    return -(torque(theta + step) - torque(theta - step)) / (2 * step)
+
+
+def test_the_fit_chooses_the_gearboxes_laws_and_the_linear_fit_is_refused(quick_demo):
+    """The fit's file has joint_models, the laws the truth has where the recording tells them
+    apart; joint 2's k is the true joint's whole stiffness at the reference angle (gearbox and
+    spring); the linear fit of the same recording is refused, then written with its residuals."""
+    folder, _, out, _ = quick_demo
+    fitted = json.loads((folder / "stiffness.json").read_text())
+    truth = json.loads((folder / "truth.json").read_text())["joint_models"]["joints"]
+    laws = fitted["joint_models"]["joints"]
+    assert fitted["joint_models"]["version"] == 1
+    assert {name: laws[name]["law"] for name in ("joint_1", "joint_4", "joint_5")} == {
+        "joint_1": "multilinear", "joint_4": "lost-motion", "joint_5": "lost-motion"}
+    assert "joint_3" not in laws or laws["joint_3"]["law"] == "linear"
+    assert laws["joint_6"]["law"] in ("lost-motion", "multilinear")  # seen outside its zone
+    for joint in ("joint_4", "joint_5"):
+        assert laws[joint]["width_rad"] == pytest.approx(truth[joint]["width_rad"], rel=0.05)
+    angle = laws["joint_2"]["compensator"]["reference_angle_rad"]
+    whole = 9.8e6 + _true_spring_stiffness(truth["joint_2"]["compensator"], angle)
+    assert fitted["k_theta"][1] == pytest.approx(whole, rel=2e-3)   # the harmonic form's reach
+    assert abs(fitted["k_theta"][1] - 9.8e6) > 5e-3 * 9.8e6          # not the gearbox's alone
+    shown = next(line for line in out.splitlines() if line.startswith("  joint_2 "))
+    assert shown.split()[3] == f"{whole:.4e}"        # the summary's truth of joint 2 is that
+    chosen = [row for row in fitted["joint_model_choice"] if row["chosen"]]
+    assert len(chosen) == 1 and max(chosen[0]["by_pose"], chosen[0]["by_load_step"]) < 1.5
+    steps = {step["output"]: step for step in json.loads((folder / "demo.json").read_text())[
+        "steps"]}
+    refused = steps["fit-linear-refused.txt"]
+    assert refused["exit_code"] == 3 and "the gearboxes are not linear springs" in refused[
+        "refusal"]
+    assert refused["refusal"] in (folder / "fit-linear-refused.txt").read_text()
+    linear = json.loads((folder / "stiffness-linear.json").read_text())
+    assert "joint_models" not in linear and max(linear["scatter_ratio"].values()) > 5
+    for law in ("multilinear", "lost-motion", "linear + compensator (harmonic)"):
+        assert law in out
+    html = (folder / "report.html").read_text()
+    assert "The gearboxes&#x27; laws, chosen by the data" in html
+    assert "stiffness.joint-models.png" in html and "the gearboxes are not linear springs" in html
+
+
+def test_the_weld_on_the_true_robot_compensated_with_the_chosen_laws_and_the_linear_fit(
+        quick_demo):
+    """weld/ is compensated with the chosen laws and, compared, with the linear fit: both
+    errors in verify.json, the printed summary and the report; the chosen laws' far smaller."""
+    folder, _, out, _ = quick_demo
+    record = json.loads((folder / "weld" / "verify.json").read_text())
+    assert record["compared_stiffness_file"] == "../stiffness-linear.json"
+    chosen = record["welds"]["plan compensated"]["error_mm"]["total"]
+    linear = record["welds"]["plan compared"]["error_mm"]["total"]
+    uncompensated = record["welds"]["plan"]["error_mm"]["total"]["max"]
+    assert chosen["max"] < 0.05 < 0.1 * uncompensated < linear["max"] < uncompensated
+    lines = out.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("plan/ welded on the true"))
+    assert lines[start + 1].split()[4:7] == [f"{chosen['max']:.4f}", "/", f"{chosen['rms']:.4f}"]
+    assert lines[start + 2].split()[3:6] == [f"{linear['max']:.4f}", "/", f"{linear['rms']:.4f}"]
+    html = (folder / "report.html").read_text()
+    assert "yes, with the linear fit" in html
+    for error in (chosen["max"], linear["max"]):
+        assert f"<td>{1e3 * error:.3g}</td>" in html or f"<td>{1e3 * error:.0f}</td>" in html
 
 
 def test_validation_is_held_out_and_explains_the_data(quick_demo):
@@ -94,14 +171,15 @@ def test_design_verdicts(quick_demo):
     assert "joint_6" in nano17["not_identifiable"]
     demo_json = json.loads((folder / "demo.json").read_text())
     steps = demo_json["steps"]
-    # the Nano17's verdict, and the monitored weld's: it cannot see joint_6
-    assert [s["exit_code"] for s in steps] == [0, 3] + [0] * 14 + [3, 0]
+    # the Nano17's verdict, the linear fit's refusal, and the monitored weld's: it cannot see
+    # joint_6
+    assert [s["exit_code"] for s in steps] == [0, 3, 0, 0, 0, 3] + [0] * 12 + [3, 0]
     # the folder is movable: its files name its own files relative to it, and the inputs the
     # commands read are copied into it
     assert demo_json["truth_file"] == "truth.json"
     for step in steps:
         assert not any(token.startswith("/") for token in step["command"].split()), step
-    for name in ("recalibration-short.toml", "sample.toml", "nano17_si-25-0.25.cal",
+    for name in ("gearbox-short.toml", "sample.toml", "nano17_si-25-0.25.cal",
                  "zk3000_500.stiffness.json", "truth.json", "cell.toml", "true-cell.toml"):
         assert (folder / name).is_file()
 
@@ -171,9 +249,10 @@ def test_the_welds_show_nominal_against_fitted_with_and_without_compensation(qui
     fitted_error = fitted["welds"]["plan compensated"]["error_mm"]["total"]["max"]
     nominal_error = nominal["welds"]["plan compensated"]["error_mm"]["total"]["max"]
     uncompensated = fitted["welds"]["plan"]["error_mm"]["total"]["max"]
-    # compensation with the fitted stiffness removes nearly all of the deviation; with the
-    # nominal one, the stiffness error (several % per joint) is left
-    assert fitted_error < 0.01 < nominal_error < 0.5 * uncompensated
+    # compensation with the fitted stiffness removes nearly all of the deviation (what is left
+    # is mostly joint 2's split between its gearbox and its compensator); with the nominal one,
+    # the stiffness error (several % per joint) is left
+    assert fitted_error < 0.02 < nominal_error < 0.5 * uncompensated
     lines = out.splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith("the welds on the"))
     table = "\n".join(lines[start:start + 6])

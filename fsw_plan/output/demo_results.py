@@ -1,7 +1,9 @@
 """What a demo folder holds, read from its files in one place, and the numbers derived from them.
 
 A demo folder (written by ``fsw-demo``, or put together by hand) may hold: ``stiffness.json``
-(from ``fsw-ident fit``), ``truth.json`` (the true stiffness of a simulated robot),
+(from ``fsw-ident fit``, with the joint laws ``--model auto`` chose), ``stiffness-linear.json``
+(a linear fit of the same recording), ``truth.json`` (the true stiffness of a simulated robot,
+with its joint laws),
 ``validation.json`` (``fsw-ident validate --json``), ``design.json`` and ``design-nano17.json``
 (``fsw-ident design --json``), ``plan/summary.json`` and ``plan/plan.csv`` (``fsw-plan --out``),
 ``program-krl/export.json`` (``fsw-plan export``), ``cell-calibration.json`` (``fsw-plan
@@ -30,10 +32,19 @@ from fsw_ident.fit import ErrorSummary
 FILES = {
     "report.html": "this report (self-contained: open it offline)",
     "demo.json": "how the demo ran: settings, the command of each step, times",
-    "truth.json": "the true stiffness of the simulated robot (not the nominal one)",
+    "truth.json": "the true robot of the simulation: its joint stiffness (not the nominal one) "
+                  "and its gearboxes' laws (a copy of data/samples/truth-gearbox.json)",
     "design.json": "fsw-ident design --json: the predicted uncertainty of the protocol",
     "design-nano17.json": "fsw-ident design --json: the same protocol with a Nano17, tracker only",
-    "stiffness.json": "fsw-ident fit: the identified stiffness file (use it with fsw-plan)",
+    "stiffness.json": "fsw-ident fit --model auto: the identified stiffness file with each "
+                      "joint's law chosen by the data (use it with fsw-plan)",
+    "stiffness.joint-models.png": "fsw-ident fit --plot: per joint, the deflection beyond its "
+                                  "high-load slope against the gearbox torque, and the law",
+    "stiffness-linear.json": "fsw-ident fit --accept-residuals: a linear fit of the same "
+                             "recording (refused without the option), the welds' comparison",
+    "fit-linear-refused.txt": "fsw-ident fit: the linear fit's refusal (what the data show of "
+                              "each joint's law)",
+    "fit-linear.txt": "fsw-ident fit --accept-residuals: the table the linear fit printed",
     "simulate.txt": "fsw-ident simulate: what it wrote (the recording for the fit)",
     "simulate-held-out.txt": "fsw-ident simulate: what it wrote (the held-out recording)",
     "ident/*.mcap": "the simulated recording the fit used (the log contract)",
@@ -172,6 +183,7 @@ class JointResult:
     truth: float | None
     identified: bool
     reason: str | None
+    truth_basis: str | None = None   # how ``truth`` was taken, when not the truth's k_theta
 
     @property
     def z(self) -> float | None:
@@ -229,6 +241,7 @@ class DemoResults:
     program: dict | None = None                     # export.json of the first program folder
     cell_calibration: dict | None = None            # calibrate-cell --report
     history: dict | None = None                     # history/index.json
+    linear_stiffness: dict | None = None            # stiffness-linear.json
 
 
 def is_plan_folder(folder: Path) -> bool:
@@ -258,12 +271,18 @@ def read_results(folder: Path) -> DemoResults:
                        {name: _json(folder / name / "verify.json")
                         for name in {**WELDS, **CELL_WELDS}},
                        _json(folder / PROGRAM_FOLDER / "export.json"),
-                       _json(folder / CELL_CALIBRATION), _json(folder / HISTORY / "index.json"))
+                       _json(folder / CELL_CALIBRATION), _json(folder / HISTORY / "index.json"),
+                       _json(folder / LINEAR_STIFFNESS))
 
 
 #: calibrate-cell's report and the history folder in a demo folder.
 CELL_CALIBRATION = "cell-calibration.json"
 HISTORY = "history"
+#: The linear fit of the demo's recording (``--accept-residuals``), which its fitted plan's weld
+#: is compensated with beside the chosen joint laws (``verify --compare``), and the plot of the
+#: chosen laws (``fit --plot``).
+LINEAR_STIFFNESS = "stiffness-linear.json"
+JOINT_MODEL_PLOT = "stiffness.joint-models.png"
 
 
 #: The program folder whose motion the report shows (every format's motion is the same).
@@ -325,10 +344,47 @@ def joint_results(results: DemoResults) -> list[JointResult]:
     true_k = _diagonal(get(results.truth, "k_theta"))
     truth = {} if true_k is None else dict(zip(get(results.truth, "joint_names", default=[]),
                                                true_k.tolist()))
+    compensated = compensated_truth(results)
     return [JointResult(name, _number(k, i), _number(std, i),
                         tuple(intervals[i]) if intervals[i] is not None else None,
-                        truth.get(name), bool(identified[i]), reasons.get(name))
+                        compensated.get(name, (truth.get(name),))[0], bool(identified[i]),
+                        reasons.get(name), compensated.get(name, (None, None))[1])
             for i, name in enumerate(names)]
+
+
+def compensated_truth(results: DemoResults) -> dict[str, tuple[float, str]]:
+    """Per joint whose fitted law has a harmonic compensator: what the fit's ``k_theta`` of it is
+    in the truth, and how it is taken. The harmonic form's stiffness is zero at its reference
+    angle, so the fitted ``k_theta`` is the joint's whole stiffness there: the true gearbox's
+    ``k`` plus the true compensator's stiffness at that angle (N*m/rad; ``k`` alone if the truth
+    has no compensator on the joint)."""
+    fitted = get(results.stiffness, "joint_models", "joints", default={})
+    angles = {name: get(entry, "compensator", "reference_angle_rad")
+              for name, entry in (fitted.items() if isinstance(fitted, dict) else [])}
+    angles = {name: a for name, a in angles.items() if isinstance(a, (int, float))}
+    if not angles or results.truth is None:
+        return {}
+    from fsw_ident.model import parse_stiffness
+    truth = parse_stiffness(results.truth, "truth.json")
+    if not truth.is_diagonal:
+        return {}
+    models = truth.nonlinear_joint_models("truth.json")
+    values = {}
+    for name, angle in angles.items():
+        if name not in truth.joint_names:
+            continue
+        joint = truth.joint_names.index(name)
+        k = float(truth.k_theta[joint])
+        compensator = None if models is None else models.compensators.get(joint)
+        if compensator is None:
+            values[name] = (k, "the true gearbox's k (the truth has no compensator there)")
+            continue
+        stiffness = float(compensator.stiffness(np.array([float(angle)]))[0])
+        values[name] = (k + stiffness,
+                        f"the true gearbox's k {k:.4e} and its compensator's stiffness "
+                        f"{stiffness:+.4e} at the fit's reference angle "
+                        f"{np.degrees(angle):.2f} deg")
+    return values
 
 
 def _number(values: np.ndarray | None, index: int) -> float | None:
@@ -431,3 +487,74 @@ def design_verdict(design: dict | None) -> str | None:
     worst = int(np.argmax(relative))
     return (f"{sensor} ({setups}): identifies every joint, worst predicted std "
             f"{100 * relative[worst]:.2g} % ({names[worst]})")
+
+
+@dataclass(frozen=True)
+class JointLawRow:
+    """One joint's law in a stiffness file and in the truth: each its name (``linear``,
+    ``lost-motion``, ``multilinear``, with ``+ compensator`` where one acts) and its parameters
+    as text (the file's units: rad, N*m, N*m/rad; the fitted ones +- their statistical std)."""
+
+    joint: str
+    law: str
+    parameters: str
+    true_law: str | None
+    true_parameters: str | None
+
+
+def law_text(entry: dict | None) -> tuple[str, str]:
+    """A ``joint_models`` entry of one joint (``None``: a linear spring) as (its law's name,
+    its parameters)."""
+    if not isinstance(entry, dict):
+        return "linear", ""
+    std = entry.get("std") if isinstance(entry.get("std"), dict) else {}
+    skipped = ("law", "compensator", "std", "interval95")
+    values = [f"{key} {_with_std(value, std.get(key))}" for key, value in entry.items()
+              if key not in skipped]
+    compensator = entry.get("compensator")
+    name = str(entry.get("law", "?"))
+    if isinstance(compensator, dict):
+        name += f" + compensator ({compensator.get('form', '?')})"
+        values += [f"{key} {_with_std(value, std.get(key))}"
+                   for key, value in compensator.items() if key != "form"]
+    return name, ", ".join(values)
+
+
+def _with_std(value, std) -> str:
+    """A parameter (a number or a list of them) with its std where there is one."""
+    if isinstance(value, list):
+        stds = std if isinstance(std, list) and len(std) == len(value) else [None] * len(value)
+        return "[" + ", ".join(_with_std(v, s) for v, s in zip(value, stds)) + "]"
+    if not isinstance(value, (int, float)):
+        return str(value)
+    return f"{value:.4g}" + (f" +- {std:.2g}" if isinstance(std, (int, float)) else "")
+
+
+def joint_law_rows(results: DemoResults) -> list[JointLawRow]:
+    """Per joint of the fitted stiffness file: its law, and the truth's (``None`` without a
+    truth); empty when the file has no ``joint_models`` section (a linear fit)."""
+    fitted = get(results.stiffness, "joint_models", "joints")
+    if not isinstance(fitted, dict):
+        return []
+    truth = get(results.truth, "joint_models", "joints", default={})
+    rows = []
+    for name in get(results.stiffness, "joint_names", default=[]):
+        law, parameters = law_text(fitted.get(name))
+        true_law, true_parameters = (law_text(truth.get(name)) if results.truth is not None
+                                     else (None, None))
+        rows.append(JointLawRow(name, law, parameters, true_law, true_parameters))
+    return rows
+
+
+def chosen_model(stiffness: dict | None) -> dict | None:
+    """The candidate ``fit --model auto`` chose, from the file's ``joint_model_choice`` table
+    (``model``, ``by_pose``, ``by_load_step``: held-out RMS / noise), or ``None``."""
+    return next((row for row in get(stiffness, "joint_model_choice", default=[])
+                 if isinstance(row, dict) and row.get("chosen")), None)
+
+
+def residual_ratio(stiffness: dict | None) -> float | None:
+    """The largest of a stiffness file's residuals over the plateaus' scatter (its set-ups')."""
+    ratios = [value for value in get(stiffness, "scatter_ratio", default={}).values()
+              if isinstance(value, (int, float))]
+    return max(ratios) if ratios else None

@@ -1,10 +1,11 @@
 """A self-contained HTML report of a demo folder: one file, inline CSS, the PNG plots embedded as
 base64 data URIs, no external resources, so that it opens offline in any browser.
 
-Sections: identification (against the truth when the folder has one), validation on the held-out
-log, the design's verdict, the cell's calibration, the welds (the stiffness alone, then the cell
-file alone), the robot program, the monitored weld and the calibration history, the plans, the
-commands that made it and the files. Each section shows
+Sections: identification (against the truth when the folder has one), the joint laws the fit
+chose (against the truth's, the candidates' held-out table, the plot, the linear fit's refusal),
+validation on the held-out log, the design's verdict, the cell's calibration, the welds (the
+stiffness alone, then the cell file alone), the robot program, the monitored weld and the
+calibration history, the plans, the commands that made it and the files. Each section shows
 what the folder holds and says so when a file is missing, so any folder with some of the files of
 :data:`fsw_plan.output.demo_results.FILES` can have a report: ``write_report(folder)``.
 """
@@ -20,11 +21,12 @@ from typing import TYPE_CHECKING
 from fsw_ident.errors import InputError
 from fsw_ident.files import write_text_atomic
 from fsw_plan.output.demo_results import (AGREEMENT_STD, CELL_CALIBRATION, CELL_WELDS,
-                                          HISTORY, OWN_PLAN, PLANS, PROGRAM_FOLDER, SETUP_UNITS,
-                                          WELDS, DemoResults, describe, design_verdict, get,
-                                          is_plan_folder, joint_results, nominal_stiffness,
-                                          plan_comparison, read_results, validation_rows,
-                                          weld_rows)
+                                          HISTORY, JOINT_MODEL_PLOT, LINEAR_STIFFNESS, OWN_PLAN,
+                                          PLANS, PROGRAM_FOLDER, SETUP_UNITS, WELDS, DemoResults,
+                                          chosen_model, describe, design_verdict, get,
+                                          is_plan_folder, joint_law_rows, joint_results,
+                                          nominal_stiffness, plan_comparison, read_results,
+                                          residual_ratio, validation_rows, weld_rows)
 
 if TYPE_CHECKING:                # annotations only: fsw-demo --help need not load pandas
     import pandas as pd
@@ -77,7 +79,8 @@ def render_report(results: DemoResults) -> str:
                 _plan(results, OWN_PLAN, summary, results.plan_tables[OWN_PLAN])]
         return _document(body + [_other_plots(results.folder, "\n".join(body)), _files(results)])
     body = ["<h1>fsw-toolkit: from the virtual rig to a welding plan</h1>", _intro(results),
-            _identification(results), _validation(results), _design(results),
+            _identification(results), _joint_laws(results), _validation(results),
+            _design(results),
             _cell_calibration(results), _welds(results), _cell_welds(results),
             _program(results), _monitoring(results),
             *[_plan(results, name, results.plan_summaries.get(name),
@@ -170,9 +173,13 @@ def _intro(results: DemoResults) -> str:
         f" in {get(demo, 'seconds', default=float('nan')):.0f} s (seed {get(demo, 'seed')}"
         + (", quick settings" if get(demo, "quick") else "") + "). "
         f"The shipped robot was recorded with the protocol {get(demo, 'protocol')} on the "
-        "virtual rig (the robot deflects by a true stiffness that is not the nominal one; the "
-        "F/T sensor answers over a simulated CAN bus), its joint stiffness was fitted, checked "
-        f"on a held-out recording ({held}, seed {get(demo, 'held_out_seed')}) the fit never "
+        "virtual rig (the robot deflects by a true stiffness that is not the nominal one"
+        + (", through gearboxes with catalogue-like lost motion, stiffening and a gravity "
+           "compensator" if get(results.truth, "joint_models") else "")
+        + "; the F/T sensor answers over a simulated CAN bus), its joint stiffness "
+        + ("and each joint's law were fitted (and, for comparison, a linear fit), checked "
+           if joint_law_rows(results) else "was fitted, checked ")
+        + f"on a held-out recording ({held}, seed {get(demo, 'held_out_seed')}) the fit never "
         "saw; the cell's positioner, off its drawing in the simulated cell, was calibrated "
         "from a laser tracker's sweeps; the shipped seam was planned with the fitted stiffness "
         "in the calibrated cell and with the nominal stiffness in the nominal cell; both plans "
@@ -210,9 +217,87 @@ def _identification(results: DemoResults) -> str:
                       f"true) / std; the truth should lie within about {AGREEMENT_STD:g} std; "
                       "nominal: the robot's nominal stiffness (the paper's Table 1), what a "
                       "planner would use without an identification.")
+    bases = [_paragraph(f"The truth of {joint.name} above is {joint.truth_basis}: a compensator "
+                        "in parallel with the gearbox, whose stiffness static tests see only "
+                        "summed with the gearbox's, so the fitted k of the joint is that sum at "
+                        "the reference angle (its harmonic form follows the true spring to a few "
+                        "tenths of a per cent, which can be several statistical std).")
+             for joint in joint_results(results) if joint.truth_basis]
     return _section(title, facts, table(["joint", "k", "std", "95 % interval", "truth",
                                          "error/std", "nominal", "identified"], rows,
-                                        (0, 3, 7)), note)
+                                        (0, 3, 7)), note, *bases)
+
+
+def _joint_laws(results: DemoResults) -> str:
+    title = "The gearboxes' laws, chosen by the data (fsw-ident fit --model auto)"
+    rows = joint_law_rows(results)
+    if not rows:
+        return _section(title, _missing("stiffness.json's joint_models"))
+    chosen = chosen_model(results.stiffness)
+    text = _paragraph(
+        "The simulated robot's gearboxes are not linear springs: its truth (truth.json, a copy of "
+        f"{get(results.demo, 'truth_source', default='its truth file')}) has the stiffness of "
+        "the identification table as each joint's high-load slope, with the effects a reducer "
+        "catalogue gives. The fit tried each joint with each law (lost motion, multilinear, a "
+        "compensator on joint 2), scored each candidate by held-out prediction (5 folds over the "
+        "poses and 5 over the load steps: RMS of the held-out plateaus' errors over their "
+        "scatter, about 1 for a model that predicts to the noise), and took the simplest one "
+        "that predicts to the noise"
+        + (f": {chosen.get('model')}, held out {chosen.get('by_pose', float('nan')):.2f} over "
+           f"the poses and {chosen.get('by_load_step', float('nan')):.2f} over the load steps."
+           if chosen else "."))
+    laws = table(["joint", "chosen law", "fitted parameters (+- statistical std)", "true law",
+                  "true parameters"],
+                 [[r.joint, r.law, r.parameters or "-", r.true_law or "-",
+                   r.true_parameters or "-"] for r in rows], (0, 1, 2, 3, 4))
+    candidates = [[c.get("model", "?"), _number(c.get("by_pose"), ".3g"),
+                   _number(c.get("by_load_step"), ".3g"), "chosen" if c.get("chosen") else ""]
+                  for c in get(results.stiffness, "joint_model_choice", default=[])]
+    parts = [text, laws]
+    differ = [r.joint for r in rows if r.true_law is not None and r.law != r.true_law]
+    if differ:
+        parts.append(_paragraph(
+            f"The chosen law is not the truth's for {', '.join(differ)}: compare the candidates "
+            "below that give the joint the other law. Where their scores are alike, the "
+            "recording's torque levels do not tell the two laws apart (both predict its "
+            "plateaus alike; fsw-ident design says which steps would)."))
+    if candidates:
+        parts += [_paragraph("The candidates tried (held-out RMS / noise):"),
+                  table(["model", "over the poses", "over the load steps", ""], candidates,
+                        (0, 3))]
+    parts += [image(results.folder, JOINT_MODEL_PLOT,
+                    "per joint, the deflection beyond its high-load slope against the gearbox "
+                    "torque at each plateau (dots: measured, joint side; crosses: the fitted "
+                    "law)"), _linear_fit(results)]
+    return _section(title, *parts)
+
+
+def _linear_fit(results: DemoResults) -> str:
+    """The linear fit of the same recording: its refusal, and its k beside the chosen laws'."""
+    linear = results.linear_stiffness
+    if linear is None:
+        return _missing(LINEAR_STIFFNESS)
+    refusal = next((step.get("refusal") for step in get(results.demo, "steps", default=[])
+                    if step.get("output") == "fit-linear-refused.txt"), None)
+    ratio = residual_ratio(linear)
+    text = _paragraph(
+        "A linear fit of the same recording (every joint a linear spring, as the paper's "
+        "model has them) is refused"
+        + (f": “{refusal.split(': error: ', 1)[-1]}”" if refusal else "")
+        + f" Written all the same with --accept-residuals ({LINEAR_STIFFNESS}: residuals "
+        f"{_number(ratio, '.3g')} times the plateaus' scatter), it is what a toolkit without "
+        "joint laws would give; the weld below is compensated with it beside the chosen laws.")
+    names = get(linear, "joint_names", default=[])
+    k_linear = get(linear, "k_theta", default=[])
+    chosen = {joint.name: joint for joint in joint_results(results)}
+    rows = []
+    for name, k in zip(names, k_linear):
+        joint = chosen.get(name)
+        rows.append([name, _number(joint and joint.k, ".4e"),
+                     _number(k if isinstance(k, (int, float)) else None, ".4e"),
+                     _number(joint and joint.truth, ".4e")])
+    return text + "\n" + table(["joint", "k, chosen laws (N*m/rad)", "k, linear fit",
+                                "truth"], rows)
 
 
 def _in_units(key: str, value: float) -> str:
@@ -230,8 +315,12 @@ def _validation(results: DemoResults) -> str:
         return _section(title, _missing("validation.json"))
     held_out = get(results.validation, "held_out")
     logs = ", ".join(get(results.validation, "logs", default=[]))
-    text = _paragraph(f"Deflections predicted with the fitted and with the nominal stiffness, "
-                      f"against the measurement of {logs}"
+    laws = chosen_model(results.stiffness)
+    text = _paragraph("Deflections predicted with the fitted "
+                      + (f"stiffness and its joint laws ({laws.get('model')}: each plateau's "
+                         "change between the gearbox torques of its pose's reference and of the "
+                         "loaded plateau)" if laws else "stiffness")
+                      + f" and with the nominal stiffness, against the measurement of {logs}"
                       + (" (held out: the fit never saw it)." if held_out else
                          " (NOT held out: the fit used it).")
                       + " An RMS/noise near 1 means the model explains the data to the noise.")
@@ -282,8 +371,10 @@ def _weld_cells(rows) -> list[list]:
     cells = []
     for row in rows:
         for weld, shown in (("plan", "no"), ("plan compensated", "yes"),
+                            ("plan compared", "yes, with the linear fit"),
                             ("default", "no (default poses)"),
-                            ("default compensated", "yes (default poses)")):
+                            ("default compensated", "yes (default poses)"),
+                            ("default compared", "yes, with the linear fit (default poses)")):
             errors = row.errors.get(weld)
             if errors is None:
                 continue
@@ -307,7 +398,11 @@ def _welds(results: DemoResults) -> str:
         "exactly as that file says: these welds differ in the stiffness alone (the next "
         "section welds them in the cell as it really is). With the fitted stiffness the "
         "compensated weld is off by what the identification error costs; with the nominal "
-        "(Table 1) stiffness by what using Table 1 costs. Errors in \u00b5m: across the seam "
+        "(Table 1) stiffness by what using Table 1 costs. The simulated robot has its gearboxes' "
+        "laws (lost motion, a stiffness that grows with torque, a compensator), and so do the "
+        "weld's statics; the fitted plan is compensated with the laws the fit chose and, for "
+        f"the comparison, with the linear fit of the same recording ({LINEAR_STIFFNESS}, "
+        "verify --compare). Errors in \u00b5m: across the seam "
         "(lateral and normal), along it, total.")
     images = [image(results.folder, f"{folder}/weld.png",
                     f"the plan {plan}/ made with the {label} stiffness, welded on the simulated "
@@ -409,6 +504,18 @@ def _monitoring(results: DemoResults) -> str:
         "predicts, and added the weld to the history that the fit began. k in MN*m/rad; in "
         "parentheses: not identified by that entry's data (a weld's force acts on the tool's "
         "axis, so it never turns joint_6: monitor says so, exit 3, and gives no verdict on it).")
+    if joint_law_rows(results):
+        compensated = [joint.name for joint in joint_results(results) if joint.truth_basis]
+        text += "\n" + _paragraph(
+            "Both commands are linear today: fsw-plan record welds the truth's k_theta alone (its "
+            "high-load slopes: the recorded robot is a linear stand-in, without lost motion or a "
+            "compensator), and fsw-ident monitor compares the weld with the fitted file's "
+            "k_theta alone. So this step shows the monitoring of that stand-in, not of the "
+            "gearboxes' laws"
+            + (f"; {', '.join(compensated)}'s change is mostly the compensator the stand-in "
+               "lacks (the fitted k_theta is the joint's whole stiffness at the reference angle, "
+               "the stand-in's the gearbox's alone), not a change of the robot."
+               if compensated else "."))
     plots = sorted(path.name for path in (results.folder / HISTORY).glob("history-*.png"))
     return _section(title, text,
                     table(["#", "recorded (UTC)", "kind", "file", *names, "drifted"], rows,
