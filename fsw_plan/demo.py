@@ -45,11 +45,11 @@ from fsw_ident.files import (DEFAULT_CELL, DEFAULT_SEAM, build_folder_atomic, ch
                              data_path, json_text, path_seen_from, protocol_path, run_time)
 from fsw_plan import cli as plan_cli
 from fsw_plan.output.demo_results import (AGREEMENT_STD, CELL_CALIBRATION, CELL_WELDS, HISTORY,
-                                          JOINT_MODEL_PLOT, LINEAR_STIFFNESS, PLANS, PROGRAMS,
-                                          WELDS, DemoResults, chosen_model, design_verdict, get,
-                                          joint_law_rows, joint_results, plan_comparison,
-                                          read_results, residual_ratio, validation_rows,
-                                          weld_rows)
+                                          JOINT_MODEL_PLOT, LINEAR_STIFFNESS, LINEAR_VALIDATION,
+                                          PLANS, PROGRAMS, WELDS, DemoResults, chosen_model,
+                                          design_verdict, get, joint_law_rows, joint_results,
+                                          plan_comparison, read_results, residual_ratio,
+                                          validation_rows, weld_rows)
 from fsw_plan.output.report import write_report
 from fsw_plan.search.solvers import GaSettings
 
@@ -218,6 +218,9 @@ def demo_steps(settings: DemoSettings, seed: int, weld_start: float) -> list[Ste
              *ident, ["validate", "stiffness.json", f"held-out/{held_out_name}.mcap", "--json",
                       "--plot", "stiffness.validation.png"],
              "validation.json"),
+        Step("validate: the linear fit against the same held-out log", *ident,
+             ["validate", LINEAR_STIFFNESS, f"held-out/{held_out_name}.mcap", "--json"],
+             LINEAR_VALIDATION),
         Step(f"simulate-calibration: tracker sweeps of the positioner in true-cell.toml (seed "
              f"{seed})", *plan, ["simulate-calibration", CELL_INPUTS[TRUE_CELL], "--out",
                                  "cell-points.csv", "--seed", str(seed)],
@@ -492,14 +495,15 @@ def _design_lines(results: DemoResults) -> list[str]:
 
 
 def _validation_lines(results: DemoResults) -> list[str]:
-    rows = validation_rows(results.validation)
+    rows = validation_rows(results.validation, results.linear_validation)
     lines = ["validation on the held-out log (RMS error of the predicted deflections):"]
+    shown = {"linear fit": "linear fit", "nominal": "nominal stiffness"}
     for setup in dict.fromkeys(row.setup for row in rows):
-        fitted, *nominal = [row for row in rows if row.setup == setup]
+        fitted, *others = [row for row in rows if row.setup == setup]
         line = (f"  {setup:<17} fitted {fitted.errors.rms:.3g} {fitted.unit} (noise "
                 f"{fitted.errors.noise_rms:.3g} {fitted.unit})")
-        lines.append(line + "".join(f", nominal stiffness {row.errors.rms:.3g} {row.unit}"
-                                    for row in nominal))
+        lines.append(line + "".join(f", {shown[row.model]} {row.errors.rms:.3g} {row.unit}"
+                                    for row in others))
     return lines if rows else []
 
 

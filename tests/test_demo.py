@@ -55,8 +55,8 @@ def test_every_output_exists_and_the_folder_is_complete(quick_demo):
     assert (folder / "ident" / "gearbox-short.mcap").is_file()
     assert (folder / "held-out" / "sample.mcap").is_file()
     assert [p.name for p in folder.parent.iterdir()] == ["demo"]     # no temporary left over
-    for number in range(1, 21):
-        assert f"[{number}/20]" in err
+    for number in range(1, 22):
+        assert f"[{number}/21]" in err
     assert str(folder / "report.html") in out
 
 
@@ -157,10 +157,14 @@ def test_validation_is_held_out_and_explains_the_data(quick_demo):
     assert validation["held_out"]
     held_out = json.loads((folder / "held-out" / "sample.simulation.json").read_text())
     assert held_out["seed"] == 4
+    linear = json.loads((folder / "validation-linear.json").read_text())
+    assert linear["logs"] == validation["logs"]
     for setup, errors in validation["errors"]["stiffness.json"].items():
         fitted, nominal = errors["overall"], validation["errors"]["nominal"][setup]["overall"]
-        assert fitted["rms"] < 2 * fitted["noise_rms"]
+        assert fitted["rms"] < 2 * fitted["noise_rms"]       # the chosen laws predict it
         assert nominal["rms"] > 5 * fitted["rms"]
+        assert linear["errors"]["stiffness-linear.json"][setup]["overall"]["rms"] > 3 * fitted[
+            "rms"]
 
 
 def test_design_verdicts(quick_demo):
@@ -173,7 +177,7 @@ def test_design_verdicts(quick_demo):
     steps = demo_json["steps"]
     # the Nano17's verdict, the linear fit's refusal, and the monitored weld's: it cannot see
     # joint_6
-    assert [s["exit_code"] for s in steps] == [0, 3, 0, 0, 0, 3] + [0] * 12 + [3, 0]
+    assert [s["exit_code"] for s in steps] == [0, 3, 0, 0, 0, 3] + [0] * 13 + [3, 0]
     # the folder is movable: its files name its own files relative to it, and the inputs the
     # commands read are copied into it
     assert demo_json["truth_file"] == "truth.json"
@@ -237,6 +241,28 @@ def test_a_step_shows_its_warnings_and_writes_them_after_its_summary(tmp_path, c
     quiet = demo.run_step(demo.Step("quiet", "tool", _summary_and_warning, [], "quiet.txt",
                                     quiet=True))
     assert quiet["warnings"] == [] and capsys.readouterr().err == ""
+
+
+def _refusal(argv):
+    print("tool: error: the residuals are many times the plateaus' own scatter",
+          file=sys.stderr)
+    return 3
+
+
+def test_an_expected_refusal_is_kept_and_an_unexpected_success_fails(tmp_path, monkeypatch,
+                                                                    capsys):
+    monkeypatch.chdir(tmp_path)
+    record = demo.run_step(demo.Step("refused", "tool", _refusal, [], "refused.txt",
+                                     expected=(3,), quiet=True))
+    said = "tool: error: the residuals are many times the plateaus' own scatter"
+    assert record["refusal"] == said and record["exit_code"] == 3
+    assert (tmp_path / "refused.txt").read_text() == said + "\n"
+    assert capsys.readouterr().err == ""                     # quiet: not shown
+    with pytest.raises(demo.StepFailed, match=r"exit 0, expected 3\): tool; nothing"):
+        demo.run_step(demo.Step("refused", "tool", _summary_and_warning, [], "ok.txt",
+                                expected=(3,)))
+    assert demo.run_step(demo.Step("ok", "tool", _summary_and_warning, [], "ok.txt"))[
+        "refusal"] is None
 
 
 def test_the_welds_show_nominal_against_fitted_with_and_without_compensation(quick_demo):

@@ -53,6 +53,7 @@ FILES = {
     "held-out/*.simulation.json": "what the held-out simulation did",
     "fit.txt": "fsw-ident fit: the table it printed",
     "validation.json": "fsw-ident validate --json on the held-out log",
+    "validation-linear.json": "fsw-ident validate --json of the linear fit on the held-out log",
     "stiffness.validation.png": "fsw-ident validate: predicted against measured deflections",
     "*.stiffness.json": "a copy of the robot's nominal stiffness (the paper's Table 1): the "
                         "nominal plan's and its compensation's",
@@ -242,6 +243,7 @@ class DemoResults:
     cell_calibration: dict | None = None            # calibrate-cell --report
     history: dict | None = None                     # history/index.json
     linear_stiffness: dict | None = None            # stiffness-linear.json
+    linear_validation: dict | None = None           # validate --json of it
 
 
 def is_plan_folder(folder: Path) -> bool:
@@ -272,7 +274,7 @@ def read_results(folder: Path) -> DemoResults:
                         for name in {**WELDS, **CELL_WELDS}},
                        _json(folder / PROGRAM_FOLDER / "export.json"),
                        _json(folder / CELL_CALIBRATION), _json(folder / HISTORY / "index.json"),
-                       _json(folder / LINEAR_STIFFNESS))
+                       _json(folder / LINEAR_STIFFNESS), _json(folder / LINEAR_VALIDATION))
 
 
 #: calibrate-cell's report and the history folder in a demo folder.
@@ -282,6 +284,7 @@ HISTORY = "history"
 #: is compensated with beside the chosen joint laws (``verify --compare``), and the plot of the
 #: chosen laws (``fit --plot``).
 LINEAR_STIFFNESS = "stiffness-linear.json"
+LINEAR_VALIDATION = "validation-linear.json"
 JOINT_MODEL_PLOT = "stiffness.joint-models.png"
 
 
@@ -452,22 +455,24 @@ class ValidationRow:
     errors: ErrorSummary
 
 
-def validation_rows(validation: dict | None) -> list[ValidationRow]:
-    """Per set-up, the fitted file's row then the nominal stiffness's, from ``validate --json``."""
+def validation_rows(validation: dict | None, linear: dict | None = None) -> list[ValidationRow]:
+    """Per set-up, the fitted file's row, the linear fit's (its ``validate --json``, when given)
+    and the nominal stiffness's, from ``validate --json``."""
     errors, fitted = get(validation, "errors", default={}), fitted_label(validation)
     if fitted is None:
         return []
+    linear_errors = get(linear, "errors", fitted_label(linear), default={})
     rows = []
     for setup in get(errors, fitted, default={}):
         name, scale, unit = SETUP_UNITS.get(setup, (setup, 1.0, "SI"))
-        for label in (fitted, "nominal"):
-            overall = get(errors, label, setup, "overall")
+        for model, overall in (("fitted", get(errors, fitted, setup, "overall")),
+                               ("linear fit", get(linear_errors, setup, "overall")),
+                               ("nominal", get(errors, "nominal", setup, "overall"))):
             if overall is None:
                 continue
-            rows.append(ValidationRow(name, "fitted" if label == fitted else "nominal", unit,
-                                      ErrorSummary(overall.get("plateaus"), *(
-                                          scale * float(overall.get(key, np.nan)) for key in
-                                          ("rms", "max", "noise_rms", "measured_rms")))))
+            rows.append(ValidationRow(name, model, unit, ErrorSummary(overall.get("plateaus"), *(
+                scale * float(overall.get(key, np.nan)) for key in
+                ("rms", "max", "noise_rms", "measured_rms")))))
     return rows
 
 

@@ -310,7 +310,7 @@ def _in_units(key: str, value: float) -> str:
 
 def _validation(results: DemoResults) -> str:
     title = "Validation on the held-out recording"
-    rows = validation_rows(results.validation)
+    rows = validation_rows(results.validation, results.linear_validation)
     if not rows:
         return _section(title, _missing("validation.json"))
     held_out = get(results.validation, "held_out")
@@ -320,6 +320,8 @@ def _validation(results: DemoResults) -> str:
                       + (f"stiffness and its joint laws ({laws.get('model')}: each plateau's "
                          "change between the gearbox torques of its pose's reference and of the "
                          "loaded plateau)" if laws else "stiffness")
+                      + (f", with the linear fit ({LINEAR_STIFFNESS})"
+                         if results.linear_validation else "")
                       + f" and with the nominal stiffness, against the measurement of {logs}"
                       + (" (held out: the fit never saw it)." if held_out else
                          " (NOT held out: the fit used it).")
@@ -407,8 +409,11 @@ def _welds(results: DemoResults) -> str:
     images = [image(results.folder, f"{folder}/weld.png",
                     f"the plan {plan}/ made with the {label} stiffness, welded on the simulated "
                     f"robot (the truth), uncompensated and compensated with the {label} "
-                    "stiffness: the tool tip's error against the seam")
-              for folder, (plan, label) in WELDS.items()]
+                    "stiffness" + (f" (compared: with {compared.removeprefix('../')})"
+                                   if compared else "")
+                    + ": the tool tip's error against the seam")
+              for folder, (plan, label) in WELDS.items()
+              for compared in [get(results.welds.get(folder), "compared_stiffness_file")]]
     warnings = [warning for folder in WELDS
                 for warning in get(results.welds.get(folder), "stiffness_warnings", default=[])]
     return _section(title, *_warnings(warnings), text,
