@@ -6,6 +6,10 @@ Each law is written here from its catalogue definition, not with the toolkit's f
 * lost motion: ``dtheta = tau / k + (b / 2) tanh(tau / tau0)``;
 * multilinear: the torque-torsion curve through ``(0, 0), (T1, T1/k1), (T2, T1/k1 + (T2-T1)/k2)``
   ... by linear interpolation, extended by the last slope, odd in the torque;
+* hysteresis: Coulomb friction of at most ``tau_f`` beside the gearbox's spring, the levels of
+  the schedule followed in time (and the moves between poses in small steps): the spring keeps
+  its torque while the load's stays within ``tau_f`` of it, and is dragged along at ``tau_f``
+  behind it otherwise (starting unstrained by friction at the first level);
 * the compensator on joint 2: a spring between a point fixed on link 1 and one on link 2, in the
   plane normal to the joint's axis; its push along the line between them, and its torque as the
   cross product of the lever and that force (no closed form of ``dL/dtheta``).
@@ -74,3 +78,41 @@ def equilibrium_with_laws(robot, q, wrench, wrench_frame, laws, spring=None, joi
             return updated
         deflection = updated
     raise RuntimeError("the statics did not converge")
+
+
+def history_with_friction(robot, q, wrench, wrench_frame, laws, friction, move_steps=25,
+                          tolerance_rad=1e-15, iterations=200):
+    """``(N, n)`` link minus motor angles at the schedule's levels ``q`` (N, n), ``wrench``
+    (N, 6) taken in turn, each joint with a friction torque ``friction[i]`` (N*m) beside its
+    spring ``laws[i]`` (a function of the spring's torque). A load changes at one pose
+    monotonically; a move between poses is walked in ``move_steps`` straight steps in joint
+    space (the torques it passes through may turn)."""
+    friction = np.asarray(friction, dtype=float)
+    spring_torque = None
+    out = np.zeros_like(q)
+    deflection = np.zeros(q.shape[1])
+
+    def settle(angles, load, held):
+        nonlocal deflection
+        for _ in range(iterations):
+            theta = (angles + deflection)[None]
+            torque = (robot.wrench_torque_map(theta, wrench_frame)[0] @ load
+                      - gravity_torque(robot, theta)[0])
+            start = torque if held is None else held
+            carried = np.minimum(np.maximum(start, torque - friction), torque + friction)
+            updated = np.array([law(carried[i]) for i, law in enumerate(laws)])
+            change = np.max(np.abs(updated - deflection))
+            deflection = updated
+            if change <= tolerance_rad:
+                return carried
+        raise RuntimeError("the statics did not converge")
+
+    for level in range(q.shape[0]):
+        if level and np.any(q[level] != q[level - 1]):
+            for step in np.arange(1, move_steps) / move_steps:
+                angles = q[level - 1] + step * (q[level] - q[level - 1])
+                load = wrench[level - 1] + step * (wrench[level] - wrench[level - 1])
+                spring_torque = settle(angles, load, spring_torque)
+        spring_torque = settle(q[level], wrench[level], spring_torque)
+        out[level] = deflection
+    return out

@@ -96,14 +96,14 @@ def add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> Non
     parser.add_argument("--model", choices=MODELS + ("auto",), default="diagonal",
                         help="diagonal K_theta (default), full (symmetric positive definite), "
                              "or auto: diagonal with each joint's law (linear, lost-motion, "
-                             "multilinear, compensator on joint 2) chosen by held-out "
-                             "prediction (over poses and load steps), with a table of the "
-                             "candidates")
+                             "multilinear, hysteresis, compensator on joint 2) chosen by "
+                             "held-out prediction (over poses and load steps), with a table of "
+                             "the candidates")
     parser.add_argument("--joint-model", type=joint_model_spec, default=(), metavar="SPEC",
                         help="joint laws beyond the linear spring, e.g. "
                              "j2=compensator,j5=lost-motion (jN the N-th joint, or its name; "
-                             "laws: linear, lost-motion, multilinear, compensator); with "
-                             "--model auto they are kept and the other joints chosen")
+                             "laws: linear, lost-motion, multilinear, hysteresis, compensator); "
+                             "with --model auto they are kept and the other joints chosen")
     add_max_relative_std(parser)
     add_force_robot(parser)
     add_sensor_options(parser)

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 
 from fsw_ident.errors import InputError
 from fsw_ident.files.png import save_png
-from fsw_ident.fit.joint_model_fit import law_data
+from fsw_ident.fit.joint_model_fit import law_data, plateau_branches, torque_rises
 from fsw_ident.fit.validation import DISPLAY, SetupComparison
 from fsw_ident.lifecycle.calibration import Calibration
 from fsw_ident.model.joint_laws import JointModels
@@ -29,7 +29,9 @@ def joint_model_figure(calibration: Calibration) -> Figure:
     """Per joint, the measured joint-side deflection change of each plateau beyond its high-load
     slope (``dtheta - dtau / k``, urad) against the gearbox torque at the plateau (N*m), a colour
     per pose, and what the fitted law predicts for it (crosses; a linear spring predicts zero):
-    a soft zone bends near zero torque, a second slope leans, a compensator shifts whole poses."""
+    a soft zone bends near zero torque, a second slope leans, a compensator shifts whole poses,
+    hysteresis splits the plateaus reached by a rising torque (^) from those reached by a
+    falling one (v)."""
     o = calibration.observations
     if o.joint_deflection is None:
         raise InputError("--plot: the joint models' plot needs joint-side deflections "
@@ -44,19 +46,28 @@ def joint_model_figure(calibration: Calibration) -> Figure:
         data.reference_angle)
     slope = data.torque / result.k_theta
     beyond = 1e6 * (o.joint_deflection.value - slope)
-    predicted = 1e6 * (models.deflection(compensated) - models.deflection(reference) - slope)
+    loaded_branch, reference_branch = plateau_branches(data, models.friction_torque)
+    predicted = 1e6 * (models.deflection(compensated, loaded_branch)
+                       - models.deflection(reference, reference_branch) - slope)
+    rises = torque_rises(data)
     names = result.joint_names
     figure = Figure(figsize=(13.0, 7.5))
     for joint, name in enumerate(names):
         axes = figure.add_subplot(2, (len(names) + 1) // 2, joint + 1)
         for pose in np.unique(o.pose):
             rows = o.pose == pose
-            points = axes.scatter(loaded[rows, joint], beyond[rows, joint], s=10, alpha=0.7,
-                                  label=f"pose {pose + 1}")
+            colour = None
+            for marker, direction in (("^", rises[:, joint]), ("v", ~rises[:, joint])):
+                shown = rows & direction
+                points = axes.scatter(loaded[shown, joint], beyond[shown, joint], s=12,
+                                      alpha=0.7, marker=marker, color=colour,
+                                      label=f"pose {pose + 1}" if marker == "^" else None)
+                colour = points.get_facecolor()[0]
             axes.scatter(loaded[rows, joint], predicted[rows, joint], s=18, marker="x",
-                         color=points.get_facecolor()[0], linewidths=0.8)
-        law = models.laws[joint].kind + (" + compensator" if joint in models.compensators
-                                          else "")
+                         color=colour, linewidths=0.8)
+        law = models.laws[joint].kind + (" + hysteresis" if models.laws[joint].friction_torque
+                                          else "") + (" + compensator"
+                                                      if joint in models.compensators else "")
         axes.axhline(0.0, color="black", linewidth=0.8)
         axes.set_title(f"{name}: {law}", fontsize=9)
         axes.set_xlabel("gearbox torque at the plateau, N*m", fontsize=8)

@@ -123,8 +123,8 @@ class HeldOut:
 
 def candidate_laws(joint: int) -> tuple[str, ...]:
     """The laws other than linear tried on ``joint``."""
-    return ("lost-motion", "multilinear") + (("compensator",) if joint == COMPENSATOR_JOINT
-                                             else ())
+    return ("lost-motion", "multilinear", "hysteresis") + (
+        ("compensator",) if joint == COMPENSATOR_JOINT else ())
 
 
 def choose_joint_models(observations: Observations, data: LawData, joints: list[int],
@@ -176,6 +176,9 @@ def describe_fit(fit: JointModelFit, names) -> str:
         elif law == "multilinear":
             shape = (f"stiffness changes at |tau| = {model.breakpoints[0]:.3g} N*m, from "
                      f"{model.slopes[0]:.3g} to {model.stiffness:.3g} N*m/rad")
+        elif law == "hysteresis":
+            shape = (f"loading and unloading differ, by a friction torque of about "
+                     f"{model.friction_torque:.3g} N*m")
         else:
             compensator = fit.models.compensators[joint]
             swing = float(np.hypot(compensator.u_cos, compensator.u_sin))

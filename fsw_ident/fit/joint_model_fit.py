@@ -6,15 +6,20 @@ A law's deflection depends on the torque the gearbox carries, not only on its ch
 loaded plateau ``k`` the gearbox of joint ``i`` carries ``tau_R = -g_i(theta_R)`` at the pose's
 reference (gravity alone) and ``tau_L = tau_R + dtau`` loaded (``dtau`` the observations'
 torque, the gravity change taken off); the measured change is ``f(tau_L) - f(tau_R)``. For a
-fixed shape (lost motion's ``tau0``, a multilinear law's breakpoint ``T1``) each law is linear in
-its parameters:
+fixed shape (lost motion's ``tau0``, a multilinear law's breakpoint ``T1``, the friction torque
+``tau_f``) each law is linear in its parameters:
 
 * ``linear``: ``c dtau`` (``c = 1/k``);
 * ``lost-motion``: ``c dtau + b [tanh(tau_L/tau0) - tanh(tau_R/tau0)] / 2``: ``(c, b)``;
 * ``multilinear`` (two slopes): the segments' shares of ``tau_L`` minus ``tau_R``: ``(c1, c2)``;
 * ``compensator``: ``c [dtau + u_cos dcos(theta) + u_sin dsin(theta)]`` (the harmonic
   compensator at the link-side angles of the reference and the loaded plateau):
-  ``(c, c u_cos, c u_sin)``.
+  ``(c, c u_cos, c u_sin)``;
+* ``hysteresis`` (a linear gearbox and a friction torque ``tau_f``, the shape):
+  ``c (e_L - e_R)``, ``e`` the spring's torque at each plateau by the play operator
+  (:mod:`fsw_ident.model.hysteresis`) over the plateaus' gearbox torques in time order and
+  those of gravity along the moves between poses (straight in joint space), from the first
+  pose's reference on the mean curve: ``(c,)``.
 
 So the fit is the linear fit's weighted least squares in more columns (the same whitening of
 each pose's correlated plateaus, the same reweighting of each set-up to its residuals, cvxpy
@@ -42,38 +47,52 @@ from fsw_ident.fit.stiffness_fit import (FitResult, FitSettings, deflection_rows
                                          parameter_covariance, reweighted_scales,
                                          set_up_design, solved, stiffness_uncertainty,
                                          whitened_design)
-from fsw_ident.model import lost_motion, multilinear
+from fsw_ident.model import hysteresis, lost_motion, multilinear
 from fsw_ident.model.compensator import HarmonicCompensator, harmonic_basis
 from fsw_ident.model.gravity import gravity_torque
 from fsw_ident.model.joint_laws import JointLaw, JointModels
 from fsw_ident.model.robot import RobotModel
 
 #: The laws a joint can be fitted with (``compensator``: a linear gearbox and a compensator).
-FITTED_LAWS = ("linear", "lost-motion", "multilinear", "compensator")
+FITTED_LAWS = ("linear", "lost-motion", "multilinear", "hysteresis", "compensator")
 #: Each law's parameters, in the order of its columns.
 LAW_PARAMETERS = {"linear": ("c",), "lost-motion": ("c", "width_rad"),
-                  "multilinear": ("c_low", "c"), "compensator": ("c", "c_u_cos", "c_u_sin")}
+                  "multilinear": ("c_low", "c"), "hysteresis": ("c",),
+                  "compensator": ("c", "c_u_cos", "c_u_sin")}
 #: The widest soft zone the fit allows, rad (about 170 arcmin: far beyond any reducer).
 MAX_WIDTH = 0.05
+#: The points at which a move between poses (straight in joint space, as robots move
+#: point-to-point) is followed, for the friction's state at the next pose's reference.
+MOVE_POINTS = 16
 #: The shapes searched, as fractions of the largest gearbox torque a joint carried.
 SHAPE_GRIDS = {"lost-motion": np.geomspace(0.004, 1.0, 19),
-               "multilinear": np.geomspace(0.03, 0.7, 12)}
+               "multilinear": np.geomspace(0.03, 0.7, 12),
+               "hysteresis": np.geomspace(0.002, 0.3, 16)}
 
 
 @dataclass(frozen=True)
 class LawData:
     """Per loaded plateau and joint (K, n): the torque change ``torque`` (N*m, the observations'),
     the gearbox's torque at the reference ``reference_torque`` (N*m) and the link-side angles of
-    the reference and the loaded plateau (rad)."""
+    the reference and the loaded plateau (rad); ``history`` (M, n) the gearbox torques (N*m) of
+    every plateau of the recording, references too, in time order, and each row's index in it,
+    ``at`` (K,), and its reference's, ``reference_at`` (K,)."""
 
     torque: np.ndarray
     reference_torque: np.ndarray
     reference_angle: np.ndarray
     loaded_angle: np.ndarray
+    history: np.ndarray
+    at: np.ndarray
+    reference_at: np.ndarray
 
     def subset(self, rows: np.ndarray) -> "LawData":
-        return LawData(self.torque[rows], self.reference_torque[rows],
-                       self.reference_angle[rows], self.loaded_angle[rows])
+        """The rows ``rows``; the history stays the whole recording's."""
+        return replace(self, torque=self.torque[rows],
+                       reference_torque=self.reference_torque[rows],
+                       reference_angle=self.reference_angle[rows],
+                       loaded_angle=self.loaded_angle[rows], at=self.at[rows],
+                       reference_at=self.reference_at[rows])
 
     def median_angle(self, joint: int) -> float:
         """The median link-side angle (rad) of ``joint`` at the references: where a fitted
@@ -94,15 +113,59 @@ def law_data(observations: Observations, deflected: Observations, robot: RobotMo
     gives the link-side angles where no joint-side deflection is logged."""
     reference_offset, load_deflection = deflected_configuration(observations, compliance, robot)
     reference = observations.q + reference_offset
-    return LawData(deflected.torque, -gravity_torque(robot, reference), reference,
-                   reference + load_deflection)
+    reference_torque = -gravity_torque(robot, reference)
+    starts = np.flatnonzero(np.r_[True, observations.pose[1:] != observations.pose[:-1]])
+    step = np.linspace(0.0, 1.0, MOVE_POINTS + 2)[None, 1:-1, None]
+    before, after = reference[starts[:-1], None], reference[starts[1:], None]
+    moves = before + step * (after - before)                       # (P - 1, m, n)
+    move_torque = -gravity_torque(robot, moves.reshape(-1, moves.shape[-1])).reshape(moves.shape)
+    history, at, reference_at = plateau_history(starts, reference_torque, deflected.torque,
+                                                move_torque)
+    return LawData(deflected.torque, reference_torque, reference, reference + load_deflection,
+                   history, at, reference_at)
+
+
+def plateau_history(starts: np.ndarray, reference_torque: np.ndarray, torque: np.ndarray,
+                    move_torque: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The gearbox torques (M, n) N*m a recording passed through, in time order: for each pose
+    the torques of the move into it ``move_torque`` (P - 1, m, n) (every pose but the first),
+    its reference's, then its rows'; and each row's index in it and its reference's (K,). The
+    rows are in time order, each pose's together, the poses starting at rows ``starts`` (P,);
+    ``reference_torque`` their references' torques and ``torque`` their changes (K, n)."""
+    bounds = np.r_[starts, len(torque)]
+    parts, at, reference_at = [], np.zeros(len(torque), dtype=int), np.zeros(len(torque), int)
+    size = 0
+    for block in range(len(starts)):
+        if block:
+            parts.append(move_torque[block - 1])
+            size += move_torque.shape[1]
+        rows = slice(bounds[block], bounds[block + 1])
+        parts += [reference_torque[bounds[block]][None], reference_torque[rows] + torque[rows]]
+        reference_at[rows] = size
+        at[rows] = size + 1 + np.arange(bounds[block + 1] - bounds[block])
+        size += 1 + bounds[block + 1] - bounds[block]
+    return np.concatenate(parts), at, reference_at
+
+
+def plateau_branches(data: LawData, friction_torque: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """``(K, n)`` each row's hysteresis branch (:mod:`fsw_ident.model.hysteresis`) with the
+    friction torques ``friction_torque`` (n,) N*m, at the loaded plateau and at its reference."""
+    elastic = hysteresis.elastic_torque(data.history, friction_torque)
+    branch = hysteresis.branch(data.history, elastic, friction_torque)
+    return branch[data.at], branch[data.reference_at]
+
+
+def torque_rises(data: LawData) -> np.ndarray:
+    """``(K, n)`` whether each row's gearbox torque rose from the plateau before it (loading)."""
+    return data.history[data.at] > data.history[data.at - 1]
 
 
 def law_columns(law: str, shape: float | None, data: LawData, joint: int) -> np.ndarray:
     """``(K, p)`` the deflection changes (rad) of ``joint`` per unit of each of the law's
     parameters (:data:`LAW_PARAMETERS`), for the shape ``shape`` where it has one: lost
-    motion's ``tau0`` or the breakpoint (N*m, searched), the compensator's reference angle
-    (rad, :meth:`LawData.median_angle`)."""
+    motion's ``tau0``, the breakpoint or the friction torque (N*m, searched), the compensator's
+    reference angle (rad, :meth:`LawData.median_angle`)."""
     change = data.torque[:, joint]
     reference = data.reference_torque[:, joint]
     loaded = reference + change
@@ -110,6 +173,9 @@ def law_columns(law: str, shape: float | None, data: LawData, joint: int) -> np.
         return lost_motion.basis(loaded, shape) - lost_motion.basis(reference, shape)
     if law == "multilinear":
         return multilinear.basis(loaded, (shape,)) - multilinear.basis(reference, (shape,))
+    if law == "hysteresis":                       # the shape: the friction torque, N*m
+        elastic = hysteresis.elastic_torque(data.history[:, joint], shape)
+        return (elastic[data.at] - elastic[data.reference_at])[:, None]
     if law == "compensator":                      # the shape: the reference angle, rad
         angle_change = (harmonic_basis(data.loaded_angle[:, joint], shape)
                         - harmonic_basis(data.reference_angle[:, joint], shape))
@@ -257,7 +323,8 @@ def search_shapes(columns: WhitenedColumns, laws: dict[int, str],
 
 
 def searched_joints(laws: dict[int, str]) -> list[int]:
-    """The joints whose law has a shape the fit searches (lost motion, multilinear)."""
+    """The joints whose law has a shape the fit searches (lost motion, multilinear,
+    hysteresis)."""
     return [joint for joint in sorted(laws) if laws[joint] in SHAPE_GRIDS]
 
 
@@ -387,6 +454,10 @@ def _models(names, laws, shapes, shape_std, design, x, covariance, k, k_std, qua
                 list(interval95_of_slope[i])]
             std["breakpoints_nm"] = [shape_std[i]]
             interval["breakpoints_nm"] = [_interval(shapes[i], shape_std[i], quantile, 0.0)]
+        elif law == "hysteresis":
+            result_laws.append(JointLaw("linear", stiffness, friction_torque=shapes[i]))
+            std["friction_torque_nm"] = shape_std[i]
+            interval["friction_torque_nm"] = _interval(shapes[i], shape_std[i], quantile, 0.0)
         else:
             result_laws.append(JointLaw("linear", stiffness))
         if law == "compensator":

@@ -1,7 +1,7 @@
 """What the robot is: the serial arm loaded from a URDF or a modified-DH table (Pinocchio), its
 batched kinematics and gravity torques, the stiffness file, each joint's law (linear, lost
-motion, multilinear, a gravity compensator), and the exact statics of compliant joints that the
-virtual rig and the planner's weld simulation share.
+motion, multilinear, hysteresis, a gravity compensator), and the exact statics of compliant
+joints that the virtual rig and the planner's weld simulation share.
 
 May import :mod:`fsw_ident.errors` and :mod:`fsw_ident.files`; every layer above imports it.
 """
@@ -14,6 +14,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "gravity": ["gravity_and_slope", "gravity_torque"],
     "joint_laws": ["JointLaw", "JointModels", "joint_models_document", "parse_joint_models"],
     "compensator": ["HarmonicCompensator", "SpringCompensator"],
+    "hysteresis": ["branch", "elastic_torque"],
     "statics": ["equilibrium_deflection", "link_deflection", "load_torque"],
     "stiffness_file": ["JointStiffness", "nominal_stiffness_path", "parse_stiffness",
                        "read_stiffness", "stiffness_document", "write_stiffness"],

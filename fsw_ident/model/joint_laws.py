@@ -2,10 +2,12 @@
 
 A joint's gearbox law gives its deflection (rad, link minus motor side) from the torque its
 gearbox carries (N*m): ``linear`` (``tau / k``), ``lost-motion`` (:mod:`.lost_motion`) or
-``multilinear`` (:mod:`.multilinear`). A joint may also carry a gravity compensator
-(:mod:`.compensator`), a link-side torque of the joint's angle in parallel with the gearbox. In
-every law ``k_theta`` stays the small-deflection, high-load slope (N*m/rad), so a reader that
-knows only ``k_theta`` reads a linear approximation of the same robot.
+``multilinear`` (:mod:`.multilinear`). Any of them may have hysteresis (:mod:`.hysteresis`): a
+friction torque ``tau_f`` in parallel, ``dtheta = f(tau - s tau_f)`` on the branch ``s``
+(``+1`` loading, ``-1`` unloading, ``0`` the mean curve ``f``). A joint may also carry a gravity
+compensator (:mod:`.compensator`), a link-side torque of the joint's angle in parallel with the
+gearbox. In every law ``k_theta`` stays the small-deflection, high-load slope (N*m/rad), so a
+reader that knows only ``k_theta`` reads a linear approximation of the same robot.
 
 The section (version :data:`SCHEMA_VERSION`; joints not listed are ``linear``)::
 
@@ -15,6 +17,7 @@ The section (version :data:`SCHEMA_VERSION`; joints not listed are ``linear``)::
         "joint_5": {"law": "lost-motion", "width_rad": 1e-4, "torque_scale_nm": 50.0},
         "joint_4": {"law": "multilinear", "stiffness_nm_per_rad": [2e6, 7.4e6],
                     "breakpoints_nm": [300.0]},
+        "joint_6": {"law": "linear", "friction_torque_nm": 15.0},
         "joint_2": {"law": "linear",
                     "compensator": {"form": "spring", "base_distance_m": 0.3,
                                     "arm_distance_m": 0.6, "angle_offset_rad": 1.2,
@@ -22,8 +25,10 @@ The section (version :data:`SCHEMA_VERSION`; joints not listed are ``linear``)::
       }
     }
 
-A multilinear law's last slope is the joint's ``k_theta``. A compensator is ``"form": "spring"``
-(the keys above) or ``"form": "harmonic"`` with ``u_cos_nm``, ``u_sin_nm`` and
+A multilinear law's last slope is the joint's ``k_theta``. ``friction_torque_nm`` (N*m, > 0,
+optional with any law) is its hysteresis; a reader that does not know the key reads the mean
+curve, a fair approximation, so the version stays 1. A compensator is ``"form": "spring"`` (the
+keys above) or ``"form": "harmonic"`` with ``u_cos_nm``, ``u_sin_nm`` and
 ``reference_angle_rad``, the angle at which the joint's ``k_theta`` is its whole stiffness. A
 fitted joint may add ``"std"`` and ``"interval95"``, each mapping a parameter's key to its
 standard deviation or its ``[low, high]`` (statistical, 95 %).
@@ -31,7 +36,7 @@ standard deviation or its ``[low, high]`` (statistical, 95 %).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -56,7 +61,7 @@ class JointLaw:
     """One joint's gearbox law: ``kind`` (one of :data:`LAWS`), ``stiffness`` the high-load
     slope k (N*m/rad); lost motion's ``width`` b (rad) and ``torque_scale`` tau0 (N*m); a
     multilinear law's lower slopes ``slopes`` (N*m/rad, before ``stiffness``) and its
-    ``breakpoints`` (N*m)."""
+    ``breakpoints`` (N*m); ``friction_torque`` tau_f (N*m), its hysteresis (0: none)."""
 
     kind: str
     stiffness: float
@@ -64,9 +69,26 @@ class JointLaw:
     torque_scale: float = 0.0
     slopes: tuple[float, ...] = ()
     breakpoints: tuple[float, ...] = ()
+    friction_torque: float = 0.0
 
-    def deflection(self, torque: np.ndarray) -> np.ndarray:
-        """Deflection (rad) at the gearbox torque ``torque`` (N*m, any shape)."""
+    def deflection(self, torque: np.ndarray, branch: np.ndarray | None = None) -> np.ndarray:
+        """Deflection (rad) at the gearbox torque ``torque`` (N*m, any shape) on the hysteresis
+        branch ``branch`` (+1 loading, -1 unloading, between inside the loop; None: the mean
+        curve)."""
+        return self._gearbox_deflection(self._elastic(torque, branch))
+
+    def compliance(self, torque: np.ndarray, branch: np.ndarray | None = None) -> np.ndarray:
+        """``d dtheta / d tau`` (rad/(N*m)) at ``torque`` (N*m) along the branch ``branch``."""
+        return self._gearbox_compliance(self._elastic(torque, branch))
+
+    def _elastic(self, torque, branch):
+        """The gearbox spring's torque (N*m): ``torque`` less the friction's share."""
+        torque = np.asarray(torque, dtype=float)
+        if branch is None or self.friction_torque == 0.0:
+            return torque
+        return torque - np.asarray(branch, dtype=float) * self.friction_torque
+
+    def _gearbox_deflection(self, torque: np.ndarray) -> np.ndarray:
         if self.kind == "lost-motion":
             return lost_motion.deflection(torque, self.stiffness, self.width, self.torque_scale)
         if self.kind == "multilinear":
@@ -74,8 +96,7 @@ class JointLaw:
                                           self.breakpoints)
         return np.asarray(torque, dtype=float) / self.stiffness
 
-    def compliance(self, torque: np.ndarray) -> np.ndarray:
-        """``d dtheta / d tau`` (rad/(N*m)) at ``torque`` (N*m)."""
+    def _gearbox_compliance(self, torque: np.ndarray) -> np.ndarray:
         if self.kind == "lost-motion":
             return lost_motion.compliance(torque, self.stiffness, self.width, self.torque_scale)
         if self.kind == "multilinear":
@@ -85,12 +106,13 @@ class JointLaw:
 
     def parameters(self) -> dict[str, object]:
         """The file's keys of the law (``stiffness`` aside: it is ``k_theta``)."""
+        friction = {"friction_torque_nm": self.friction_torque} if self.friction_torque else {}
         if self.kind == "lost-motion":
-            return {"width_rad": self.width, "torque_scale_nm": self.torque_scale}
+            return {"width_rad": self.width, "torque_scale_nm": self.torque_scale, **friction}
         if self.kind == "multilinear":
             return {"stiffness_nm_per_rad": [*self.slopes, self.stiffness],
-                    "breakpoints_nm": list(self.breakpoints)}
-        return {}
+                    "breakpoints_nm": list(self.breakpoints), **friction}
+        return friction
 
 
 @dataclass(frozen=True)
@@ -107,24 +129,37 @@ class JointModels:
 
     @property
     def is_linear(self) -> bool:
-        return not self.compensators and all(law.kind == "linear" for law in self.laws)
+        return not self.compensators and all(law.kind == "linear" and not law.friction_torque
+                                             for law in self.laws)
+
+    @property
+    def friction_torque(self) -> np.ndarray:
+        """``(n,)`` each joint's hysteresis friction torque, N*m (0: none)."""
+        return np.array([law.friction_torque for law in self.laws])
 
     @property
     def k_theta(self) -> np.ndarray:
         """``(n,)`` each joint's high-load slope, N*m/rad."""
         return np.array([law.stiffness for law in self.laws])
 
-    def deflection(self, torque: np.ndarray) -> np.ndarray:
-        """``(..., n)`` deflections (rad) at the gearbox torques ``(..., n)`` (N*m)."""
-        torque = np.asarray(torque, dtype=float)
-        return np.stack([law.deflection(torque[..., i]) for i, law in enumerate(self.laws)],
-                        axis=-1)
+    def deflection(self, torque: np.ndarray, branch: np.ndarray | None = None) -> np.ndarray:
+        """``(..., n)`` deflections (rad) at the gearbox torques ``(..., n)`` (N*m), on each
+        joint's hysteresis branch ``branch`` (``(..., n)``, +1 loading, -1 unloading; None: the
+        mean curves)."""
+        return self._per_joint("deflection", torque, branch)
 
-    def compliance(self, torque: np.ndarray) -> np.ndarray:
-        """``(..., n)`` each joint's ``d dtheta / d tau`` (rad/(N*m)) at ``torque``."""
+    def compliance(self, torque: np.ndarray, branch: np.ndarray | None = None) -> np.ndarray:
+        """``(..., n)`` each joint's ``d dtheta / d tau`` (rad/(N*m)) at ``torque`` along the
+        branch ``branch`` (as :meth:`deflection`)."""
+        return self._per_joint("compliance", torque, branch)
+
+    def _per_joint(self, method: str, torque, branch) -> np.ndarray:
         torque = np.asarray(torque, dtype=float)
-        return np.stack([law.compliance(torque[..., i]) for i, law in enumerate(self.laws)],
-                        axis=-1)
+        if branch is not None:
+            branch = np.broadcast_to(np.asarray(branch, dtype=float), torque.shape)
+        return np.stack([getattr(law, method)(torque[..., i],
+                                              None if branch is None else branch[..., i])
+                         for i, law in enumerate(self.laws)], axis=-1)
 
     def link_torque(self, theta: np.ndarray) -> np.ndarray:
         """``(..., n)`` the compensators' torques (N*m) at the link-side angles ``theta``."""
@@ -141,7 +176,7 @@ def joint_models_document(models: JointModels, names, uncertainty: dict | None =
     joints = {}
     for i, (name, law) in enumerate(zip(names, models.laws)):
         compensator = models.compensators.get(i)
-        if law.kind == "linear" and compensator is None:
+        if law.kind == "linear" and not law.friction_torque and compensator is None:
             continue
         entry = {"law": law.kind, **law.parameters()}
         if compensator is not None:
@@ -194,6 +229,13 @@ def _parse_law(entry: dict, stiffness: float, where: str) -> JointLaw:
     kind = entry.get("law", "linear")
     if kind not in LAWS:
         raise InputError(f"{where}: law {kind!r} is not one of {', '.join(LAWS)}")
+    law = _parse_gearbox(entry, kind, stiffness, where)
+    if "friction_torque_nm" in entry:
+        return replace(law, friction_torque=_number(entry, "friction_torque_nm", where))
+    return law
+
+
+def _parse_gearbox(entry: dict, kind: str, stiffness: float, where: str) -> JointLaw:
     if kind == "lost-motion":
         return JointLaw(kind, stiffness, _number(entry, "width_rad", where),
                         _number(entry, "torque_scale_nm", where))

@@ -19,7 +19,8 @@ from fsw_ident.model.robot import RobotModel
 
 def equilibrium_deflection(torque_of, compliance: np.ndarray | JointModels,
                            shape: tuple[int, ...],
-                           iterations: int = 4, tolerance: float | None = None) -> np.ndarray:
+                           iterations: int = 4, tolerance: float | None = None,
+                           branch: np.ndarray | None = None) -> np.ndarray:
     """Link minus motor angles ``(..., n)`` (rad) at the static equilibrium
     ``dtheta = C tau(dtheta)`` of compliant joints, by fixed-point iteration from zero.
 
@@ -28,9 +29,12 @@ def equilibrium_deflection(torque_of, compliance: np.ndarray | JointModels,
     joint laws that give the deflections from the torques. Runs ``iterations`` steps, or with
     ``tolerance`` (rad) stops earlier once no angle changes by more than it. The map contracts
     by about ``|C d tau/d theta|`` (``C`` the laws' largest slope), small for a stiff arm.
+    ``branch`` ``(..., n)`` is each joint's hysteresis branch for the laws (None: their mean
+    curves; :mod:`fsw_ident.model.hysteresis`).
     """
     if isinstance(compliance, JointModels):
-        deflection_of = compliance.deflection
+        def deflection_of(torque):
+            return compliance.deflection(torque, branch)
     else:
         def deflection_of(torque):
             return torque @ compliance.T
@@ -47,10 +51,12 @@ def equilibrium_deflection(torque_of, compliance: np.ndarray | JointModels,
 def link_deflection(robot: RobotModel, q: np.ndarray, load: np.ndarray,
                     compliance: np.ndarray | JointModels, wrench_frame: str,
                     gravity: tuple[np.ndarray, np.ndarray] | None = None,
-                    iterations: int = 4, tolerance: float | None = None) -> np.ndarray:
+                    iterations: int = 4, tolerance: float | None = None,
+                    branch: np.ndarray | None = None) -> np.ndarray:
     """``(N, n)`` link minus motor angles at the equilibrium under the load wrench (N, 6, in the
     wrench frame) and gravity, given as ``(g(q), dg/dq(q))`` ((N, n), (N, n, n); left out when
-    None), of joints of compliance ``(n, n)`` or laws (with their compensators' torques)."""
+    None), of joints of compliance ``(n, n)`` or laws (with their compensators' torques), on
+    the laws' hysteresis branches ``branch`` ((N, n); None: their mean curves)."""
     compensated = isinstance(compliance, JointModels) and bool(compliance.compensators)
 
     def torque_of(deflection):
@@ -61,7 +67,7 @@ def link_deflection(robot: RobotModel, q: np.ndarray, load: np.ndarray,
             torque = torque + compliance.link_torque(q + deflection)
         return torque
 
-    return equilibrium_deflection(torque_of, compliance, q.shape, iterations, tolerance)
+    return equilibrium_deflection(torque_of, compliance, q.shape, iterations, tolerance, branch)
 
 
 def load_torque(robot: RobotModel, theta: np.ndarray, load: np.ndarray,

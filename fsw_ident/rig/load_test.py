@@ -10,7 +10,8 @@ Model (rigid links, compliant joints, small deflections):
   fixed-point iteration, with ``g(theta) = g(q) + dg/dq (theta - q)``: the deflections are small;
   :mod:`fsw_ident.model.statics`); with joint laws beyond the linear spring (lost motion, a
   stiffness that grows with torque, a gravity compensator: :mod:`fsw_ident.model.joint_laws`)
-  ``theta = q + f(J^T W - g(theta) + tau_c(theta))``;
+  ``theta = q + f(J^T W - g(theta) + tau_c(theta))``; a joint with hysteresis follows its
+  torque's history through the protocol (:func:`hysteresis_branch`);
 * ``/joint_deflection`` logs ``dtheta``; ``/tracker/point`` logs the target frame's origin at the
   link-side angles ``q + dtheta`` by exact forward kinematics; ``/joint_states`` logs ``q`` and the
   drives' torques ``g(q) - J^T W``; ``/ft_sensor/wrench`` logs ``W`` in the sensor frame, plus a
@@ -30,6 +31,7 @@ import numpy as np
 from fsw_ident.logs import cdr
 from fsw_ident.logs.mcap_writer import TopicData
 from fsw_ident.logs.recording import TopicNames
+from fsw_ident.model import hysteresis
 from fsw_ident.model.gravity import gravity_and_slope, gravity_torque
 from fsw_ident.model.joint_laws import JointModels
 from fsw_ident.model.robot import RobotModel
@@ -129,6 +131,50 @@ def _wrench_topic(t, protocol, noise, rng, topic, frame, stamp_ns) -> TopicData:
     return TopicData(topic, cdr.WRENCH_STAMPED, stamp_ns, frame, {"wrench": wrench})
 
 
+#: The pieces a move between poses is cut into to follow a joint's torque along it (the torque
+#: of a hold or a load ramp at one pose is monotone between the schedule's knots).
+MOVE_PIECES = 16
+
+
+def hysteresis_branch(robot: RobotModel, protocol: LoadProtocol, joint_models: JointModels,
+                      wrench_frame: str, t: np.ndarray) -> np.ndarray:
+    """``(N, n)`` each joint's hysteresis branch (:mod:`fsw_ident.model.hysteresis`) at the
+    protocol times ``t`` (N,) s, sorted: the play operator over the gearbox torques the
+    protocol passes through from its start, each joint on its mean curve at time 0. The
+    torques are taken at the deflected arm on a grid of the schedule's knots and of
+    :data:`MOVE_PIECES` points along each move (a first pass at the commanded angles gives the
+    branches to deflect it with); between two grid points the torque is monotone, and at a
+    sample it is the commanded angles' plus the grid's difference between the two."""
+    times, poses, _ = protocol.schedule
+    grid = [times[:1]]
+    for m in range(1, len(times)):
+        pieces = MOVE_PIECES if np.any(poses[m] != poses[m - 1]) else 1
+        grid.append(np.linspace(times[m - 1], times[m], pieces + 1)[1:])
+    grid = np.concatenate(grid)
+    friction = joint_models.friction_torque
+
+    def commanded_torque(at):
+        q = protocol.pose_at(at)
+        return (load_torque(robot, q, protocol.load_at(at), wrench_frame)
+                - gravity_torque(robot, q) + joint_models.link_torque(q))
+
+    q, load = protocol.pose_at(grid), protocol.load_at(grid)
+    gravity = gravity_and_slope(robot, q)
+    commanded = commanded_torque(grid)
+    first = hysteresis.branch(commanded, hysteresis.elastic_torque(commanded, friction),
+                              friction)
+    deflection = link_deflection(robot, q, load, joint_models, wrench_frame, gravity,
+                                 iterations=40, tolerance=1e-14, branch=first)
+    deflected = (load_torque(robot, q + deflection, load, wrench_frame) - gravity[0]
+                 - np.einsum("nij,nj->ni", gravity[1], deflection)
+                 + joint_models.link_torque(q + deflection))
+    state = hysteresis.elastic_torque(deflected, friction)
+    before = np.clip(np.searchsorted(grid, t, side="right") - 1, 0, len(grid) - 1)
+    torque = commanded_torque(t) + (deflected - commanded)[before]
+    elastic = np.clip(state[before], torque - friction, torque + friction)
+    return hysteresis.branch(torque, elastic, friction)
+
+
 def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.ndarray,
                          rng: np.random.Generator, wrench_frame: str = "ft_sensor",
                          target_frame: str = "tcp", tracker_frame: str = "base_link",
@@ -162,10 +208,14 @@ def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.
         for begin in range(0, len(t), batch):
             tt = t[begin:begin + batch]
             q = protocol.pose_at(tt)
+            branch = (hysteresis_branch(robot, protocol, joint_models, wrench_frame, tt)
+                      if joint_models is not None and joint_models.friction_torque.any()
+                      else None)
             parts.append(link_deflection(robot, q, protocol.load_at(tt), compliance,
                                          wrench_frame, gravity_and_slope(robot, q),
                                          tolerance=None if joint_models is None else 1e-14,
-                                         iterations=4 if joint_models is None else 40))
+                                         iterations=4 if joint_models is None else 40,
+                                         branch=branch))
         return np.concatenate(parts) if parts else np.zeros((0, n))
 
     t = streamed("joint_states")
