@@ -1,5 +1,6 @@
 """``fsw-ident design``: how well a protocol will identify the stiffness, before it runs (the
-predicted std of each k_i, and what could identify the joints it cannot), or N poses chosen."""
+predicted std of each k_i, and what could identify the joints it cannot; which joint laws it
+tells apart, and the steps it lacks), or N poses chosen."""
 
 from __future__ import annotations
 
@@ -132,7 +133,9 @@ def _percent(value: float) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from fsw_ident.cli.reports import joint_law_table
     from fsw_ident.fit.experiment_design import loads_within_range
+    from fsw_ident.fit.joint_law_design import joint_law_verdicts
     from fsw_ident.model.robot import load_robot
     from fsw_ident.rig.virtual_rig import load_rig_protocol
     robot = load_robot(args.robot)
@@ -152,16 +155,19 @@ def run(args: argparse.Namespace) -> int:
     if args.poses is not None:
         protocol = _chosen_poses(args, robot, rig, protocol, sensor, k_theta, target_frame)
     design = _design(args, robot, rig, protocol, sensor, k_theta, args.setup, target_frame)
+    verdicts = joint_law_verdicts(robot, protocol, rig.wrench_frame)
     factors = loads_within_range(rig.load.loads, rig.load.increments, sensor.rated_si)
     alternatives = (_alternatives(args, robot, rig, protocol.poses, k_theta, target_frame)
                     if design.reasons else [])
     if args.json:
         print(json_text({**_design_document(design, rig, sensor, factors, robot.joint_names,
                                              k_theta, target_frame, alternatives),
+                          "joint_laws": [_verdict_document(v) for v in verdicts],
                           "stiffness_warnings": forced}))
     else:
         _print_design(args, design, rig, protocol, sensor, factors, target_frame,
                       assumed_path, alternatives)
+        print(joint_law_table(verdicts))
     if design.reasons:
         name, reason = next(iter(design.reasons.items()))
         raise UnidentifiableError(
@@ -240,6 +246,16 @@ def _design_document(design: Design, rig: RigProtocol, sensor: SensorCalibration
                           "relative_std": json_numbers(alt.relative_std),
                           "not_identifiable": list(alt.reasons)}
                          for name, setup, alt, text in alternatives]}
+
+
+def _verdict_document(verdict) -> dict:
+    """A joint's :class:`fsw_ident.fit.joint_law_design.JointLawVerdict` as --json prints it."""
+    return {"joint": verdict.joint, "zone_nm": verdict.zone_nm,
+            "plateaus_near_zero": verdict.near_zero, "both_signs": verdict.both_signs,
+            "torque_levels": verdict.levels,
+            "loading_and_unloading": verdict.loading_and_unloading,
+            "near_zero_torque": verdict.reaches_zone, "tells_apart": verdict.distinguishes,
+            "proposed_steps": verdict.proposals}
 
 
 def _print_design(args: argparse.Namespace, design: Design, rig: RigProtocol,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from fsw_ident.fit.experiment_design import Design
+from fsw_ident.fit.joint_law_design import JointLawVerdict
 from fsw_ident.fit.validation import DISPLAY, CrossValidation, ErrorSummary
 from fsw_ident.lifecycle.calibration import Calibration
 from fsw_ident.lifecycle.history import History
@@ -234,6 +235,28 @@ def cross_validation_table(cv: CrossValidation, joint_names: tuple[str, ...],
             scale, unit = DISPLAY[setup]
             parts.append(f"{setup} RMS {scale * s.rms:.4g} {unit} ({s.ratio:.2f} x noise)")
         lines.append(f"fold {f + 1} held out: " + ", ".join(parts))
+    return "\n".join(lines)
+
+
+def joint_law_table(verdicts: list[JointLawVerdict]) -> str:
+    """Per joint, what the protocol shows of its law (its zone, the plateaus within it, both
+    signs, the torque levels, one level reached loading and unloading), the laws it tells from
+    the linear spring, and the steps proposed where it cannot."""
+    lines = ["joint laws the protocol tells apart (zone: +-3 % of the rated torque; "
+             "lost motion only where the torque comes near zero):",
+             f"  {'joint':<10} {'zone N*m':>9} {'near 0':>7} {'both signs':>11} {'levels':>7} "
+             f"{'load+unload':>12}  tells apart"]
+    for v in verdicts:
+        told = [law for law, yes in v.distinguishes.items() if yes]
+        lines.append(f"  {v.joint:<10} {v.zone_nm:9.4g} {v.near_zero:7d} "
+                     f"{'yes' if v.both_signs else 'no':>11} {v.levels:7d} "
+                     f"{'yes' if v.loading_and_unloading else 'no':>12}  "
+                     + (", ".join(told) or "none")
+                     + ("" if v.reaches_zone else " (never near zero torque)"))
+    for v in verdicts:
+        if v.missing:
+            lines.append(f"  {v.joint}: cannot tell {', '.join(v.missing)} from a linear "
+                         f"spring; add {'; '.join(v.proposals)}")
     return "\n".join(lines)
 
 
