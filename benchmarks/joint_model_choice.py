@@ -9,10 +9,12 @@ Effects (each alone, on the test protocol of 5 poses, both signs of the 6 load d
 0.3 and 1.0 of each load, low rates): ``linear`` (no effect: ``auto`` must not overfit),
 ``lost-motion`` (joint 5: 1e-4 rad over 50 N*m), ``multilinear`` (joint 4: a third of its
 stiffness below 200 N*m), ``compensator`` (joint 2: a spring between links 1 and 2 that changes
-its stiffness by 1.4 % over the poses), and ``all`` of them together. Per effect it prints the
+its stiffness by 1.4 % over the poses), ``hysteresis`` (joint 6: a friction torque of 10 N*m
+beside its spring), and ``all`` of them together. Per effect it prints the
 share of seeds whose chosen laws are the truth's, the coverage of the 95 % intervals of the
 parameters with a known truth (every k of the linear joints and of the lost-motion and
-multilinear ones; the width and torque scale; the low slope and the breakpoint), and the median
+multilinear and hysteresis ones; the width and torque scale; the low slope and the breakpoint;
+the friction torque), and the median
 held-out RMS / noise of the chosen model (cross-validated over the poses). Nothing is asserted.
 """
 
@@ -30,7 +32,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
-from exact_joint_laws import Spring, equilibrium_with_laws, lost_motion, multilinear  # noqa: E402
+from exact_joint_laws import (Spring, equilibrium_with_laws, history_with_friction,  # noqa: E402
+                              lost_motion, multilinear)
 from exact_statics import exact_statics_topics  # noqa: E402
 from synthetic import LOADS, POSES_DEG, TRUE_K, protocol  # noqa: E402
 
@@ -43,7 +46,7 @@ from fsw_ident.logs.recording import TopicNames  # noqa: E402
 from fsw_ident.logs.recording_stream import read_recording  # noqa: E402
 from fsw_ident.model.robot import load_robot  # noqa: E402
 
-EFFECTS = ("linear", "lost-motion", "multilinear", "compensator", "all")
+EFFECTS = ("linear", "lost-motion", "multilinear", "compensator", "hysteresis", "all")
 RATES = {"joint_states": 50.0, "wrench": 100.0, "joint_deflection": 50.0, "tracker": 10.0}
 PROTOCOL = protocol(poses_deg=POSES_DEG + [[-20, -100, 120, 40, -70, -30]],
                     loads=np.concatenate([LOADS, -LOADS]), increments=(0.3, 1.0), hold_s=1.3,
@@ -51,12 +54,14 @@ PROTOCOL = protocol(poses_deg=POSES_DEG + [[-20, -100, 120, 40, -70, -30]],
 WIDTH, TORQUE_SCALE = 1e-4, 50.0
 LOW_SLOPE, BREAKPOINT = TRUE_K[3] / 3, 200.0
 SPRING = Spring(0.25, 0.6, 1.0, 1e5, 1e6)
+FRICTION = 10.0
 
 
 def truth(effect: str):
-    """The laws (callables), the spring and the expected ``--model auto`` choice."""
+    """The laws (callables), the spring, the friction torques and the expected ``--model auto``
+    choice."""
     laws = [partial(lambda torque, k: torque / k, k=k) for k in TRUE_K]
-    expected, spring = {}, None
+    expected, spring, friction = {}, None, np.zeros(6)
     if effect in ("lost-motion", "all"):
         laws[4] = partial(lost_motion, k=TRUE_K[4], width=WIDTH, torque_scale=TORQUE_SCALE)
         expected[4] = "lost-motion"
@@ -66,7 +71,10 @@ def truth(effect: str):
     if effect in ("compensator", "all"):
         spring = SPRING
         expected[1] = "compensator"
-    return laws, spring, expected
+    if effect in ("hysteresis", "all"):
+        friction[5] = FRICTION
+        expected[5] = "hysteresis"
+    return laws, spring, friction, expected
 
 
 def covered(interval, value) -> bool:
@@ -75,10 +83,15 @@ def covered(interval, value) -> bool:
 
 
 def one(robot, effect: str, seed: int, folder: Path) -> dict:
-    laws, spring, expected = truth(effect)
-    topics = exact_statics_topics(
-        robot, PROTOCOL, TRUE_K, np.random.default_rng(seed),
-        deflection_of=lambda q, w: equilibrium_with_laws(robot, q, w, "ft_sensor", laws, spring))
+    laws, spring, friction, expected = truth(effect)
+
+    def deflection_of(q, w):
+        if friction.any():
+            return history_with_friction(robot, q, w, "ft_sensor", laws, friction, spring)
+        return equilibrium_with_laws(robot, q, w, "ft_sensor", laws, spring)
+
+    topics = exact_statics_topics(robot, PROTOCOL, TRUE_K, np.random.default_rng(seed),
+                                  deflection_of=deflection_of)
     path = write_log(folder / f"{effect}-{seed}.mcap", topics)
     recording = read_recording([path], TopicNames(), robot_joints=robot.joint_names,
                                robot_name=robot.name, robot_frames=frozenset(robot.frames))
@@ -104,6 +117,8 @@ def one(robot, effect: str, seed: int, folder: Path) -> dict:
             if "breakpoints_nm" in intervals and chosen.get(3) == "multilinear":
                 inside.append(covered(intervals["breakpoints_nm"][0], BREAKPOINT))
                 inside.append(covered(intervals["stiffness_nm_per_rad"][0], LOW_SLOPE))
+            if "friction_torque_nm" in intervals and chosen.get(5) == "hysteresis":
+                inside.append(covered(intervals["friction_torque_nm"], FRICTION))
     path.unlink()
     return {"correct": chosen == expected, "inside": inside,
             "held_out": row["held_out_rms_over_noise"], "chosen": chosen}

@@ -80,13 +80,14 @@ def equilibrium_with_laws(robot, q, wrench, wrench_frame, laws, spring=None, joi
     raise RuntimeError("the statics did not converge")
 
 
-def history_with_friction(robot, q, wrench, wrench_frame, laws, friction, move_steps=25,
-                          tolerance_rad=1e-15, iterations=200):
+def history_with_friction(robot, q, wrench, wrench_frame, laws, friction, spring=None, joint=1,
+                          move_steps=25, tolerance_rad=1e-15, iterations=200):
     """``(N, n)`` link minus motor angles at the schedule's levels ``q`` (N, n), ``wrench``
     (N, 6) taken in turn, each joint with a friction torque ``friction[i]`` (N*m) beside its
-    spring ``laws[i]`` (a function of the spring's torque). A load changes at one pose
-    monotonically; a move between poses is walked in ``move_steps`` straight steps in joint
-    space (the torques it passes through may turn)."""
+    spring ``laws[i]`` (a function of the spring's torque), and ``spring`` (a :class:`Spring`)
+    on joint ``joint``'s link side. A load changes at one pose monotonically; a move between
+    poses is walked in ``move_steps`` straight steps in joint space (the torques it passes
+    through may turn)."""
     friction = np.asarray(friction, dtype=float)
     spring_torque = None
     out = np.zeros_like(q)
@@ -98,6 +99,8 @@ def history_with_friction(robot, q, wrench, wrench_frame, laws, friction, move_s
             theta = (angles + deflection)[None]
             torque = (robot.wrench_torque_map(theta, wrench_frame)[0] @ load
                       - gravity_torque(robot, theta)[0])
+            if spring is not None:
+                torque[joint] += spring.torque(theta[0, joint])
             start = torque if held is None else held
             carried = np.minimum(np.maximum(start, torque - friction), torque + friction)
             updated = np.array([law(carried[i]) for i, law in enumerate(laws)])
