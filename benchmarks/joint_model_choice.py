@@ -1,9 +1,12 @@
 """How often ``fit --model auto`` picks the true family of joint law, how often the parameters'
 95 % intervals cover the truth, and how well the chosen model predicts held-out poses, over
 seeded recordings of the independent generator (``tests/exact_joint_laws.py``: exact statics
-with the effect, not the rig's code path).
+with the effect, not the rig's code path) or, with ``--source rig``, of the virtual rig
+(``fsw-ident simulate --truth``'s code: the robot's laws in ``fsw_ident.model``, the sensor over
+the simulated CAN bus) running the shipped ``static-full`` protocol.
 
     python benchmarks/joint_model_choice.py [--seeds 40] [--effects linear,lost-motion,...]
+                                            [--source generator|rig]
 
 Effects (each alone, on the test protocol of 5 poses, both signs of the 6 load directions at
 0.3 and 1.0 of each load, low rates): ``linear`` (no effect: ``auto`` must not overfit),
@@ -38,13 +41,16 @@ from exact_statics import exact_statics_topics  # noqa: E402
 from synthetic import LOADS, POSES_DEG, TRUE_K, protocol  # noqa: E402
 
 from fsw_ident.errors import UserError  # noqa: E402
-from fsw_ident.files.shipped import DEFAULT_ROBOT  # noqa: E402
+from fsw_ident.files.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT  # noqa: E402
 from fsw_ident.fit.stiffness_fit import FitSettings  # noqa: E402
 from fsw_ident.lifecycle.calibration import calibrate_recording  # noqa: E402
 from fsw_ident.logs.mcap_writer import write_log  # noqa: E402
 from fsw_ident.logs.recording import TopicNames  # noqa: E402
 from fsw_ident.logs.recording_stream import read_recording  # noqa: E402
+from fsw_ident.model.compensator import SpringCompensator  # noqa: E402
+from fsw_ident.model.joint_laws import JointLaw, JointModels  # noqa: E402
 from fsw_ident.model.robot import load_robot  # noqa: E402
+from fsw_ident.rig.virtual_rig import load_rig_protocol, run_virtual_rig  # noqa: E402
 
 EFFECTS = ("linear", "lost-motion", "multilinear", "compensator", "hysteresis", "all")
 RATES = {"joint_states": 50.0, "wrench": 100.0, "joint_deflection": 50.0, "tracker": 10.0}
@@ -77,13 +83,26 @@ def truth(effect: str):
     return laws, spring, friction, expected
 
 
-def covered(interval, value) -> bool:
-    low, high = interval
-    return (low is None or low <= value) and (high is None or value <= high)
+def rig_truth(effect: str) -> JointModels:
+    """The rig's robot of ``effect``: the same numbers as :func:`truth`, as the toolkit's laws."""
+    laws = [JointLaw("linear", k) for k in TRUE_K]
+    compensators = {}
+    if effect in ("lost-motion", "all"):
+        laws[4] = JointLaw("lost-motion", TRUE_K[4], WIDTH, TORQUE_SCALE)
+    if effect in ("multilinear", "all"):
+        laws[3] = JointLaw("multilinear", TRUE_K[3], slopes=(LOW_SLOPE,),
+                           breakpoints=(BREAKPOINT,))
+    if effect in ("compensator", "all"):
+        compensators[1] = SpringCompensator(SPRING.a, SPRING.r, SPRING.offset, SPRING.preload,
+                                            SPRING.rate)
+    if effect in ("hysteresis", "all"):
+        laws[5] = JointLaw("linear", TRUE_K[5], friction_torque=FRICTION)
+    return JointModels(tuple(laws), compensators)
 
 
-def one(robot, effect: str, seed: int, folder: Path) -> dict:
-    laws, spring, friction, expected = truth(effect)
+def generator_recording(robot, effect: str, seed: int, folder: Path) -> tuple[Path, str]:
+    """A recording of the independent generator on the test protocol, and its target frame."""
+    laws, spring, friction, _ = truth(effect)
 
     def deflection_of(q, w):
         if friction.any():
@@ -92,13 +111,31 @@ def one(robot, effect: str, seed: int, folder: Path) -> dict:
 
     topics = exact_statics_topics(robot, PROTOCOL, TRUE_K, np.random.default_rng(seed),
                                   deflection_of=deflection_of)
-    path = write_log(folder / f"{effect}-{seed}.mcap", topics)
+    return write_log(folder / f"{effect}-{seed}.mcap", topics), "tracker_target"
+
+
+def rig_recording(robot, effect: str, seed: int, folder: Path) -> tuple[Path, str]:
+    """A recording of the virtual rig running the shipped protocol, and its target frame."""
+    rig = load_rig_protocol(DEFAULT_PROTOCOL, robot)
+    run = run_virtual_rig(robot, rig, TRUE_K, seed, joint_models=rig_truth(effect))
+    return write_log(folder / f"{effect}-{seed}.mcap", run.topics), rig.target_frame
+
+
+def covered(interval, value) -> bool:
+    low, high = interval
+    return (low is None or low <= value) and (high is None or value <= high)
+
+
+def one(robot, effect: str, seed: int, folder: Path, recorded) -> dict:
+    _, spring, _, expected = truth(effect)
+    path, target_frame = recorded(robot, effect, seed, folder)
     recording = read_recording([path], TopicNames(), robot_joints=robot.joint_names,
                                robot_name=robot.name, robot_frames=frozenset(robot.frames))
     try:
-        calibration = calibrate_recording(recording, robot, "tracker_target",
+        calibration = calibrate_recording(recording, robot, target_frame,
                                           FitSettings(choose_laws=True))
     except UserError as error:
+        path.unlink()
         return {"correct": False, "inside": [], "held_out": np.nan, "error": str(error)}
     chosen = calibration.choice.laws
     row = next(r for r in calibration.choice.table(robot.joint_names) if r["chosen"])
@@ -128,14 +165,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=40)
     parser.add_argument("--effects", default=",".join(EFFECTS))
+    parser.add_argument("--source", choices=("generator", "rig"), default="generator")
     args = parser.parse_args()
+    recorded = generator_recording if args.source == "generator" else rig_recording
     robot = load_robot(DEFAULT_ROBOT)
     print(f"{'effect':<12} {'seeds':>5} {'true family':>12} {'95 % coverage':>14} "
           f"{'held-out RMS/noise (median)':>28} {'s per seed':>10}")
     with tempfile.TemporaryDirectory() as folder:
         for effect in args.effects.split(","):
             start = time.perf_counter()
-            runs = [one(robot, effect, 1000 + seed, Path(folder)) for seed in range(args.seeds)]
+            runs = [one(robot, effect, 1000 + seed, Path(folder), recorded)
+                    for seed in range(args.seeds)]
             inside = [v for r in runs for v in r["inside"]]
             print(f"{effect:<12} {len(runs):>5} "
                   f"{100 * np.mean([r['correct'] for r in runs]):>11.0f}% "
