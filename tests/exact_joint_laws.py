@@ -81,7 +81,7 @@ def equilibrium_with_laws(robot, q, wrench, wrench_frame, laws, spring=None, joi
 
 
 def history_with_friction(robot, q, wrench, wrench_frame, laws, friction, spring=None, joint=1,
-                          move_steps=25, tolerance_rad=1e-15, iterations=200):
+                          move_steps=100, tolerance_rad=1e-15, iterations=200):
     """``(N, n)`` link minus motor angles at the schedule's levels ``q`` (N, n), ``wrench``
     (N, 6) taken in turn, each joint with a friction torque ``friction[i]`` (N*m) beside its
     spring ``laws[i]`` (a function of the spring's torque), and ``spring`` (a :class:`Spring`)

@@ -63,7 +63,7 @@ LAW_PARAMETERS = {"linear": ("c",), "lost-motion": ("c", "width_rad"),
 MAX_WIDTH = 0.05
 #: The points at which a move between poses (straight in joint space, as robots move
 #: point-to-point) is followed, for the friction's state at the next pose's reference.
-MOVE_POINTS = 16
+MOVE_POINTS = 64
 #: The shapes searched, as fractions of the largest gearbox torque a joint carried.
 SHAPE_GRIDS = {"lost-motion": np.geomspace(0.004, 1.0, 19),
                "multilinear": np.geomspace(0.03, 0.7, 12),

@@ -133,7 +133,7 @@ def _wrench_topic(t, protocol, noise, rng, topic, frame, stamp_ns) -> TopicData:
 
 #: The pieces a move between poses is cut into to follow a joint's torque along it (the torque
 #: of a hold or a load ramp at one pose is monotone between the schedule's knots).
-MOVE_PIECES = 16
+MOVE_PIECES = 64
 
 
 def hysteresis_branch(robot: RobotModel, protocol: LoadProtocol, joint_models: JointModels,
