@@ -37,7 +37,8 @@ def add_parser(commands) -> None:
     simulate.add_argument("--truth", type=Path,
                           help="the true stiffness (default: the robot's nominal stiffness); its "
                                "'joint_models' section, if any, gives the true robot lost motion, "
-                               "a stiffness that grows with torque or a gravity compensator")
+                               "a stiffness that grows with torque, hysteresis (its robot "
+                               "follows its torque history) or a gravity compensator")
     simulate.add_argument("--out", type=output_path, required=True, help="output folder")
     simulate.add_argument("--seed", type=non_negative_int, default=0,
                           help="random seed (default: 0)")
