@@ -6,7 +6,7 @@ with the effect, not the rig's code path) or, with ``--source rig``, of the virt
 the simulated CAN bus) running the shipped ``static-full`` protocol.
 
     python benchmarks/joint_model_choice.py [--seeds 40] [--effects linear,lost-motion,...]
-                                            [--source generator|rig]
+                                            [--source generator|rig] [--first-seed 1000]
 
 Effects (each alone, on the test protocol of 5 poses, both signs of the 6 load directions at
 0.3 and 1.0 of each load, low rates): ``linear`` (no effect: ``auto`` must not overfit),
@@ -164,6 +164,7 @@ def one(robot, effect: str, seed: int, folder: Path, recorded) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=40)
+    parser.add_argument("--first-seed", type=int, default=1000)
     parser.add_argument("--effects", default=",".join(EFFECTS))
     parser.add_argument("--source", choices=("generator", "rig"), default="generator")
     args = parser.parse_args()
@@ -174,7 +175,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for effect in args.effects.split(","):
             start = time.perf_counter()
-            runs = [one(robot, effect, 1000 + seed, Path(folder), recorded)
+            runs = [one(robot, effect, args.first_seed + seed, Path(folder), recorded)
                     for seed in range(args.seeds)]
             inside = [v for r in runs for v in r["inside"]]
             print(f"{effect:<12} {len(runs):>5} "
