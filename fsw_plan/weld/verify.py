@@ -21,14 +21,18 @@ import pandas as pd
 from fsw_ident.errors import InputError
 from fsw_ident.model import JointStiffness
 from fsw_plan.cell.cell_file import Cell
+from fsw_plan.cell.robot_stiffness import deflection_model
 from fsw_plan.index.cartesian import cartesian_compliance
 from fsw_plan.index.deflection import AXES, seam_axes, tool_deflection
+from fsw_plan.index.joint_deflection import is_laws, joint_deflection
 from fsw_plan.weld.simulation import (ForceProfile, WeldSchedule, compensated_command,
-                                      loaded_joints, weld_schedule)
+                                      loaded_joints, taught_state, weld_schedule)
 
 #: The welds simulated, in order: (name, which poses, compensated).
 CASES = (("default", "default", False), ("default compensated", "default", True),
          ("plan", "plan", False), ("plan compensated", "plan", True))
+#: The welds ``verify --compare MODEL.json`` adds: the same poses compensated with that model.
+COMPARED_CASES = (("default compared", "default"), ("plan compared", "plan"))
 #: How far (m) the plan's joints may put the tool from its seam point in the given cell.
 PLAN_CELL_TOLERANCE = 1e-5
 
@@ -112,42 +116,58 @@ def poses_in_true_cell(true_cell: Cell, poses: PlanPoses, table: pd.DataFrame) -
 
 
 def schedule_commands(cell: Cell, poses: PlanPoses, schedule: WeldSchedule,
-                      model: JointStiffness | None, name: str, actual: PlanPoses | None = None
+                      model: JointStiffness | None, name: str, actual: PlanPoses | None = None,
+                      taught: np.ndarray | None = None
                       ) -> tuple[np.ndarray, np.ndarray, int]:
     """The joint commands ``(K, 6)`` rad of the samples of ``schedule`` along ``poses``: the
-    planned joints, or compensated with ``model`` for the samples' forces (unless it is None);
+    taught commands, or compensated with ``model`` for the samples' forces (unless it is None);
     the forces ``(K, 3)`` N in the robot's base axes and the compensation's iterations.
-    ``actual``: the same poses where the seam really is (a true cell's), whose axes the process
-    forces follow; the compensation knows only ``poses``."""
+    ``taught``: the commands ``(N, 6)`` rad that hold the poses' joints under the arm's weight
+    alone (what the robot was taught; default the planned joints, the program's points); the
+    compensation moves them by what ``model`` predicts from the taught state to the loaded one
+    (:func:`fsw_plan.weld.simulation.taught_state`). ``actual``: the same poses where the seam
+    really is (a true cell's), whose axes the process forces follow; the compensation knows
+    only ``poses``."""
     robot, frame = cell.robot, cell.ik.frame
     actual = poses if actual is None else actual
+    taught = poses.q if taught is None else taught
     at = schedule.point
     force = np.einsum("kj,kji->ki", schedule.force_seam, actual.axes[at])
-    command, iterations = poses.q[at], 0
+    command, iterations = taught[at], 0
     if model is not None:
-        rotation, _ = robot.frame_pose(command, frame)
+        joints = deflection_model(model, f"weld {name}: the compensation's stiffness file")
+        reference = taught_state(robot, poses.q, joints).with_command(taught).at(at)
+        rotation, _ = robot.frame_pose(poses.q[at], frame)
         believed = np.einsum("kj,kji->ki", schedule.force_seam, poses.axes[at])
         try:
             command, iterations = compensated_command(robot, frame, command, rotation,
-                                                      poses.point[at], believed,
-                                                      model.compliance())
+                                                      poses.point[at], believed, joints,
+                                                      reference=reference)
         except ValueError as error:            # a model far from this robot
             raise InputError(f"weld {name}: {error}; is the compensation's stiffness file "
-                             "(--compensate) this robot's?") from None
+                             "(--compensate, --compare) this robot's?") from None
     return command, force, iterations
 
 
 def simulate(cell: Cell, poses: PlanPoses, schedule: WeldSchedule, truth: JointStiffness,
              model: JointStiffness | None, name: str, actual: PlanPoses | None = None) -> Weld:
-    """The weld of ``poses`` on the robot of stiffness ``truth``; compensated with ``model``
-    unless it is None. ``actual``: the same poses where the seam really is (a true cell's),
-    which the process forces follow and the error is measured against; the compensation
-    knows only ``poses``."""
+    """The weld of ``poses`` on the robot of stiffness ``truth`` (taught at the poses' joints
+    under its weight alone, :func:`fsw_plan.weld.simulation.taught_state`); compensated with
+    ``model`` unless it is None. ``actual``: the same poses where the seam really is (a true
+    cell's), which the process forces follow and the error is measured against; the
+    compensation knows only ``poses``."""
     robot, frame = cell.robot, cell.ik.frame
     actual = poses if actual is None else actual
     at = schedule.point
-    command, force, iterations = schedule_commands(cell, poses, schedule, model, name, actual)
-    theta = loaded_joints(robot, frame, command, force, truth.compliance())
+    joints = deflection_model(truth, f"weld {name}: the true stiffness file")
+    taught = taught_state(robot, poses.q, joints)
+    command, force, iterations = schedule_commands(cell, poses, schedule, model, name, actual,
+                                                   taught.command)
+    try:
+        theta = loaded_joints(robot, frame, command, force, joints, reference=taught.at(at))
+    except ValueError as error:
+        raise InputError(f"weld {name}: the true stiffness file's (--stiffness) joint laws: "
+                         f"{error}") from None
     _, tool = robot.frame_pose(theta, frame)
     error = np.einsum("kij,kj->ki", actual.axes[at], tool - actual.point[at])
     tool_table = np.einsum("kji,kj->ki", actual.table_rotation[at],
@@ -158,19 +178,28 @@ def simulate(cell: Cell, poses: PlanPoses, schedule: WeldSchedule, truth: JointS
 def first_order_agreement(cell: Cell, poses: PlanPoses, table: pd.DataFrame,
                           truth: JointStiffness) -> dict:
     """The exact equilibrium at the nominal process forces against the first-order deviation
-    ``(J C J^T)[:3, :3] F`` with the same (true) stiffness, and against the plan's own
-    prediction (``dev_*_mm``, made with the stiffness the plan was given): the largest and mean
-    difference relative to the exact deviation's length, and per axis the largest in mm."""
+    (the Jacobian held: ``(J C J^T)[:3, :3] F``, or with joint laws ``J dtheta`` by
+    :func:`fsw_plan.index.joint_deflection.joint_deflection`) with the same (true) stiffness,
+    and against the plan's own prediction (``dev_*_mm``, made with the stiffness the plan was
+    given), each counted from the taught state: the largest and mean difference relative to
+    the exact deviation's length, and per axis the largest in mm."""
     process = cell.process
     nominal = np.array([-process.forward_to_normal * process.forging_force,
                         process.lateral_force, process.forging_force])
     force = np.einsum("j,kji->ki", nominal, poses.axes)
-    compliance = truth.compliance()
-    theta = loaded_joints(cell.robot, cell.ik.frame, poses.q, force, compliance)
+    joints = deflection_model(truth, "the true stiffness file")
+    taught = taught_state(cell.robot, poses.q, joints)
+    theta = loaded_joints(cell.robot, cell.ik.frame, taught.command, force, joints,
+                          reference=taught)
     _, tool = cell.robot.frame_pose(theta, cell.ik.frame)
     exact = np.einsum("kij,kj->ki", poses.axes, tool - poses.point)
     jacobian = cell.robot.jacobian(poses.q, cell.ik.frame)
-    linear = tool_deflection(cartesian_compliance(jacobian, compliance), force)
+    if is_laws(joints):
+        load = np.einsum("kri,kr->ki", jacobian[:, :3], force)
+        turn, _ = joint_deflection(joints, taught.torque, load, poses.q)
+        linear = np.einsum("kri,ki->kr", jacobian[:, :3], turn)
+    else:
+        linear = tool_deflection(cartesian_compliance(jacobian, joints), force)
     first_order = np.einsum("kij,kj->ki", poses.axes, linear)
     planned = 1e-3 * table[[f"dev_{axis}_mm" for axis in AXES]].to_numpy(float)[poses.rows]
     length = np.linalg.norm(exact, axis=1)
@@ -200,16 +229,22 @@ def error_stats(error: np.ndarray) -> dict:
 def verify_plan(cell: Cell, table: pd.DataFrame, folder: Path, truth: JointStiffness,
                 model: JointStiffness, profile: ForceProfile = ForceProfile(),
                 progress=lambda fraction: None,
-                true_cell: Cell | None = None) -> tuple[list[Weld], dict]:
+                true_cell: Cell | None = None,
+                compared: JointStiffness | None = None) -> tuple[list[Weld], dict]:
     """The four welds of :data:`CASES` and the first-order check of the plan; with
     ``true_cell``, welded in that cell (the cell as it is, the plan's cell as it was believed
-    to be: :func:`simulate`'s ``actual``)."""
+    to be: :func:`simulate`'s ``actual``); with ``compared``, the welds of
+    :data:`COMPARED_CASES` beside them, compensated with that stiffness."""
     if true_cell is not None and true_cell.robot.joint_names != cell.robot.joint_names:
         raise InputError(f"true cell {true_cell.source}: its robot's joints "
                          f"({', '.join(true_cell.robot.joint_names)}) are not the plan's "
                          f"({', '.join(cell.robot.joint_names)})")
+    cases = [(name, which, model if compensated else None)
+             for name, which, compensated in CASES]
+    if compared is not None:
+        cases += [(name, which, compared) for name, which in COMPARED_CASES]
     welds, poses = [], {}
-    for number, (name, which, compensated) in enumerate(CASES):
+    for number, (name, which, compensation) in enumerate(cases):
         if which not in poses:
             poses[which] = plan_poses(cell, table, which, folder)
         chosen = poses[which]
@@ -218,9 +253,8 @@ def verify_plan(cell: Cell, table: pd.DataFrame, folder: Path, truth: JointStiff
         schedule = weld_schedule(table["time_s"].to_numpy(float)[chosen.rows], cell.process,
                                  profile)
         actual = None if true_cell is None else poses_in_true_cell(true_cell, chosen, table)
-        welds.append(simulate(cell, chosen, schedule, truth, model if compensated else None,
-                              name, actual))
-        progress((number + 1) / (len(CASES) + 1))
+        welds.append(simulate(cell, chosen, schedule, truth, compensation, name, actual))
+        progress((number + 1) / (len(cases) + 1))
     agreement = first_order_agreement(cell, poses["plan"], table, truth)
     progress(1.0)
     return welds, agreement
