@@ -83,6 +83,22 @@ def test_the_branch_is_the_direction_of_the_last_torque_change_larger_than_the_l
     assert np.all(branch(history, history, 0.0) == 0.0)
 
 
+def test_a_deflection_change_starts_on_the_mean_curve_and_sticks_within_the_friction():
+    models = JointModels(LAWS)
+    start = np.array([0.0, 0.0, 0.0, 0.0, 30.0, -20.0])
+    for change in (5.0, -11.9, 40.0, -300.0):
+        moved = models.deflection_change(start, start + change)
+        # joint 6, a linear spring: stuck below tau_f, then dragged tau_f behind the torque
+        slipped = np.sign(change) * max(abs(change) - FRICTION, 0.0)
+        assert moved[5] == pytest.approx(slipped / TRUE_K[5], rel=1e-12, abs=1e-20)
+        assert moved[0] == pytest.approx(change / TRUE_K[0], rel=1e-12)
+        # joint 5, a soft zone: the same rule on its own curve (friction 8 N*m)
+        slip = np.sign(change) * max(abs(change) - 8.0, 0.0)
+        expected = (lost_motion(30.0 + slip, TRUE_K[4], 1e-4, 50.0)
+                    - lost_motion(30.0, TRUE_K[4], 1e-4, 50.0))
+        assert moved[4] == pytest.approx(expected, rel=1e-10, abs=1e-20)
+
+
 def _document(laws=LAWS):
     return {"joint_names": list(NAMES), "k_theta": TRUE_K.tolist(),
             "joint_models": joint_models_document(JointModels(laws), NAMES)}

@@ -42,7 +42,7 @@ import numpy as np
 
 from fsw_ident.errors import InputError
 from fsw_ident.files.readable import is_number
-from fsw_ident.model import lost_motion, multilinear
+from fsw_ident.model import hysteresis, lost_motion, multilinear
 from fsw_ident.model.compensator import HarmonicCompensator, SpringCompensator
 
 SCHEMA_VERSION = 1
@@ -165,8 +165,16 @@ class JointModels:
         """``(..., n)`` the deflections' change (rad) when the gearbox torques go from
         ``torque_from`` to ``torque_to`` (N*m, ``(..., n)`` each): the state a deflection is
         counted from (a taught pose under the arm's weight) and the loaded one, both known where
-        the law is evaluated."""
-        return self.deflection(torque_to) - self.deflection(torque_from)
+        the law is evaluated. A joint with hysteresis starts on its mean curve and its friction
+        holds it until the torque has changed by ``tau_f`` (the play operator's one step,
+        :mod:`.hysteresis`): a change below that does not turn it, a larger one puts it on the
+        branch of its direction."""
+        torque_from = np.asarray(torque_from, dtype=float)
+        torque_to = np.asarray(torque_to, dtype=float)
+        friction = self.friction_torque
+        elastic = np.clip(torque_from, torque_to - friction, torque_to + friction)
+        return (self.deflection(torque_to, hysteresis.branch(torque_to, elastic, friction))
+                - self.deflection(torque_from))
 
     def tangent_stiffness(self, torque: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """``(..., n)`` each joint's stiffness ``d tau / d dtheta`` (N*m/rad) at the gearbox
