@@ -162,3 +162,9 @@ def test_auto_finds_the_friction_torque_of_a_noisy_recording(tmp_path, capsys, r
     assert low <= FRICTION <= high and std < 0.05 * FRICTION
     k, k_std = np.array(document["k_theta"]), np.array(document["k_theta_std"])
     assert np.all(np.abs(k - TRUE_K) < 4.5 * k_std)
+    # validate predicts each plateau on the branch its history gives it, as the fit did: to
+    # the noise (from each pose's reference on the mean curve it would be several times it)
+    assert main(["validate", str(out), str(log), "--json", "--plot",
+                 str(tmp_path / "v.png")]) == 0
+    errors = json.loads(capsys.readouterr().out)["errors"]["k.json"]["joint_deflection"]
+    assert errors["overall"]["rms"] < 1.5 * errors["overall"]["noise_rms"]

@@ -115,12 +115,16 @@ def law_deflection(observations: Observations, deflected: Observations, robot: R
     """``(K, n)`` each plateau's joint deflection change (rad) by the joint laws: from the
     gearbox torques at the pose's reference (gravity's and the compensators' at its link-side
     angles) to those loaded (the load's torque change added, the compensators' at the loaded
-    angles), as the fit's columns take them (:func:`fsw_ident.fit.joint_model_fit.law_data`)."""
-    from fsw_ident.fit.joint_model_fit import law_data
+    angles), as the fit's columns take them (:func:`fsw_ident.fit.joint_model_fit.law_data`);
+    a joint with hysteresis on the branch its torques' history in the recording gives each
+    plateau and its reference, as the fit's column does."""
+    from fsw_ident.fit.joint_model_fit import law_data, plateau_branches
     data = law_data(observations, deflected, robot, compliance)
     reference = data.reference_torque + laws.link_torque(data.reference_angle)
     loaded = data.reference_torque + data.torque + laws.link_torque(data.loaded_angle)
-    return laws.deflection_change(reference, loaded)
+    loaded_branch, reference_branch = plateau_branches(data, laws.friction_torque)
+    return (laws.deflection(loaded, loaded_branch)
+            - laws.deflection(reference, reference_branch))
 
 
 def summarize(comparison: SetupComparison, rows: np.ndarray | None = None) -> ErrorSummary:
