@@ -39,7 +39,7 @@ def load_robot(path: str | Path | None = None) -> RobotModel:
 
 def fit_recordings(paths: Sequence[str | Path], robot: RobotModel | str | Path | None = None, *,
                    target_frame: str | None = None, setup: str = "auto",
-                   fit: FitSettings = FitSettings(),
+                   fit: FitSettings = FitSettings(choose_laws=True),
                    plateaus: PlateauSettings = PlateauSettings(),
                    sensor: str | Path | None = None, equipment: Equipment | None = None,
                    prior: str | Path | None = None, topics: TopicNames = TopicNames(),
@@ -49,7 +49,9 @@ def fit_recordings(paths: Sequence[str | Path], robot: RobotModel | str | Path |
 
     ``robot``: a model, or its file (default: the shipped robot). ``target_frame``: the frame
     whose origin the tracker measures (default: the wrench frame). ``setup``: ``auto`` (every
-    deflection measurement present), ``joint`` or ``tracker``. ``sensor``: the F/T sensor's
+    deflection measurement present), ``joint`` or ``tracker``. ``fit``: by default each joint's
+    law chosen from the data, as the command's default ``--model auto`` chooses it
+    (``FitSettings()``: linear springs only). ``sensor``: the F/T sensor's
     ``.cal`` file (its identity goes into the sources, its accuracy into the Type B
     uncertainty); ``equipment``: the Type B inputs themselves instead (default: from
     ``sensor`` and :data:`fsw_ident.lifecycle.calibration.EQUIPMENT_DEFAULTS`). ``prior``: a

@@ -153,8 +153,8 @@ def _fit_welds(args: argparse.Namespace, robot, prior, forced: list[str], out: P
     from fsw_ident.lifecycle.weld_calibration import calibrate_welds
     from fsw_ident.model.stiffness_file import nominal_stiffness_path
     given = [option for key, option in _LOAD_TEST_ONLY.items() if getattr(args, key)]
-    if args.model != "diagonal":
-        given.append(f"--model {args.model}")
+    if args.model == "full":               # auto, the default, is the linear one for welds
+        given.append("--model full")
     if given:
         raise InputError(f"{args.logs[0]}: no load plateaus, so read as weld recordings, which "
                          f"are fitted with the diagonal linear model only: leave out "

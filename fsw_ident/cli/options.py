@@ -99,12 +99,13 @@ def add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> Non
     parser.add_argument("--accept-residuals", action="store_true",
                         help="write the stiffness even when the residuals are many times the "
                              "plateaus' scatter (the warning goes into the file)")
-    parser.add_argument("--model", choices=MODELS + ("auto",), default="diagonal",
-                        help="diagonal K_theta (default), full (symmetric positive definite), "
-                             "or auto: diagonal with each joint's law (linear, lost-motion, "
-                             "multilinear, hysteresis, compensator on joint 2) chosen by "
-                             "held-out prediction (over poses and load steps), with a table of "
-                             "the candidates")
+    parser.add_argument("--model", choices=MODELS + ("auto",), default="auto",
+                        help="auto (default): diagonal K_theta with each joint's law (linear, "
+                             "lost-motion, multilinear, hysteresis, compensator on joint 2) "
+                             "chosen by held-out prediction (over poses and load steps), the "
+                             "simplest that predicts to the noise, with a table of the "
+                             "candidates; diagonal: linear springs only; full: a symmetric "
+                             "positive definite K_theta")
     parser.add_argument("--joint-model", type=joint_model_spec, default=(), metavar="SPEC",
                         help="joint laws beyond the linear spring, e.g. "
                              "j2=compensator,j5=lost-motion (jN the N-th joint, or its name; "

@@ -284,10 +284,16 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
         prior_k = prior.for_robot(robot, f"prior {prior_path}", force_robot).k_theta
         prior_joints = frozenset(result.reasons)
         result = fit_stiffness(observations, fit_settings, prior_k, prior_joints)
-    if prior_joints and (fit_settings.joint_laws or fit_settings.choose_laws):
+    if prior_joints and fit_settings.joint_laws:
         raise InputError("--prior supplies joints the data cannot identify "
                          f"({', '.join(sorted(prior_joints))}), and joint laws are fitted only "
-                         "with every joint identified: leave out --joint-model and --model auto")
+                         "with every joint identified: leave out --joint-model")
+    if prior_joints and fit_settings.choose_laws:
+        frame_notes = frame_notes + [
+            "no joint law chosen: --prior supplies joints the data cannot identify "
+            f"({', '.join(sorted(prior_joints))}), and joint laws are fitted only with every "
+            "joint identified; fitted as linear springs"]
+        fit_settings = replace(fit_settings, choose_laws=False)
     deflected, result = relinearized_fit(observations, robot, fit_settings, result, prior_k,
                                          prior_joints)
     budget = systematic_budget(deflected, result, equipment)
