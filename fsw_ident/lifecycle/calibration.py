@@ -12,6 +12,7 @@ import numpy as np
 from fsw_ident import __version__
 from fsw_ident.errors import CheckFailed, InputError, UnidentifiableError
 from fsw_ident.files.provenance import file_sha256, path_seen_from
+from fsw_ident.fit.compensator_split import split_compensator
 from fsw_ident.fit.joint_model_choice import Choice, choose_joint_models, describe_fit
 from fsw_ident.fit.joint_model_fit import JointModelFit, fit_joint_models, law_data
 from fsw_ident.fit.observations import Observations, build_observations
@@ -275,6 +276,8 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
     joint_fit = choice = hint = None
     if fit_settings.joint_laws or fit_settings.choose_laws:
         joint_fit, choice = fit_laws(observations, deflected, robot, fit_settings, result)
+        if joint_fit is not None:
+            joint_fit = split_compensator(deflected, joint_fit, robot)
     elif not accept_residuals and max(result.scatter_ratio.values()) > LAW_CHECK_RATIO:
         hint = joint_model_hint(observations, deflected, robot, fit_settings, result)
     calibration = Calibration(robot, recording, observations, deflected,
