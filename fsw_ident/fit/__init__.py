@@ -17,6 +17,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "relinearization": ["relinearized", "relinearized_fit"],
     "joint_model_fit": ["FITTED_LAWS", "JointModelFit", "fit_joint_models", "law_data"],
     "joint_model_choice": ["Choice", "choose_joint_models"],
+    "compensator_split": ["split_compensator"],
     "systematic_uncertainty": ["Budget", "Equipment", "combined_uncertainty", "systematic_budget"],
     "experiment_design": ["CRITERIA", "Design", "NoiseModel", "candidate_poses", "choose_poses",
                           "evaluate_design", "expected_observations", "sensor_noise"],

@@ -26,8 +26,8 @@ the rate by ``1/lam^2``, and when the two distances are swapped, so the base dis
 :data:`BASE_DISTANCE_M` (a convention) and the arm's is at least it. For fixed ``(r, phi0)`` the
 readings are linear in ``(o, 1/k, F0/k, rate/k)``: a grid over the geometry solves those by
 linear least squares, then all six parameters are refined together (``scipy.optimize
-.least_squares``); their covariance is the Jacobian's, scaled by the residuals' variance per
-reading when it is above the plateaus' scatter.
+.least_squares``); their covariance is the Jacobian's, the readings' noise taken from the
+residuals (as the linear fit reweights each set-up to its residuals).
 """
 
 from __future__ import annotations
@@ -173,7 +173,7 @@ def fit_spring_split(readings: AbsoluteReadings) -> SpringSplit:
     values = found.x
     dof = readings.reading.size - len(PARAMETERS)
     chi2 = float(found.fun @ found.fun)
-    variance_factor = max(chi2 / max(dof, 1), 1.0)
+    variance_factor = chi2 / max(dof, 1)            # the readings' noise from the residuals
     jacobian = found.jac * scale                       # the parameters scaled for the inverse
     covariance = np.linalg.pinv(jacobian.T @ jacobian) * variance_factor * np.outer(scale, scale)
     c, offset, arm, angle_offset, preload, rate = values
