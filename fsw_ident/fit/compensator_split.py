@@ -23,7 +23,7 @@ poses.
 The form fitted is the physical spring of :class:`fsw_ident.model.compensator.SpringCompensator`.
 Its torque is unchanged when both distances are scaled by ``lam``, the preload by ``1/lam`` and
 the rate by ``1/lam^2``, and when the two distances are swapped, so the base distance is fixed at
-:data:`BASE_DISTANCE_M` (a convention) and the arm's is at least it. For fixed ``(r, phi0)`` the
+:data:`BASE_DISTANCE_M` (a convention) and the search starts the arm's beyond it. For fixed ``(r, phi0)`` the
 readings are linear in ``(o, 1/k, F0/k, rate/k)``: a grid over the geometry solves those by
 linear least squares, then all six parameters are refined together (``scipy.optimize
 .least_squares``); their covariance is the Jacobian's, the readings' noise taken from the
