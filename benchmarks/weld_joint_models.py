@@ -111,7 +111,7 @@ def main() -> None:
             mine = welds["plan compensated"]["error_mm"]["total"]
             other = welds["plan compared"]["error_mm"]["total"]
             split = split_error(cell, plan_folder, truth, read_stiffness(auto))
-            print(f"{seed:>5} {laws:<60} {mine['max']:>9.4f} {mine['rms']:>7.4f} {split:>7.4f} "
+            print(f"{seed:>5} {laws:<60} {mine['max']:>9.2e} {mine['rms']:>7.1e} {split:>7.1e} "
                   f"{other['max']:>10.3f} {other['rms']:>7.3f} "
                   f"{time.perf_counter() - start:>5.0f}", flush=True)
 
