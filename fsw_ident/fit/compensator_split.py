@@ -96,10 +96,12 @@ def absolute_readings(observations: Observations, robot: RobotModel, models: Joi
 def _plateaus(observations: Observations, robot: RobotModel, offsets: np.ndarray):
     """``(N, n)`` each plateau's readings, their standard errors, the gearbox torques without
     compensators (N*m) and the link-side angles (rad), the references first (once each), the
-    angles those read less ``offsets`` (n,)."""
+    angles those read less ``offsets`` (n,); a plateau without a reading is NaN there (its
+    angles taken at no deflection)."""
     change = observations.joint_deflection
-    reference = observations.reference_deflection - offsets
-    loaded = observations.linearized_at(robot, reference, change.value)
+    reference = np.nan_to_num(observations.reference_deflection) - offsets
+    load = np.nan_to_num(change.value)
+    loaded = observations.linearized_at(robot, reference, load)
     reference_angle = observations.q + reference
     reference_torque = -gravity_and_slope(robot, reference_angle, slope=False)[0]
     _, first = np.unique(observations.pose, return_index=True)
@@ -107,7 +109,7 @@ def _plateaus(observations: Observations, robot: RobotModel, offsets: np.ndarray
                               observations.reference_deflection + change.value])
     se = np.concatenate([change.se_reference[first], change.se_loaded])
     torque = np.concatenate([reference_torque[first], reference_torque + loaded.torque])
-    angles = np.concatenate([reference_angle[first], reference_angle + change.value])
+    angles = np.concatenate([reference_angle[first], reference_angle + load])
     return reading, se, torque, angles
 
 
