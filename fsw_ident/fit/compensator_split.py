@@ -188,13 +188,15 @@ def split_compensator(observations: Observations, fit: JointModelFit,
     """``fit`` with each compensator joint's gearbox slope and spring from its absolute readings
     (:func:`fit_spring_split`) in place of the harmonic form's convention, with their std and
     95 % intervals; ``fit`` unchanged without joint-side deflection (a tracker sees load changes
-    only) or where the spring does not explain the readings."""
+    only), with too few readings, or where the spring does not explain them (or gives no
+    positive gearbox slope with a std)."""
     for joint in [j for j, law in fit.laws.items() if law == "compensator"]:
         readings = absolute_readings(observations, robot, fit.models, joint)
         if readings is None or readings.reading.size <= len(PARAMETERS):
             continue
         split = fit_spring_split(readings)
-        if not split.residual_ratio <= MAX_RESIDUAL_RATIO or not split.stiffness_std > 0:
+        if (not split.residual_ratio <= MAX_RESIDUAL_RATIO or not split.stiffness > 0
+                or not split.stiffness_std > 0):
             continue
         laws = list(fit.models.laws)
         laws[joint] = replace(laws[joint], stiffness=split.stiffness)
