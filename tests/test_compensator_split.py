@@ -108,9 +108,13 @@ def test_a_tracker_alone_keeps_the_harmonic_forms_convention(tmp_path, robot):
     compensator = calibration.joint_models.models.compensators[1]
     assert isinstance(compensator, HarmonicCompensator)
     assert compensator.stiffness(compensator.reference_angle) == 0.0
+    note = [w for w in calibration.warnings if w.startswith("joint_2: without joint-side")]
+    assert len(note) == 1 and "split from the gearbox is a convention" in note[0], note
 
 
 def test_a_fit_without_a_compensator_is_left_as_it_is(split):
     fit = split.joint_models
     without = replace(fit, laws={})
-    assert split_compensator(split.observations, without, split.robot) is without
+    kept, notes = split_compensator(split.observations, without, split.robot)
+    assert kept is without and notes == []
+    assert not [w for w in split.warnings if "convention" in w]

@@ -184,27 +184,38 @@ def fit_spring_split(readings: AbsoluteReadings) -> SpringSplit:
 
 
 def split_compensator(observations: Observations, fit: JointModelFit,
-                      robot: RobotModel) -> JointModelFit:
+                      robot: RobotModel) -> tuple[JointModelFit, list[str]]:
     """``fit`` with each compensator joint's gearbox slope and spring from its absolute readings
     (:func:`fit_spring_split`) in place of the harmonic form's convention, with their std and
-    95 % intervals; ``fit`` unchanged without joint-side deflection (a tracker sees load changes
-    only), with too few readings, or where the spring does not explain them (or gives no
-    positive gearbox slope with a std)."""
+    95 % intervals, and a note (for the warnings) per joint left with the convention: without
+    joint-side deflection (a tracker sees load changes only), with too few readings, or where
+    the spring does not explain them (or gives no positive gearbox slope with a std)."""
+    notes = []
     for joint in [j for j, law in fit.laws.items() if law == "compensator"]:
+        name = observations.joint_names[joint]
         readings = absolute_readings(observations, robot, fit.models, joint)
         if readings is None or readings.reading.size <= len(PARAMETERS):
+            notes.append(_convention_note(name, "without joint-side readings at enough plateaus"))
             continue
         split = fit_spring_split(readings)
         if (not split.residual_ratio <= MAX_RESIDUAL_RATIO or not split.stiffness > 0
                 or not split.stiffness_std > 0):
+            notes.append(_convention_note(
+                name, f"a spring does not explain its joint-side readings (RMS "
+                      f"{split.residual_ratio:.3g} times their scatter)"))
             continue
         laws = list(fit.models.laws)
         laws[joint] = replace(laws[joint], stiffness=split.stiffness)
         models = JointModels(tuple(laws), {**fit.models.compensators, joint: split.compensator})
         fit = replace(fit, models=models, result=_with_slope(fit.result, joint, split),
-                      uncertainty={**fit.uncertainty,
-                                   observations.joint_names[joint]: _uncertainty(split)})
-    return fit
+                      uncertainty={**fit.uncertainty, name: _uncertainty(split)})
+    return fit, notes
+
+
+def _convention_note(name: str, reason: str) -> str:
+    return (f"{name}: {reason}, its compensator is the harmonic form, whose split from the "
+            "gearbox is a convention (k_theta the whole stiffness at the poses' median angle): a "
+            "compensation that moves its motor sees it (docs/joint-models.md)")
 
 
 def _uncertainty(split: SpringSplit) -> dict:

@@ -277,7 +277,8 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
     if fit_settings.joint_laws or fit_settings.choose_laws:
         joint_fit, choice = fit_laws(observations, deflected, robot, fit_settings, result)
         if joint_fit is not None:
-            joint_fit = split_compensator(deflected, joint_fit, robot)
+            joint_fit, notes = split_compensator(deflected, joint_fit, robot)
+            deflected = replace(deflected, notes=deflected.notes + notes)
     elif not accept_residuals and max(result.scatter_ratio.values()) > LAW_CHECK_RATIO:
         hint = joint_model_hint(observations, deflected, robot, fit_settings, result)
     calibration = Calibration(robot, recording, observations, deflected,
