@@ -116,6 +116,25 @@ def test_welds_are_fitted_to_the_robots_stiffness_within_their_stated_std(capsys
     assert np.all((low < TRUTH[:5]) & (TRUTH[:5] < high))
 
 
+def test_what_monitor_says_the_welds_identify_is_what_their_refit_achieves(capsys, tmp_path,
+                                                                           welds):
+    """monitor's identifiability of the welds (which joints, how well: the implied stiffness's
+    relative std) against the weld fit of the same welds: the same joints identified, and the
+    same std within a few per cent (the fit's bounds and linearisation point differ)."""
+    implied, fitted = tmp_path / "implied.json", tmp_path / "refit.json"
+    assert ident(["monitor", *map(str, welds), "--stiffness", str(NOMINAL_STIFFNESS),
+                  "-o", str(implied)]) in (0, 3, 4)
+    code, _, err = _fit(capsys, *welds, "--prior", NOMINAL_STIFFNESS, "-o", fitted)
+    assert code == 0, err
+    said, refit = read_stiffness(implied).metadata, read_stiffness(fitted).metadata
+    assert said["identified"] == refit["identified"]
+    seen = np.array(said["identified"])
+    said_std = np.array(said["relative_std"], dtype=float)[seen]
+    refit_std = (np.array(refit["k_theta_std"], dtype=float)[seen]
+                 / read_stiffness(fitted).k_theta[seen])
+    np.testing.assert_allclose(said_std, refit_std, rtol=0.05)
+
+
 def test_a_joint_the_welds_do_not_identify_is_refused_without_a_prior(capsys, tmp_path, welds):
     out = tmp_path / "refused.json"
     code, text, err = _fit(capsys, welds[0], "-o", out)
