@@ -1,18 +1,23 @@
 """How often ``fit --model auto`` picks the true family of joint law, how often the parameters'
 95 % intervals cover the truth, and how well the chosen model predicts held-out poses, over
 seeded recordings of the independent generator (``tests/exact_joint_laws.py``: exact statics
-with the effect, not the rig's code path).
+with the effect, not the rig's code path) or, with ``--source rig``, of the virtual rig
+(``fsw-ident simulate --truth``'s code: the robot's laws in ``fsw_ident.model``, the sensor over
+the simulated CAN bus) running the shipped ``static-full`` protocol.
 
     python benchmarks/joint_model_choice.py [--seeds 40] [--effects linear,lost-motion,...]
+                                            [--source generator|rig] [--first-seed 1000]
 
 Effects (each alone, on the test protocol of 5 poses, both signs of the 6 load directions at
 0.3 and 1.0 of each load, low rates): ``linear`` (no effect: ``auto`` must not overfit),
 ``lost-motion`` (joint 5: 1e-4 rad over 50 N*m), ``multilinear`` (joint 4: a third of its
 stiffness below 200 N*m), ``compensator`` (joint 2: a spring between links 1 and 2 that changes
-its stiffness by 1.4 % over the poses), and ``all`` of them together. Per effect it prints the
+its stiffness by 1.4 % over the poses), ``hysteresis`` (joint 6: a friction torque of 10 N*m
+beside its spring), and ``all`` of them together. Per effect it prints the
 share of seeds whose chosen laws are the truth's, the coverage of the 95 % intervals of the
 parameters with a known truth (every k of the linear joints and of the lost-motion and
-multilinear ones; the width and torque scale; the low slope and the breakpoint), and the median
+multilinear and hysteresis ones; the width and torque scale; the low slope and the breakpoint;
+the friction torque), and the median
 held-out RMS / noise of the chosen model (cross-validated over the poses). Nothing is asserted.
 """
 
@@ -30,20 +35,24 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
-from exact_joint_laws import Spring, equilibrium_with_laws, lost_motion, multilinear  # noqa: E402
+from exact_joint_laws import (Spring, equilibrium_with_laws, history_with_friction,  # noqa: E402
+                              lost_motion, multilinear)
 from exact_statics import exact_statics_topics  # noqa: E402
 from synthetic import LOADS, POSES_DEG, TRUE_K, protocol  # noqa: E402
 
 from fsw_ident.errors import UserError  # noqa: E402
-from fsw_ident.files.shipped import DEFAULT_ROBOT  # noqa: E402
+from fsw_ident.files.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT  # noqa: E402
 from fsw_ident.fit.stiffness_fit import FitSettings  # noqa: E402
 from fsw_ident.lifecycle.calibration import calibrate_recording  # noqa: E402
 from fsw_ident.logs.mcap_writer import write_log  # noqa: E402
 from fsw_ident.logs.recording import TopicNames  # noqa: E402
 from fsw_ident.logs.recording_stream import read_recording  # noqa: E402
+from fsw_ident.model.compensator import SpringCompensator  # noqa: E402
+from fsw_ident.model.joint_laws import JointLaw, JointModels  # noqa: E402
 from fsw_ident.model.robot import load_robot  # noqa: E402
+from fsw_ident.rig.virtual_rig import load_rig_protocol, run_virtual_rig  # noqa: E402
 
-EFFECTS = ("linear", "lost-motion", "multilinear", "compensator", "all")
+EFFECTS = ("linear", "lost-motion", "multilinear", "compensator", "hysteresis", "all")
 RATES = {"joint_states": 50.0, "wrench": 100.0, "joint_deflection": 50.0, "tracker": 10.0}
 PROTOCOL = protocol(poses_deg=POSES_DEG + [[-20, -100, 120, 40, -70, -30]],
                     loads=np.concatenate([LOADS, -LOADS]), increments=(0.3, 1.0), hold_s=1.3,
@@ -51,12 +60,14 @@ PROTOCOL = protocol(poses_deg=POSES_DEG + [[-20, -100, 120, 40, -70, -30]],
 WIDTH, TORQUE_SCALE = 1e-4, 50.0
 LOW_SLOPE, BREAKPOINT = TRUE_K[3] / 3, 200.0
 SPRING = Spring(0.25, 0.6, 1.0, 1e5, 1e6)
+FRICTION = 10.0
 
 
 def truth(effect: str):
-    """The laws (callables), the spring and the expected ``--model auto`` choice."""
+    """The laws (callables), the spring, the friction torques and the expected ``--model auto``
+    choice."""
     laws = [partial(lambda torque, k: torque / k, k=k) for k in TRUE_K]
-    expected, spring = {}, None
+    expected, spring, friction = {}, None, np.zeros(6)
     if effect in ("lost-motion", "all"):
         laws[4] = partial(lost_motion, k=TRUE_K[4], width=WIDTH, torque_scale=TORQUE_SCALE)
         expected[4] = "lost-motion"
@@ -66,7 +77,48 @@ def truth(effect: str):
     if effect in ("compensator", "all"):
         spring = SPRING
         expected[1] = "compensator"
-    return laws, spring, expected
+    if effect in ("hysteresis", "all"):
+        friction[5] = FRICTION
+        expected[5] = "hysteresis"
+    return laws, spring, friction, expected
+
+
+def rig_truth(effect: str) -> JointModels:
+    """The rig's robot of ``effect``: the same numbers as :func:`truth`, as the toolkit's laws."""
+    laws = [JointLaw("linear", k) for k in TRUE_K]
+    compensators = {}
+    if effect in ("lost-motion", "all"):
+        laws[4] = JointLaw("lost-motion", TRUE_K[4], WIDTH, TORQUE_SCALE)
+    if effect in ("multilinear", "all"):
+        laws[3] = JointLaw("multilinear", TRUE_K[3], slopes=(LOW_SLOPE,),
+                           breakpoints=(BREAKPOINT,))
+    if effect in ("compensator", "all"):
+        compensators[1] = SpringCompensator(SPRING.a, SPRING.r, SPRING.offset, SPRING.preload,
+                                            SPRING.rate)
+    if effect in ("hysteresis", "all"):
+        laws[5] = JointLaw("linear", TRUE_K[5], friction_torque=FRICTION)
+    return JointModels(tuple(laws), compensators)
+
+
+def generator_recording(robot, effect: str, seed: int, folder: Path) -> tuple[Path, str]:
+    """A recording of the independent generator on the test protocol, and its target frame."""
+    laws, spring, friction, _ = truth(effect)
+
+    def deflection_of(q, w):
+        if friction.any():
+            return history_with_friction(robot, q, w, "ft_sensor", laws, friction, spring)
+        return equilibrium_with_laws(robot, q, w, "ft_sensor", laws, spring)
+
+    topics = exact_statics_topics(robot, PROTOCOL, TRUE_K, np.random.default_rng(seed),
+                                  deflection_of=deflection_of)
+    return write_log(folder / f"{effect}-{seed}.mcap", topics), "tracker_target"
+
+
+def rig_recording(robot, effect: str, seed: int, folder: Path) -> tuple[Path, str]:
+    """A recording of the virtual rig running the shipped protocol, and its target frame."""
+    rig = load_rig_protocol(DEFAULT_PROTOCOL, robot)
+    run = run_virtual_rig(robot, rig, TRUE_K, seed, joint_models=rig_truth(effect))
+    return write_log(folder / f"{effect}-{seed}.mcap", run.topics), rig.target_frame
 
 
 def covered(interval, value) -> bool:
@@ -74,18 +126,16 @@ def covered(interval, value) -> bool:
     return (low is None or low <= value) and (high is None or value <= high)
 
 
-def one(robot, effect: str, seed: int, folder: Path) -> dict:
-    laws, spring, expected = truth(effect)
-    topics = exact_statics_topics(
-        robot, PROTOCOL, TRUE_K, np.random.default_rng(seed),
-        deflection_of=lambda q, w: equilibrium_with_laws(robot, q, w, "ft_sensor", laws, spring))
-    path = write_log(folder / f"{effect}-{seed}.mcap", topics)
+def one(robot, effect: str, seed: int, folder: Path, recorded) -> dict:
+    _, spring, _, expected = truth(effect)
+    path, target_frame = recorded(robot, effect, seed, folder)
     recording = read_recording([path], TopicNames(), robot_joints=robot.joint_names,
                                robot_name=robot.name, robot_frames=frozenset(robot.frames))
     try:
-        calibration = calibrate_recording(recording, robot, "tracker_target",
+        calibration = calibrate_recording(recording, robot, target_frame,
                                           FitSettings(choose_laws=True))
     except UserError as error:
+        path.unlink()
         return {"correct": False, "inside": [], "held_out": np.nan, "error": str(error)}
     chosen = calibration.choice.laws
     row = next(r for r in calibration.choice.table(robot.joint_names) if r["chosen"])
@@ -104,6 +154,8 @@ def one(robot, effect: str, seed: int, folder: Path) -> dict:
             if "breakpoints_nm" in intervals and chosen.get(3) == "multilinear":
                 inside.append(covered(intervals["breakpoints_nm"][0], BREAKPOINT))
                 inside.append(covered(intervals["stiffness_nm_per_rad"][0], LOW_SLOPE))
+            if "friction_torque_nm" in intervals and chosen.get(5) == "hysteresis":
+                inside.append(covered(intervals["friction_torque_nm"], FRICTION))
     path.unlink()
     return {"correct": chosen == expected, "inside": inside,
             "held_out": row["held_out_rms_over_noise"], "chosen": chosen}
@@ -112,15 +164,19 @@ def one(robot, effect: str, seed: int, folder: Path) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=40)
+    parser.add_argument("--first-seed", type=int, default=1000)
     parser.add_argument("--effects", default=",".join(EFFECTS))
+    parser.add_argument("--source", choices=("generator", "rig"), default="generator")
     args = parser.parse_args()
+    recorded = generator_recording if args.source == "generator" else rig_recording
     robot = load_robot(DEFAULT_ROBOT)
     print(f"{'effect':<12} {'seeds':>5} {'true family':>12} {'95 % coverage':>14} "
           f"{'held-out RMS/noise (median)':>28} {'s per seed':>10}")
     with tempfile.TemporaryDirectory() as folder:
         for effect in args.effects.split(","):
             start = time.perf_counter()
-            runs = [one(robot, effect, 1000 + seed, Path(folder)) for seed in range(args.seeds)]
+            runs = [one(robot, effect, args.first_seed + seed, Path(folder), recorded)
+                    for seed in range(args.seeds)]
             inside = [v for r in runs for v in r["inside"]]
             print(f"{effect:<12} {len(runs):>5} "
                   f"{100 * np.mean([r['correct'] for r in runs]):>11.0f}% "

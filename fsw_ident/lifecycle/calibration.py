@@ -12,6 +12,7 @@ import numpy as np
 from fsw_ident import __version__
 from fsw_ident.errors import CheckFailed, InputError, UnidentifiableError
 from fsw_ident.files.provenance import file_sha256, path_seen_from
+from fsw_ident.fit.compensator_split import split_compensator
 from fsw_ident.fit.joint_model_choice import Choice, choose_joint_models, describe_fit
 from fsw_ident.fit.joint_model_fit import JointModelFit, fit_joint_models, law_data
 from fsw_ident.fit.observations import Observations, build_observations
@@ -284,16 +285,25 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
         prior_k = prior.for_robot(robot, f"prior {prior_path}", force_robot).k_theta
         prior_joints = frozenset(result.reasons)
         result = fit_stiffness(observations, fit_settings, prior_k, prior_joints)
-    if prior_joints and (fit_settings.joint_laws or fit_settings.choose_laws):
+    if prior_joints and fit_settings.joint_laws:
         raise InputError("--prior supplies joints the data cannot identify "
                          f"({', '.join(sorted(prior_joints))}), and joint laws are fitted only "
-                         "with every joint identified: leave out --joint-model and --model auto")
+                         "with every joint identified: leave out --joint-model")
+    if prior_joints and fit_settings.choose_laws:
+        frame_notes = frame_notes + [
+            "no joint law chosen: --prior supplies joints the data cannot identify "
+            f"({', '.join(sorted(prior_joints))}), and joint laws are fitted only with every "
+            "joint identified; fitted as linear springs"]
+        fit_settings = replace(fit_settings, choose_laws=False)
     deflected, result = relinearized_fit(observations, robot, fit_settings, result, prior_k,
                                          prior_joints)
     budget = systematic_budget(deflected, result, equipment)
     joint_fit = choice = hint = None
     if fit_settings.joint_laws or fit_settings.choose_laws:
         joint_fit, choice = fit_laws(observations, deflected, robot, fit_settings, result)
+        if joint_fit is not None:
+            joint_fit, notes = split_compensator(deflected, joint_fit, robot)
+            deflected = replace(deflected, notes=deflected.notes + notes)
     elif not accept_residuals and max(result.scatter_ratio.values()) > LAW_CHECK_RATIO:
         hint = joint_model_hint(observations, deflected, robot, fit_settings, result)
     calibration = Calibration(robot, recording, observations, deflected,
