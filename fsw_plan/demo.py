@@ -5,7 +5,7 @@ protocol (and the Nano17 counter-example), ``fsw-ident simulate`` of the protoco
 rig (the shipped robot with a true stiffness that is not the nominal one and catalogue-like
 gearboxes: lost motion, a stiffness that grows with torque, a gravity compensator; the F/T
 sensor over the simulated CAN bus), a second simulated recording with another seed held out for
-validation, ``fsw-ident fit --model auto`` (each joint's law chosen by the data, into a
+validation, ``fsw-ident fit`` (each joint's law chosen by the data, ``--model auto``, into a
 calibration history) and a linear fit of the same recording (refused, then written with
 ``--accept-residuals``), ``fsw-ident validate`` on the held-out log, the
 cell's calibration (``fsw-plan simulate-calibration``: tracker sweeps of a simulated cell whose
@@ -205,11 +205,12 @@ def demo_steps(settings: DemoSettings, seed: int, weld_start: float) -> list[Ste
         Step(f"simulate: held-out recording {held_out_name} (seed {seed + 1})",
              *ident, ["simulate", "--protocol", held_out, "--truth", "truth.json", "--out",
                       "held-out", "--seed", str(seed + 1)], "simulate-held-out.txt"),
-        Step(f"fit: joint stiffness and each joint's law (--model auto) from ident/{name}.mcap, "
-             "the first entry of the cell's calibration history",
-             *ident, ["fit", f"ident/{name}.mcap", "--target-frame", TARGET_FRAME, "--model",
-                      "auto", "-o", "stiffness.json", "--plot", JOINT_MODEL_PLOT,
-                      "--history", HISTORY], "fit.txt"),
+        Step(f"fit: joint stiffness and each joint's law (chosen by the data: the default "
+             f"--model auto) from ident/{name}.mcap, the first entry of the cell's calibration "
+             "history",
+             *ident, ["fit", f"ident/{name}.mcap", "--target-frame", TARGET_FRAME, "-o",
+                      "stiffness.json", "--plot", JOINT_MODEL_PLOT, "--history", HISTORY],
+             "fit.txt"),
         Step("fit: a linear fit of the same recording (every joint a linear spring): refused",
              *ident, linear_fit, "fit-linear-refused.txt", expected=(3,), quiet=True),
         Step("fit: the linear fit written all the same (--accept-residuals), to compensate a "

@@ -18,6 +18,7 @@ from fsw_ident import cli as ident_cli
 from fsw_ident.files import data_path
 from fsw_plan import cli as plan_cli
 from fsw_plan import demo
+from fsw_plan.output import demo_results
 from fsw_plan.output.demo_results import FILES
 
 #: How far (in standard deviations) the fitted stiffness may lie from the truth.
@@ -68,9 +69,8 @@ def test_fitted_stiffness_agrees_with_the_truth(quick_demo):
     k, std = np.array(fitted["k_theta"]), np.array(fitted["k_theta_std"])
     identified = np.array(fitted["identified"])
     assert identified.all()
-    # every joint but the compensated one: its gearbox's high-load slope
-    gearbox = np.arange(6) != 1
-    assert np.all(np.abs(k - truth["k_theta"])[gearbox] <= TOLERANCE_STD * std[gearbox])
+    # each joint's gearbox's high-load slope (joint 2's split from its compensator included)
+    assert np.all(np.abs(k - truth["k_theta"])[identified] <= TOLERANCE_STD * std[identified])
     nominal = json.loads(demo.data_path("robots", "zk3000_500.stiffness.json").read_text())
     assert np.all(np.abs(np.array(nominal["k_theta"]) - truth["k_theta"]) > 10 * std)
     assert "within 3 std" in quick_demo[2]
@@ -94,8 +94,8 @@ def _true_spring_stiffness(spring: dict, theta: float) -> float:
 
 def test_the_fit_chooses_the_gearboxes_laws_and_the_linear_fit_is_refused(quick_demo):
     """The fit's file has joint_models, the laws the truth has where the recording tells them
-    apart; joint 2's k is the true joint's whole stiffness at the reference angle (gearbox and
-    spring); the linear fit of the same recording is refused, then written with its residuals."""
+    apart, joint 2's spring as stiff as the truth's over the protocol's range of joint 2; the
+    linear fit of the same recording is refused, then written with its residuals."""
     folder, _, out, _ = quick_demo
     fitted = json.loads((folder / "stiffness.json").read_text())
     truth = json.loads((folder / "truth.json").read_text())["joint_models"]["joints"]
@@ -107,12 +107,11 @@ def test_the_fit_chooses_the_gearboxes_laws_and_the_linear_fit_is_refused(quick_
     assert laws["joint_6"]["law"] in ("lost-motion", "multilinear")  # seen outside its zone
     for joint in ("joint_4", "joint_5"):
         assert laws[joint]["width_rad"] == pytest.approx(truth[joint]["width_rad"], rel=0.05)
-    angle = laws["joint_2"]["compensator"]["reference_angle_rad"]
-    whole = 9.8e6 + _true_spring_stiffness(truth["joint_2"]["compensator"], angle)
-    assert fitted["k_theta"][1] == pytest.approx(whole, rel=2e-3)   # the harmonic form's reach
-    assert abs(fitted["k_theta"][1] - 9.8e6) > 5e-3 * 9.8e6          # not the gearbox's alone
-    shown = next(line for line in out.splitlines() if line.startswith("  joint_2 "))
-    assert shown.split()[3] == f"{whole:.4e}"        # the summary's truth of joint 2 is that
+    spring = laws["joint_2"]["compensator"]
+    assert spring["form"] == "spring"
+    for angle in np.radians([-95.0, -70.0, -45.0, -20.0]):
+        assert abs(_true_spring_stiffness(spring, angle)
+                   - _true_spring_stiffness(truth["joint_2"]["compensator"], angle)) < 1e-4 * 9.8e6
     chosen = [row for row in fitted["joint_model_choice"] if row["chosen"]]
     assert len(chosen) == 1 and max(chosen[0]["by_pose"], chosen[0]["by_load_step"]) < 1.5
     steps = {step["output"]: step for step in json.loads((folder / "demo.json").read_text())[
@@ -123,11 +122,34 @@ def test_the_fit_chooses_the_gearboxes_laws_and_the_linear_fit_is_refused(quick_
     assert refused["refusal"] in (folder / "fit-linear-refused.txt").read_text()
     linear = json.loads((folder / "stiffness-linear.json").read_text())
     assert "joint_models" not in linear and max(linear["scatter_ratio"].values()) > 5
-    for law in ("multilinear", "lost-motion", "linear + compensator (harmonic)"):
+    for law in ("multilinear", "lost-motion", "linear + compensator (spring)"):
         assert law in out
     html = (folder / "report.html").read_text()
     assert "The gearboxes&#x27; laws, chosen by the data" in html
     assert "stiffness.joint-models.png" in html and "the gearboxes are not linear springs" in html
+
+
+def test_a_harmonic_compensators_joint_is_compared_with_the_truths_whole_stiffness():
+    """Where a fit keeps the harmonic form (its k_theta the joint's whole stiffness at the
+    reference angle), the truth shown is the true gearbox's k plus the true spring's stiffness
+    there, as the spring's geometry gives it."""
+    truth = json.loads(data_path("samples", "truth-gearbox.json").read_text())
+    angle = -1.0
+    stiffness = {"joint_names": truth["joint_names"], "k_theta": [9.69e6] * 6,
+                 "k_theta_std": [1e3] * 6, "joint_models": {"version": 1, "joints": {
+                     "joint_2": {"law": "linear", "compensator": {
+                         "form": "harmonic", "u_cos_nm": 4.8e5, "u_sin_nm": 3.0e5,
+                         "reference_angle_rad": angle}}}}}
+    results = demo_results.DemoResults(Path("."), None, stiffness, truth, *[None] * 4, {}, {},
+                                       {})
+    joints = demo_results.joint_results(results)
+    whole = 9.8e6 + _true_spring_stiffness(truth["joint_models"]["joints"]["joint_2"][
+        "compensator"], angle)
+    assert joints[1].truth == pytest.approx(whole, rel=1e-9) and "-57.30 deg" in joints[
+        1].truth_basis
+    assert joints[0].truth == truth["k_theta"][0] and joints[0].truth_basis is None
+    assert demo_results.law_text(stiffness["joint_models"]["joints"]["joint_2"])[0] == (
+        "linear + compensator (harmonic)")
 
 
 def test_the_weld_on_the_true_robot_compensated_with_the_chosen_laws_and_the_linear_fit(
@@ -140,7 +162,7 @@ def test_the_weld_on_the_true_robot_compensated_with_the_chosen_laws_and_the_lin
     chosen = record["welds"]["plan compensated"]["error_mm"]["total"]
     linear = record["welds"]["plan compared"]["error_mm"]["total"]
     uncompensated = record["welds"]["plan"]["error_mm"]["total"]["max"]
-    assert chosen["max"] < 0.05 < 0.1 * uncompensated < linear["max"] < uncompensated
+    assert chosen["max"] < 0.01 < 0.1 * uncompensated < linear["max"] < uncompensated
     lines = out.splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith("plan/ welded on the true"))
     assert lines[start + 1].split()[4:7] == [f"{chosen['max']:.4f}", "/", f"{chosen['rms']:.4f}"]
@@ -275,10 +297,9 @@ def test_the_welds_show_nominal_against_fitted_with_and_without_compensation(qui
     fitted_error = fitted["welds"]["plan compensated"]["error_mm"]["total"]["max"]
     nominal_error = nominal["welds"]["plan compensated"]["error_mm"]["total"]["max"]
     uncompensated = fitted["welds"]["plan"]["error_mm"]["total"]["max"]
-    # compensation with the fitted stiffness removes nearly all of the deviation (what is left
-    # is mostly joint 2's split between its gearbox and its compensator); with the nominal one,
-    # the stiffness error (several % per joint) is left
-    assert fitted_error < 0.02 < nominal_error < 0.5 * uncompensated
+    # compensation with the fitted stiffness removes nearly all of the deviation; with the
+    # nominal one, the stiffness error (several % per joint) is left
+    assert fitted_error < 0.01 < nominal_error < 0.5 * uncompensated
     lines = out.splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith("the welds on the"))
     table = "\n".join(lines[start:start + 6])
