@@ -624,7 +624,9 @@ def _steps(results: DemoResults) -> str:
     return _section("The commands, as you would type them (in this folder)",
                     table(["step", "command", "exit code", "s"], rows, (1,)),
                     _paragraph("Exit code 3 of the Nano17 design is its verdict: the protocol "
-                               "cannot identify some joints with that sensor."),
+                               "cannot identify some joints with that sensor; of the linear fit, "
+                               "its refusal of residuals many times the noise; of monitor, that it "
+                               "gives no verdict on a joint the weld never turns."),
                     *[_paragraph(f"Warning of a step: {warning}") for warning in warnings])
 
 
