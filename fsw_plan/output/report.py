@@ -235,10 +235,11 @@ def _joint_laws(results: DemoResults) -> str:
         return _section(title, _missing("stiffness.json's joint_models"))
     chosen = chosen_model(results.stiffness)
     text = _paragraph(
-        "The simulated robot's gearboxes are not linear springs: its truth (truth.json, a copy of "
-        f"{get(results.demo, 'truth_source', default='its truth file')}) has the stiffness of "
-        "the identification table as each joint's high-load slope, with the effects a reducer "
-        "catalogue gives. The fit tried each joint with each law (lost motion, multilinear, a "
+        ("The simulated robot's gearboxes are not linear springs: its truth (truth.json, a copy "
+         f"of {get(results.demo, 'truth_source', default='its truth file')}) has the stiffness "
+         "of the identification table as each joint's high-load slope, with the effects a "
+         "reducer catalogue gives. " if get(results.truth, "joint_models") else "")
+        + "The fit tried each joint with each law (lost motion, multilinear, hysteresis, a "
         "compensator on joint 2), scored each candidate by held-out prediction (5 folds over the "
         "poses and 5 over the load steps: RMS of the held-out plateaus' errors over their "
         "scatter, about 1 for a model that predicts to the noise), and took the simplest one "
