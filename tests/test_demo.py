@@ -126,6 +126,7 @@ def test_the_fit_chooses_the_gearboxes_laws_and_the_linear_fit_is_refused(quick_
         assert law in out
     html = (folder / "report.html").read_text()
     assert "The gearboxes&#x27; laws, chosen by the data" in html
+    assert "the same torque at a base of 1 m: arm_distance_m 2.4," in html
     assert "stiffness.joint-models.png" in html and "the gearboxes are not linear springs" in html
 
 
@@ -150,6 +151,16 @@ def test_a_harmonic_compensators_joint_is_compared_with_the_truths_whole_stiffne
     assert joints[0].truth == truth["k_theta"][0] and joints[0].truth_basis is None
     assert demo_results.law_text(stiffness["joint_models"]["joints"]["joint_2"])[0] == (
         "linear + compensator (harmonic)")
+
+
+def test_a_spring_scaled_to_another_base_has_the_same_torque():
+    spring = json.loads(data_path("samples", "truth-gearbox.json").read_text())[
+        "joint_models"]["joints"]["joint_2"]["compensator"]
+    scaled = demo_results.spring_at_base(spring, 1.0)
+    assert scaled["base_distance_m"] == 1.0 and scaled["arm_distance_m"] == pytest.approx(2.4)
+    for angle in np.radians([-110.0, -60.0, -20.0]):
+        assert _true_spring_stiffness(scaled, angle) == pytest.approx(
+            _true_spring_stiffness(spring, angle), rel=1e-6)
 
 
 def test_the_weld_on_the_true_robot_compensated_with_the_chosen_laws_and_the_linear_fit(

@@ -547,8 +547,30 @@ def joint_law_rows(results: DemoResults) -> list[JointLawRow]:
         law, parameters = law_text(fitted.get(name))
         true_law, true_parameters = (law_text(truth.get(name)) if results.truth is not None
                                      else (None, None))
+        base = get(fitted, name, "compensator", "base_distance_m")
+        true_spring = get(truth, name, "compensator")
+        if (isinstance(base, (int, float)) and get(true_spring, "form") == "spring"
+                and get(true_spring, "base_distance_m") != base):
+            scaled = spring_at_base(true_spring, base)
+            true_parameters += (f" (the same torque at a base of {base:g} m: arm_distance_m "
+                                f"{scaled['arm_distance_m']:.4g}, preload_n "
+                                f"{scaled['preload_n']:.4g}, rate_n_per_m "
+                                f"{scaled['rate_n_per_m']:.4g})")
         rows.append(JointLawRow(name, law, parameters, true_law, true_parameters))
     return rows
+
+
+def spring_at_base(spring: dict, base_m: float) -> dict:
+    """A spring compensator (the stiffness file's ``form: spring`` entry: distances m, forces N,
+    rate N/m) with its geometry scaled so that its base distance is ``base_m``, and the same
+    torque at every joint angle: the lengths scale by ``s = base_m / a``, the preload by ``1/s``
+    and the rate by ``1/s^2`` (``tau = F a r sin(phi) / L``). Static tests see a spring's torque
+    alone, so a fit gives its geometry at a fixed base."""
+    scale = base_m / spring["base_distance_m"]
+    return {**spring, "base_distance_m": base_m,
+            "arm_distance_m": spring["arm_distance_m"] * scale,
+            "preload_n": spring["preload_n"] / scale,
+            "rate_n_per_m": spring["rate_n_per_m"] / scale ** 2}
 
 
 def chosen_model(stiffness: dict | None) -> dict | None:
