@@ -17,8 +17,12 @@ beside its spring), and ``all`` of them together. Per effect it prints the
 share of seeds whose chosen laws are the truth's, the coverage of the 95 % intervals of the
 parameters with a known truth (every k of the linear joints and of the lost-motion and
 multilinear and hysteresis ones; the width and torque scale; the low slope and the breakpoint;
-the friction torque), and the median
-held-out RMS / noise of the chosen model (cross-validated over the poses). Nothing is asserted.
+the friction torque), the median
+held-out RMS / noise of the chosen model (cross-validated over the poses and the load steps,
+the choice's own score), and the median and largest RMS / noise of the written stiffness file's
+prediction of another recording of the same robot (another seed), as ``fsw-ident validate``
+predicts it (the worse set-up), beside the true robot's own prediction of it (what the plateaus'
+noise model allows). Nothing is asserted.
 """
 
 from __future__ import annotations
@@ -42,7 +46,9 @@ from synthetic import LOADS, POSES_DEG, TRUE_K, protocol  # noqa: E402
 
 from fsw_ident.errors import UserError  # noqa: E402
 from fsw_ident.files.shipped import DEFAULT_PROTOCOL, DEFAULT_ROBOT  # noqa: E402
+from fsw_ident.fit.observations import build_observations  # noqa: E402
 from fsw_ident.fit.stiffness_fit import FitSettings  # noqa: E402
+from fsw_ident.fit.validation import compare_predictions, summarize  # noqa: E402
 from fsw_ident.lifecycle.calibration import calibrate_recording  # noqa: E402
 from fsw_ident.logs.mcap_writer import write_log  # noqa: E402
 from fsw_ident.logs.recording import TopicNames  # noqa: E402
@@ -58,6 +64,8 @@ PROTOCOL = protocol(poses_deg=POSES_DEG + [[-20, -100, 120, 40, -70, -30]],
                     loads=np.concatenate([LOADS, -LOADS]), increments=(0.3, 1.0), hold_s=1.3,
                     ramp_s=0.3, move_s=1.5, rates_hz=RATES)
 WIDTH, TORQUE_SCALE = 1e-4, 50.0
+#: The held-out recording's seed is the fit's plus this.
+HELD_OUT_SEED = 50_000
 LOW_SLOPE, BREAKPOINT = TRUE_K[3] / 3, 200.0
 SPRING = Spring(0.25, 0.6, 1.0, 1e5, 1e6)
 FRICTION = 10.0
@@ -158,7 +166,38 @@ def one(robot, effect: str, seed: int, folder: Path, recorded) -> dict:
                 inside.append(covered(intervals["friction_torque_nm"], FRICTION))
     path.unlink()
     return {"correct": chosen == expected, "inside": inside,
-            "held_out": row["held_out_rms_over_noise"], "chosen": chosen}
+            "held_out": row["held_out_rms_over_noise"], "chosen": chosen,
+            "validated": validated(robot, calibration, effect, seed, folder, recorded,
+                                   target_frame)}
+
+
+def validated(robot, calibration, effect: str, seed: int, folder: Path, recorded,
+              target_frame: str) -> tuple[float, float]:
+    """The written stiffness file's prediction of another recording of the same robot (seed
+    ``seed + HELD_OUT_SEED``), as ``fsw-ident validate`` predicts it, and the true robot's own
+    (the baseline: what the noise model of the plateaus allows): the worse set-up's RMS over the
+    noise."""
+    stiffness = calibration.stiffness()
+    path, _ = recorded(robot, effect, seed + HELD_OUT_SEED, folder)
+    recording = read_recording([path], TopicNames(), robot_joints=robot.joint_names,
+                               robot_name=robot.name, robot_frames=frozenset(robot.frames))
+    observations = build_observations(recording, robot, target_frame,
+                                      sag_compliance=stiffness.compliance())
+    truth_models = rig_truth(effect)
+
+    def worst(compliance, laws):
+        return max(summarize(c).ratio
+                   for c in compare_predictions(observations, robot, compliance, laws))
+
+    ratios = (worst(stiffness.compliance(), stiffness.nonlinear_joint_models()),
+              worst(np.diag(1.0 / TRUE_K), None if truth_models.is_linear else truth_models))
+    path.unlink()
+    return ratios
+
+
+def _median_max(values) -> str:
+    values = np.asarray(values, dtype=float)
+    return f"{np.nanmedian(values):.2f}, {np.nanmax(values):.2f}"
 
 
 def main() -> None:
@@ -171,7 +210,8 @@ def main() -> None:
     recorded = generator_recording if args.source == "generator" else rig_recording
     robot = load_robot(DEFAULT_ROBOT)
     print(f"{'effect':<12} {'seeds':>5} {'true family':>12} {'95 % coverage':>14} "
-          f"{'held-out RMS/noise (median)':>28} {'s per seed':>10}")
+          f"{'held-out RMS/noise (median)':>28} {'validated (median, max)':>24} "
+          f"{'the truth validated':>20} {'s per seed':>10}")
     with tempfile.TemporaryDirectory() as folder:
         for effect in args.effects.split(","):
             start = time.perf_counter()
@@ -182,6 +222,8 @@ def main() -> None:
                   f"{100 * np.mean([r['correct'] for r in runs]):>11.0f}% "
                   f"{100 * np.mean(inside):>13.1f}% "
                   f"{np.nanmedian([r['held_out'] for r in runs]):>28.2f} "
+                  f"{_median_max([r.get('validated', (np.nan,) * 2)[0] for r in runs]):>24} "
+                  f"{_median_max([r.get('validated', (np.nan,) * 2)[1] for r in runs]):>20} "
                   f"{(time.perf_counter() - start) / len(runs):>10.1f}", flush=True)
             wrong = [r.get("chosen", r.get("error")) for r in runs if not r["correct"]]
             if wrong:
