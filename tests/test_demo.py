@@ -18,6 +18,7 @@ from fsw_ident import cli as ident_cli
 from fsw_ident.files import data_path
 from fsw_plan import cli as plan_cli
 from fsw_plan import demo
+from fsw_plan.output import demo_results
 from fsw_plan.output.demo_results import FILES
 
 #: How far (in standard deviations) the fitted stiffness may lie from the truth.
@@ -52,11 +53,11 @@ def test_every_output_exists_and_the_folder_is_complete(quick_demo):
     assert code == 0, err
     for pattern in FILES:
         assert [path for path in folder.glob(pattern) if path.is_file()], pattern
-    assert (folder / "ident" / "recalibration-short.mcap").is_file()
+    assert (folder / "ident" / "gearbox-short.mcap").is_file()
     assert (folder / "held-out" / "sample.mcap").is_file()
     assert [p.name for p in folder.parent.iterdir()] == ["demo"]     # no temporary left over
-    for number in range(1, 19):
-        assert f"[{number}/18]" in err
+    for number in range(1, 22):
+        assert f"[{number}/21]" in err
     assert str(folder / "report.html") in out
 
 
@@ -68,10 +69,119 @@ def test_fitted_stiffness_agrees_with_the_truth(quick_demo):
     k, std = np.array(fitted["k_theta"]), np.array(fitted["k_theta_std"])
     identified = np.array(fitted["identified"])
     assert identified.all()
+    # each joint's gearbox's high-load slope (joint 2's split from its compensator included)
     assert np.all(np.abs(k - truth["k_theta"])[identified] <= TOLERANCE_STD * std[identified])
     nominal = json.loads(demo.data_path("robots", "zk3000_500.stiffness.json").read_text())
     assert np.all(np.abs(np.array(nominal["k_theta"]) - truth["k_theta"]) > 10 * std)
     assert "within 3 std" in quick_demo[2]
+
+
+def _true_spring_stiffness(spring: dict, theta: float) -> float:
+    """The true spring compensator's stiffness at joint angle ``theta`` (N*m/rad, the
+    compensator's part of the joint's stiffness k - d tau_c / d theta) by central differences
+    of its torque, written out from its geometry (docs/joint-models.md), not the toolkit's."""
+    a, r = spring["base_distance_m"], spring["arm_distance_m"]
+    length_0 = np.sqrt(a * a + r * r - 2 * a * r * np.cos(spring["angle_offset_rad"]))
+
+    def torque(angle):
+        phi = spring["angle_offset_rad"] + angle
+        length = np.sqrt(a * a + r * r - 2 * a * r * np.cos(phi))
+        force = spring["preload_n"] + spring["rate_n_per_m"] * (length_0 - length)
+        return force * a * r * np.sin(phi) / length
+    step = 1e-5
+    return -(torque(theta + step) - torque(theta - step)) / (2 * step)
+
+
+def test_the_fit_chooses_the_gearboxes_laws_and_the_linear_fit_is_refused(quick_demo):
+    """The fit's file has joint_models, the laws the truth has where the recording tells them
+    apart, joint 2's spring as stiff as the truth's over the protocol's range of joint 2; the
+    linear fit of the same recording is refused, then written with its residuals."""
+    folder, _, out, _ = quick_demo
+    fitted = json.loads((folder / "stiffness.json").read_text())
+    truth = json.loads((folder / "truth.json").read_text())["joint_models"]["joints"]
+    laws = fitted["joint_models"]["joints"]
+    assert fitted["joint_models"]["version"] == 1
+    assert {name: laws[name]["law"] for name in ("joint_1", "joint_4", "joint_5")} == {
+        "joint_1": "multilinear", "joint_4": "lost-motion", "joint_5": "lost-motion"}
+    assert "joint_3" not in laws or laws["joint_3"]["law"] == "linear"
+    assert laws["joint_6"]["law"] in ("lost-motion", "multilinear")  # seen outside its zone
+    for joint in ("joint_4", "joint_5"):
+        assert laws[joint]["width_rad"] == pytest.approx(truth[joint]["width_rad"], rel=0.05)
+    spring = laws["joint_2"]["compensator"]
+    assert spring["form"] == "spring"
+    for angle in np.radians([-95.0, -70.0, -45.0, -20.0]):
+        assert abs(_true_spring_stiffness(spring, angle)
+                   - _true_spring_stiffness(truth["joint_2"]["compensator"], angle)) < 1e-4 * 9.8e6
+    chosen = [row for row in fitted["joint_model_choice"] if row["chosen"]]
+    assert len(chosen) == 1 and max(chosen[0]["by_pose"], chosen[0]["by_load_step"]) < 1.5
+    steps = {step["output"]: step for step in json.loads((folder / "demo.json").read_text())[
+        "steps"]}
+    refused = steps["fit-linear-refused.txt"]
+    assert refused["exit_code"] == 3 and "the gearboxes are not linear springs" in refused[
+        "refusal"]
+    assert refused["refusal"] in (folder / "fit-linear-refused.txt").read_text()
+    linear = json.loads((folder / "stiffness-linear.json").read_text())
+    assert "joint_models" not in linear and max(linear["scatter_ratio"].values()) > 5
+    for law in ("multilinear", "lost-motion", "linear + compensator (spring)"):
+        assert law in out
+    html = (folder / "report.html").read_text()
+    assert "The gearboxes&#x27; laws, chosen by the data" in html
+    assert "the same torque at a base of 1 m: arm_distance_m 2.4," in html
+    assert "stiffness.joint-models.png" in html and "the gearboxes are not linear springs" in html
+
+
+def test_a_harmonic_compensators_joint_is_compared_with_the_truths_whole_stiffness():
+    """Where a fit keeps the harmonic form (its k_theta the joint's whole stiffness at the
+    reference angle), the truth shown is the true gearbox's k plus the true spring's stiffness
+    there, as the spring's geometry gives it."""
+    truth = json.loads(data_path("samples", "truth-gearbox.json").read_text())
+    angle = -1.0
+    stiffness = {"joint_names": truth["joint_names"], "k_theta": [9.69e6] * 6,
+                 "k_theta_std": [1e3] * 6, "joint_models": {"version": 1, "joints": {
+                     "joint_2": {"law": "linear", "compensator": {
+                         "form": "harmonic", "u_cos_nm": 4.8e5, "u_sin_nm": 3.0e5,
+                         "reference_angle_rad": angle}}}}}
+    results = demo_results.DemoResults(Path("."), None, stiffness, truth, *[None] * 4, {}, {},
+                                       {})
+    joints = demo_results.joint_results(results)
+    whole = 9.8e6 + _true_spring_stiffness(truth["joint_models"]["joints"]["joint_2"][
+        "compensator"], angle)
+    assert joints[1].truth == pytest.approx(whole, rel=1e-9) and "-57.30 deg" in joints[
+        1].truth_basis
+    assert joints[0].truth == truth["k_theta"][0] and joints[0].truth_basis is None
+    assert demo_results.law_text(stiffness["joint_models"]["joints"]["joint_2"])[0] == (
+        "linear + compensator (harmonic)")
+
+
+def test_a_spring_scaled_to_another_base_has_the_same_torque():
+    spring = json.loads(data_path("samples", "truth-gearbox.json").read_text())[
+        "joint_models"]["joints"]["joint_2"]["compensator"]
+    scaled = demo_results.spring_at_base(spring, 1.0)
+    assert scaled["base_distance_m"] == 1.0 and scaled["arm_distance_m"] == pytest.approx(2.4)
+    for angle in np.radians([-110.0, -60.0, -20.0]):
+        assert _true_spring_stiffness(scaled, angle) == pytest.approx(
+            _true_spring_stiffness(spring, angle), rel=1e-6)
+
+
+def test_the_weld_on_the_true_robot_compensated_with_the_chosen_laws_and_the_linear_fit(
+        quick_demo):
+    """weld/ is compensated with the chosen laws and, compared, with the linear fit: both
+    errors in verify.json, the printed summary and the report; the chosen laws' far smaller."""
+    folder, _, out, _ = quick_demo
+    record = json.loads((folder / "weld" / "verify.json").read_text())
+    assert record["compared_stiffness_file"] == "../stiffness-linear.json"
+    chosen = record["welds"]["plan compensated"]["error_mm"]["total"]
+    linear = record["welds"]["plan compared"]["error_mm"]["total"]
+    uncompensated = record["welds"]["plan"]["error_mm"]["total"]["max"]
+    assert chosen["max"] < 0.01 < 0.1 * uncompensated < linear["max"] < uncompensated
+    lines = out.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("plan/ welded on the true"))
+    assert lines[start + 1].split()[4:7] == [f"{chosen['max']:.4f}", "/", f"{chosen['rms']:.4f}"]
+    assert lines[start + 2].split()[3:6] == [f"{linear['max']:.4f}", "/", f"{linear['rms']:.4f}"]
+    html = (folder / "report.html").read_text()
+    assert "yes, with the linear fit" in html
+    for error in (chosen["max"], linear["max"]):
+        assert f"<td>{1e3 * error:.3g}</td>" in html or f"<td>{1e3 * error:.0f}</td>" in html
 
 
 def test_validation_is_held_out_and_explains_the_data(quick_demo):
@@ -80,10 +190,14 @@ def test_validation_is_held_out_and_explains_the_data(quick_demo):
     assert validation["held_out"]
     held_out = json.loads((folder / "held-out" / "sample.simulation.json").read_text())
     assert held_out["seed"] == 4
+    linear = json.loads((folder / "validation-linear.json").read_text())
+    assert linear["logs"] == validation["logs"]
     for setup, errors in validation["errors"]["stiffness.json"].items():
         fitted, nominal = errors["overall"], validation["errors"]["nominal"][setup]["overall"]
-        assert fitted["rms"] < 2 * fitted["noise_rms"]
+        assert fitted["rms"] < 2 * fitted["noise_rms"]       # the chosen laws predict it
         assert nominal["rms"] > 5 * fitted["rms"]
+        assert linear["errors"]["stiffness-linear.json"][setup]["overall"]["rms"] > 3 * fitted[
+            "rms"]
 
 
 def test_design_verdicts(quick_demo):
@@ -94,14 +208,15 @@ def test_design_verdicts(quick_demo):
     assert "joint_6" in nano17["not_identifiable"]
     demo_json = json.loads((folder / "demo.json").read_text())
     steps = demo_json["steps"]
-    # the Nano17's verdict, and the monitored weld's: it cannot see joint_6
-    assert [s["exit_code"] for s in steps] == [0, 3] + [0] * 14 + [3, 0]
+    # the Nano17's verdict, the linear fit's refusal, and the monitored weld's: it cannot see
+    # joint_6
+    assert [s["exit_code"] for s in steps] == [0, 3, 0, 0, 0, 3] + [0] * 13 + [3, 0]
     # the folder is movable: its files name its own files relative to it, and the inputs the
     # commands read are copied into it
     assert demo_json["truth_file"] == "truth.json"
     for step in steps:
         assert not any(token.startswith("/") for token in step["command"].split()), step
-    for name in ("recalibration-short.toml", "sample.toml", "nano17_si-25-0.25.cal",
+    for name in ("gearbox-short.toml", "sample.toml", "nano17_si-25-0.25.cal",
                  "zk3000_500.stiffness.json", "truth.json", "cell.toml", "true-cell.toml"):
         assert (folder / name).is_file()
 
@@ -159,6 +274,28 @@ def test_a_step_shows_its_warnings_and_writes_them_after_its_summary(tmp_path, c
     quiet = demo.run_step(demo.Step("quiet", "tool", _summary_and_warning, [], "quiet.txt",
                                     quiet=True))
     assert quiet["warnings"] == [] and capsys.readouterr().err == ""
+
+
+def _refusal(argv):
+    print("tool: error: the residuals are many times the plateaus' own scatter",
+          file=sys.stderr)
+    return 3
+
+
+def test_an_expected_refusal_is_kept_and_an_unexpected_success_fails(tmp_path, monkeypatch,
+                                                                    capsys):
+    monkeypatch.chdir(tmp_path)
+    record = demo.run_step(demo.Step("refused", "tool", _refusal, [], "refused.txt",
+                                     expected=(3,), quiet=True))
+    said = "tool: error: the residuals are many times the plateaus' own scatter"
+    assert record["refusal"] == said and record["exit_code"] == 3
+    assert (tmp_path / "refused.txt").read_text() == said + "\n"
+    assert capsys.readouterr().err == ""                     # quiet: not shown
+    with pytest.raises(demo.StepFailed, match=r"exit 0, expected 3\): tool; nothing"):
+        demo.run_step(demo.Step("refused", "tool", _summary_and_warning, [], "ok.txt",
+                                expected=(3,)))
+    assert demo.run_step(demo.Step("ok", "tool", _summary_and_warning, [], "ok.txt"))[
+        "refusal"] is None
 
 
 def test_the_welds_show_nominal_against_fitted_with_and_without_compensation(quick_demo):
