@@ -156,6 +156,16 @@ def test_a_named_law_is_fitted_written_and_plotted(capsys, tmp_path, soft_zone):
     assert models.laws[4].kind == "lost-motion"
 
 
+def test_a_soft_zone_written_linear_anyway_says_so_in_its_warnings(robot, soft_zone):
+    """With --accept-residuals the linear stiffness is written, and its warnings name the
+    joint and the law the refusal would have named."""
+    calibration = calibrate_recording(soft_zone[1], robot, "tracker_target",
+                                      accept_residuals=True)
+    assert calibration.joint_models is None
+    notes = [w for w in calibration.warnings if w.startswith("the gearboxes are not linear")]
+    assert len(notes) == 1 and "try --joint-model j5=lost-motion" in notes[0], notes
+
+
 def test_a_soft_zone_the_tracker_alone_sees_is_refused_too(robot, soft_zone):
     """Seen by the tracker alone, the soft zone leaves residuals of only a few times the
     scatter, below the frames' refusal: the linear stiffness would be biased, so it is refused

@@ -304,8 +304,10 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
         if joint_fit is not None:
             joint_fit, notes = split_compensator(deflected, joint_fit, robot)
             deflected = replace(deflected, notes=deflected.notes + notes)
-    elif not accept_residuals and max(result.scatter_ratio.values()) > LAW_CHECK_RATIO:
+    elif max(result.scatter_ratio.values()) > LAW_CHECK_RATIO:
         hint = joint_model_hint(observations, deflected, robot, fit_settings, result)
+        if accept_residuals and hint:
+            frame_notes = frame_notes + [f"the gearboxes are not linear springs: {hint}"]
     calibration = Calibration(robot, recording, observations, deflected,
                               result if joint_fit is None else joint_fit.result,
                               effort_consistency(deflected.effort, deflected.torque), prior_path,
