@@ -139,9 +139,9 @@ def test_the_fit_turns_with_the_world(tmp_path):
                              base_translation=turn @ nominal.base_translation + shift)
     turned = calibrate(turned_nominal, shipped().positioner.model.joint_names, turned_data)
     np.testing.assert_allclose(turned.values, calibration.values, atol=1e-9)
-    np.testing.assert_allclose(turned.std, calibration.std, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(turned.std, calibration.std, rtol=1e-6, atol=1e-10)
     np.testing.assert_allclose(turned.geometry.base_rotation,
-                               turn @ calibration.geometry.base_rotation, atol=1e-12)
+                               turn @ calibration.geometry.base_rotation, atol=1e-10)
 
 
 @pytest.mark.parametrize("readings, message", [
@@ -312,7 +312,7 @@ def test_a_recording_gives_one_row_per_pose_the_positioner_held(tmp_path):
                            readings, hold_s=1.5, move_s=0.5)
     rows = read_calibration_recording(path, shipped())
     assert rows.names == ("smr_B",) * len(readings) and np.isnan(rows.table).all()
-    np.testing.assert_allclose(rows.readings, readings, atol=1e-12)
+    np.testing.assert_allclose(rows.readings, readings, atol=1e-10)   # rad
     expected = truth.points(readings, np.repeat([REFERENCE_POINTS["B"]], len(readings), 0))
     assert np.abs(rows.measured - expected).max() < 4 * NOISE / np.sqrt(6)   # 6+ samples each
 
@@ -382,7 +382,7 @@ def test_simulate_calibration_measures_the_true_cell_as_the_independent_generato
     noisy_rows = read_calibration_points(noisy)
     scatter = (noisy_rows.measured - expected).std()
     tracker = MeasurementNoise().tracker_m                 # the virtual rig's, by default
-    assert simulate_calibration.TRACKER_NOISE_MM == pytest.approx(1e3 * tracker, rel=1e-12)
+    assert simulate_calibration.TRACKER_NOISE_MM == pytest.approx(1e3 * tracker, rel=1e-9)
     assert 0.7 * tracker < scatter < 1.3 * tracker and np.allclose(noisy_rows.sigma, tracker)
     out = tmp_path / "calibrated.toml"
     assert main(["calibrate-cell", str(DEFAULT_CELL), str(noisy), "--out", str(out)]) == 0

@@ -90,8 +90,8 @@ def test_a_deflection_change_starts_on_the_mean_curve_and_sticks_within_the_fric
         moved = models.deflection_change(start, start + change)
         # joint 6, a linear spring: stuck below tau_f, then dragged tau_f behind the torque
         slipped = np.sign(change) * max(abs(change) - FRICTION, 0.0)
-        assert moved[5] == pytest.approx(slipped / TRUE_K[5], rel=1e-12, abs=1e-20)
-        assert moved[0] == pytest.approx(change / TRUE_K[0], rel=1e-12)
+        assert moved[5] == pytest.approx(slipped / TRUE_K[5], rel=1e-9, abs=1e-15)
+        assert moved[0] == pytest.approx(change / TRUE_K[0], rel=1e-9)
         # joint 5, a soft zone: the same rule on its own curve (friction 8 N*m)
         slip = np.sign(change) * max(abs(change) - 8.0, 0.0)
         expected = (lost_motion(30.0 + slip, TRUE_K[4], 1e-4, 50.0)

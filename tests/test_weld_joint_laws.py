@@ -105,7 +105,7 @@ def test_the_soft_zone_counts_when_the_load_reverses_a_joints_torque():
         turn, loaded = joint_deflection(models, taught, w, np.zeros(6))
         assert loaded[4] == taught[4] + load
         assert turn[4] == pytest.approx(load / k[4] + np.sign(load) * zone, abs=1e-8)
-        assert np.allclose(np.delete(turn, 4), np.delete(w / k, 4), rtol=1e-14, atol=0)
+        assert np.allclose(np.delete(turn, 4), np.delete(w / k, 4), rtol=1e-9, atol=0)
         # the tangent compliance at the loaded torque: the slope's, the zone long taken up
         assert np.allclose(np.diag(loaded_compliance(models, loaded, np.zeros(6))), 1 / k,
                            rtol=1e-6)

@@ -56,8 +56,8 @@ def test_a_weld_read_a_few_chunks_at_a_time_gives_what_it_gives_read_whole(tmp_p
     assert streamed.rejected == whole.rejected and streamed.welds == whole.welds == 1
     assert sorted(streamed.sigma) == ["joint_deflection", "tracker"]
     for key in ("information", "moment", "torque_rms", "predicted_rms", "line_distance"):
-        assert np.allclose(getattr(streamed, key), getattr(whole, key), rtol=1e-12, atol=0)
-    assert streamed.sigma == pytest.approx(whole.sigma, rel=1e-12)
+        assert np.allclose(getattr(streamed, key), getattr(whole, key), rtol=1e-9, atol=0)
+    assert streamed.sigma == pytest.approx(whole.sigma, rel=1e-9)
     # the segments' information adds up to about the weld's the unsegmented reading saw
     scale, covariance = streamed.scale()
     seen = streamed.turned

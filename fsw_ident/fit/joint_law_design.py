@@ -37,7 +37,7 @@ from fsw_ident.rig.load_test import LoadProtocol
 
 #: The share of the rated torque over which catalogues give lost motion.
 ZONE_SHARE = 0.03
-#: Effort limits at or above this (N*m) are a model's placeholder, not a rating.
+#: Effort limits at or above this (N*m) are no rating: a model file's stand-in for unlimited.
 UNRATED_NM = 1e8
 #: Plateaus needed within the zone to see it bend, each loaded by a step of at least
 #: :data:`STEP_SHARE` of the zone (an unloaded hold near zero torque shows no bend).
