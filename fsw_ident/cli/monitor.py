@@ -12,9 +12,9 @@ import numpy as np
 
 from fsw_ident.cli.arguments import number_in
 from fsw_ident.cli.options import (EXIT_CODES, add_drift_options, add_max_relative_std,
-                                   add_recording_options, add_sensor_options, equipment,
-                                   topic_names, warn)
-from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
+                                   add_recording_options, add_sensor_options, add_setup_options,
+                                   equipment, topic_names, warn)
+from fsw_ident.errors import DriftAlarm, UnidentifiableError
 from fsw_ident.files.atomic_write import check_output_path
 from fsw_ident.files.provenance import file_sha256, path_seen_from
 from fsw_ident.files.readable import check_readable
@@ -51,11 +51,7 @@ def add_parser(commands) -> None:
                          help="calibration history to add the welds to (one entry each, with "
                               "the stiffness it implies); fsw-ident history shows them beside "
                               "the load tests")
-    monitor.add_argument("--setup", choices=tuple(SETUP_CHOICES), default="auto",
-                         help="deflection data to use: auto (all present), joint or tracker")
-    monitor.add_argument("--target-frame",
-                         help="frame whose origin the tracker target is (default: the current "
-                              "stiffness's target_frame, else the wrench frame)")
+    add_setup_options(monitor, "the current stiffness's target_frame, else the wrench frame")
     monitor.add_argument("-o", "--out", type=Path, metavar="STIFFNESS",
                          help="also write the stiffness all the welds together imply (the "
                               "joints they do not identify carried over from --stiffness, "
@@ -146,7 +142,8 @@ def _entry(comparison, current_path: Path, history: Path) -> tuple:
     """The weld's implied stiffness and its history entry, their paths seen from ``history``."""
     from fsw_ident.lifecycle.calibration import json_numbers
     from fsw_ident.lifecycle.history import WELD
-    from fsw_ident.lifecycle.recalibration import DRIFTED, diagonal_values, identified_joints
+    from fsw_ident.lifecycle.recalibration import (DRIFTED, change_entries, diagonal_values,
+                                                   identified_joints)
     from fsw_ident.lifecycle.monitoring import paths_seen_from
     implied = paths_seen_from(comparison.implied, history)
     entry = {"kind": WELD, "created": implied.metadata["created"],
@@ -158,18 +155,16 @@ def _entry(comparison, current_path: Path, history: Path) -> tuple:
              "identified": identified_joints(implied).tolist(),
              "previous": path_seen_from(history, current_path),
              "previous_sha256": file_sha256(current_path),
-             "changes": [{"joint": c.name, "change": json_numbers([c.change])[0],
-                          "z": json_numbers([c.z])[0], "status": c.status}
-                         for c in comparison.changes],
+             "changes": change_entries(comparison.changes),
              "drifted": [c.name for c in comparison.changes if c.status == DRIFTED],
              "sources": implied.metadata["sources"]}
     return implied, entry
 
 
 def run(args: argparse.Namespace) -> int:
-    from fsw_ident.lifecycle.history import append_entries, read_history
+    from fsw_ident.lifecycle.history import append_entries, history_for_robot
     from fsw_ident.lifecycle.monitoring import monitor_welds, paths_seen_from
-    from fsw_ident.lifecycle.recalibration import DRIFTED, NOT_IDENTIFIED, same_sensor
+    from fsw_ident.lifecycle.recalibration import DRIFTED, NOT_IDENTIFIED, compared_basis
     from fsw_ident.model.robot import load_robot
     check_readable(args.logs, "log")
     if args.out is not None:
@@ -177,10 +172,7 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     current = read_stiffness(args.stiffness).for_robot(robot, f"stiffness {args.stiffness}")
     if args.history is not None:
-        history = read_history(args.history, must_exist=False)
-        if history.robot is not None and history.robot != robot.name:
-            raise InputError(f"history {args.history}: is the history of robot "
-                             f"{history.robot}, not {robot.name}")
+        history_for_robot(args.history, robot.name)
     monitoring = monitor_welds(
         args.logs, robot, current, args.stiffness, equipment(args), args.z_threshold,
         args.max_change, args.max_relative_std, topic_names(args),
@@ -188,8 +180,7 @@ def run(args: argparse.Namespace) -> int:
         args.time, args.crc_check, args.window)
     warn(monitoring.warnings)
     pooled = monitoring.pooled
-    basis = ("statistical std: the same F/T sensor" if same_sensor(current, pooled.implied)
-             else "statistical and Type B std: not known to be the same F/T sensor")
+    basis = compared_basis(current, pooled.implied)
     print(f"{len(monitoring.welds)} weld(s) against the current stiffness {args.stiffness} "
           f"(drift: |z| > {args.z_threshold:g} and |change| > {100 * args.max_change:g} %; "
           f"{basis})")

@@ -13,9 +13,9 @@ from fsw_ident.cli.options import (EXIT_CODES, add_drift_options, add_fit_option
 from fsw_ident.errors import DriftAlarm, InputError, UnidentifiableError
 from fsw_ident.files.provenance import file_sha256, path_seen_from
 from fsw_ident.lifecycle.history import append_calibration, history_for_robot
-from fsw_ident.lifecycle.recalibration import (DRIFTED, NOT_IDENTIFIED, change_table,
-                                               compare_calibrations, load_test_entry,
-                                               same_sensor)
+from fsw_ident.lifecycle.recalibration import (DRIFTED, NOT_IDENTIFIED, change_entries,
+                                               change_table, compare_calibrations,
+                                               compared_basis, load_test_entry)
 from fsw_ident.model.stiffness_file import read_stiffness
 
 SUMMARY = "fit new logs, compare with the previous calibration, alarm on drift"
@@ -42,7 +42,7 @@ def add_parser(commands) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from fsw_ident.cli.reports import fit_table
-    from fsw_ident.lifecycle.calibration import calibrate, json_numbers
+    from fsw_ident.lifecycle.calibration import calibrate
     from fsw_ident.model.robot import load_robot
     robot = load_robot(args.robot)
     history = history_for_robot(args.history, robot.name)
@@ -70,8 +70,7 @@ def run(args: argparse.Namespace) -> int:
     stiffness = calibration.stiffness(args.history)
     changes = compare_calibrations(previous, stiffness, args.z_threshold, args.max_change)
     print(fit_table(calibration, nominal_k(robot)))
-    basis = ("statistical std: the same F/T sensor" if same_sensor(previous, stiffness)
-             else "statistical and Type B std: not known to be the same F/T sensor")
+    basis = compared_basis(previous, stiffness)
     print(f"\nagainst the previous calibration {previous_path} (drift: |z| > "
           f"{args.z_threshold:g} and |change| > {100 * args.max_change:g} %; {basis}):")
     print(change_table(changes))
@@ -81,8 +80,7 @@ def run(args: argparse.Namespace) -> int:
              "previous": (compared_with_latest if compared_with_latest is not None
                           else path_seen_from(args.history, previous_path)),
              "previous_sha256": file_sha256(previous_path),
-             "changes": [{"joint": c.name, "change": json_numbers([c.change])[0],
-                          "z": json_numbers([c.z])[0], "status": c.status} for c in changes],
+             "changes": change_entries(changes),
              "drifted": drifted, "stiffness_warnings": robot_warnings}
     path = append_calibration(
         args.history, stiffness, robot.name, entry, args.lock_timeout,

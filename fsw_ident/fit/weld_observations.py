@@ -493,11 +493,8 @@ def streamed_weld_information(stream: SeriesStream, robot: RobotModel, complianc
     """:func:`weld_information` of a recording read a batch of chunks at a time
     (:class:`fsw_ident.logs.recording_series.SeriesStream`): the same segments, in bounded
     memory."""
-    origin = []
-
     def parts():
         for part, span in stream.segments(segment_length(window_s), MARGIN_S):
-            origin.append(span[0] if not origin else origin[0])
             yield segment_information(part, robot, compliance, target_frame, setups, window_s,
-                                      span, origin[0])
+                                      span, stream.first)
     return combined_information(parts(), stream.path, stream.topics.wrench, setups)

@@ -100,6 +100,19 @@ def sensor_identity(stiffness: JointStiffness) -> tuple[set[str], set[str]]:
             {s["sha256"] for s in entries if s.get("sha256")})
 
 
+def compared_basis(previous: JointStiffness, new: JointStiffness) -> str:
+    """Which std a comparison of ``new`` with ``previous`` rests on, as the commands print it."""
+    return ("statistical std: the same F/T sensor" if same_sensor(previous, new)
+            else "statistical and Type B std: not known to be the same F/T sensor")
+
+
+def change_entries(changes: list[JointChange]) -> list[dict]:
+    """A history entry's ``changes``: each joint's relative change, z and status."""
+    from fsw_ident.lifecycle.calibration import json_numbers
+    return [{"joint": c.name, "change": json_numbers([c.change])[0],
+             "z": json_numbers([c.z])[0], "status": c.status} for c in changes]
+
+
 def same_sensor(previous: JointStiffness, new: JointStiffness) -> bool:
     """Both calibrations name the same F/T sensor (serial or calibration file)."""
     (serials_a, files_a), (serials_b, files_b) = sensor_identity(previous), sensor_identity(new)

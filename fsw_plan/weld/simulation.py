@@ -225,7 +225,7 @@ def loaded_joints(robot: RobotModel, frame: str, q: np.ndarray, force: np.ndarra
 
     deflection = equilibrium_deflection(torque_of, deflection_of, q.shape, MAX_ITERATIONS,
                                         tolerance)
-    if compensated or is_laws(compliance):        # a law's soft zone can be too soft to follow
+    if is_laws(compliance):                       # a law's soft zone can be too soft to follow
         left = np.max(np.abs(deflection_of(torque_of(deflection)) - deflection), initial=0.0)
         if not left <= CONVERGED:
             raise ValueError(f"the statics did not converge in {MAX_ITERATIONS} iterations "

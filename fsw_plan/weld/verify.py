@@ -246,15 +246,15 @@ def verify_plan(cell: Cell, table: pd.DataFrame, folder: Path, truth: JointStiff
     welds, poses = [], {}
     for number, (name, which, compensation) in enumerate(cases):
         if which not in poses:
-            poses[which] = plan_poses(cell, table, which, folder)
-        chosen = poses[which]
+            chosen = plan_poses(cell, table, which, folder)
+            poses[which] = (chosen, weld_schedule(
+                table["time_s"].to_numpy(float)[chosen.rows], cell.process, profile),
+                None if true_cell is None else poses_in_true_cell(true_cell, chosen, table))
+        chosen, schedule, actual = poses[which]
         if len(chosen.rows) == 0:
             continue
-        schedule = weld_schedule(table["time_s"].to_numpy(float)[chosen.rows], cell.process,
-                                 profile)
-        actual = None if true_cell is None else poses_in_true_cell(true_cell, chosen, table)
         welds.append(simulate(cell, chosen, schedule, truth, compensation, name, actual))
         progress((number + 1) / (len(cases) + 1))
-    agreement = first_order_agreement(cell, poses["plan"], table, truth)
+    agreement = first_order_agreement(cell, poses["plan"][0], table, truth)
     progress(1.0)
     return welds, agreement
