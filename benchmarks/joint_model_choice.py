@@ -20,7 +20,8 @@ multilinear and hysteresis ones; the width and torque scale; the low slope and t
 the friction torque), the median
 held-out RMS / noise of the chosen model (cross-validated over the poses and the load steps,
 the choice's own score), and the median and largest RMS / noise of the written stiffness file's
-prediction of another recording of the same robot (another seed), as ``fsw-ident validate``
+prediction of another recording of the same robot (the next seed's: each recording is made once,
+fitted as its own seed and validating the seed before), as ``fsw-ident validate``
 predicts it (the worse set-up), beside the true robot's own prediction of it (what the plateaus'
 noise model allows). Nothing is asserted.
 """
@@ -64,8 +65,6 @@ PROTOCOL = protocol(poses_deg=POSES_DEG + [[-20, -100, 120, 40, -70, -30]],
                     loads=np.concatenate([LOADS, -LOADS]), increments=(0.3, 1.0), hold_s=1.3,
                     ramp_s=0.3, move_s=1.5, rates_hz=RATES)
 WIDTH, TORQUE_SCALE = 1e-4, 50.0
-#: The held-out recording's seed is the fit's plus this.
-HELD_OUT_SEED = 50_000
 LOW_SLOPE, BREAKPOINT = TRUE_K[3] / 3, 200.0
 SPRING = Spring(0.25, 0.6, 1.0, 1e5, 1e6)
 FRICTION = 10.0
@@ -134,16 +133,15 @@ def covered(interval, value) -> bool:
     return (low is None or low <= value) and (high is None or value <= high)
 
 
-def one(robot, effect: str, seed: int, folder: Path, recorded) -> dict:
+def one(robot, effect: str, path: Path, held_out: Path, target_frame: str) -> dict:
+    """The fit of the recording ``path`` and its file's validation on ``held_out``."""
     _, spring, _, expected = truth(effect)
-    path, target_frame = recorded(robot, effect, seed, folder)
     recording = read_recording([path], TopicNames(), robot_joints=robot.joint_names,
                                robot_name=robot.name, robot_frames=frozenset(robot.frames))
     try:
         calibration = calibrate_recording(recording, robot, target_frame,
                                           FitSettings(choose_laws=True))
     except UserError as error:
-        path.unlink()
         return {"correct": False, "inside": [], "held_out": np.nan, "error": str(error)}
     chosen = calibration.choice.laws
     row = next(r for r in calibration.choice.table(robot.joint_names) if r["chosen"])
@@ -164,21 +162,17 @@ def one(robot, effect: str, seed: int, folder: Path, recorded) -> dict:
                 inside.append(covered(intervals["stiffness_nm_per_rad"][0], LOW_SLOPE))
             if "friction_torque_nm" in intervals and chosen.get(5) == "hysteresis":
                 inside.append(covered(intervals["friction_torque_nm"], FRICTION))
-    path.unlink()
     return {"correct": chosen == expected, "inside": inside,
             "held_out": row["held_out_rms_over_noise"], "chosen": chosen,
-            "validated": validated(robot, calibration, effect, seed, folder, recorded,
-                                   target_frame)}
+            "validated": validated(robot, calibration, effect, held_out, target_frame)}
 
 
-def validated(robot, calibration, effect: str, seed: int, folder: Path, recorded,
+def validated(robot, calibration, effect: str, path: Path,
               target_frame: str) -> tuple[float, float]:
-    """The written stiffness file's prediction of another recording of the same robot (seed
-    ``seed + HELD_OUT_SEED``), as ``fsw-ident validate`` predicts it, and the true robot's own
-    (the baseline: what the noise model of the plateaus allows): the worse set-up's RMS over the
-    noise."""
+    """The written stiffness file's prediction of another recording of the same robot
+    (``path``), as ``fsw-ident validate`` predicts it, and the true robot's own (the baseline:
+    what the noise model of the plateaus allows): the worse set-up's RMS over the noise."""
     stiffness = calibration.stiffness()
-    path, _ = recorded(robot, effect, seed + HELD_OUT_SEED, folder)
     recording = read_recording([path], TopicNames(), robot_joints=robot.joint_names,
                                robot_name=robot.name, robot_frames=frozenset(robot.frames))
     observations = build_observations(recording, robot, target_frame,
@@ -191,7 +185,6 @@ def validated(robot, calibration, effect: str, seed: int, folder: Path, recorded
 
     ratios = (worst(stiffness.compliance(), stiffness.nonlinear_joint_models()),
               worst(np.diag(1.0 / TRUE_K), None if truth_models.is_linear else truth_models))
-    path.unlink()
     return ratios
 
 
@@ -215,8 +208,14 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for effect in args.effects.split(","):
             start = time.perf_counter()
-            runs = [one(robot, effect, args.first_seed + seed, Path(folder), recorded)
-                    for seed in range(args.seeds)]
+            runs = []
+            path, target_frame = recorded(robot, effect, args.first_seed, Path(folder))
+            for seed in range(args.first_seed + 1, args.first_seed + args.seeds + 1):
+                held_out, _ = recorded(robot, effect, seed, Path(folder))
+                runs.append(one(robot, effect, path, held_out, target_frame))
+                path.unlink()
+                path = held_out
+            path.unlink()
             inside = [v for r in runs for v in r["inside"]]
             print(f"{effect:<12} {len(runs):>5} "
                   f"{100 * np.mean([r['correct'] for r in runs]):>11.0f}% "
