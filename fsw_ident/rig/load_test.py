@@ -115,6 +115,16 @@ def _interpolate(times, values, at):
     return np.stack([np.interp(at, times, values[:, k]) for k in range(values.shape[1])], axis=-1)
 
 
+def _per_state(function, *arrays: np.ndarray) -> np.ndarray:
+    """``function(*arrays)`` (each (N, ...) -> (N, ...), row by row) evaluated once per run of
+    consecutive samples whose rows of every array are equal: the samples of a hold repeat one
+    state. The same numbers as evaluating every row, in a fraction of the time."""
+    rows = np.column_stack([a.reshape(len(a), -1) for a in arrays])
+    new = np.r_[True, np.any(rows[1:] != rows[:-1], axis=1)] if len(rows) else np.ones(0, bool)
+    kept = np.flatnonzero(new)
+    return function(*(a[kept] for a in arrays))[np.cumsum(new) - 1]
+
+
 def _sample_times(duration, rate, rng):
     period = 1.0 / rate
     times = np.arange(0.0, duration, period)
@@ -154,9 +164,10 @@ def hysteresis_branch(robot: RobotModel, protocol: LoadProtocol, joint_models: J
     friction = joint_models.friction_torque
 
     def commanded_torque(at):
-        q = protocol.pose_at(at)
-        return (load_torque(robot, q, protocol.load_at(at), wrench_frame)
-                - gravity_torque(robot, q) + joint_models.link_torque(q))
+        return _per_state(lambda q, load: (load_torque(robot, q, load, wrench_frame)
+                                          - gravity_torque(robot, q)
+                                          + joint_models.link_torque(q)),
+                         protocol.pose_at(at), protocol.load_at(at))
 
     q, load = protocol.pose_at(grid), protocol.load_at(grid)
     gravity = gravity_and_slope(robot, q)
@@ -207,23 +218,26 @@ def simulate_static_test(robot: RobotModel, protocol: LoadProtocol, k_theta: np.
         parts = []
         for begin in range(0, len(t), batch):
             tt = t[begin:begin + batch]
-            q = protocol.pose_at(tt)
             branch = (hysteresis_branch(robot, protocol, joint_models, wrench_frame, tt)
                       if joint_models is not None and joint_models.friction_torque.any()
-                      else None)
-            parts.append(link_deflection(robot, q, protocol.load_at(tt), compliance,
-                                         wrench_frame, gravity_and_slope(robot, q),
-                                         tolerance=None if joint_models is None else 1e-14,
-                                         iterations=4 if joint_models is None else 40,
-                                         branch=branch))
+                      else np.zeros((len(tt), 0)))
+            parts.append(_per_state(
+                lambda q, load, branch: link_deflection(
+                    robot, q, load, compliance, wrench_frame, gravity_and_slope(robot, q),
+                    tolerance=None if joint_models is None else 1e-14,
+                    iterations=4 if joint_models is None else 40,
+                    branch=branch if branch.size else None),
+                protocol.pose_at(tt), protocol.load_at(tt), branch))
         return np.concatenate(parts) if parts else np.zeros((0, n))
 
     t = streamed("joint_states")
     q = protocol.pose_at(t)
     load = protocol.load_at(t)
-    effort = gravity_torque(robot, q) - load_torque(robot, q, load, wrench_frame)
-    if joint_models is not None:
-        effort = effort - joint_models.link_torque(q)
+    def effort_of(q, load):
+        effort = gravity_torque(robot, q) - load_torque(robot, q, load, wrench_frame)
+        return effort if joint_models is None else effort - joint_models.link_torque(q)
+
+    effort = _per_state(effort_of, q, load)
     out.append(TopicData(topics.joint_states, cdr.JOINT_STATE, stamps(t), "", {
         "position": q + rng.normal(scale=noise.joint_angle_rad, size=q.shape),
         "velocity": np.zeros((len(t), 0)),
