@@ -213,6 +213,8 @@ def main() -> None:
             for seed in range(args.first_seed + 1, args.first_seed + args.seeds + 1):
                 held_out, _ = recorded(robot, effect, seed, Path(folder))
                 runs.append(one(robot, effect, path, held_out, target_frame))
+                print(f"  {effect} seed {seed - 1}: {runs[-1].get('chosen', 'refused')}",
+                      file=sys.stderr, flush=True)
                 path.unlink()
                 path = held_out
             path.unlink()
