@@ -28,12 +28,17 @@ def elastic_torque(torque: np.ndarray, friction_torque) -> np.ndarray:
     curve (the spring carries the first torque whole)."""
     torque = np.asarray(torque, dtype=float)
     friction = np.broadcast_to(np.asarray(friction_torque, dtype=float), torque.shape[1:])
-    elastic = np.empty_like(torque)
-    state = torque[0]
-    for m in range(torque.shape[0]):
-        state = np.clip(state, torque[m] - friction, torque[m] + friction)
-        elastic[m] = state
-    return elastic
+    series = torque.reshape(torque.shape[0], -1).T          # one joint's torques per row
+    elastic = np.empty_like(series)
+    # the recursion is sequential in time: a loop over plain floats per series is many times
+    # faster than numpy's per-step calls on small arrays
+    for row, (values, slack) in enumerate(zip(series.tolist(), friction.reshape(-1).tolist())):
+        state, path = values[0], []
+        for value in values:
+            state = min(max(state, value - slack), value + slack)
+            path.append(state)
+        elastic[row] = path
+    return elastic.T.reshape(torque.shape)
 
 
 def branch(torque: np.ndarray, elastic: np.ndarray, friction_torque) -> np.ndarray:
