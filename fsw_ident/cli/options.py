@@ -101,15 +101,16 @@ def add_fit_options(parser: argparse.ArgumentParser, target_default: str) -> Non
                              "plateaus' scatter (the warning goes into the file)")
     parser.add_argument("--model", choices=MODELS + ("auto",), default="auto",
                         help="auto (default): diagonal K_theta with each joint's law (linear, "
-                             "lost-motion, multilinear, hysteresis, compensator on joint 2) "
-                             "chosen by held-out prediction (over poses and load steps), the "
-                             "simplest that predicts to the noise, with a table of the "
-                             "candidates; diagonal: linear springs only; full: a symmetric "
-                             "positive definite K_theta")
+                             "lost-motion, multilinear, hysteresis, compensator on joint 2, "
+                             "hysteresis beside lost-motion or multilinear) chosen by held-out "
+                             "prediction (over poses and load steps), the simplest that "
+                             "predicts to the noise, with a table of the candidates; diagonal: "
+                             "linear springs only; full: a symmetric positive definite K_theta")
     parser.add_argument("--joint-model", type=joint_model_spec, default=(), metavar="SPEC",
                         help="joint laws beyond the linear spring, e.g. "
                              "j2=compensator,j5=lost-motion (jN the N-th joint, or its name; "
-                             "laws: linear, lost-motion, multilinear, hysteresis, compensator); "
+                             "laws: linear, lost-motion, multilinear, hysteresis, compensator, "
+                             "lost-motion+hysteresis, multilinear+hysteresis); "
                              "with --model auto they are kept and the other joints chosen")
     add_max_relative_std(parser)
     add_force_robot(parser)

@@ -19,13 +19,17 @@ fixed shape (lost motion's ``tau0``, a multilinear law's breakpoint ``T1``, the 
   ``c (e_L - e_R)``, ``e`` the spring's torque at each plateau by the play operator
   (:mod:`fsw_ident.model.hysteresis`) over the plateaus' gearbox torques in time order and
   those of gravity along the moves between poses (straight in joint space), from the first
-  pose's reference on the mean curve: ``(c,)``.
+  pose's reference on the mean curve: ``(c,)``;
+* ``lost-motion+hysteresis`` and ``multilinear+hysteresis`` (the gearbox law and a friction
+  torque beside it, two shapes: ``(tau0, tau_f)`` or ``(T1, tau_f)``): the gearbox law's terms
+  at the spring's torques, ``basis(e_L) - basis(e_R)``: its parameters.
 
 So the fit is the linear fit's weighted least squares in more columns (the same whitening of
 each pose's correlated plateaus, the same reweighting of each set-up to its residuals, cvxpy
 and Clarabel under bounds: each compliance within ``k_bounds``, ``b >= 0``), with a search of
 each nonlinear joint's shape (a grid, then a bounded 1-D minimization of the residuals;
-coordinate-wise when several joints have one). The statistical covariance of the parameters is
+coordinate-wise when several joints have one, or a joint two: a combined law's two shapes start
+from the best point of their grids' product). The statistical covariance of the parameters is
 the linear fit's (the information matrix and the residuals), with the shapes counted as
 parameters: in the degrees of freedom, and in the covariance through the prediction's derivative
 by each shape at its optimum (Gauss-Newton), which widens the other parameters' intervals by
@@ -53,12 +57,19 @@ from fsw_ident.model.gravity import gravity_torque
 from fsw_ident.model.joint_laws import JointLaw, JointModels
 from fsw_ident.model.robot import RobotModel
 
+#: The gearbox laws that hysteresis may join on one joint: the combined law's name -> the
+#: gearbox's law (its shape is the pair of the gearbox's and the friction torque).
+COMBINED_LAWS = {"lost-motion+hysteresis": "lost-motion",
+                 "multilinear+hysteresis": "multilinear"}
 #: The laws a joint can be fitted with (``compensator``: a linear gearbox and a compensator).
-FITTED_LAWS = ("linear", "lost-motion", "multilinear", "hysteresis", "compensator")
+FITTED_LAWS = ("linear", "lost-motion", "multilinear", "hysteresis", "compensator",
+               *COMBINED_LAWS)
 #: Each law's parameters, in the order of its columns.
 LAW_PARAMETERS = {"linear": ("c",), "lost-motion": ("c", "width_rad"),
                   "multilinear": ("c_low", "c"), "hysteresis": ("c",),
-                  "compensator": ("c", "c_u_cos", "c_u_sin")}
+                  "compensator": ("c", "c_u_cos", "c_u_sin"),
+                  "lost-motion+hysteresis": ("c", "width_rad"),
+                  "multilinear+hysteresis": ("c_low", "c")}
 #: The widest soft zone the fit allows, rad (about 170 arcmin: far beyond any reducer).
 MAX_WIDTH = 0.05
 #: The points at which a move between poses (straight in joint space, as robots move
@@ -161,21 +172,49 @@ def torque_rises(data: LawData) -> np.ndarray:
     return data.history[data.at] > data.history[data.at - 1]
 
 
-def law_columns(law: str, shape: float | None, data: LawData, joint: int) -> np.ndarray:
+def gearbox_law(law: str) -> str:
+    """The gearbox's law of a fitted law (``hysteresis``'s: linear)."""
+    return "linear" if law == "hysteresis" else COMBINED_LAWS.get(law, law)
+
+
+def split_shape(law: str, shape):
+    """A law's shape as ``(the gearbox law's shape, the friction torque)``: None where the
+    gearbox law has none, 0 where there is no friction (a std given as the shape is split
+    alike)."""
+    if law == "hysteresis":
+        return None, shape
+    if law in COMBINED_LAWS:
+        return shape
+    return shape, 0.0
+
+
+def shape_parts(law: str) -> tuple[str, ...]:
+    """The searched shapes of ``law``, each named by its grid in :data:`SHAPE_GRIDS`: a
+    combined law's gearbox shape, then its friction torque."""
+    if law in COMBINED_LAWS:
+        return (COMBINED_LAWS[law], "hysteresis")
+    return (law,) if law in SHAPE_GRIDS else ()
+
+
+def law_columns(law: str, shape, data: LawData, joint: int) -> np.ndarray:
     """``(K, p)`` the deflection changes (rad) of ``joint`` per unit of each of the law's
     parameters (:data:`LAW_PARAMETERS`), for the shape ``shape`` where it has one: lost
-    motion's ``tau0``, the breakpoint or the friction torque (N*m, searched), the compensator's
-    reference angle (rad, :meth:`LawData.median_angle`)."""
+    motion's ``tau0``, the breakpoint or the friction torque (N*m, searched), a combined law's
+    pair of its gearbox's and the friction torque, the compensator's reference angle (rad,
+    :meth:`LawData.median_angle`)."""
     change = data.torque[:, joint]
     reference = data.reference_torque[:, joint]
     loaded = reference + change
+    shape, friction = split_shape(law, shape)
+    if friction:                                  # the gearbox law at the spring's torques
+        elastic = hysteresis.elastic_torque(data.history[:, joint], friction)
+        loaded, reference = elastic[data.at], elastic[data.reference_at]
+        change = loaded - reference
+    law = gearbox_law(law)
     if law == "lost-motion":
         return lost_motion.basis(loaded, shape) - lost_motion.basis(reference, shape)
     if law == "multilinear":
         return multilinear.basis(loaded, (shape,)) - multilinear.basis(reference, (shape,))
-    if law == "hysteresis":                       # the shape: the friction torque, N*m
-        elastic = hysteresis.elastic_torque(data.history[:, joint], shape)
-        return (elastic[data.at] - elastic[data.reference_at])[:, None]
     if law == "compensator":                      # the shape: the reference angle, rad
         angle_change = (harmonic_basis(data.loaded_angle[:, joint], shape)
                         - harmonic_basis(data.reference_angle[:, joint], shape))
@@ -286,57 +325,97 @@ class WhitenedColumns:
         return float(residual @ residual), x
 
 
-def shape_grid(law: str, data: LawData, joint: int) -> np.ndarray:
-    """The shapes (N*m) searched for ``joint``'s law: fractions of its largest torque."""
-    return SHAPE_GRIDS[law] * max(data.largest_torque(joint), 1e-9)
+def shape_grid(part: str, data: LawData, joint: int) -> np.ndarray:
+    """The shapes (N*m) searched for ``joint``'s shape ``part`` (a key of
+    :data:`SHAPE_GRIDS`): fractions of its largest torque."""
+    return SHAPE_GRIDS[part] * max(data.largest_torque(joint), 1e-9)
 
 
 def search_shapes(columns: WhitenedColumns, laws: dict[int, str],
                   start: dict[int, float] | None = None, only: tuple[int, ...] | None = None,
                   sweeps: int = 2) -> dict[int, float]:
-    """Each nonlinear joint's shape (N*m) that minimizes the ``chi^2``: a grid search, then a
-    bounded 1-D minimization between the best point's neighbours; joint by joint (``only``
-    those joints; the others at ``start``), ``sweeps`` times when there are several. A
+    """Each nonlinear joint's shape (N*m; a combined law's pair) that minimizes the ``chi^2``:
+    a grid search, then a bounded 1-D minimization between the best point's neighbours; shape
+    by shape (``only`` those joints'; the others at ``start``), ``sweeps`` times when there are
+    several. A joint without a shape in ``start`` starts from its grid's middle, a combined
+    law's from the best point of its two grids' product (:func:`_product_start`). A
     compensator's reference angle is the references' median, not searched."""
     data = columns.data
     shapes = dict(start or {})
     for joint, law in laws.items():
         if law == "compensator":
             shapes.setdefault(joint, data.median_angle(joint))
-    searched = [j for j in searched_joints(laws) if only is None or j in only]
-    for joint in searched:
-        shapes.setdefault(joint, float(np.median(shape_grid(laws[joint], data, joint))))
+    searched = [(joint, part) for joint, part in shape_coordinates(laws)
+                if only is None or joint in only]
+    starting = [joint for joint in dict.fromkeys(j for j, _ in searched) if joint not in shapes]
+    for joint in starting:
+        middles = tuple(float(np.median(shape_grid(part, data, joint)))
+                        for part in shape_parts(laws[joint]))
+        shapes[joint] = middles if laws[joint] in COMBINED_LAWS else middles[0]
+    for joint in starting:
+        if laws[joint] in COMBINED_LAWS:
+            shapes[joint] = _product_start(columns, laws, shapes, joint)
 
-    def chi2_at(joint, log_shape):
-        return columns.fit(laws, {**shapes, joint: float(np.exp(log_shape))})[0]
+    def chi2_at(joint, part, log_shape):
+        return columns.fit(laws, moved_shape(shapes, laws, joint, part,
+                                             float(np.exp(log_shape))))[0]
 
     for _ in range(sweeps if len(searched) > 1 else 1):
-        for joint in searched:
-            grid = np.log(shape_grid(laws[joint], data, joint))
-            best = int(np.argmin([chi2_at(joint, value) for value in grid]))
+        for joint, part in searched:
+            grid = np.log(shape_grid(shape_parts(laws[joint])[part], data, joint))
+            best = int(np.argmin([chi2_at(joint, part, value) for value in grid]))
             bracket = (grid[max(best - 1, 0)], grid[min(best + 1, len(grid) - 1)])
-            found = optimize.minimize_scalar(lambda value: chi2_at(joint, value),
+            found = optimize.minimize_scalar(lambda value: chi2_at(joint, part, value),
                                              bounds=bracket, method="bounded",
                                              options={"xatol": 1e-4})
-            shapes[joint] = float(np.exp(found.x))
+            shapes = moved_shape(shapes, laws, joint, part, float(np.exp(found.x)))
     return shapes
 
 
-def searched_joints(laws: dict[int, str]) -> list[int]:
-    """The joints whose law has a shape the fit searches (lost motion, multilinear,
-    hysteresis)."""
-    return [joint for joint in sorted(laws) if laws[joint] in SHAPE_GRIDS]
+def _product_start(columns: WhitenedColumns, laws: dict[int, str], shapes: dict, joint: int
+                   ) -> tuple[float, float]:
+    """Where a combined law's search starts: the best point of its two grids' product, every
+    other point of each (the search then scans each whole grid in turn; the other joints at
+    ``shapes``)."""
+    grids = [shape_grid(part, columns.data, joint)[::2] for part in shape_parts(laws[joint])]
+    pairs = [(float(a), float(b)) for a in grids[0] for b in grids[1]]
+    return min(pairs, key=lambda pair: columns.fit(laws, {**shapes, joint: pair})[0])
+
+
+def shape_coordinates(laws: dict[int, str]) -> list[tuple[int, int]]:
+    """The searched shapes as ``(joint, part)``: each shape of lost motion, multilinear,
+    hysteresis and the combined laws (two), in joint order."""
+    return [(joint, part) for joint in sorted(laws)
+            for part in range(len(shape_parts(laws[joint])))]
+
+
+def shape_value(shapes: dict, laws: dict[int, str], joint: int, part: int) -> float:
+    """``joint``'s shape ``part`` (N*m) in ``shapes``."""
+    return shapes[joint][part] if laws[joint] in COMBINED_LAWS else shapes[joint]
+
+
+def moved_shape(shapes: dict, laws: dict[int, str], joint: int, part: int, value: float
+                ) -> dict:
+    """``shapes`` with ``joint``'s shape ``part`` at ``value`` (a combined law's pair keeps its
+    other shape)."""
+    if laws[joint] not in COMBINED_LAWS:
+        return {**shapes, joint: value}
+    pair = list(shapes[joint])
+    pair[part] = value
+    return {**shapes, joint: tuple(pair)}
 
 
 def _shape_columns(observations, data, laws, shapes, k_bounds, x, scales) -> list[np.ndarray]:
     """The whitened derivative of the prediction by each searched shape (central differences
     in the shape), for the parameters' covariance."""
     columns = []
-    for joint in searched_joints(laws):
-        step = 1e-4 * shapes[joint]
+    for joint, part in shape_coordinates(laws):
+        value = shape_value(shapes, laws, joint, part)
+        step = 1e-4 * value
         predictions = []
-        for shape in (shapes[joint] + step, shapes[joint] - step):
-            design = law_design(laws, {**shapes, joint: shape}, data, k_bounds)
+        for shape in (value + step, value - step):
+            moved = moved_shape(shapes, laws, joint, part, shape)
+            design = law_design(laws, moved, data, k_bounds)
             matrix, _ = whitened_design(deflection_rows(observations, design.mapped), scales)
             predictions.append(matrix @ x)
         columns.append((predictions[0] - predictions[1]) / (2.0 * step))
@@ -364,7 +443,7 @@ def fit_joint_models(observations: Observations, data: LawData, laws: dict[int, 
     names = observations.joint_names
     n = len(names)
     shapes = search_shapes(WhitenedColumns(observations, data), laws)
-    searched = searched_joints(laws)
+    searched = shape_coordinates(laws)
     design = law_design(laws, shapes, data, settings.k_bounds)
     rows = deflection_rows(observations, design.mapped)
     p = len(design.owner)
@@ -385,8 +464,10 @@ def fit_joint_models(observations: Observations, data: LawData, laws: dict[int, 
     full = np.column_stack([matrix] + _shape_columns(observations, data, laws, shapes,
                                                      settings.k_bounds, x, scales))
     covariance = parameter_covariance(full.T @ full, variance_factor)
-    shape_std = {joint: float(np.sqrt(max(covariance[p + k, p + k], 0.0)))
-                 for k, joint in enumerate(searched)}
+    shape_std = {joint: shapes[joint] for joint, _ in searched}   # their stds, in that form
+    for k, (joint, part) in enumerate(searched):
+        shape_std = moved_shape(shape_std, laws, joint, part,
+                                float(np.sqrt(max(covariance[p + k, p + k], 0.0))))
     covariance = covariance[:p, :p]
     slope = [design.owner.index((i, "c")) for i in range(n)]
     c = x[slope]
@@ -433,33 +514,36 @@ def _models(names, laws, shapes, shape_std, design, x, covariance, k, k_std, qua
     result_laws, compensators, uncertainty = [], {}, {}
     for i, name in enumerate(names):
         law = laws.get(i, "linear")
+        gearbox = gearbox_law(law)
+        shape, friction = split_shape(law, shapes.get(i))
+        spread, friction_spread = split_shape(law, shape_std.get(i))
         stiffness = float(k[i])
         std, interval = {}, {}
-        if law == "lost-motion":
+        if gearbox == "lost-motion":
             m = at(i, "width_rad")
             width = float(x[m])
-            result_laws.append(JointLaw(law, stiffness, width, shapes[i]))
+            result_laws.append(JointLaw(gearbox, stiffness, width, shape,
+                                        friction_torque=friction))
             std["width_rad"] = std_of(m)
             interval["width_rad"] = _interval(width, std_of(m), quantile, 0.0)
-            std["torque_scale_nm"] = shape_std[i]
-            interval["torque_scale_nm"] = _interval(shapes[i], shape_std[i], quantile, 0.0)
-        elif law == "multilinear":
+            std["torque_scale_nm"] = spread
+            interval["torque_scale_nm"] = _interval(shape, spread, quantile, 0.0)
+        elif gearbox == "multilinear":
             m = at(i, "c_low")
             low_slope = 1.0 / x[m]
-            result_laws.append(JointLaw(law, stiffness, slopes=(float(low_slope),),
-                                        breakpoints=(shapes[i],)))
+            result_laws.append(JointLaw(gearbox, stiffness, slopes=(float(low_slope),),
+                                        breakpoints=(shape,), friction_torque=friction))
             std["stiffness_nm_per_rad"] = [std_of(m) * low_slope ** 2, float(k_std[i, i])]
             interval["stiffness_nm_per_rad"] = [
                 _compliance_interval(x[m], std_of(m), quantile),
                 list(interval95_of_slope[i])]
-            std["breakpoints_nm"] = [shape_std[i]]
-            interval["breakpoints_nm"] = [_interval(shapes[i], shape_std[i], quantile, 0.0)]
-        elif law == "hysteresis":
-            result_laws.append(JointLaw("linear", stiffness, friction_torque=shapes[i]))
-            std["friction_torque_nm"] = shape_std[i]
-            interval["friction_torque_nm"] = _interval(shapes[i], shape_std[i], quantile, 0.0)
+            std["breakpoints_nm"] = [spread]
+            interval["breakpoints_nm"] = [_interval(shape, spread, quantile, 0.0)]
         else:
-            result_laws.append(JointLaw("linear", stiffness))
+            result_laws.append(JointLaw("linear", stiffness, friction_torque=friction))
+        if friction:
+            std["friction_torque_nm"] = friction_spread
+            interval["friction_torque_nm"] = _interval(friction, friction_spread, quantile, 0.0)
         if law == "compensator":
             slope, cos_term, sin_term = at(i, "c"), at(i, "c_u_cos"), at(i, "c_u_sin")
             c = x[slope]
