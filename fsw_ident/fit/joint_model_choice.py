@@ -15,8 +15,12 @@ plateaus, its linear parameters per fold.
 The choice is greedy and prefers the simplest model: from all linear, while either held-out
 ratio is above :data:`PREDICTS_TO_NOISE`, the candidate that lowers one of them most is taken if
 it lowers it below :data:`IMPROVEMENT` times the current model's; otherwise the current model
-stays. An extra parameter fitted to the noise does not predict held-out plateaus better, so a
-linear robot stays linear (``benchmarks/joint_model_choice.py`` measures how often).
+stays. A joint already given lost motion or a multilinear law is tried with hysteresis beside it,
+and one given hysteresis with either gearbox law beside it
+(:data:`fsw_ident.fit.joint_model_fit.COMBINED_LAWS`): a reducer with both effects reaches its
+law in two steps, each of which must pay its way. An extra parameter fitted to the noise does
+not predict held-out plateaus better, so a linear robot stays linear
+(``benchmarks/joint_model_choice.py`` measures how often).
 """
 
 from __future__ import annotations
@@ -25,8 +29,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fsw_ident.fit.joint_model_fit import (JointModelFit, LawData, WhitenedColumns,
-                                           search_shapes)
+from fsw_ident.fit.joint_model_fit import (COMBINED_LAWS, JointModelFit, LawData,
+                                           WhitenedColumns, gearbox_law, search_shapes)
 from fsw_ident.fit.observations import Observations
 
 #: A held-out ratio at or below this predicts to the noise: no more effects are looked for.
@@ -121,10 +125,15 @@ class HeldOut:
         return float(np.sqrt(total / count)) if count else float("inf")
 
 
-def candidate_laws(joint: int) -> tuple[str, ...]:
-    """The laws other than linear tried on ``joint``."""
-    return ("lost-motion", "multilinear", "hysteresis") + (
-        ("compensator",) if joint == COMPENSATOR_JOINT else ())
+def candidate_laws(joint: int, current: str | None = None) -> tuple[str, ...]:
+    """The laws tried on ``joint`` whose law is ``current`` (None: linear): the single laws
+    on a linear joint; hysteresis beside a lost-motion or multilinear gearbox, and either
+    gearbox law beside hysteresis."""
+    if current is None:
+        return ("lost-motion", "multilinear", "hysteresis") + (
+            ("compensator",) if joint == COMPENSATOR_JOINT else ())
+    return tuple(law for law, gearbox in COMBINED_LAWS.items()
+                 if current in (gearbox, "hysteresis"))
 
 
 def choose_joint_models(observations: Observations, data: LawData, joints: list[int],
@@ -140,11 +149,10 @@ def choose_joint_models(observations: Observations, data: LawData, joints: list[
     while current.held_out_ratio > PREDICTS_TO_NOISE:
         trials = []
         for joint in joints:
-            if joint in laws:
-                continue
-            for law in candidate_laws(joint):
+            for law in candidate_laws(joint, laws.get(joint)):
                 trial = {**laws, joint: law}
-                trial_shapes = search_shapes(columns, trial, start=shapes, only=(joint,))
+                others = {j: shape for j, shape in shapes.items() if j != joint}
+                trial_shapes = search_shapes(columns, trial, start=others, only=(joint,))
                 candidate = Candidate(trial, *held_out.ratios(trial, trial_shapes))
                 trials.append((candidate, trial_shapes))
                 choice.candidates.append(candidate)
@@ -170,19 +178,20 @@ def describe_fit(fit: JointModelFit, names) -> str:
     phrases = []
     for joint, law in sorted(fit.laws.items()):
         model = fit.models.laws[joint]
-        if law == "lost-motion":
-            shape = (f"deflection bends at |tau| < {2 * model.torque_scale:.3g} N*m, soft zone "
-                     f"of about {model.width:.2g} rad")
-        elif law == "multilinear":
-            shape = (f"stiffness changes at |tau| = {model.breakpoints[0]:.3g} N*m, from "
-                     f"{model.slopes[0]:.3g} to {model.stiffness:.3g} N*m/rad")
-        elif law == "hysteresis":
-            shape = (f"loading and unloading differ, by a friction torque of about "
-                     f"{model.friction_torque:.3g} N*m")
-        else:
+        shapes = []
+        if gearbox_law(law) == "lost-motion":
+            shapes.append(f"deflection bends at |tau| < {2 * model.torque_scale:.3g} N*m, "
+                          f"soft zone of about {model.width:.2g} rad")
+        elif gearbox_law(law) == "multilinear":
+            shapes.append(f"stiffness changes at |tau| = {model.breakpoints[0]:.3g} N*m, from "
+                          f"{model.slopes[0]:.3g} to {model.stiffness:.3g} N*m/rad")
+        elif law == "compensator":
             compensator = fit.models.compensators[joint]
             swing = float(np.hypot(compensator.u_cos, compensator.u_sin))
-            shape = (f"stiffness changes with the joint's angle, by up to {swing:.3g} N*m/rad "
-                     "(a gravity compensator)")
-        phrases.append(f"{names[joint]}: {shape}")
+            shapes.append(f"stiffness changes with the joint's angle, by up to {swing:.3g} "
+                          "N*m/rad (a gravity compensator)")
+        if model.friction_torque:
+            shapes.append(f"loading and unloading differ, by a friction torque of about "
+                          f"{model.friction_torque:.3g} N*m")
+        phrases.append(f"{names[joint]}: {', and '.join(shapes)}")
     return "; ".join(phrases) + f"; try {joint_model_option(fit.laws)}"
