@@ -13,7 +13,9 @@ Effects (each alone, on the test protocol of 5 poses, both signs of the 6 load d
 ``lost-motion`` (joint 5: 1e-4 rad over 50 N*m), ``multilinear`` (joint 4: a third of its
 stiffness below 200 N*m), ``compensator`` (joint 2: a spring between links 1 and 2 that changes
 its stiffness by 1.4 % over the poses), ``hysteresis`` (joint 6: a friction torque of 10 N*m
-beside its spring), and ``all`` of them together. Per effect it prints the
+beside its spring), ``lost-motion+hysteresis`` (joint 5's soft zone with a friction torque of
+8 N*m beside it), ``multilinear+hysteresis`` (joint 4's two slopes with 12 N*m), and ``all`` of
+the single effects together. Per effect it prints the
 share of seeds whose chosen laws are the truth's, the coverage of the 95 % intervals of the
 parameters with a known truth (every k of the linear joints and of the lost-motion and
 multilinear and hysteresis ones; the width and torque scale; the low slope and the breakpoint;
@@ -59,7 +61,8 @@ from fsw_ident.model.joint_laws import JointLaw, JointModels  # noqa: E402
 from fsw_ident.model.robot import load_robot  # noqa: E402
 from fsw_ident.rig.virtual_rig import load_rig_protocol, run_virtual_rig  # noqa: E402
 
-EFFECTS = ("linear", "lost-motion", "multilinear", "compensator", "hysteresis", "all")
+EFFECTS = ("linear", "lost-motion", "multilinear", "compensator", "hysteresis",
+           "lost-motion+hysteresis", "multilinear+hysteresis", "all")
 RATES = {"joint_states": 50.0, "wrench": 100.0, "joint_deflection": 50.0, "tracker": 10.0}
 PROTOCOL = protocol(poses_deg=POSES_DEG + [[-20, -100, 120, 40, -70, -30]],
                     loads=np.concatenate([LOADS, -LOADS]), increments=(0.3, 1.0), hold_s=1.3,
@@ -68,6 +71,8 @@ WIDTH, TORQUE_SCALE = 1e-4, 50.0
 LOW_SLOPE, BREAKPOINT = TRUE_K[3] / 3, 200.0
 SPRING = Spring(0.25, 0.6, 1.0, 1e5, 1e6)
 FRICTION = 10.0
+#: The friction torques beside joint 5's soft zone and joint 4's two slopes (the combined laws).
+LOST_MOTION_FRICTION, MULTILINEAR_FRICTION = 8.0, 12.0
 
 
 def truth(effect: str):
@@ -75,12 +80,18 @@ def truth(effect: str):
     choice."""
     laws = [partial(lambda torque, k: torque / k, k=k) for k in TRUE_K]
     expected, spring, friction = {}, None, np.zeros(6)
-    if effect in ("lost-motion", "all"):
+    if effect in ("lost-motion", "lost-motion+hysteresis", "all"):
         laws[4] = partial(lost_motion, k=TRUE_K[4], width=WIDTH, torque_scale=TORQUE_SCALE)
         expected[4] = "lost-motion"
-    if effect in ("multilinear", "all"):
+    if effect in ("multilinear", "multilinear+hysteresis", "all"):
         laws[3] = partial(multilinear, slopes=[LOW_SLOPE, TRUE_K[3]], breakpoints=[BREAKPOINT])
         expected[3] = "multilinear"
+    if effect == "lost-motion+hysteresis":
+        friction[4] = LOST_MOTION_FRICTION
+        expected[4] = effect
+    if effect == "multilinear+hysteresis":
+        friction[3] = MULTILINEAR_FRICTION
+        expected[3] = effect
     if effect in ("compensator", "all"):
         spring = SPRING
         expected[1] = "compensator"
@@ -94,11 +105,13 @@ def rig_truth(effect: str) -> JointModels:
     """The rig's robot of ``effect``: the same numbers as :func:`truth`, as the toolkit's laws."""
     laws = [JointLaw("linear", k) for k in TRUE_K]
     compensators = {}
-    if effect in ("lost-motion", "all"):
-        laws[4] = JointLaw("lost-motion", TRUE_K[4], WIDTH, TORQUE_SCALE)
-    if effect in ("multilinear", "all"):
+    friction = truth(effect)[2]
+    if effect in ("lost-motion", "lost-motion+hysteresis", "all"):
+        laws[4] = JointLaw("lost-motion", TRUE_K[4], WIDTH, TORQUE_SCALE,
+                           friction_torque=friction[4])
+    if effect in ("multilinear", "multilinear+hysteresis", "all"):
         laws[3] = JointLaw("multilinear", TRUE_K[3], slopes=(LOW_SLOPE,),
-                           breakpoints=(BREAKPOINT,))
+                           breakpoints=(BREAKPOINT,), friction_torque=friction[3])
     if effect in ("compensator", "all"):
         compensators[1] = SpringCompensator(SPRING.a, SPRING.r, SPRING.offset, SPRING.preload,
                                             SPRING.rate)
@@ -135,7 +148,7 @@ def covered(interval, value) -> bool:
 
 def one(robot, effect: str, path: Path, held_out: Path, target_frame: str) -> dict:
     """The fit of the recording ``path`` and its file's validation on ``held_out``."""
-    _, spring, _, expected = truth(effect)
+    _, spring, friction, expected = truth(effect)
     recording = read_recording([path], TopicNames(), robot_joints=robot.joint_names,
                                robot_name=robot.name, robot_frames=frozenset(robot.frames))
     try:
@@ -151,17 +164,17 @@ def one(robot, effect: str, path: Path, held_out: Path, target_frame: str) -> di
         if joint != 1 or spring is None:         # joint 2's k with a compensator: no truth
             inside.append(covered(result.interval95[joint], TRUE_K[joint]))
     fit = calibration.joint_models
-    if fit is not None:
-        for name, entry in fit.uncertainty.items():
-            intervals = entry["interval95"]
-            if "width_rad" in intervals and chosen.get(4) == "lost-motion":
+    for joint, law in chosen.items():
+        if law == expected.get(joint) and law != "compensator":
+            intervals = fit.uncertainty[robot.joint_names[joint]]["interval95"]
+            if "width_rad" in intervals:
                 inside.append(covered(intervals["width_rad"], WIDTH))
                 inside.append(covered(intervals["torque_scale_nm"], TORQUE_SCALE))
-            if "breakpoints_nm" in intervals and chosen.get(3) == "multilinear":
+            if "breakpoints_nm" in intervals:
                 inside.append(covered(intervals["breakpoints_nm"][0], BREAKPOINT))
                 inside.append(covered(intervals["stiffness_nm_per_rad"][0], LOW_SLOPE))
-            if "friction_torque_nm" in intervals and chosen.get(5) == "hysteresis":
-                inside.append(covered(intervals["friction_torque_nm"], FRICTION))
+            if "friction_torque_nm" in intervals:
+                inside.append(covered(intervals["friction_torque_nm"], friction[joint]))
     return {"correct": chosen == expected, "inside": inside,
             "held_out": row["held_out_rms_over_noise"], "chosen": chosen,
             "validated": validated(robot, calibration, effect, held_out, target_frame)}
@@ -202,7 +215,7 @@ def main() -> None:
     args = parser.parse_args()
     recorded = generator_recording if args.source == "generator" else rig_recording
     robot = load_robot(DEFAULT_ROBOT)
-    print(f"{'effect':<12} {'seeds':>5} {'true family':>12} {'95 % coverage':>14} "
+    print(f"{'effect':<22} {'seeds':>5} {'true family':>12} {'95 % coverage':>14} "
           f"{'held-out RMS/noise (median)':>28} {'validated (median, max)':>24} "
           f"{'the truth validated':>20} {'s per seed':>10}")
     with tempfile.TemporaryDirectory() as folder:
@@ -217,7 +230,7 @@ def main() -> None:
                 path = held_out
             path.unlink()
             inside = [v for r in runs for v in r["inside"]]
-            print(f"{effect:<12} {len(runs):>5} "
+            print(f"{effect:<22} {len(runs):>5} "
                   f"{100 * np.mean([r['correct'] for r in runs]):>11.0f}% "
                   f"{100 * np.mean(inside):>13.1f}% "
                   f"{np.nanmedian([r['held_out'] for r in runs]):>28.2f} "
