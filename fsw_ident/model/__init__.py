@@ -10,8 +10,9 @@ import lazy_loader
 
 __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "robot": ["Frame", "RobotModel", "load_robot", "revolute_axis", "robot_from_pinocchio"],
-    "kinematics": ["Chain", "jacobian", "joint_frames", "rows_times"],
-    "gravity": ["gravity_and_slope", "gravity_torque"],
+    "kinematics": ["Chain", "jacobian", "jacobian_of_frames", "joint_frames", "rows_times",
+                   "world_axes"],
+    "gravity": ["body_centres", "gravity_and_slope", "gravity_of_bodies", "gravity_torque"],
     "joint_laws": ["JointLaw", "JointModels", "joint_models_document", "parse_joint_models"],
     "compensator": ["HarmonicCompensator", "SpringCompensator"],
     "hysteresis": ["branch", "elastic_torque"],

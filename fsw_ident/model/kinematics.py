@@ -129,7 +129,7 @@ def _frame_pose(frames, q, parent, rotation, translation):
             joint_origin + rows_times(joint_rotation, translation))
 
 
-def _world_axes(chain, frames):
+def world_axes(chain: Chain, frames: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """``(..., n, 3)`` world axis ``R_j a_j`` of every joint."""
     rotation = frames[0]
     axes = np.empty(rotation.shape[:-1])
@@ -144,12 +144,15 @@ def jacobian(chain: Chain, q: np.ndarray, parent: int, translation: np.ndarray) 
     Column ``j`` is ``[z_j x (p - o_j); z_j]`` for the joints that carry the point, zero for the
     others, with ``z_j`` the world axis and ``o_j`` the origin of joint ``j``.
     """
-    return _jacobian(chain, joint_frames(chain, q), q, parent, translation)
+    return jacobian_of_frames(chain, joint_frames(chain, q), q, parent, translation)
 
 
-def _jacobian(chain, frames, q, parent, translation):
+def jacobian_of_frames(chain: Chain, frames: tuple[np.ndarray, np.ndarray], q: np.ndarray,
+                       parent: int, translation: np.ndarray) -> np.ndarray:
+    """:func:`jacobian` from the joint frames of :func:`joint_frames` at ``q``, for a caller
+    that uses them for more (the bodies' centres of mass of gravity's torques)."""
     _, point = _frame_pose(frames, q, parent, np.eye(3), translation)
-    axes = _world_axes(chain, frames)
+    axes = world_axes(chain, frames)
     linear = np.cross(axes, point[..., None, :] - frames[1])
     result = np.concatenate([linear, axes], axis=-1)  # (..., n, 6)
     result[..., parent + 1:, :] = 0.0
@@ -162,7 +165,7 @@ def wrench_torque_map(chain: Chain, q: np.ndarray, parent: int, rotation: np.nda
     acting at its origin: ``J^T diag(R, R)``, with ``R`` the frame's world rotation."""
     frames = joint_frames(chain, q)
     frame_rotation, _ = _frame_pose(frames, q, parent, rotation, translation)
-    transposed = np.swapaxes(_jacobian(chain, frames, q, parent, translation), -1, -2)
+    transposed = np.swapaxes(jacobian_of_frames(chain, frames, q, parent, translation), -1, -2)
     return np.concatenate([transposed[..., :3] @ frame_rotation,
                            transposed[..., 3:] @ frame_rotation], axis=-1)
 
@@ -177,7 +180,7 @@ def kinematic_hessian(chain: Chain, q: np.ndarray, parent: int,
     """
     frames = joint_frames(chain, q)
     _, point = _frame_pose(frames, q, parent, np.eye(3), translation)
-    z = _world_axes(chain, frames)                       # (..., n, 3)
+    z = world_axes(chain, frames)                        # (..., n, 3)
     lever = point[..., None, :] - frames[1]              # (..., n, 3): p - o_j
     n = chain.n_joints
     zi = z[..., :, None, :]                              # joint i along axis -3
