@@ -42,7 +42,7 @@ import numpy as np
 
 from fsw_ident.errors import InputError
 from fsw_ident.files.readable import is_number
-from fsw_ident.model import hysteresis, lost_motion, multilinear
+from fsw_ident.model import lost_motion, multilinear
 from fsw_ident.model.compensator import HarmonicCompensator, SpringCompensator
 
 SCHEMA_VERSION = 1
@@ -169,12 +169,18 @@ class JointModels:
         holds it until the torque has changed by ``tau_f`` (the play operator's one step,
         :mod:`.hysteresis`): a change below that does not turn it, a larger one puts it on the
         branch of its direction."""
+        return self.deflection(self.elastic_torque(torque_from, torque_to)) - self.deflection(
+            torque_from)
+
+    def elastic_torque(self, torque_from: np.ndarray, torque_to: np.ndarray) -> np.ndarray:
+        """``(..., n)`` the gearbox springs' torques (N*m) after the torques went from
+        ``torque_from`` (on the mean curves) to ``torque_to`` (N*m, ``(..., n)`` each): the play
+        operator's one step, ``torque_to`` itself without friction. The deflection there is the
+        law's on the branch of the change, ``f(tau - s tau_f) = f(e)``."""
         torque_from = np.asarray(torque_from, dtype=float)
         torque_to = np.asarray(torque_to, dtype=float)
         friction = self.friction_torque
-        elastic = np.clip(torque_from, torque_to - friction, torque_to + friction)
-        return (self.deflection(torque_to, hysteresis.branch(torque_to, elastic, friction))
-                - self.deflection(torque_from))
+        return np.clip(torque_from, torque_to - friction, torque_to + friction)
 
     def tangent_stiffness(self, torque: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """``(..., n)`` each joint's stiffness ``d tau / d dtheta`` (N*m/rad) at the gearbox

@@ -26,13 +26,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:                # an annotation only: fsw-plan --help need not load Pinocchio
-    from fsw_ident.model import JointModels
+if TYPE_CHECKING:                # annotations only: fsw-plan --help need not load Pinocchio
+    from fsw_ident.model import JointLaw, JointModels
 
 #: Joint angle change (rad) at which the compensator's share of the load is taken as found.
 SHARE_TOLERANCE = 1e-15
-#: Iterations of it at most (each shrinks the change by ``s_c f'``, about 1e-2).
-SHARE_ITERATIONS = 30
+#: Newton steps of it at most (each squares the relative error, about ``s_c f'`` = 1e-2 at first).
+SHARE_ITERATIONS = 8
 
 
 def is_laws(joints) -> bool:
@@ -64,19 +64,40 @@ def joint_deflection(joints: np.ndarray | JointModels, taught: np.ndarray, load:
     held, and the loaded gearbox torques ``(..., n)`` N*m (see the module docstring)."""
     if not is_laws(joints):
         return load @ joints.T, taught + load
-    from fsw_ident.model import equilibrium_deflection
+    start = taught + load
+    turn = joints.deflection_change(taught, start)
+    if not joints.compensators:
+        return turn, start
     share = np.zeros(np.shape(load))
     for joint, compensator in joints.compensators.items():
         share[..., joint] = compensator.stiffness(np.asarray(theta)[..., joint])
-    start = taught + load
+        turn[..., joint] = _shared_turn(joints.laws[joint], taught[..., joint],
+                                        start[..., joint], share[..., joint], turn[..., joint])
+    return turn, start - share * turn
 
-    def torque_of(deflection):
-        return start - share * deflection
 
-    deflection = equilibrium_deflection(
-        torque_of, lambda torque: joints.deflection_change(taught, torque), np.shape(load),
-        SHARE_ITERATIONS if joints.compensators else 1, SHARE_TOLERANCE)
-    return deflection, torque_of(deflection)
+def _shared_turn(law: JointLaw, taught: np.ndarray, start: np.ndarray, share: np.ndarray,
+                 turn: np.ndarray) -> np.ndarray:
+    """One joint's turn ``d`` (rad) with a compensator of stiffness ``share`` (N*m/rad) beside
+    its gearbox (law ``f``, ``law``), from the gearbox torque ``taught`` under the torque
+    ``start`` (N*m) less the compensator's share: the root of
+    ``d - [f(e(start - share d)) - f(taught)]`` (``e`` the gearbox spring's torque after the
+    change, :meth:`fsw_ident.model.JointModels.elastic_torque`) by Newton's method with the law's
+    compliance (the friction's sticking zone of slope 0), from ``turn``, the turn without the
+    share. The map ``d -> f(..)`` the fixed point would follow contracts by ``share f'`` (about
+    1e-2), so Newton's steps reach the tolerance in two or three steps where it takes seven."""
+    friction = law.friction_torque
+    taught_deflection = law.deflection(taught)
+    for _ in range(SHARE_ITERATIONS):
+        torque = start - share * turn
+        elastic = np.clip(taught, torque - friction, torque + friction)
+        residual = turn - (law.deflection(elastic) - taught_deflection)
+        moving = np.abs(torque - taught) >= friction
+        step = residual / (1.0 + share * np.where(moving, law.compliance(elastic), 0.0))
+        turn = turn - step
+        if np.max(np.abs(step), initial=0.0) <= SHARE_TOLERANCE:
+            break
+    return turn
 
 
 def loaded_compliance(joints: np.ndarray | JointModels, loaded: np.ndarray,
