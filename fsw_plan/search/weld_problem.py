@@ -38,6 +38,7 @@ from fsw_plan.index.evaluate import stiffness_of_compliance
 from fsw_plan.index.joint_deflection import (is_laws, joint_deflection, loaded_compliance,
                                              taught_torque)
 from fsw_plan.index.stiffness_index import VF_VARIANTS
+from fsw_plan.kinematics.wrist_twin import twins_statics
 
 if TYPE_CHECKING:                # annotations only: fsw-plan --help need not load Pinocchio
     from fsw_plan.cell.cell_file import Cell
@@ -50,6 +51,19 @@ OBJECTIVES = ("deflection", "vf")
 DEFAULT_WEIGHTS = (0.5, 1.0, 1.0)
 #: Added to the weighted deviation (mm) in the fitness, so that a zero deviation is finite.
 DEVIATION_FLOOR_MM = 1e-3
+
+
+def _twin_rows(used: np.ndarray, member: np.ndarray,
+               valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each of the ``valid (..., S)`` branches (in ``np.nonzero`` order) as its wrist-twin pair,
+    of the pairs ``used (..., S / 2)`` (each evaluated at its ``member``, 0 or 1): the pair's
+    index among the used ones (``np.nonzero`` order) and whether the branch is the other member,
+    the twin (:mod:`fsw_plan.kinematics.wrist_twin`)."""
+    pair_row = np.full(used.shape, -1)
+    pair_row[used] = np.arange(np.count_nonzero(used))
+    branch = np.nonzero(valid)
+    pair = branch[:-1] + (branch[-1] // 2,)
+    return pair_row[pair], branch[-1] % 2 != member[pair]
 
 
 def weighted_deviation(deviation: np.ndarray, weights) -> np.ndarray:
@@ -252,10 +266,11 @@ class WeldProblem:
         normal, tangent, q, valid = self._solutions(x)
         # A closed-form branch and its wrist-flipped twin (joint 5 negated, joints 4 and 6 turned
         # by pi) differ only in the sign of joint 5's Jacobian column, so with a diagonal K_theta
-        # they have the same J C J^T: one of each pair is evaluated.
-        # With joint laws the twins' gravity torques and joint 5's torque differ: both evaluated.
-        twins = (self.cell.ik.closed_form and self.stiffness.is_diagonal
-                 and not is_laws(self.joints))
+        # they have the same J C J^T: one of each pair is evaluated. With joint laws the twins'
+        # gravity torques and joint 5's torque differ: both are evaluated, from the forward
+        # kinematics of one (fsw_plan.kinematics.wrist_twin).
+        laws = is_laws(self.joints)
+        twins = self.cell.ik.closed_form and self.stiffness.is_diagonal
         if twins:
             pairs = valid.reshape(valid.shape[:-1] + (-1, 2))
             member = np.where(pairs[..., 0], 0, 1)
@@ -265,31 +280,39 @@ class WeldProblem:
         else:
             q_used, used = q, valid
         chosen = np.nonzero(used)
+        if twins and laws:
+            jacobian, gravity = twins_statics(self.cell.robot, self.cell.ik.frame,
+                                              q_used[chosen], *_twin_rows(used, member, valid))
+            q_used, used, chosen = q, valid, np.nonzero(valid)
+        else:
+            jacobian = self.cell.robot.jacobian(q_used[chosen], self.cell.ik.frame)
+            gravity = None
+        shared = twins and not laws          # one branch of each pair stands for both
         at = chosen[:-1]
         deviation = np.full(used.shape + (3,), np.nan)
-        jacobian = self.cell.robot.jacobian(q_used[chosen], self.cell.ik.frame)
         compliance = self.stiffness.compliance()
         if chosen[0].size:
             # J C J^T F from right to left: the 6 x 6 compliance only where V_f is asked for
             force = process_force(normal[at], tangent[at], self.cell.process)
             linear = jacobian[:, :3]
             joint_load = np.swapaxes(linear, -1, -2) @ force[..., None]
-            if is_laws(self.joints):
+            if laws:
                 # from the taught state (the arm's weight alone) to the loaded one, by the laws;
-                # V_f from the tangent compliance at the loaded state
-                from fsw_ident.model import gravity_torque
+                # V_f from the tangent compliance at the loaded state, made if V_f is asked for
                 theta = q_used[chosen]
-                taught = taught_torque(gravity_torque(self.cell.robot, theta), self.joints,
-                                       theta)
+                if gravity is None:
+                    from fsw_ident.model import gravity_torque
+                    gravity = gravity_torque(self.cell.robot, theta, distinct=True)
+                taught = taught_torque(gravity, self.joints, theta)
                 turn, loaded = joint_deflection(self.joints, taught, joint_load[..., 0], theta)
                 displacement = (linear @ turn[..., None])[..., 0]
-                compliance = loaded_compliance(self.joints, loaded, theta)
+                compliance = partial(loaded_compliance, self.joints, loaded, theta)
             else:
                 displacement = (linear @ (compliance @ joint_load))[..., 0]
             deviation[chosen] = in_seam_axes(displacement, normal[at], tangent[at])
         vf_of = partial(self._vf, jacobian, compliance, chosen, normal[at], tangent[at],
-                        used.shape, valid if twins else None)
-        if twins:
+                        used.shape, valid if shared else None)
+        if shared:
             deviation = np.where(valid[..., None], np.repeat(deviation, 2, axis=-2), np.nan)
         if self.settings.objective == "vf":
             vf = vf_of()
@@ -332,12 +355,15 @@ class WeldProblem:
     def _vf(self, jacobian, joint_compliance, chosen, normal, tangent, shape,
             twins_valid) -> np.ndarray:
         """V_f (N/mm) of the evaluated branches ``chosen`` (indices into ``shape``; their
-        Jacobians ``(n, 6, 6)``, joint compliances ``(6, 6)`` or ``(n, 6, 6)``, normal and
-        travel directions ``(n, 3)``), NaN elsewhere;
+        Jacobians ``(n, 6, 6)``, joint compliances ``(6, 6)``, or a function giving them
+        ``(n, 6, 6)`` (the laws' tangent compliances), normal and travel directions ``(n, 3)``),
+        NaN elsewhere;
         ``twins_valid``: the branch mask when one of each wrist twin was evaluated (see
         :meth:`evaluate`), None otherwise."""
         vf = np.full(shape, np.nan)
         if chosen[0].size:
+            if callable(joint_compliance):
+                joint_compliance = joint_compliance()
             compliance = cartesian_compliance(jacobian, joint_compliance)
             vf[chosen] = stiffness_of_compliance(
                 compliance, normal, self.settings.kfd, self.settings.vf_variant,
