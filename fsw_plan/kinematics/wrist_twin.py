@@ -50,9 +50,13 @@ def twins_statics(robot: RobotModel, frame: str, q: np.ndarray, rows: np.ndarray
                                  joint_frames, world_axes)
     at = robot.frame(frame)
     frames = joint_frames(robot.chain, q)
-    jacobian = jacobian_of_frames(robot.chain, frames, q, at.parent, at.translation)[rows]
+    jacobian = jacobian_of_frames(robot.chain, frames, q, at.parent, at.translation)
+    # every joint carries a frame of the last body: the Jacobian's angular rows are the axes
+    axes = (np.swapaxes(jacobian[:, 3:], -1, -2) if at.parent == robot.n_joints - 1
+            else world_axes(robot.chain, frames))
+    bodies = (axes, frames[1], body_centres(robot, frames))
+    jacobian = jacobian[rows]
     jacobian[twin, :, 4] *= -1.0
-    bodies = (world_axes(robot.chain, frames), frames[1], body_centres(robot, frames))
     gravity = gravity_of_bodies(robot, *bodies)[rows]
     gravity[twin] = gravity_of_bodies(robot, *twin_bodies(*(part[rows[twin]] for part in bodies)))
     return jacobian, gravity

@@ -172,7 +172,14 @@ class WeldProblem:
 
     def at_points(self, keep: np.ndarray) -> "WeldProblem":
         """The same problem at the seam points ``keep`` (indices or mask)."""
-        return replace(self, seam=self.seam.subset(keep))
+        return self._replaced(seam=self.seam.subset(keep))
+
+    def _replaced(self, **changes) -> "WeldProblem":
+        """The problem with ``changes`` (its seam or settings), the joint laws parsed once."""
+        problem = replace(self, **changes)
+        if "joints" in self.__dict__:
+            problem.__dict__["joints"] = self.__dict__["joints"]
+        return problem
 
     def points(self, x: np.ndarray):
         """Seam point, normal and travel direction in the robot base frame, ``(M, P, 3)`` each."""
@@ -338,7 +345,7 @@ class WeldProblem:
         feasible). Collisions are checked down the ranking of all branches until a clear one,
         not at every candidate."""
         x = np.asarray(x, dtype=float)
-        evaluation = replace(self, settings=replace(self.settings, clearance=None)).evaluate(x)
+        evaluation = self._replaced(settings=replace(self.settings, clearance=None)).evaluate(x)
         m, p, branches = evaluation.fitness_by_branch.shape
         flat = evaluation.fitness_by_branch.reshape(m, p * branches)
         if self.checks_collisions:
