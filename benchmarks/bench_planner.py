@@ -26,10 +26,18 @@ the medians and their ratio, the two plans' figures side by side and at how many
 joints differ; unless ``--plans-only``, the solver comparison above for both codes
 (``--solvers``, by default the two GAs), each run by this script under that code.
 
+With ``--joint-laws FILE`` (a stiffness file with joint laws, e.g.
+``data/samples/truth-gearbox.json``), instead of the above: the default plan (collision checks,
+path, defaults) by the file's laws against the same plan by its linear approximation (its
+``k_theta`` alone), interleaved ``--repeats`` times, the medians of the wall-clock and the CPU
+time of each (the CPU time of this process counts less of what other processes on the machine
+take) and their ratios, and how far the two plans' predicted deviations are apart.
+
 Usage: python benchmarks/bench_planner.py [--seeds 3] [--every 1] [--cell CELL.toml]
                                           [--seam SEAM.csv] [--plans-only] [--repeats 3]
                                           [--solvers ga,ga-improved,de,grid]
                                           [--baseline DIR] [--solvers-only]
+                                          [--joint-laws FILE]
 
 ``--plans-only`` skips the solver comparison; ``--repeats`` times the default plan with its
 collision checks (20 mm clearance) against the same plan without them that many times,
@@ -50,9 +58,11 @@ import numpy as np
 from checkout import check_imports_from, environment
 
 from fsw_ident.files.shipped import data_path
-from fsw_ident.model.stiffness_file import read_stiffness
+from fsw_ident.model.stiffness_file import JointStiffness, read_stiffness
 from fsw_plan.cell.cell_file import load_cell
+from fsw_plan.cell.robot_stiffness import deflection_model
 from fsw_plan.cell.seam import read_seam
+from fsw_plan.index.joint_deflection import is_laws
 from fsw_plan.output.plan_folder import plan_table, read_plan_folder
 from fsw_plan.search.planning import PlanSettings, plan_seam
 from fsw_plan.search.solvers import GaSettings, differential_evolution, genetic, grid_search
@@ -100,6 +110,9 @@ def main() -> None:
                         help="a checkout of a previous version to compare fsw-plan with")
     parser.add_argument("--solvers-only", action="store_true",
                         help="only the solver comparison (used under --baseline)")
+    parser.add_argument("--joint-laws", type=Path, metavar="FILE",
+                        help="time the plan by this stiffness file's joint laws against its "
+                             "linear springs (k_theta alone)")
     args = parser.parse_args()
     solvers = [name for name in args.solvers.split(",") if name]
     if args.baseline is not None:
@@ -107,6 +120,10 @@ def main() -> None:
         return
     cell = load_cell(args.cell)
     seam = read_seam(args.seam)
+    if args.joint_laws is not None:
+        compare_joint_laws(cell, seam.subset(np.arange(0, seam.count, args.every)),
+                           args.joint_laws, args.repeats)
+        return
     stiffness = read_stiffness(data_path("robots/zk3000_500.stiffness.json"))
     problem = WeldProblem(cell, stiffness, seam, ProblemSettings(objective="vf")).at_points(
         np.arange(0, seam.count, args.every))
@@ -251,6 +268,37 @@ def compare_objectives(cell, stiffness, seam, repeats: int) -> None:
         errors = error_stats(weld.error)
         print(f"  {weld.name:<20} across max {errors['across_seam']['max']:.3g} mm, total max "
               f"{errors['total']['max']:.3g} mm, RMS {errors['total']['rms']:.3g} mm")
+
+
+def compare_joint_laws(cell, seam, path: Path, repeats: int) -> None:
+    """The default plan by the joint laws of the stiffness file ``path`` against the same plan
+    by its linear springs, interleaved ``repeats`` times (see the module docstring)."""
+    laws = read_stiffness(path).for_robot(cell.robot, f"stiffness file {path}")
+    if not is_laws(deflection_model(laws, f"stiffness file {path}")):
+        raise SystemExit(f"{path}: no joint laws beyond the linear spring")
+    stiffnesses = {"linear springs (k_theta)": JointStiffness(laws.joint_names, laws.k_theta),
+                   "joint laws": laws}
+    wall = {name: [] for name in stiffnesses}
+    cpu = {name: [] for name in stiffnesses}
+    deviations = {}
+    for _ in range(repeats):
+        for name, stiffness in stiffnesses.items():
+            problem = WeldProblem(cell, stiffness, seam, ProblemSettings())
+            started, started_cpu = time.perf_counter(), time.process_time()
+            plan = plan_seam(problem, PlanSettings(skip_unreachable=True))
+            wall[name].append(time.perf_counter() - started)
+            cpu[name].append(time.process_time() - started_cpu)
+            deviations[name] = 1e3 * np.linalg.norm(plan.planned.deviation, axis=1)
+    print(f"the default plan of {seam.source.name} ({seam.count} points) by {path.name}, "
+          f"median of {repeats} interleaved runs:")
+    baseline = next(iter(stiffnesses))
+    for name in stiffnesses:
+        print(f"  {name:<26} wall {np.median(wall[name]):6.1f} s "
+              f"({np.median(wall[name]) / np.median(wall[baseline]):.2f}x), "
+              f"CPU {np.median(cpu[name]):6.1f} s "
+              f"({np.median(cpu[name]) / np.median(cpu[baseline]):.2f}x); predicted deviation "
+              f"mean {deviations[name].mean():.3f} mm (all wall: "
+              + " ".join(f"{t:.1f}" for t in wall[name]) + ")")
 
 
 def run_with(root: Path, argv: list[str], folder: Path) -> subprocess.CompletedProcess:
