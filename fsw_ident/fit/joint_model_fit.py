@@ -265,13 +265,17 @@ class WhitenedColumns:
         """The whitened columns of ``joint``'s ``law`` at ``shape``."""
         key = (joint, law, shape)
         if key not in self._blocks:
-            columns = law_columns(law, shape, self.data, joint)
-            mapped = np.zeros((columns.shape[0], columns.shape[1], self.n))
-            mapped[:, :, joint] = columns
-            self._blocks[key] = np.concatenate([
-                w @ set_up_design(name, self.observations, mapped).reshape(-1, columns.shape[1])
-                for name, w in self._whitening])
+            self._blocks[key] = self.whitened(joint, law_columns(law, shape, self.data, joint))
         return self._blocks[key]
+
+    def whitened(self, joint: int, columns: np.ndarray) -> np.ndarray:
+        """``columns`` (K, p), deflection changes of ``joint`` (rad), as the set-ups see them,
+        whitened."""
+        mapped = np.zeros((columns.shape[0], columns.shape[1], self.n))
+        mapped[:, :, joint] = columns
+        return np.concatenate([
+            w @ set_up_design(name, self.observations, mapped).reshape(-1, columns.shape[1])
+            for name, w in self._whitening])
 
     def design(self, laws: dict[int, str], shapes: dict[int, float]) -> np.ndarray:
         """The whitened design of ``laws`` (the others linear) at ``shapes``."""
