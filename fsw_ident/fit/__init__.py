@@ -18,6 +18,7 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "relinearization": ["relinearized", "relinearized_fit"],
     "joint_model_fit": ["FITTED_LAWS", "JointModelFit", "fit_joint_models", "law_data"],
     "joint_model_choice": ["Choice", "choose_joint_models"],
+    "joint_residuals": ["JointMisfit", "joint_misfits"],
     "compensator_split": ["split_compensator"],
     "systematic_uncertainty": ["Budget", "Equipment", "combined_uncertainty", "systematic_budget"],
     "experiment_design": ["CRITERIA", "Design", "NoiseModel", "candidate_poses", "choose_poses",

@@ -13,8 +13,11 @@ from fsw_ident import __version__
 from fsw_ident.errors import CheckFailed, InputError, UnidentifiableError
 from fsw_ident.files.provenance import file_sha256, path_seen_from
 from fsw_ident.fit.compensator_split import split_compensator
-from fsw_ident.fit.joint_model_choice import Choice, choose_joint_models, describe_fit
-from fsw_ident.fit.joint_model_fit import JointModelFit, fit_joint_models, law_data
+from fsw_ident.fit.joint_model_choice import (Choice, choose_joint_models, describe_fit,
+                                              joint_model_option)
+from fsw_ident.fit.joint_model_fit import (JointModelFit, WhitenedColumns, fit_joint_models,
+                                           law_data, search_shapes)
+from fsw_ident.fit.joint_residuals import describe_misfits, joint_misfits
 from fsw_ident.fit.observations import Observations, build_observations
 from fsw_ident.fit.relinearization import relinearized_fit
 from fsw_ident.fit.stiffness_fit import SCATTER_WARNING, FitResult, FitSettings, fit_stiffness
@@ -298,12 +301,16 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
     deflected, result = relinearized_fit(observations, robot, fit_settings, result, prior_k,
                                          prior_joints)
     budget = systematic_budget(deflected, result, equipment)
-    joint_fit = choice = hint = None
+    joint_fit = choice = hint = misfit = None
     if fit_settings.joint_laws or fit_settings.choose_laws:
         joint_fit, choice = fit_laws(observations, deflected, robot, fit_settings, result)
         if joint_fit is not None:
             joint_fit, notes = split_compensator(deflected, joint_fit, robot)
             deflected = replace(deflected, notes=deflected.notes + notes)
+        misfit = misfit_hint(observations, deflected, robot, fit_settings, result, joint_fit,
+                             choice)
+        if accept_residuals and misfit:
+            frame_notes = frame_notes + [f"a joint follows none of the joint laws: {misfit}"]
     elif max(result.scatter_ratio.values()) > LAW_CHECK_RATIO:
         hint = joint_model_hint(observations, deflected, robot, fit_settings, result)
         if accept_residuals and hint:
@@ -313,7 +320,7 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
                               effort_consistency(deflected.effort, deflected.torque), prior_path,
                               equipment, budget, frame_notes, joint_fit, choice)
     if not accept_residuals:
-        check_residuals(calibration, hint)
+        check_residuals(calibration, hint, misfit)
     return calibration
 
 
@@ -376,6 +383,45 @@ def joint_model_hint(observations: Observations, deflected: Observations, robot:
     return hint
 
 
+def misfit_hint(observations: Observations, deflected: Observations, robot: RobotModel,
+                settings: FitSettings, linear: FitResult, joint_fit: JointModelFit | None,
+                choice: Choice | None) -> str | None:
+    """When the fit with its joint laws (``joint_fit``, None: all linear, the ``linear`` fit)
+    leaves residuals above :data:`LAW_CHECK_RATIO` times the plateaus' scatter: the joints
+    that carry them and what their data show (:mod:`fsw_ident.fit.joint_residuals`), what was
+    tried (``choice``: ``--model auto``'s candidates) and what to do; None when no joint
+    explains them."""
+    result = linear if joint_fit is None else joint_fit.result
+    if max(result.scatter_ratio.values()) <= LAW_CHECK_RATIO:
+        return None
+    laws = {} if joint_fit is None else joint_fit.laws
+    columns = WhitenedColumns(deflected, law_data(observations, deflected, robot,
+                                                  linear.supported_compliance))
+    misfits = joint_misfits(columns, laws, search_shapes(columns, laws), settings.k_bounds)
+    if not misfits:
+        return None
+    names = observations.joint_names
+    model = ", ".join(f"{names[j]}={law}" for j, law in sorted(laws.items())) or "all linear"
+    if choice is None:
+        tried = f"the laws asked for ({model})"
+    else:
+        chosen = next(c for c in choice.candidates if c.laws == choice.laws)
+        tried = (f"--model auto chose {model}, which predicts held-out plateaus to "
+                 f"{chosen.held_out_ratio:.3g} times the noise")
+        blamed = {m.joint for m in misfits}
+        close = [c for c in choice.candidates if c.held_out_ratio <= LAW_CHECK_RATIO
+                 and c.held_out_ratio < chosen.held_out_ratio
+                 and set(c.laws.items()) - set(laws.items())
+                 and {j for j, law in c.laws.items() if laws.get(j) != law} <= blamed]
+        if close:            # a law on the joint near the noise, though not enough better
+            closest = min(close, key=lambda c: c.held_out_ratio)
+            extra = {j: law for j, law in closest.laws.items() if laws.get(j) != law}
+            tried += (f"; {closest.describe(names)} comes closer, "
+                      f"{closest.held_out_ratio:.3g}: {joint_model_option(extra)}")
+    return (f"{describe_misfits(misfits, names)}; an effect none of the joint laws follows "
+            f"({tried}): check that joint's gearbox and its mounting")
+
+
 def sag_unknown(recording: Recording) -> bool:
     """A tracker without joint-side deflections: the unloaded poses' gravity sag, which the
     tracker frame's check needs, is known only after a first fit."""
@@ -397,31 +443,38 @@ def first_observations(recording: Recording, robot: RobotModel,
 LAW_CHECK_RATIO = 1.5
 
 
-def check_residuals(calibration: Calibration, joint_hint: str | None = None) -> None:
+def check_residuals(calibration: Calibration, joint_hint: str | None = None,
+                    misfit: str | None = None) -> None:
     """Refuse a fit whose residuals are more than :data:`SCATTER_WARNING` times the plateaus'
     scatter, naming the likeliest cause; or more than :data:`LAW_CHECK_RATIO` times when
-    ``joint_hint`` (the joint laws the data show, from :func:`joint_model_hint`) explains them:
-    the linear stiffness would be biased."""
-    ratios = {setup: ratio for setup, ratio in calibration.result.scatter_ratio.items()
-              if ratio > SCATTER_WARNING}
+    ``joint_hint`` (the joint laws the data show, from :func:`joint_model_hint`) or ``misfit``
+    (a joint none of the fitted laws follows, from :func:`misfit_hint`) explains them and no
+    set-up cause does: the stiffness would be biased."""
+    scatter_ratio = calibration.result.scatter_ratio
+    ratios = {setup: ratio for setup, ratio in scatter_ratio.items() if ratio > SCATTER_WARNING}
+    above = {setup: ratio for setup, ratio in scatter_ratio.items() if ratio > LAW_CHECK_RATIO}
+    found = ", ".join(f"{setup} {ratio:.1f} times" for setup, ratio in above.items())
     if not ratios and joint_hint:
-        found = ", ".join(f"{setup} {ratio:.1f} times" for setup, ratio
-                          in calibration.result.scatter_ratio.items() if ratio > LAW_CHECK_RATIO)
         raise CheckFailed(f"the residuals are above the plateaus' own scatter ({found}) and a "
                           f"joint law beyond the linear spring predicts held-out plateaus better: "
                           f"{joint_hint}; no stiffness file written (--accept-residuals writes "
                           "the linear one)")
+    if not ratios and misfit and set_up_cause(calibration, above) is None:
+        raise CheckFailed(f"the residuals are above the plateaus' own scatter ({found}) with "
+                          f"the joint laws fitted: {misfit}; no stiffness file written "
+                          "(--accept-residuals writes it with this warning inside)")
     if not ratios:
         return
     found = ", ".join(f"{setup} {ratio:.0f} times" for setup, ratio in ratios.items())
     raise CheckFailed(f"the residuals are many times the plateaus' own scatter ({found}): "
-                      f"{residual_cause(calibration, ratios, joint_hint)}; no stiffness file "
-                      "written (--accept-residuals writes it with this warning inside)")
+                      f"{residual_cause(calibration, ratios, joint_hint, misfit)}; no stiffness "
+                      "file written (--accept-residuals writes it with this warning inside)")
 
 
-def residual_cause(calibration: Calibration, ratios: dict[str, float],
-                   joint_hint: str | None = None) -> str:
-    """The likeliest cause of residuals far beyond the scatter, from what else was seen."""
+def set_up_cause(calibration: Calibration, ratios: dict[str, float]) -> str | None:
+    """A cause of residuals beyond the scatter (``ratios``: the set-ups' above it) in the
+    set-up rather than the joints, from what else was seen: the clocks, the wrench frame, the
+    tracker's frames; None when none shows."""
     clocks = [w for w in calibration.recording.warnings if "clocks disagree" in w]
     if clocks:
         return f"the topics' time stamps disagree ({clocks[0]})"
@@ -433,8 +486,20 @@ def residual_cause(calibration: Calibration, ratios: dict[str, float],
             and "joint_deflection" not in ratios:
         return (f"the tracker's frames: --target-frame '{o.target_frame}' or the tracker frame "
                 "(the joint-side deflections fit)")
+    return None
+
+
+def residual_cause(calibration: Calibration, ratios: dict[str, float],
+                   joint_hint: str | None = None, misfit: str | None = None) -> str:
+    """The likeliest cause of residuals far beyond the scatter, from what else was seen."""
+    cause = set_up_cause(calibration, ratios)
+    if cause:
+        return cause
     if joint_hint:
         return f"the gearboxes are not linear springs ({joint_hint})"
+    if misfit:
+        return misfit
+    o = calibration.observations
     return (f"a frame (the wrench frame '{o.wrench_frame}'"
             + (f", --target-frame '{o.target_frame}'" if o.target_frame else "")
             + "), the robot model or the time stamps"
