@@ -309,8 +309,6 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
             deflected = replace(deflected, notes=deflected.notes + notes)
         misfit = misfit_hint(observations, deflected, robot, fit_settings, result, joint_fit,
                              choice)
-        if accept_residuals and misfit:
-            frame_notes = frame_notes + [f"a joint follows none of the joint laws: {misfit}"]
     elif max(result.scatter_ratio.values()) > LAW_CHECK_RATIO:
         hint = joint_model_hint(observations, deflected, robot, fit_settings, result)
         if accept_residuals and hint:
@@ -321,6 +319,9 @@ def calibrate_recording(recording: Recording, robot: RobotModel, target_frame: s
                               equipment, budget, frame_notes, joint_fit, choice)
     if not accept_residuals:
         check_residuals(calibration, hint, misfit)
+    elif misfit and set_up_cause(calibration, above_law_check(calibration.result)) is None:
+        calibration.frame_notes = frame_notes + [f"a joint follows none of the joint laws: "
+                                                 f"{misfit}"]
     return calibration
 
 
@@ -391,8 +392,7 @@ def misfit_hint(observations: Observations, deflected: Observations, robot: Robo
     that carry them and what their data show (:mod:`fsw_ident.fit.joint_residuals`), what was
     tried (``choice``: ``--model auto``'s candidates) and what to do; None when no joint
     explains them."""
-    result = linear if joint_fit is None else joint_fit.result
-    if max(result.scatter_ratio.values()) <= LAW_CHECK_RATIO:
+    if not above_law_check(linear if joint_fit is None else joint_fit.result):
         return None
     laws = {} if joint_fit is None else joint_fit.laws
     columns = WhitenedColumns(deflected, law_data(observations, deflected, robot,
@@ -450,9 +450,9 @@ def check_residuals(calibration: Calibration, joint_hint: str | None = None,
     ``joint_hint`` (the joint laws the data show, from :func:`joint_model_hint`) or ``misfit``
     (a joint none of the fitted laws follows, from :func:`misfit_hint`) explains them and no
     set-up cause does: the stiffness would be biased."""
-    scatter_ratio = calibration.result.scatter_ratio
-    ratios = {setup: ratio for setup, ratio in scatter_ratio.items() if ratio > SCATTER_WARNING}
-    above = {setup: ratio for setup, ratio in scatter_ratio.items() if ratio > LAW_CHECK_RATIO}
+    ratios = {setup: ratio for setup, ratio in calibration.result.scatter_ratio.items()
+              if ratio > SCATTER_WARNING}
+    above = above_law_check(calibration.result)
     found = ", ".join(f"{setup} {ratio:.1f} times" for setup, ratio in above.items())
     if not ratios and joint_hint:
         raise CheckFailed(f"the residuals are above the plateaus' own scatter ({found}) and a "
@@ -469,6 +469,13 @@ def check_residuals(calibration: Calibration, joint_hint: str | None = None,
     raise CheckFailed(f"the residuals are many times the plateaus' own scatter ({found}): "
                       f"{residual_cause(calibration, ratios, joint_hint, misfit)}; no stiffness "
                       "file written (--accept-residuals writes it with this warning inside)")
+
+
+def above_law_check(result: FitResult) -> dict[str, float]:
+    """The set-ups whose residuals are above :data:`LAW_CHECK_RATIO` times the plateaus'
+    scatter, and their ratios."""
+    return {setup: ratio for setup, ratio in result.scatter_ratio.items()
+            if ratio > LAW_CHECK_RATIO}
 
 
 def set_up_cause(calibration: Calibration, ratios: dict[str, float]) -> str | None:
