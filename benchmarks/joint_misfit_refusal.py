@@ -9,17 +9,20 @@ virtual rig running the shipped ``static-full`` protocol.
                                               [--source generator|rig] [--first-seed 1000]
 
 The covered effects are :data:`joint_model_choice.EFFECTS`' (the same robots). Those outside
-the laws, each on one joint and each biasing a fitted stiffness by far more than its
-uncertainty: ``torque-sign`` (joint 5 20 % stiffer under positive torque than under negative),
-``torque-curve`` (joint 4's stiffness growing smoothly with the torque, by 31 % at the
-protocol's largest: ``tau / k (1 - (tau / 3000 N*m)^2 / 3)``), ``drift`` (joint 3's compliance
-growing by 10 % over the test, a thermal drift).
+the laws, each on one joint: ``torque-sign`` (joint 5 20 % stiffer under positive torque than
+under negative), ``drift`` (joint 3's compliance growing by 10 % over the test, a thermal
+drift), ``torque-curve`` (joint 4's stiffness growing smoothly with the torque, ``tau / k (1 -
+(tau / T)^2 / 3)``: with T = 3000 N*m by 31 % at the protocol's largest torque, 1460 N*m,
+which the lost-motion law follows to the noise, a wide soft zone then a stiffer slope, so it
+is covered and is fitted) and ``torque-curve-steep`` (T = 1500 N*m: 19 times stiffer there,
+beyond what the laws follow).
 
 Per effect it prints the share of seeds refused, the share of the refusals whose message
 names the effect's joint first, the largest ratio of the written fit's residuals to the
 plateaus' scatter, and the error of the effect's joint's k (relative, median and largest) in
 what is written: the fit when it is not refused, and what ``--accept-residuals`` writes when
-it is (the bias the refusal keeps from leaving with exit 0). Nothing is asserted.
+it is (the bias the refusal keeps from leaving with exit 0); for the torque curves against the
+stiffness at zero torque, which the written high-load slope is not. Nothing is asserted.
 """
 
 from __future__ import annotations
@@ -53,11 +56,13 @@ from fsw_ident.logs.recording_stream import read_recording  # noqa: E402
 from fsw_ident.model.robot import load_robot  # noqa: E402
 
 #: The effects outside the joint laws, and the joint (index) each is on.
-OUTSIDE = {"torque-sign": 4, "torque-curve": 3, "drift": 2}
+OUTSIDE = {"torque-sign": 4, "drift": 2, "torque-curve": 3, "torque-curve-steep": 3}
 #: The covered effects' joint whose k the table follows (joint 5 where the effect has none).
 COVERED_JOINT = {"linear": 4, "lost-motion": 4, "multilinear": 3, "compensator": 4,
                  "hysteresis": 5, "all": 4}
-SIGN_RATIO, CURVE_TORQUE, DRIFT = 1.2, 3000.0, 0.1
+SIGN_RATIO, DRIFT = 1.2, 0.1
+#: The torque scale T of each torque curve, N*m.
+CURVE_TORQUE = {"torque-curve": 3000.0, "torque-curve-steep": 1500.0}
 
 
 def _linear(torque, k):
@@ -68,8 +73,8 @@ def _signed(torque, k):
     return np.where(torque > 0, torque / (SIGN_RATIO * k), torque / k)
 
 
-def _curved(torque, k):
-    return torque / k * (1.0 - (torque / CURVE_TORQUE) ** 2 / 3.0)
+def _curved(torque, k, scale):
+    return torque / k * (1.0 - (torque / scale) ** 2 / 3.0)
 
 
 def outside_recording(robot, effect: str, seed: int, folder: Path) -> Path:
@@ -78,8 +83,8 @@ def outside_recording(robot, effect: str, seed: int, folder: Path) -> Path:
     laws = [partial(_linear, k=k) for k in TRUE_K]
     if effect == "torque-sign":
         laws[joint] = partial(_signed, k=TRUE_K[joint])
-    elif effect == "torque-curve":
-        laws[joint] = partial(_curved, k=TRUE_K[joint])
+    elif effect in CURVE_TORQUE:
+        laws[joint] = partial(_curved, k=TRUE_K[joint], scale=CURVE_TORQUE[effect])
     times = PROTOCOL.schedule[0]
 
     def deflection_of(q, w):
