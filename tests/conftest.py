@@ -56,10 +56,28 @@ def repeated_fits(tmp_path_factory, robot):
     return fits
 
 
+#: The test groups that take longest (the demo's run, the fits of many recordings, the readings
+#: of many recordings, the planners), longest first: they are handed out first, so that the
+#: workers end with short groups and finish together (xdist gives each worker the next group in
+#: the collection's order when it runs short).
+LONG_GROUPS = ("test_demo.py", "test_cell_recordings.py", "repeated_fits",
+               "test_identification.py", "test_streamed_reading.py", "test_collision.py",
+               "test_virtual_rig.py", "test_planner.py", "test_verify.py", "test_api.py",
+               "test_reference_outputs.py", "test_export.py", "test_recalibration.py",
+               "test_validation.py")
+
+
+def _group(item) -> str:
+    return item.get_closest_marker("xdist_group").args[0]
+
+
 def pytest_collection_modifyitems(items):
     """With several workers (pytest-xdist's loadgroup), the tests of one file run on one worker,
     so that its module fixtures are made once; an explicit ``xdist_group`` (tests of several
-    files sharing a session fixture) keeps its own."""
+    files sharing a session fixture) keeps its own. The groups of :data:`LONG_GROUPS` come
+    first, in its order; the others follow in the order they were collected."""
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(item.path.name))
+    rank = {group: k for k, group in enumerate(LONG_GROUPS)}
+    items.sort(key=lambda item: rank.get(_group(item), len(LONG_GROUPS)))
