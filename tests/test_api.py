@@ -2,7 +2,7 @@
 give."""
 
 import json
-import subprocess
+import runpy
 import sys
 from pathlib import Path
 
@@ -16,11 +16,13 @@ import fsw_plan
 EXAMPLE = Path(__file__).resolve().parent.parent / "docs" / "examples" / "fit_plan_verify.py"
 
 
-def test_the_example_script_fits_plans_and_welds(tmp_path):
+def test_the_example_script_fits_plans_and_welds(tmp_path, monkeypatch, capsys):
+    """The script run as ``python fit_plan_verify.py OUT --quick`` runs it (as ``__main__``,
+    its own globals), in this process: the suite's imports are not paid for again."""
     out = tmp_path / "example"
-    result = subprocess.run([sys.executable, str(EXAMPLE), str(out), "--quick"],
-                            capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
+    monkeypatch.setattr(sys, "argv", [str(EXAMPLE), str(out), "--quick"])
+    runpy.run_path(str(EXAMPLE), run_name="__main__")
+    stdout = capsys.readouterr().out
     for name in ("stiffness.json", "plan/plan.csv", "plan/summary.json", "weld/verify.json"):
         assert (out / name).is_file(), name
     welds = json.loads((out / "weld" / "verify.json").read_text())["welds"]
@@ -28,7 +30,7 @@ def test_the_example_script_fits_plans_and_welds(tmp_path):
     # within micrometres of the seam; uncompensated it is off by a millimetre or more
     assert welds["plan compensated"]["error_mm"]["total"]["max"] < 0.01
     assert welds["plan"]["error_mm"]["total"]["max"] > 0.5
-    assert "plan compensated" in result.stdout
+    assert "plan compensated" in stdout
 
 
 def test_fit_recordings_identifies_what_fsw_ident_fit_does():
