@@ -3,7 +3,7 @@
 subpackages (issue 22): ``tests/data/reference_outputs/`` holds them, and
 ``test_reference_outputs.py`` asserts that the code writes the same bytes.
 
-Both commands run in a child process on one BLAS thread (``OPENBLAS_NUM_THREADS=1``), so that the
+Both commands run in one child process on one BLAS thread (``OPENBLAS_NUM_THREADS=1``), so that the
 summation order of a product does not depend on the thread count, from a copy of the checkout's
 code and data at a fixed folder (:data:`CHECKOUT`; the outputs once recorded their inputs'
 absolute paths, and a reference made by older code still does), at a fixed run time
@@ -38,11 +38,15 @@ FILES = {"stiffness.json": "stiffness.json", "plan.csv": "plan/plan.csv",
          "plan.mcap": "plan/plan.mcap", "summary.json": "plan/summary.json"}
 
 
-def _run(folder, *command):
+def _run(folder, *commands):
+    """Run ``commands`` (each a CLI module and its arguments) one after the other in one child
+    process (its start and imports paid once), each to exit 0 or the child fails."""
     environment = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
                        MKL_NUM_THREADS="1", PYTHONPATH=str(CHECKOUT),
                        SOURCE_DATE_EPOCH=str(RUN_TIME))
-    code = f"import sys; from {command[0]} import main; sys.exit(main({list(command[1:])!r}))"
+    code = "import importlib, sys\n" + "".join(
+        f"if importlib.import_module({module!r}).main({list(arguments)!r}) != 0:\n"
+        f"    sys.exit({module!r} + ' failed')\n" for module, *arguments in commands)
     subprocess.run([sys.executable, "-c", code], cwd=folder, env=environment, check=True,
                    capture_output=True)
 
@@ -69,9 +73,9 @@ def shipped_outputs(folder, root=ROOT):
     _copy_checkout(root)
     try:
         sample = CHECKOUT / SAMPLE.relative_to(ROOT)
-        _run(folder, "fsw_ident.cli", "fit", str(sample), "--target-frame", "tracker_target",
-             "-o", "stiffness.json")
-        _run(folder, "fsw_plan.cli", "--out", "plan", *PLAN_OPTIONS)
+        _run(folder, ("fsw_ident.cli", "fit", str(sample), "--target-frame", "tracker_target",
+                      "-o", "stiffness.json"),
+             ("fsw_plan.cli", "--out", "plan", *PLAN_OPTIONS))
     finally:
         shutil.rmtree(CHECKOUT, ignore_errors=True)
     return {name: _normalized(name, (folder / path).read_bytes())
