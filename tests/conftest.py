@@ -59,7 +59,8 @@ def repeated_fits(tmp_path_factory, robot):
 #: The test groups that take longest (the demo's run, the fits of many recordings, the readings
 #: of many recordings, the planners), longest first: they are handed out first, so that the
 #: workers end with short groups and finish together (xdist gives each worker the next group in
-#: the collection's order when it runs short).
+#: the collection's order when it runs short; pyproject's ``--no-loadscope-reorder`` keeps that
+#: order rather than xdist's, by the number of tests in a group).
 LONG_GROUPS = ("test_demo.py", "test_cell_recordings.py", "repeated_fits",
                "test_identification.py", "test_streamed_reading.py", "test_collision.py",
                "test_virtual_rig.py", "test_planner.py", "test_verify.py", "test_api.py",
