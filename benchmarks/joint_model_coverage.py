@@ -1,0 +1,182 @@
+"""Per parameter, whether the joint laws' fit reports an honest uncertainty: over seeded
+recordings of the independent generator (``benchmarks/joint_model_choice.py``'s truths and
+protocol), each effect fitted with its true laws named (``--joint-model``, so the numbers are
+the uncertainty's and not the choice's; with ``--choose`` by ``--model auto`` as that benchmark
+fits), per parameter with a known truth:
+
+* coverage: the share of seeds whose statistical 95 % interval holds the truth, with its
+  binomial standard error at 95 % (``sqrt(0.95 * 0.05 / seeds)``);
+* RMS z and mean z, ``z = (estimate - truth) / std`` (an honest std gives 1 and 0), where the
+  fit is linear: in the compliance for the k's and the low slope (``c = 1/k``, its std
+  ``std_k / k^2``), in the value itself for the width, the torque scale, the breakpoint and the
+  friction torque;
+* std / spread: the reported std (root mean square over the seeds) over the estimates' own
+  standard deviation over the seeds (1 when the std is honest, whatever the truth).
+
+With ``s`` seeds, an honest std gives each parameter's RMS z within about ``1 +- 1/sqrt(2 s)``
+(11 % at 40 seeds) and its coverage within ``2 sqrt(0.95 * 0.05 / s)`` of 95 % (6.9 points at
+40 seeds) about 95 % of the time. The parameters of one recording are correlated (the k's of
+joints seen together, a law's slope and its shape), so the pooled coverage of all the intervals
+is given with its standard error by a bootstrap over the seeds, not the binomial one of that
+many independent intervals. The effects share the seeds, and with them the noise of every
+plateau: the linear joints' k's come out nearly the same for every effect at a seed.
+
+    python benchmarks/joint_model_coverage.py [--seeds 40] [--first-seed 1000]
+                                              [--effects multilinear,lost-motion,...] [--choose]
+
+About 2 to 4 s a seed on an idle core (the choice doubles it). Progress on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from joint_model_choice import (BREAKPOINT, EFFECTS, FRICTION, LOW_SLOPE,  # noqa: E402
+                                TORQUE_SCALE, TRUE_K, WIDTH, covered, generator_recording,
+                                truth)
+
+from fsw_ident.errors import UserError  # noqa: E402
+from fsw_ident.files.shipped import DEFAULT_ROBOT  # noqa: E402
+from fsw_ident.fit.stiffness_fit import FitSettings  # noqa: E402
+from fsw_ident.lifecycle.calibration import calibrate_recording  # noqa: E402
+from fsw_ident.logs.recording import TopicNames  # noqa: E402
+from fsw_ident.logs.recording_stream import read_recording  # noqa: E402
+from fsw_ident.model.robot import load_robot  # noqa: E402
+
+#: Each nonlinear law's parameters with a truth: (label, key in the file's std and interval95,
+#: index in a list there or None, the truth, whether z is taken in the compliance 1/value).
+LAW_PARAMETERS = {
+    "lost-motion": [("width b", "width_rad", None, WIDTH, False),
+                    ("tau0", "torque_scale_nm", None, TORQUE_SCALE, False)],
+    "multilinear": [("low slope", "stiffness_nm_per_rad", 0, LOW_SLOPE, True),
+                    ("breakpoint", "breakpoints_nm", 0, BREAKPOINT, False)],
+    "hysteresis": [("friction", "friction_torque_nm", None, FRICTION, False)],
+}
+
+
+def law_value(law, key: str) -> float:
+    """The fitted law's value of the file's ``key``."""
+    return {"width_rad": law.width, "torque_scale_nm": law.torque_scale,
+            "stiffness_nm_per_rad": law.slopes[0] if law.slopes else np.nan,
+            "breakpoints_nm": law.breakpoints[0] if law.breakpoints else np.nan,
+            "friction_torque_nm": law.friction_torque}[key]
+
+
+def estimates(robot, effect: str, path: Path, choose: bool) -> dict[str, tuple] | str:
+    """Per parameter with a truth: (estimate, std, 95 % interval, truth, in the compliance);
+    the error's line when the fit refuses."""
+    _, spring, _, expected = truth(effect)
+    names = robot.joint_names
+    laws = tuple((names[j], law) for j, law in expected.items())
+    settings = (FitSettings(choose_laws=True) if choose else FitSettings(joint_laws=laws))
+    recording = read_recording([path], TopicNames(), robot_joints=names, robot_name=robot.name,
+                               robot_frames=frozenset(robot.frames))
+    try:
+        calibration = calibrate_recording(recording, robot, "tracker_target", settings)
+    except UserError as error:
+        return str(error)
+    result = calibration.result
+    rows = {}
+    for joint in range(len(names)):
+        if joint != 1 or spring is None:         # joint 2's k with a compensator: no truth
+            rows[f"k joint_{joint + 1}"] = (result.k_theta[joint], result.k_std[joint],
+                                            tuple(result.interval95[joint]), TRUE_K[joint], True)
+    fit = calibration.joint_models
+    chosen = {} if fit is None else fit.laws
+    for joint, law in expected.items():
+        if chosen.get(joint) != law or law not in LAW_PARAMETERS:
+            continue
+        entry = fit.uncertainty[names[joint]]
+        for label, key, index, true_value, compliant in LAW_PARAMETERS[law]:
+            std, interval = entry["std"][key], entry["interval95"][key]
+            if index is not None:
+                std, interval = std[index], interval[index]
+            rows[f"{label} joint_{joint + 1}"] = (law_value(fit.models.laws[joint], key), std,
+                                                  tuple(interval), true_value, compliant)
+    return rows
+
+
+def z_scores(values: list[tuple]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A parameter's ``(estimate - truth) / std`` over the seeds, its estimates and stds, where
+    the fit is linear in it: in the compliance ``1/value`` for the slopes (the std
+    ``std / value^2``)."""
+    estimate, std, _, true_value, compliant = zip(*values)
+    estimate, std, true_value = (np.array(v, dtype=float) for v in (estimate, std, true_value))
+    if compliant[0]:
+        estimate, std, true_value = 1.0 / estimate, std / estimate ** 2, 1.0 / true_value
+    return (estimate - true_value) / std, estimate, std
+
+
+def summary(values: list[tuple]) -> dict[str, float]:
+    """A parameter's coverage, RMS z, mean z and std / spread over the seeds."""
+    z, estimate, std = z_scores(values)
+    return {"seeds": len(values), "coverage": float(np.mean([covered(v[2], v[3])
+                                                            for v in values])),
+            "rms_z": float(np.sqrt(np.mean(z ** 2))), "mean_z": float(np.mean(z)),
+            "std_over_spread": float(np.sqrt(np.mean(std ** 2)) / np.std(estimate, ddof=1))}
+
+
+def pooled_error(inside: np.ndarray, resamples: int = 2000) -> float:
+    """The standard error of the pooled coverage of ``inside`` (seeds, parameters): the seeds
+    resampled with replacement (a seed's parameters are correlated, so the binomial error of
+    all the intervals as if independent is too small)."""
+    rng = np.random.default_rng(0)
+    picks = rng.integers(0, len(inside), size=(resamples, len(inside)))
+    return float(np.std(inside[picks].mean(axis=(1, 2))))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=40)
+    parser.add_argument("--first-seed", type=int, default=1000)
+    parser.add_argument("--effects", default="multilinear")
+    parser.add_argument("--choose", action="store_true",
+                        help="fit with --model auto (the choice) instead of the true laws")
+    args = parser.parse_args()
+    unknown = set(args.effects.split(",")) - set(EFFECTS)
+    if unknown:
+        parser.error(f"unknown effects {sorted(unknown)} (choose from {', '.join(EFFECTS)})")
+    robot = load_robot(DEFAULT_ROBOT)
+    binomial = np.sqrt(0.95 * 0.05 / args.seeds)
+    print(f"seeds {args.first_seed} .. {args.first_seed + args.seeds - 1}; an honest 95 % "
+          f"interval covers 95 +- {100 * binomial:.1f} % (one binomial standard error)")
+    print(f"{'effect':<12} {'parameter':<22} {'seeds':>5} {'coverage':>9} {'RMS z':>6} "
+          f"{'mean z':>7} {'std/spread':>10}")
+    with tempfile.TemporaryDirectory() as folder:
+        for effect in args.effects.split(","):
+            fits, refused = [], []
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
+                path, _ = generator_recording(robot, effect, seed, Path(folder))
+                rows = estimates(robot, effect, path, args.choose)
+                path.unlink()
+                (refused if isinstance(rows, str) else fits).append((seed, rows))
+                print(f"{effect} seed {seed}", file=sys.stderr, flush=True)
+            names = list(dict.fromkeys(name for _, rows in fits for name in rows))
+            z = []
+            for name in names:
+                values = [rows[name] for _, rows in fits if name in rows]
+                row = summary(values)
+                z.append(z_scores(values)[0])
+                print(f"{effect:<12} {name:<22} {row['seeds']:>5} "
+                      f"{100 * row['coverage']:>8.1f}% {row['rms_z']:>6.2f} "
+                      f"{row['mean_z']:>7.2f} {row['std_over_spread']:>10.2f}", flush=True)
+            z = np.concatenate(z)
+            inside = np.array([[covered(rows[name][2], rows[name][3]) for name in names]
+                               for _, rows in fits if len(rows) == len(names)], dtype=bool)
+            print(f"{effect:<12} {'pooled':<22} {inside.size:>5} {100 * inside.mean():>8.1f}%"
+                  f" {np.sqrt(np.mean(z ** 2)):>6.2f} {np.mean(z):>7.2f}   standard error "
+                  f"{100 * pooled_error(inside):.1f} % (a bootstrap over the {len(inside)} "
+                  "seeds with every parameter)", flush=True)
+            for seed, line in refused:
+                print(f"  seed {seed} refused: {line}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
