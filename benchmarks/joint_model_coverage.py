@@ -17,14 +17,17 @@ With ``s`` seeds, an honest std gives each parameter's RMS z within about ``1 +-
 (11 % at 40 seeds) and its coverage within ``2 sqrt(0.95 * 0.05 / s)`` of 95 % (6.9 points at
 40 seeds) about 95 % of the time. The parameters of one recording are correlated (the k's of
 joints seen together, a law's slope and its shape), so the pooled coverage of all the intervals
-is given with its standard error by a bootstrap over the seeds, not the binomial one of that
-many independent intervals. The effects share the seeds, and with them the noise of every
-plateau: the linear joints' k's come out nearly the same for every effect at a seed.
+does not spread as that many independent intervals' would: it is printed beside the spread an
+honest std would give (z normal with unit variances and the measured z's correlations,
+simulated), for all the seeds and for the first 40 (the issue's count). The effects share the
+seeds, and with them the noise of every plateau: the linear joints' k's come out nearly the
+same for every effect at a seed, so the effects' coverages are not independent draws either.
 
     python benchmarks/joint_model_coverage.py [--seeds 40] [--first-seed 1000]
                                               [--effects multilinear,lost-motion,...] [--choose]
 
-About 2 to 4 s a seed on an idle core (the choice doubles it). Progress on stderr.
+About 2 s a seed of ``multilinear`` and 5 to 7 s of ``hysteresis`` on the shared 2-core machine
+(the choice doubles it). Progress on stderr.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -50,6 +54,9 @@ from fsw_ident.logs.recording import TopicNames  # noqa: E402
 from fsw_ident.logs.recording_stream import read_recording  # noqa: E402
 from fsw_ident.model.robot import load_robot  # noqa: E402
 
+#: The seeds per effect of the issue's targets (and ``joint_model_choice.py``'s default): the
+#: pooled coverage of the first as many is printed too.
+ISSUE_SEEDS = 40
 #: Each nonlinear law's parameters with a truth: (label, key in the file's std and interval95,
 #: index in a list there or None, the truth, whether z is taken in the compliance 1/value).
 LAW_PARAMETERS = {
@@ -123,13 +130,30 @@ def summary(values: list[tuple]) -> dict[str, float]:
             "std_over_spread": float(np.sqrt(np.mean(std ** 2)) / np.std(estimate, ddof=1))}
 
 
-def pooled_error(inside: np.ndarray, resamples: int = 2000) -> float:
-    """The standard error of the pooled coverage of ``inside`` (seeds, parameters): the seeds
-    resampled with replacement (a seed's parameters are correlated, so the binomial error of
-    all the intervals as if independent is too small)."""
+def honest_coverage(z: np.ndarray, draws: int = 4000) -> np.ndarray:
+    """The pooled coverages of ``draws`` simulated runs of as many seeds as ``z`` (seeds,
+    parameters) has, had the std been honest: each seed's z normal, of unit variances and the
+    correlations of ``z``'s columns (a seed's parameters are correlated, so the binomial spread
+    of that many independent intervals is too small)."""
     rng = np.random.default_rng(0)
-    picks = rng.integers(0, len(inside), size=(resamples, len(inside)))
-    return float(np.std(inside[picks].mean(axis=(1, 2))))
+    simulated = rng.multivariate_normal(np.zeros(z.shape[1]), np.corrcoef(z, rowvar=False),
+                                        size=(draws, len(z)))
+    return (np.abs(simulated) <= stats.norm.ppf(0.975)).mean(axis=(1, 2))
+
+
+def pooled(effect: str, names: list[str], fits: list[dict]) -> str:
+    """The line of the coverage of every parameter of ``fits`` (one per seed, each with every
+    parameter of ``names``), beside what an honest std would give."""
+    z = np.column_stack([z_scores([rows[name] for rows in fits])[0]
+                         for name in names])                             # (seeds, parameters)
+    coverage = np.mean([[covered(rows[name][2], rows[name][3]) for name in names]
+                        for rows in fits])
+    honest = honest_coverage(z)
+    further = np.mean(np.abs(honest - honest.mean()) >= abs(coverage - honest.mean()))
+    return (f"{effect:<12} {'pooled':<22} {z.size:>5} {100 * coverage:>8.1f}% "
+            f"{np.sqrt(np.mean(z ** 2)):>6.2f} {np.mean(z):>7.2f}   an honest std: "
+            f"{100 * honest.mean():.1f} +- {100 * honest.std():.1f} % over {len(fits)} seeds, "
+            f"this far from it or further {100 * further:.0f} % of the time")
 
 
 def main() -> None:
@@ -159,21 +183,14 @@ def main() -> None:
                 (refused if isinstance(rows, str) else fits).append((seed, rows))
                 print(f"{effect} seed {seed}", file=sys.stderr, flush=True)
             names = list(dict.fromkeys(name for _, rows in fits for name in rows))
-            z = []
             for name in names:
-                values = [rows[name] for _, rows in fits if name in rows]
-                row = summary(values)
-                z.append(z_scores(values)[0])
+                row = summary([rows[name] for _, rows in fits if name in rows])
                 print(f"{effect:<12} {name:<22} {row['seeds']:>5} "
                       f"{100 * row['coverage']:>8.1f}% {row['rms_z']:>6.2f} "
                       f"{row['mean_z']:>7.2f} {row['std_over_spread']:>10.2f}", flush=True)
-            z = np.concatenate(z)
-            inside = np.array([[covered(rows[name][2], rows[name][3]) for name in names]
-                               for _, rows in fits if len(rows) == len(names)], dtype=bool)
-            print(f"{effect:<12} {'pooled':<22} {inside.size:>5} {100 * inside.mean():>8.1f}%"
-                  f" {np.sqrt(np.mean(z ** 2)):>6.2f} {np.mean(z):>7.2f}   standard error "
-                  f"{100 * pooled_error(inside):.1f} % (a bootstrap over the {len(inside)} "
-                  "seeds with every parameter)", flush=True)
+            complete = [rows for _, rows in fits if len(rows) == len(names)]
+            for count in sorted({min(ISSUE_SEEDS, len(complete)), len(complete)}):
+                print(pooled(effect, names, complete[:count]), flush=True)
             for seed, line in refused:
                 print(f"  seed {seed} refused: {line}", flush=True)
 
