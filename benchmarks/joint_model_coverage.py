@@ -1,8 +1,9 @@
-"""Per parameter, whether the joint laws' fit reports an honest uncertainty: over seeded
-recordings of the independent generator (``benchmarks/joint_model_choice.py``'s truths and
-protocol), each effect fitted with its true laws named (``--joint-model``, so the numbers are
-the uncertainty's and not the choice's; with ``--choose`` by ``--model auto`` as that benchmark
-fits), per parameter with a known truth:
+"""Whether the joint laws' fit reports an honest uncertainty, per parameter and effect.
+
+Over seeded recordings of the independent generator (``benchmarks/joint_model_choice.py``'s
+truths and protocol), each effect fitted with its true laws named (``--joint-model``, so the
+numbers are the uncertainty's and not the choice's; with ``--choose`` by ``--model auto`` as
+that benchmark fits), per parameter with a known truth:
 
 * coverage: the share of seeds whose statistical 95 % interval holds the truth, with its
   binomial standard error at 95 % (``sqrt(0.95 * 0.05 / seeds)``);
