@@ -40,8 +40,10 @@ PROTOCOL = protocol(poses_deg=POSES_DEG[:3], loads=np.concatenate([LOADS, -LOADS
                     rates_hz={"joint_states": 50.0, "wrench": 100.0, "joint_deflection": 50.0,
                               "tracker": 10.0})
 #: The std of both derivations may differ by this fraction: the shape's search stops within
-#: 1e-4 of it (log), the profile's within 1e-3 of its std. What the test guards, the shape's
-#: share in the low slope's std, is most of that std here (checked below).
+#: 1e-4 of it (log), the profile's within 1e-3 of its std (they agree to 3e-5 here). What the
+#: test guards is far larger: the shape's share widens the low slope's std by more than half
+#: (checked below), and a shape column a third too large makes the breakpoint's std a quarter
+#: too small.
 RTOL = 1e-2
 
 
