@@ -43,9 +43,8 @@ from scipy import stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from joint_model_choice import (BREAKPOINT, EFFECTS, FRICTION, LOW_SLOPE,  # noqa: E402
-                                TORQUE_SCALE, TRUE_K, WIDTH, covered, generator_recording,
-                                truth)
+from joint_model_choice import (BREAKPOINT, EFFECTS, LOW_SLOPE, TORQUE_SCALE,  # noqa: E402
+                                TRUE_K, WIDTH, covered, generator_recording, truth)
 
 from fsw_ident.errors import UserError  # noqa: E402
 from fsw_ident.files.shipped import DEFAULT_ROBOT  # noqa: E402
@@ -58,14 +57,15 @@ from fsw_ident.model.robot import load_robot  # noqa: E402
 #: The seeds per effect of the issue's targets (and ``joint_model_choice.py``'s default): the
 #: pooled coverage of the first as many is printed too.
 ISSUE_SEEDS = 40
-#: Each nonlinear law's parameters with a truth: (label, key in the file's std and interval95,
-#: index in a list there or None, the truth, whether z is taken in the compliance 1/value).
+#: Each nonlinear law's parameters with a truth (a combined law's are its parts'): (label, key
+#: in the file's std and interval95, index in a list there or None, the truth (None: the
+#: effect's friction torque at the joint), whether z is taken in the compliance 1/value).
 LAW_PARAMETERS = {
     "lost-motion": [("width b", "width_rad", None, WIDTH, False),
                     ("tau0", "torque_scale_nm", None, TORQUE_SCALE, False)],
     "multilinear": [("low slope", "stiffness_nm_per_rad", 0, LOW_SLOPE, True),
                     ("breakpoint", "breakpoints_nm", 0, BREAKPOINT, False)],
-    "hysteresis": [("friction", "friction_torque_nm", None, FRICTION, False)],
+    "hysteresis": [("friction", "friction_torque_nm", None, None, False)],
 }
 
 
@@ -80,7 +80,7 @@ def law_value(law, key: str) -> float:
 def estimates(robot, effect: str, path: Path, choose: bool) -> dict[str, tuple] | str:
     """Per parameter with a truth: (estimate, std, 95 % interval, truth, in the compliance);
     the error's line when the fit refuses."""
-    _, spring, _, expected = truth(effect)
+    _, spring, friction, expected = truth(effect)
     names = robot.joint_names
     laws = tuple((names[j], law) for j, law in expected.items())
     settings = (FitSettings(choose_laws=True) if choose else FitSettings(joint_laws=laws))
@@ -99,10 +99,12 @@ def estimates(robot, effect: str, path: Path, choose: bool) -> dict[str, tuple] 
     fit = calibration.joint_models
     chosen = {} if fit is None else fit.laws
     for joint, law in expected.items():
-        if chosen.get(joint) != law or law not in LAW_PARAMETERS:
+        if chosen.get(joint) != law or law == "compensator":
             continue
         entry = fit.uncertainty[names[joint]]
-        for label, key, index, true_value, compliant in LAW_PARAMETERS[law]:
+        for label, key, index, true_value, compliant in (row for part in law.split("+")
+                                                         for row in LAW_PARAMETERS[part]):
+            true_value = friction[joint] if true_value is None else true_value
             std, interval = entry["std"][key], entry["interval95"][key]
             if index is not None:
                 std, interval = std[index], interval[index]
@@ -151,7 +153,7 @@ def pooled(effect: str, names: list[str], fits: list[dict]) -> str:
                         for rows in fits])
     honest = honest_coverage(z)
     further = np.mean(np.abs(honest - honest.mean()) >= abs(coverage - honest.mean()))
-    return (f"{effect:<12} {'pooled':<22} {z.size:>5} {100 * coverage:>8.1f}% "
+    return (f"{effect:<22} {'pooled':<22} {z.size:>5} {100 * coverage:>8.1f}% "
             f"{np.sqrt(np.mean(z ** 2)):>6.2f} {np.mean(z):>7.2f}   an honest std: "
             f"{100 * honest.mean():.1f} +- {100 * honest.std():.1f} % over {len(fits)} seeds, "
             f"this far from it or further {100 * further:.0f} % of the time")
@@ -172,7 +174,7 @@ def main() -> None:
     binomial = np.sqrt(0.95 * 0.05 / args.seeds)
     print(f"seeds {args.first_seed} .. {args.first_seed + args.seeds - 1}; an honest 95 % "
           f"interval covers 95 +- {100 * binomial:.1f} % (one binomial standard error)")
-    print(f"{'effect':<12} {'parameter':<22} {'seeds':>5} {'coverage':>9} {'RMS z':>6} "
+    print(f"{'effect':<22} {'parameter':<22} {'seeds':>5} {'coverage':>9} {'RMS z':>6} "
           f"{'mean z':>7} {'std/spread':>10}")
     with tempfile.TemporaryDirectory() as folder:
         for effect in args.effects.split(","):
@@ -186,7 +188,7 @@ def main() -> None:
             names = list(dict.fromkeys(name for _, rows in fits for name in rows))
             for name in names:
                 row = summary([rows[name] for _, rows in fits if name in rows])
-                print(f"{effect:<12} {name:<22} {row['seeds']:>5} "
+                print(f"{effect:<22} {name:<22} {row['seeds']:>5} "
                       f"{100 * row['coverage']:>8.1f}% {row['rms_z']:>6.2f} "
                       f"{row['mean_z']:>7.2f} {row['std_over_spread']:>10.2f}", flush=True)
             complete = [rows for _, rows in fits if len(rows) == len(names)]
