@@ -145,7 +145,7 @@ def test_every_branch_evaluated_is_its_own_direct_computation(cell):
     assert np.abs(deviation).max() > 1e-4
     assert np.abs(evaluation.deviation[valid] - deviation).max() < 1e-12
     _, loaded = joint_deflection(joints, taught, load, q)
-    compliance = loaded_compliance(joints, loaded, q)
+    compliance = loaded_compliance(joints, taught, loaded, q)
     vf = np.array([pose_stiffness(j[None], np.linalg.inv(c), n[None], "compliance").vf[0]
                    for j, c, n in zip(jacobian, compliance, normals)])
     assert np.allclose(evaluation.vf[valid], vf, rtol=1e-9)

@@ -93,6 +93,27 @@ def _lost_motion_robot(width=2.9e-4, scale=45.0):
     return JointModels(tuple(laws)), k
 
 
+
+def test_the_tangent_compliance_with_friction_is_the_laws_slope_at_its_springs_torque():
+    """Lost motion with a friction torque tau_f, taught at zero torque and loaded by L > tau_f:
+    the joint slips onto its loading branch, its spring carries L - tau_f, and its tangent
+    compliance is the law's slope there (rad/(N*m), the lost-motion formula by hand), not at L
+    where the zone's share is another."""
+    friction, scale, width = 20.0, 45.0, 2.9e-4
+    models, k = _lost_motion_robot(width, scale)
+    laws = list(models.laws)
+    laws[4] = JointLaw("lost-motion", k[4], width, scale, friction_torque=friction)
+    models = JointModels(tuple(laws))
+    taught, load = np.zeros(6), np.zeros(6)
+    load[4] = 60.0
+    _, loaded = joint_deflection(models, taught, load, np.zeros(6))
+    compliance = np.diag(loaded_compliance(models, taught, loaded, np.zeros(6)))
+    spring = load[4] - friction
+    expected = 1 / k[4] + 0.5 * width / scale / np.cosh(spring / scale) ** 2
+    assert compliance[4] == pytest.approx(expected, rel=1e-9)
+    at_load = 1 / k[4] + 0.5 * width / scale / np.cosh(load[4] / scale) ** 2
+    assert abs(expected - at_load) > 0.1 * at_load
+
 def test_the_soft_zone_counts_when_the_load_reverses_a_joints_torque():
     """One joint analytically: taught at -500 N*m, loaded by +1000 N*m, it turns by the
     slope's 1000/k and (nearly) the whole zone b; loaded by -1000 N*m (no reversal) by the slope
@@ -107,7 +128,7 @@ def test_the_soft_zone_counts_when_the_load_reverses_a_joints_torque():
         assert turn[4] == pytest.approx(load / k[4] + np.sign(load) * zone, abs=1e-8)
         assert np.allclose(np.delete(turn, 4), np.delete(w / k, 4), rtol=1e-9, atol=0)
         # the tangent compliance at the loaded torque: the slope's, the zone long taken up
-        assert np.allclose(np.diag(loaded_compliance(models, loaded, np.zeros(6))), 1 / k,
+        assert np.allclose(np.diag(loaded_compliance(models, taught, loaded, np.zeros(6))), 1 / k,
                            rtol=1e-6)
 
 

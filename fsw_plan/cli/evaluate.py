@@ -15,7 +15,8 @@ from fsw_ident.files import DEFAULT_ROBOT, json_text
 from fsw_plan.cell.robot_stiffness import deflection_model, load_stiffness_for, robot_warnings
 from fsw_plan.cli.program import PROGRAM
 from fsw_plan.index.cartesian import KFD_READINGS, complementary_stiffness
-from fsw_plan.index.joint_deflection import is_laws, joint_deflection, taught_torque
+from fsw_plan.index.joint_deflection import (is_laws, joint_deflection, loaded_stiffness,
+                                            taught_torque)
 from fsw_plan.index.stiffness_index import FORWARD_TO_NORMAL_RATIO, VF_VARIANTS
 
 #: Jacobian condition number above which a pose counts as singular (K is not defined there).
@@ -165,7 +166,7 @@ def loaded_joints(robot, q: np.ndarray, jacobian: np.ndarray, stiffness, joints,
     from fsw_ident.model import gravity_torque
     taught = taught_torque(gravity_torque(robot, q[None])[0], joints, q)
     turn, loaded = joint_deflection(joints, taught, load, q)
-    return turn, np.diag(joints.tangent_stiffness(loaded, q))
+    return turn, np.diag(loaded_stiffness(joints, taught, loaded, q))
 
 
 def format_report(report: dict, q_shown: np.ndarray, unit: str) -> str:

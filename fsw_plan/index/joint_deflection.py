@@ -13,8 +13,9 @@ the joints turn by
 from the taught state: each joint's law ``f`` between the two torques, so a soft zone counts
 where the load takes a joint's torque through zero. Linear springs give ``dtheta = C w``
 whatever ``tau_t``. The paper's linear quantities (the Cartesian stiffness, its ellipsoid, V_f)
-are taken from the joints' tangent stiffness at the loaded state, ``1 / f'(tau_L) + s_c``
-(:func:`loaded_compliance`).
+are taken from the joints' tangent stiffness at the loaded state, ``1 / f'(e_L) + s_c``
+(:func:`loaded_compliance`): the law's slope at its spring's torque ``e_L``, on the branch of
+the change (``tau_L`` itself without friction).
 
 ``joints`` is either a compliance ``C = K_theta^-1`` ``(n, n)`` rad/(N*m) (linear springs) or
 the laws (:class:`fsw_ident.model.JointModels`). Arrays are batched over leading axes.
@@ -100,11 +101,21 @@ def _shared_turn(law: JointLaw, taught: np.ndarray, start: np.ndarray, share: np
     return turn
 
 
-def loaded_compliance(joints: np.ndarray | JointModels, loaded: np.ndarray,
+def loaded_stiffness(joints: JointModels, taught: np.ndarray, loaded: np.ndarray,
+                     theta: np.ndarray) -> np.ndarray:
+    """``(..., n)`` each joint's tangent stiffness (N*m/rad) loaded from the gearbox torques
+    ``taught`` to ``loaded`` (N*m) at the link-side angles ``theta`` (rad): the law's slope at
+    its spring's torque after the change (the hysteresis branch of the change, the friction's
+    share taken off) and the compensator's stiffness in parallel."""
+    return joints.tangent_stiffness(joints.elastic_torque(taught, loaded), theta)
+
+
+def loaded_compliance(joints: np.ndarray | JointModels, taught: np.ndarray, loaded: np.ndarray,
                       theta: np.ndarray) -> np.ndarray:
-    """``(..., n, n)`` the joints' tangent compliance (rad/(N*m)) at the loaded gearbox torques
-    ``loaded`` (N*m) and link-side angles ``theta`` (rad); a compliance matrix as it is."""
+    """``(..., n, n)`` the joints' tangent compliance (rad/(N*m)) loaded from the gearbox
+    torques ``taught`` to ``loaded`` (N*m) at the link-side angles ``theta`` (rad)
+    (:func:`loaded_stiffness`); a compliance matrix as it is."""
     if not is_laws(joints):
         return joints
-    stiffness = joints.tangent_stiffness(loaded, theta)
+    stiffness = loaded_stiffness(joints, taught, loaded, theta)
     return np.eye(stiffness.shape[-1]) / stiffness[..., None, :]

@@ -313,7 +313,7 @@ class WeldProblem:
                 taught = taught_torque(gravity, self.joints, theta)
                 turn, loaded = joint_deflection(self.joints, taught, joint_load[..., 0], theta)
                 displacement = (linear @ turn[..., None])[..., 0]
-                compliance = partial(loaded_compliance, self.joints, loaded, theta)
+                compliance = partial(loaded_compliance, self.joints, taught, loaded, theta)
             else:
                 displacement = (linear @ (compliance @ joint_load))[..., 0]
             deviation[chosen] = in_seam_axes(displacement, normal[at], tangent[at])
