@@ -68,6 +68,26 @@ def test_each_branch_is_the_gearbox_curve_shifted_by_the_friction_and_its_slope_
     assert LAWS[5].deflection(100.0, 1.0) == pytest.approx((100.0 - FRICTION) / TRUE_K[5])
 
 
+
+def test_the_play_operator_is_the_clip_recursion_and_a_nan_leaves_the_state_unknown():
+    """The play operator over random torque series against its definition step by step
+    (``e_m = clip(e_(m-1), tau_m - tau_f, tau_m + tau_f)``); a NaN torque makes the rest of its
+    series NaN; an empty history is empty."""
+    rng = np.random.default_rng(3)
+    torque = np.cumsum(rng.normal(scale=30.0, size=(50, 3, 2)), axis=0)
+    friction = np.array([[5.0, 0.0], [12.0, 40.0], [1.0, 8.0]])
+    expected = np.empty_like(torque)
+    state = torque[0]
+    for m in range(len(torque)):
+        state = np.clip(state, torque[m] - friction, torque[m] + friction)
+        expected[m] = state
+    assert np.array_equal(elastic_torque(torque, friction), expected)
+    torque[20, 1, 0] = np.nan
+    elastic = elastic_torque(torque, friction)
+    assert np.isnan(elastic[20:, 1, 0]).all() and np.isfinite(np.delete(
+        elastic.reshape(50, -1), 2, axis=1)).all()
+    assert elastic_torque(np.zeros((0, 6)), 3.0).shape == (0, 6)
+
 def test_the_branch_is_the_direction_of_the_last_torque_change_larger_than_the_loop():
     f = 10.0
     history = np.array([0.0, 100.0, 100.0, 95.0, 40.0, 60.0, 61.0, -300.0, 0.0])

@@ -27,6 +27,8 @@ def elastic_torque(torque: np.ndarray, friction_torque) -> np.ndarray:
     torques ``friction_torque`` (N*m, broadcast over the trailing axes), starting on the mean
     curve (the spring carries the first torque whole)."""
     torque = np.asarray(torque, dtype=float)
+    if torque.shape[0] == 0:
+        return torque.copy()
     friction = np.broadcast_to(np.asarray(friction_torque, dtype=float), torque.shape[1:])
     series = torque.reshape(torque.shape[0], -1).T          # one joint's torques per row
     elastic = np.empty_like(series)
@@ -38,6 +40,9 @@ def elastic_torque(torque: np.ndarray, friction_torque) -> np.ndarray:
             state = min(max(state, value - slack), value + slack)
             path.append(state)
         elastic[row] = path
+    # a torque that is not a number leaves the state unknown from there on (max and min of
+    # plain floats would step over it)
+    elastic[np.cumsum(~np.isfinite(series), axis=1) > 0] = np.nan
     return elastic.T.reshape(torque.shape)
 
 
