@@ -104,8 +104,7 @@ class _Freed:
     """The whitened design of a fit's laws with extra columns on chosen joints, and its fits
     under the laws' bounds (the extra columns free)."""
 
-    def __init__(self, columns: WhitenedColumns, laws: dict[int, str], shapes: dict,
-                 k_bounds: tuple[float, float]):
+    def __init__(self, columns: WhitenedColumns, shapes: dict, k_bounds: tuple[float, float]):
         self.columns, self.shapes, self.k_bounds = columns, dict(shapes), k_bounds
         self.extra: list[np.ndarray] = []
 
@@ -141,7 +140,7 @@ def joint_misfits(columns: WhitenedColumns, laws: dict[int, str], shapes: dict,
     :data:`fsw_ident.fit.joint_model_choice.IMPROVEMENT` times those before it (the
     choice's own rule for a candidate), taken in turn (at most :data:`MOST_JOINTS`); empty
     when no joint does."""
-    freed = _Freed(columns, laws, shapes, k_bounds)
+    freed = _Freed(columns, shapes, k_bounds)
     data = columns.data
     times = plateau_times(columns.observations)
     names = columns.observations.joint_names
