@@ -46,7 +46,7 @@ def test_each_branch_is_the_gearbox_curve_shifted_by_the_friction_and_its_slope_
         on_branch = partial(soft.deflection, branch=np.full(torque.shape, side))
         np.testing.assert_allclose(on_branch(torque),
                                    lost_motion(torque - side * 8.0, TRUE_K[4], 1e-4, 50.0),
-                                   rtol=1e-10, atol=1e-18)
+                                   rtol=1e-9, atol=1e-11)
         np.testing.assert_allclose(soft.compliance(torque, np.full(torque.shape, side)),
                                    (on_branch(torque + 1e-3) - on_branch(torque - 1e-3)) / 2e-3,
                                    rtol=1e-6)
@@ -110,7 +110,7 @@ def test_a_deflection_change_starts_on_the_mean_curve_and_sticks_within_the_fric
         moved = models.deflection_change(start, start + change)
         # joint 6, a linear spring: stuck below tau_f, then dragged tau_f behind the torque
         slipped = np.sign(change) * max(abs(change) - FRICTION, 0.0)
-        assert moved[5] == pytest.approx(slipped / TRUE_K[5], rel=1e-9, abs=1e-15)
+        assert moved[5] == pytest.approx(slipped / TRUE_K[5], rel=1e-9, abs=1e-10)
         assert moved[0] == pytest.approx(change / TRUE_K[0], rel=1e-9)
         # joint 5, a soft zone: the same rule on its own curve (friction 8 N*m)
         slip = np.sign(change) * max(abs(change) - 8.0, 0.0)

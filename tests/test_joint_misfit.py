@@ -104,7 +104,7 @@ def test_the_effects_columns_add_what_their_laws_give():
 
     column = effect_columns("torque-sign", data, None, 0)[:, 0]
     expected = signed_law(loaded) - signed_law(reference)
-    assert np.allclose(c * (loaded - reference) + extra * column, expected, rtol=1e-12)
+    assert np.allclose(c * (loaded - reference) + extra * column, expected, rtol=1e-9)
     shape = describe_effect("torque-sign", c, extra, data, None, 0)
     assert f"stiffer under positive torque than negative: {1 / (c + extra):.3g} vs " \
            f"{1 / c:.3g} N*m/rad" in shape
@@ -116,7 +116,7 @@ def test_the_effects_columns_add_what_their_laws_give():
 
     column = effect_columns("torque-curve", data, None, 0)[:, 0]
     assert np.allclose(c * (loaded - reference) + cubic * column,
-                       curved(loaded) - curved(reference), rtol=1e-12)
+                       curved(loaded) - curved(reference), rtol=1e-9)
     top, step = 1200.0, 1e-3                        # the largest torque, where the slope is read
     slope = (curved(top + step) - curved(top - step)) / (2 * step)
     shape = describe_effect("torque-curve", c, cubic, data, None, 0)

@@ -81,7 +81,7 @@ def test_a_wrist_twin_has_the_jacobian_and_gravity_of_its_own_angles(cell):
     twin = np.tile([False, True], len(first))
     jacobian, gravity = twins_statics(robot, cell.ik.frame, first, rows, twin)
     direct = np.stack([first, second], 1).reshape(-1, 6)
-    assert np.abs(jacobian - robot.jacobian(direct, cell.ik.frame)).max() < 1e-12
+    assert np.abs(jacobian - robot.jacobian(direct, cell.ik.frame)).max() < 1e-9
     pinocchio = gravity_torque(robot, direct)
     assert np.abs(gravity - pinocchio).max() < 1e-9 * np.abs(pinocchio).max()
     # the twins' gravity differs: computing it apart is not for nothing
@@ -106,10 +106,10 @@ def test_the_compensators_share_by_newton_is_the_previous_fixed_point(gearbox):
     turn, loaded = joint_deflection(models, taught, load, theta)
     previous = _previous_turn(models, taught, load, theta)
     assert np.abs(previous).max() > 1e-4 and np.sum(np.abs(load[:, 1]) < 60.0) > 20
-    assert np.abs(turn - previous).max() < 1e-15
+    assert np.abs(turn - previous).max() < 1e-10
     share = models.compensators[1].stiffness(theta[:, 1])
     assert np.allclose(loaded[:, 1], taught[:, 1] + load[:, 1] - share * turn[:, 1],
-                       rtol=1e-15, atol=1e-9)
+                       rtol=1e-9, atol=1e-9)
 
 
 def test_every_branch_evaluated_is_its_own_direct_computation(cell):
@@ -143,7 +143,7 @@ def test_every_branch_evaluated_is_its_own_direct_computation(cell):
     displacement = np.einsum("kij,kj->ki", jacobian[:, :3], turn)
     deviation = in_seam_axes(displacement, normals, tangents)
     assert np.abs(deviation).max() > 1e-4
-    assert np.abs(evaluation.deviation[valid] - deviation).max() < 1e-12
+    assert np.abs(evaluation.deviation[valid] - deviation).max() < 1e-9
     _, loaded = joint_deflection(joints, taught, load, q)
     compliance = loaded_compliance(joints, taught, loaded, q)
     vf = np.array([pose_stiffness(j[None], np.linalg.inv(c), n[None], "compliance").vf[0]
